@@ -1,0 +1,1 @@
+"""Launch files, MCAP recorder, bag tools and the ipb command."""

@@ -1,0 +1,1 @@
+"""Controller nodes (LQR, PID, swing-up), safety envelope and limit-switch calibration."""

@@ -1,0 +1,28 @@
+"""The one ``main`` every ipb node uses (ros2/examples style).
+
+It puts DDS on loopback before rclpy starts (see :mod:`ipb_msgs.dds`), builds
+the node, spins it and shuts down quietly on Ctrl-C or external shutdown.
+"""
+import sys
+
+from .dds import apply_loopback_env
+
+
+def spin_node(node_class, args=None):
+    """Create ``node_class()`` and spin it until interrupted; returns the exit code."""
+    apply_loopback_env()
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    try:
+        with rclpy.init(args=args):
+            node = node_class()
+            rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    return 0
+
+
+def run(node_class):
+    """Entry point helper: ``main = lambda: run(MyNode)``."""
+    sys.exit(spin_node(node_class, sys.argv))

@@ -1,0 +1,1 @@
+"""Synthetic camera of the bench: pinhole + distortion model, renderer, node and render command."""

@@ -1,0 +1,1 @@
+"""Camera tracking of the cart and pendulum markers and vision-vs-encoder comparison."""
