@@ -1,0 +1,260 @@
+"""Render the bench as the camera sees it, from a plant state ``[x, theta, x_dot, theta_dot]``.
+
+The static part (cluttered background, rails, end blocks) is drawn once.  Per
+frame only the moving part (cart, rod, coupler and bob markers) is drawn, into
+the region of interest it covers, at several instants across the exposure and
+averaged, which is motion blur.  Then sensor noise and the optional lighting
+drift are applied to the whole frame.  Polygons are sampled densely and pushed
+through :func:`ipb_sim.camera.model.project`, so edges bend with the lens
+distortion, and filled anti-aliased with 1/16 px vertex precision.
+
+The frame's capture time is the middle of the exposure; the returned ground
+truth is the projection of the marker centres at that instant.
+"""
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .model import CameraConfigError, marker_positions, plane_points, project
+
+_SHIFT = 4  # fractional bits of the polygon vertices handed to cv2.fillPoly
+_SCALE = float(1 << _SHIFT)
+_CIRCLE_VERTICES = 48
+_EDGE_VERTICES = 8
+
+
+@dataclass
+class RenderTruth:
+    """Ground truth of one frame: marker centres [px, distorted image] and state."""
+
+    coupler_px: np.ndarray
+    bob_px: np.ndarray
+    x: float
+    theta: float
+    substeps: int
+
+
+def _circle(center, radius, n=_CIRCLE_VERTICES):
+    ang = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    return np.column_stack([center[0] + radius * np.cos(ang), center[1] + radius * np.sin(ang)])
+
+
+def _quad(corners, n=_EDGE_VERTICES):
+    """Closed polygon through ``corners`` with ``n`` samples per edge (edges bend under distortion)."""
+    pts = []
+    for a, b in zip(corners, np.roll(corners, -1, axis=0)):
+        s = np.linspace(0.0, 1.0, n, endpoint=False)[:, None]
+        pts.append(a + s * (b - a))
+    return np.vstack(pts)
+
+
+def _hsv_colour(rng, avoid_blue):
+    """A random BGR clutter colour; with ``avoid_blue`` never inside the marker hue band."""
+    while True:
+        h = int(rng.integers(0, 180))
+        s = int(rng.integers(0, 256))
+        v = int(rng.integers(40, 256))
+        if not avoid_blue or not (85 <= h <= 140 and s > 60):
+            break
+    bgr = cv2.cvtColor(np.uint8([[[h, s, v]]]), cv2.COLOR_HSV2BGR)[0, 0]
+    return tuple(int(c) for c in bgr)
+
+
+class BenchRenderer:
+    """Synthetic camera frames of the bench.
+
+    Parameters
+    ----------
+    setup : ipb_sim.camera.model.CameraSetup
+        Intrinsics, pose and scene geometry.
+    exposure : float
+        Exposure time [s]; 0 disables motion blur.
+    noise_sigma : float
+        Standard deviation of the additive Gaussian sensor noise [DN].
+    lighting_drift : float
+        Relative amplitude of a slow global brightness oscillation (0 = off).
+    drift_period : float
+        Period of the lighting oscillation [s].
+    clutter : int
+        Number of random background objects.
+    distractors : int
+        Blue objects in the background, placed where the pendulum never goes.
+    seed : int
+        Seed of the background, noise and drift.
+    max_substeps : int
+        Upper bound of the exposure sub-samples (blur quality vs cost).
+    """
+
+    def __init__(self, setup, exposure=0.008, noise_sigma=2.0, lighting_drift=0.0,
+                 drift_period=7.0, clutter=60, distractors=1, seed=0, max_substeps=32):
+        if exposure < 0 or noise_sigma < 0 or max_substeps < 1:
+            raise CameraConfigError("exposure, noise_sigma must be >= 0 and max_substeps >= 1")
+        self.setup = setup
+        self.exposure = float(exposure)
+        self.noise_sigma = float(noise_sigma)
+        self.lighting_drift = float(lighting_drift)
+        self.drift_period = float(drift_period)
+        self.max_substeps = int(max_substeps)
+        self._rng = np.random.default_rng(seed)
+        intr = setup.intrinsics
+        self.shape = (intr.height, intr.width, 3)
+        self.background = self._draw_static(clutter, distractors)
+        self._noise_pad = 64
+        if self.noise_sigma > 0:
+            bank = self._rng.standard_normal(
+                (2, intr.height + self._noise_pad, intr.width + self._noise_pad, 3), dtype=np.float32)
+            self._noise_bank = np.rint(bank * self.noise_sigma).astype(np.int16)
+        self._accumulator = np.zeros(self.shape, np.float32)
+
+    # -- static part --------------------------------------------------------------------------
+    def _fill(self, image, plane_xy, bgr, z=None):
+        """Fill a pendulum-plane (or depth ``z``) polygon, projected through the lens."""
+        px = project(self.setup, plane_points(self.setup, plane_xy, z))
+        cv2.fillPoly(image, [np.rint(px * _SCALE).astype(np.int32)], bgr, cv2.LINE_AA, _SHIFT)
+
+    def _draw_static(self, clutter, distractors):
+        rng = self._rng
+        h, w, _ = self.shape
+        img = np.empty(self.shape, np.uint8)
+        # Wall with a vertical brightness gradient and low-frequency texture.
+        ramp = np.linspace(150, 105, h, dtype=np.float32)[:, None, None]
+        texture = cv2.resize(rng.normal(0.0, 12.0, (h // 40, w // 40, 1)).astype(np.float32), (w, h),
+                             interpolation=cv2.INTER_CUBIC)[:, :, None]
+        tint = np.array([0.92, 1.0, 1.05], np.float32)  # warm wall
+        img[:] = np.clip((ramp + texture) * tint, 0, 255).astype(np.uint8)
+        for _ in range(clutter):
+            colour = _hsv_colour(rng, avoid_blue=True)
+            cx, cy = rng.uniform(0, w), rng.uniform(0, h)
+            size = rng.uniform(8, 90)
+            kind = rng.integers(0, 3)
+            if kind == 0:
+                cv2.rectangle(img, (int(cx), int(cy)), (int(cx + size), int(cy + 0.6 * size)), colour, -1,
+                              cv2.LINE_AA)
+            elif kind == 1:
+                cv2.circle(img, (int(cx), int(cy)), int(size / 2), colour, -1, cv2.LINE_AA)
+            else:
+                cv2.line(img, (int(cx), int(cy)), (int(cx + rng.uniform(-150, 150)), int(cy + size)), colour,
+                         int(rng.integers(1, 6)), cv2.LINE_AA)
+        scene = self.setup.scene
+        reach = scene.pendulum_length + 2.5 * scene.bob_marker_radius
+        half = scene.track_length / 2.0
+        # Blue distractors (a mug, a book...) outside the pendulum's reach, at the image top.
+        for i in range(distractors):
+            u = (i + 0.5) * w / max(distractors, 1) * 0.8 + 0.1 * w
+            top = project(self.setup, plane_points(self.setup, [[0.0, reach]]))[0, 1]
+            v = min(top - 40.0, 60.0)
+            if v > 15:
+                cv2.circle(img, (int(u), int(v)), 12, self.setup.scene.marker_bgr, -1, cv2.LINE_AA)
+        # Table edge below the bench, then the rails and end blocks behind the pendulum plane.
+        table_y = -reach - 0.1
+        self._fill(img, _quad(np.array([[-3.0, table_y], [3.0, table_y], [3.0, table_y - 2.0],
+                                        [-3.0, table_y - 2.0]])), (60, 85, 110), z=scene.track_z)
+        for rail_y in (0.012, -0.028):
+            self._fill(img, _quad(np.array([[-half, rail_y + 0.01], [half, rail_y + 0.01], [half, rail_y - 0.01],
+                                            [-half, rail_y - 0.01]]), n=40), scene.track_bgr, z=scene.track_z)
+        for end in (-half, half):
+            block = np.array([[end - 0.05, 0.05], [end + 0.05, 0.05], [end + 0.05, table_y],
+                              [end - 0.05, table_y]])
+            self._fill(img, _quad(block), (90, 110, 120), z=scene.track_z)
+        return img
+
+    # -- moving part --------------------------------------------------------------------------
+    def _moving_polygons(self, x, theta):
+        """Painter-ordered (polygon [m], BGR) of cart, rod and the two markers."""
+        scene = self.setup.scene
+        pivot, bob = marker_positions(scene, x, theta)
+        cw, ch = scene.cart_width / 2.0, scene.cart_height / 2.0
+        cart = _quad(np.array([[x - cw, ch], [x + cw, ch], [x + cw, -ch], [x - cw, -ch]]))
+        normal = np.array([np.cos(theta), np.sin(theta)]) * scene.rod_width / 2.0
+        rod = _quad(np.array([pivot + normal, bob + normal, bob - normal, pivot - normal]))
+        return [(cart, scene.cart_bgr), (rod, scene.rod_bgr),
+                (_circle(pivot, scene.coupler_marker_radius), scene.marker_bgr),
+                (_circle(bob, scene.bob_marker_radius), scene.marker_bgr)]
+
+    def _substep_states(self, state):
+        x, theta = float(state[0]), float(state[1])
+        xd = float(state[2]) if len(state) > 2 else 0.0
+        thd = float(state[3]) if len(state) > 3 else 0.0
+        if self.exposure <= 0:
+            return np.array([[x, theta]])
+        scene = self.setup.scene
+        # Bob travel over the exposure in pixels bounds the number of sub-samples (0.5 px apart).
+        ends = [marker_positions(scene, x + s * xd * self.exposure / 2, theta + s * thd * self.exposure / 2)[1]
+                for s in (-1.0, 1.0)]
+        travel_m = np.hypot(*(ends[1] - ends[0]))
+        depth = max(abs(self.setup.pose.position[2] - scene.pendulum_plane_z), 1e-3)
+        travel_px = travel_m * self.setup.intrinsics.fx / depth
+        n = int(np.clip(np.ceil(travel_px / 0.5) + 1, 1, self.max_substeps))
+        offsets = (np.arange(n) + 0.5) / n - 0.5 if n > 1 else np.zeros(1)
+        dt = offsets * self.exposure
+        return np.column_stack([x + xd * dt, theta + thd * dt])
+
+    def render(self, state, t=0.0, out=None):
+        """Render one frame.
+
+        Parameters
+        ----------
+        state : sequence of float
+            ``[x m, theta rad]`` or ``[x, theta, x_dot m/s, theta_dot rad/s]`` at the capture time
+            (middle of the exposure); velocities drive the motion blur.
+        t : float
+            Capture time [s], used by the lighting drift.
+        out : numpy.ndarray, optional
+            ``(H, W, 3) uint8`` buffer to render into.
+
+        Returns
+        -------
+        frame : numpy.ndarray
+            BGR8 image ``(H, W, 3)``.
+        truth : RenderTruth
+        """
+        if len(state) < 2 or not np.all(np.isfinite(np.asarray(state, dtype=float))):
+            raise CameraConfigError(f"state must be finite [x, theta, ...], got {state!r}")
+        frame = np.empty(self.shape, np.uint8) if out is None else out
+        frame[:] = self.background
+        subs = self._substep_states(state)
+        polys, colours = self._project_substeps(subs)
+        allpts = np.vstack([p for group in polys for p in group]) / _SCALE
+        h, w, _ = self.shape
+        x0 = int(np.clip(np.floor(allpts[:, 0].min()) - 3, 0, w))
+        x1 = int(np.clip(np.ceil(allpts[:, 0].max()) + 4, 0, w))
+        y0 = int(np.clip(np.floor(allpts[:, 1].min()) - 3, 0, h))
+        y1 = int(np.clip(np.ceil(allpts[:, 1].max()) + 4, 0, h))
+        if x1 > x0 and y1 > y0:
+            roi_bg = self.background[y0:y1, x0:x1]
+            acc = self._accumulator[: y1 - y0, : x1 - x0]
+            acc[:] = 0.0
+            layer = np.empty_like(roi_bg)
+            offset = np.array([x0, y0], np.int32) * int(_SCALE)
+            for group in polys:
+                layer[:] = roi_bg
+                for pts, colour in zip(group, colours):
+                    cv2.fillPoly(layer, [pts - offset], colour, cv2.LINE_AA, _SHIFT)
+                cv2.accumulate(layer, acc)
+            frame[y0:y1, x0:x1] = np.clip(acc * (1.0 / len(polys)) + 0.5, 0, 255).astype(np.uint8)
+        self._apply_lighting_and_noise(frame, t)
+        scene = self.setup.scene
+        truth_px = project(self.setup, plane_points(self.setup, marker_positions(scene, state[0], state[1])))
+        return frame, RenderTruth(truth_px[0], truth_px[1], float(state[0]), float(state[1]), len(polys))
+
+    def _project_substeps(self, subs):
+        """All sub-step polygons projected in one call: list (per sub-step) of int32 vertex arrays."""
+        shapes = [self._moving_polygons(xs, ths) for xs, ths in subs]
+        colours = [c for _, c in shapes[0]]
+        sizes = [len(p) for p, _ in shapes[0]]
+        flat = np.vstack([p for group in shapes for p, _ in group])
+        px = np.rint(project(self.setup, plane_points(self.setup, flat)) * _SCALE).astype(np.int32)
+        per_step = px.reshape(len(subs), sum(sizes), 2)
+        cuts = np.cumsum(sizes)[:-1]
+        return [np.split(step, cuts) for step in per_step], colours
+
+    def _apply_lighting_and_noise(self, frame, t):
+        if self.lighting_drift:
+            gain = 1.0 + self.lighting_drift * np.sin(2.0 * np.pi * t / self.drift_period)
+            cv2.convertScaleAbs(frame, frame, alpha=gain)
+        if self.noise_sigma > 0:
+            h, w, _ = self.shape
+            k = int(self._rng.integers(0, 2))
+            dy, dx = (int(v) for v in self._rng.integers(0, self._noise_pad, 2))
+            cv2.add(frame, self._noise_bank[k, dy:dy + h, dx:dx + w], frame, dtype=cv2.CV_8U)
