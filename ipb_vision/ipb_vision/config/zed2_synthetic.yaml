@@ -1,0 +1,48 @@
+# Tracker settings for the synthetic ZED 2 camera of ipb_sim.camera (config/zed2_bench.yaml).
+# camera: the thesis's ZED 2 left-image intrinsics (section 6.3.2), 1280x720.
+# markers: OpenCV HSV band of the blue paint (H 0-179); areas in px; pendulum_length = pivot to
+#   bob marker [m] (thesis table 4.1); frames whose marker distance is off by more than
+#   length_tolerance (relative) give no estimate.
+# plane.homography: undistorted normalised image -> pendulum plane (X, Y) [m], fitted by
+#   calibration.calibrate_plane from the coupler and hanging bob at cart x = -0.6, 0, 0.6 m.
+camera:
+  image_size:
+  - 1280
+  - 720
+  fx: 528.26
+  fy: 527.99
+  cx: 645.525
+  cy: 356.9645
+  distortion:
+    k1: -0.0421708
+    k2: 0.0113528
+    p1: 5.9933e-05
+    p2: -0.000815951
+    k3: -0.00532588
+markers:
+  hsv_low:
+  - 100
+  - 110
+  - 50
+  hsv_high:
+  - 126
+  - 255
+  - 255
+  min_area_px: 12
+  max_area_px: 4000
+  pendulum_length: 0.517
+  length_tolerance: 0.15
+tracking:
+  roi_size: 100
+plane:
+  homography:
+  - - 1.8009125851850694
+    - -0.030238206445568995
+    - 0.09713466694408324
+  - - -0.028374646650253132
+    - -1.8066859795917094
+    - 0.025633661592124473
+  - - -0.0269510038180464
+    - -0.05203646428009668
+    - 1.0
+  track_half_length: 0.905

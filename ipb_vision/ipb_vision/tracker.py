@@ -1,0 +1,221 @@
+"""Blue-marker tracker: frame -> cart position ``x`` [m] and pendulum angle ``theta`` [rad].
+
+Method (thesis section 6.2, made sub-pixel and cheap):
+
+1. Each marker (coupler at the pivot, bob) is searched in a ``roi_size``
+   square around where it is predicted (last centroid + last pixel velocity),
+   then in a second square further ahead in the direction of motion; only if
+   both miss is the whole frame searched.  HSV ``inRange`` mask,
+   8-connected components, the component nearest the prediction with a
+   plausible area wins; its moment centroid is the marker position [px].
+   A blob cut by the window edge is re-searched in a window centred on it.
+2. Centroids are undistorted (``cv2.undistortPoints``) and mapped by the
+   track-plane homography to ``(X, Y)`` [m] in the pendulum plane.
+3. ``x = X_coupler``; ``theta = atan2(dX, -dY)`` of the bob relative to the
+   coupler, which is the contract's convention (0 hanging down, CCW positive
+   seen from the camera), unwrapped against the previous estimate.
+4. The marker distance must match the pendulum length within
+   ``length_tolerance``, or the frame yields nothing.
+
+A missing marker yields ``ok=False`` and a reason, never a guessed angle.
+All image buffers (window and full-frame HSV, mask, labels) are allocated once.
+"""
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .calibration import apply_homography, undistort_pixels
+
+#: ROS sensor_msgs/Image encodings the tracker reads, and the HSV conversion for each.
+ENCODINGS = {"bgr8": cv2.COLOR_BGR2HSV, "rgb8": cv2.COLOR_RGB2HSV}
+COUPLER, BOB = 0, 1
+
+
+class BadFrameError(ValueError):
+    """The frame cannot be processed (empty, wrong size, wrong encoding or dtype)."""
+
+
+@dataclass
+class TrackResult:
+    """Outcome of one frame.
+
+    ``ok`` True: ``x`` [m], ``theta`` [rad] and both centroids [px] are set.
+    ``ok`` False: they are None and ``reason`` says why.  ``search`` names the
+    window that found each marker: ``"roi"``, ``"ahead"``, ``"full"`` or ``"lost"``.
+    """
+
+    ok: bool
+    x: float = None
+    theta: float = None
+    coupler_px: np.ndarray = None
+    bob_px: np.ndarray = None
+    reason: str = ""
+    search: tuple = ("lost", "lost")
+
+
+def check_frame(frame, encoding, width, height):
+    """Return the image to track (the left half of a ZED side-by-side frame) or raise BadFrameError."""
+    if encoding not in ENCODINGS:
+        raise BadFrameError(f"unsupported encoding {encoding!r} (want one of {sorted(ENCODINGS)})")
+    if not isinstance(frame, np.ndarray) or frame.size == 0:
+        raise BadFrameError("empty frame")
+    if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
+        raise BadFrameError(f"frame must be HxWx3 uint8, got shape {frame.shape} dtype {frame.dtype}")
+    h, w = frame.shape[:2]
+    if (h, w) == (height, 2 * width):
+        return frame[:, :width]  # ZED side-by-side stereo: left image, a view (no copy)
+    if (h, w) != (height, width):
+        raise BadFrameError(f"frame is {w}x{h}, tracker is configured for {width}x{height}")
+    return frame
+
+
+class _Marker:
+    """Last centroid [px] and pixel velocity [px/frame] of one marker."""
+
+    def __init__(self):
+        self.pos = None
+        self.vel = np.zeros(2)
+
+    def found(self, pos, consecutive):
+        self.vel = pos - self.pos if (consecutive and self.pos is not None) else np.zeros(2)
+        self.pos = pos
+
+    def lose(self):
+        self.pos = None
+        self.vel = np.zeros(2)
+
+
+class MarkerTracker:
+    """Stateful tracker of the two markers; call :meth:`process` once per frame in order."""
+
+    def __init__(self, cfg):
+        self.cfg = cfg
+        s = cfg.roi_size
+        if cfg.width < s or cfg.height < s:
+            raise BadFrameError("image smaller than the tracking window")
+        self._low = np.array(cfg.hsv_low, np.uint8)
+        self._high = np.array(cfg.hsv_high, np.uint8)
+        self._hsv_roi = np.empty((s, s, 3), np.uint8)
+        self._mask_roi = np.empty((s, s), np.uint8)
+        self._labels_roi = np.empty((s, s), np.int32)
+        self._hsv_full = np.empty((cfg.height, cfg.width, 3), np.uint8)
+        self._mask_full = np.empty((cfg.height, cfg.width), np.uint8)
+        self._labels_full = np.empty((cfg.height, cfg.width), np.int32)
+        self._markers = (_Marker(), _Marker())
+        self._theta = None
+        self.full_searches = 0
+
+    def reset(self):
+        """Forget both markers (next frame searches the whole image)."""
+        for m in self._markers:
+            m.lose()
+        self._theta = None
+
+    # -- blob search ----------------------------------------------------------------------------
+    def _components(self, image, code, hsv, mask, labels):
+        cv2.cvtColor(image, code, dst=hsv)
+        cv2.inRange(hsv, self._low, self._high, dst=mask)
+        n, _, stats, cents = cv2.connectedComponentsWithStats(mask, labels=labels, connectivity=8,
+                                                              ltype=cv2.CV_32S)
+        area = stats[1:n, cv2.CC_STAT_AREA]
+        keep = (area >= self.cfg.min_area_px) & (area <= self.cfg.max_area_px)
+        return stats[1:n][keep], cents[1:n][keep]
+
+    def _search_window(self, image, code, center, recentred=False):
+        """Centroid [px] of the blob nearest ``center`` inside the window around it, or None."""
+        s = self.cfg.roi_size
+        h, w = image.shape[:2]
+        x0 = int(min(max(round(center[0]) - s // 2, 0), w - s))
+        y0 = int(min(max(round(center[1]) - s // 2, 0), h - s))
+        stats, cents = self._components(image[y0:y0 + s, x0:x0 + s], code, self._hsv_roi, self._mask_roi,
+                                        self._labels_roi)
+        if len(cents) == 0:
+            return None
+        local = np.asarray(center, float) - (x0, y0)
+        i = int(np.argmin(np.sum((cents - local) ** 2, axis=1)))
+        left, top, bw, bh = stats[i, :4]
+        cut = ((left == 0 and x0 > 0) or (top == 0 and y0 > 0) or (left + bw == s and x0 + s < w)
+               or (top + bh == s and y0 + s < h))
+        if cut and not recentred:
+            return self._search_window(image, code, cents[i] + (x0, y0), recentred=True)
+        return None if cut else cents[i] + (x0, y0)
+
+    def _track_marker(self, image, code, marker):
+        if marker.pos is None:
+            return None, "lost"
+        ahead = marker.pos + marker.vel
+        found = self._search_window(image, code, ahead)
+        if found is not None:
+            return found, "roi"
+        if np.hypot(*marker.vel) > 2.0:
+            found = self._search_window(image, code, marker.pos + 2.5 * marker.vel)
+            if found is not None:
+                return found, "ahead"
+        return None, "lost"
+
+    def _full_search(self, image, code, known):
+        """Find the missing markers in the whole frame; ``known`` holds centroids already found."""
+        self.full_searches += 1
+        stats, cents = self._components(image, code, self._hsv_full, self._mask_full, self._labels_full)
+        if len(cents) == 0:
+            return known
+        plane = apply_homography(self.cfg.homography, undistort_pixels(self.cfg, cents))
+        area = stats[:, cv2.CC_STAT_AREA].astype(float)
+        length, tol = self.cfg.pendulum_length, self.cfg.length_tolerance * self.cfg.pendulum_length
+        on_track = (np.abs(plane[:, 1]) < tol) & (np.abs(plane[:, 0]) < self.cfg.track_half_length + tol)
+        best, best_cost = None, math.inf
+        for c in range(len(cents)):
+            if known[COUPLER] is not None and np.hypot(*(cents[c] - known[COUPLER])) > 1.0:
+                continue
+            if known[COUPLER] is None and not on_track[c]:
+                continue
+            for b in range(len(cents)):
+                if b == c or (known[BOB] is not None and np.hypot(*(cents[b] - known[BOB])) > 1.0):
+                    continue
+                miss = abs(np.hypot(*(plane[b] - plane[c])) - length)
+                if miss > tol:
+                    continue
+                # The bob is painted larger than the coupler: breaks the tie when the rod is horizontal.
+                cost = miss + abs(plane[c, 1]) + (0.5 * tol if area[c] > area[b] else 0.0)
+                if cost < best_cost:
+                    best, best_cost = (cents[c], cents[b]), cost
+        return list(best) if best is not None else known
+
+    # -- per frame ----------------------------------------------------------------------------
+    def process(self, frame, encoding="bgr8"):
+        """Track one frame; returns a :class:`TrackResult` (never raises on bad frames)."""
+        try:
+            image = check_frame(frame, encoding, self.cfg.width, self.cfg.height)
+        except BadFrameError as exc:
+            return TrackResult(False, reason=f"bad frame: {exc}")
+        code = ENCODINGS[encoding]
+        found, search = [None, None], ["lost", "lost"]
+        for k, marker in enumerate(self._markers):
+            found[k], search[k] = self._track_marker(image, code, marker)
+        if found[COUPLER] is None or found[BOB] is None:
+            before = list(found)
+            found = self._full_search(image, code, found)
+            search = ["full" if before[k] is None and found[k] is not None else search[k] for k in (0, 1)]
+        for k, marker in enumerate(self._markers):
+            if found[k] is None:
+                marker.lose()
+            else:
+                marker.found(np.asarray(found[k], float), consecutive=search[k] != "full")
+        if found[COUPLER] is None or found[BOB] is None:
+            missing = [n for n, f in zip(("coupler", "bob"), found) if f is None]
+            return TrackResult(False, reason=f"marker lost: {' and '.join(missing)}", search=tuple(search))
+        plane = apply_homography(self.cfg.homography, undistort_pixels(self.cfg, np.array(found)))
+        d = plane[BOB] - plane[COUPLER]
+        dist = math.hypot(d[0], d[1])
+        if abs(dist - self.cfg.pendulum_length) > self.cfg.length_tolerance * self.cfg.pendulum_length:
+            self.reset()
+            return TrackResult(False, reason=f"marker distance {dist:.3f} m does not match pendulum length "
+                                             f"{self.cfg.pendulum_length:.3f} m", search=tuple(search))
+        theta = math.atan2(d[0], -d[1])
+        if self._theta is not None:
+            theta = self._theta + math.remainder(theta - self._theta, 2.0 * math.pi)
+        self._theta = theta
+        return TrackResult(True, float(plane[COUPLER, 0]), theta, found[COUPLER].copy(), found[BOB].copy(),
+                           search=tuple(search))
