@@ -13,6 +13,14 @@ Input ``u``: armature voltage [V] for a ``dc_motor`` rig (positive drives
 limit.  The equations are derived in ``docs/plant_model.md`` and implemented
 in :mod:`ipb_sim.dynamics`; the forces come from a list of
 :mod:`ipb_sim.terms` (nominal friction and actuator, then the rig's effects).
+
+A rig with the ``belt_compliance`` effect has two more states,
+``[..., x_motor, x_motor_dot]`` (motor-side belt position [m] and speed
+[m/s], see :mod:`ipb_sim.integrator`).  Its methods accept a 4-state (the
+belt then starts relaxed: ``x_motor = x``, ``x_motor_dot = x_dot``) or the
+6-state, and return states of the length they were given; ``linearize``
+returns the full 6-state Jacobians.  Rigs without it behave exactly as the
+4-state model.
 """
 import math
 
@@ -23,6 +31,8 @@ from .rig import load_rig
 from .terms import nominal_terms
 
 STATE_NAMES = ("x", "theta", "x_dot", "theta_dot")
+#: Extra states of a compliant (belt) drive.
+BELT_STATE_NAMES = ("x_motor", "x_motor_dot")
 
 
 class PlantError(ValueError):
@@ -60,10 +70,20 @@ class Plant:
         m = rig_.pendulum["mass"] if rig_.has_pendulum else 0.0
         l = rig_.pendulum["com_distance"] if rig_.has_pendulum else 0.0
         J = rig_.pendulum["inertia_com"] + m * l * l if rig_.has_pendulum else 1.0
-        M = rig_.cart["mass"] + sum(t.added_cart_inertia() for t in self.terms)
+        self.compliant = any(getattr(t, "compliant_drive", False) for t in self.terms)
+        motor_side = [self.compliant and integrator.acts_on_motor_side(type(t)) for t in self.terms]
+        M = rig_.cart["mass"] + sum(t.added_cart_inertia()
+                                    for t, ms in zip(self.terms, motor_side) if not ms)
+        M_motor = sum(t.added_cart_inertia() for t, ms in zip(self.terms, motor_side) if ms)
+        if self.compliant and M_motor <= 0:
+            raise PlantError("belt_compliance needs an actuator with inertia > 0 on the motor side "
+                             "(a dc_motor with inertia)")
         x_stop = rig_.track["length"] / 2 + rig_.track["end_stop_margin"]
-        self.core = np.array([M, m, l, J, rig_.gravity, float(mode), x_stop])
+        self.core = np.array([M, m, l, J, rig_.gravity, float(mode), x_stop, rig_.cart["mass"],
+                              M_motor])
         self.params = np.array([v for t in self.terms for v in t.param_values()], dtype=float)
+        self.n_states = 6 if self.compliant else 4
+        self.state_names = STATE_NAMES + (BELT_STATE_NAMES if self.compliant else ())
         self._rhs, self._rk4, self._run = integrator.build(self.terms, compiled=compiled)
         self.u_limit = rig_.voltage_limit
 
@@ -86,27 +106,59 @@ class Plant:
     def derivatives(self, state, u, t=0.0):
         """``ds/dt`` at ``state`` under input ``u`` (saturated) [SI]."""
         s = self._state(state)
-        return np.asarray(self._rhs(s, float(self.saturate(u)), self.params, self.core))
+        ds = np.asarray(self._rhs(s, float(self.saturate(u)), self.params, self.core))
+        return ds[:np.size(state)]
 
     def generalized_forces(self, state, u):
-        """``(F [N], tau [N m])`` summed over the terms at ``state`` and ``u``."""
+        """``(F [N], tau [N m])`` summed over the terms at ``state`` and ``u``.
+
+        With a compliant drive the actuator terms are evaluated at the
+        motor-side speed and the belt force is not included.
+        """
         s = self._state(state)
         u = float(self.saturate(u))
         F = tau = 0.0
         i = 0
         for term in self.terms:
             if term.has_force:
-                f, t_ = term.force(s[0], s[1], s[2], s[3], u, self.params, i)
+                args = (s[0], s[1], s[2], s[3], u, self.params, i)
+                if self.compliant and integrator.acts_on_motor_side(type(term)):
+                    args = (s[4], s[1], s[5], s[3], u, self.params, i)
+                if getattr(term, "uses_core", False):
+                    args = args + (self.core,)
+                f, t_ = term.force(*args)
                 F, tau = F + f, tau + t_
             i += len(term.param_names)
         return F, tau
 
     def energy(self, state):
-        """Mechanical energy [J] (kinetic incl. reflected motor inertia + potential)."""
+        """Mechanical energy [J] (kinetic incl. reflected motor inertia + potential).
+
+        Includes the terms' ``potential_energy(x, theta, core)`` (e.g. a
+        tilted track) and, for a compliant drive, the motor side's kinetic
+        energy and the belt's spring energy.
+        """
         s = np.atleast_2d(np.asarray(state, dtype=float))
         M, m, l, J, g = self.core[:5]
-        e = [dynamics.energy(*row, M, m, l, J, g, self.mode) for row in s]
+        extra = [t for t in self.terms if hasattr(t, "potential_energy")]
+        e = []
+        for row in s:
+            row = self._state(row)
+            value = dynamics.energy(*row[:4], M, m, l, J, g, self.mode)
+            value += sum(t.potential_energy(row[0], row[1], self.core) for t in extra)
+            if self.compliant:
+                k = self.params[self._belt_offset()]
+                value += 0.5 * self.core[8] * row[5] ** 2 + 0.5 * k * (row[4] - row[0]) ** 2
+            e.append(value)
         return e[0] if np.ndim(state) == 1 else np.array(e)
+
+    def _belt_offset(self):
+        i = 0
+        for term in self.terms:
+            if getattr(term, "compliant_drive", False):
+                return i
+            i += len(term.param_names)
+        raise PlantError("this plant has no compliant drive")
 
     def small_angle_period(self):
         """Period [s] of small swings about hanging with the cart held."""
@@ -118,7 +170,8 @@ class Plant:
         """State after ``dt`` [s] with ``u`` held (sub-stepped to ``max_step``)."""
         t = np.array([0.0, float(dt)])
         uu = np.array([float(self.saturate(u)), 0.0])
-        return self._run(self._state(state), t, uu, self.params, self.core, self.max_step)[1]
+        out = self._run(self._state(state), t, uu, self.params, self.core, self.max_step)[1]
+        return out[:np.size(state)]
 
     def simulate(self, state0, t, u):
         """Trajectory ``(len(t), 4)`` with ``u[k]`` held on ``[t[k], t[k+1])``.
@@ -136,8 +189,9 @@ class Plant:
         for term in self.terms:
             u = np.asarray(term.transform_input(t, u), dtype=float)
         u = self.saturate(u)
-        return np.asarray(self._run(self._state(state0), t, u, self.params, self.core,
-                                    self.max_step))
+        out = np.asarray(self._run(self._state(state0), t, u, self.params, self.core,
+                                   self.max_step))
+        return out[:, :np.size(state0)]
 
     def measure(self, t, states):
         """Measured ``[x, theta]`` (n, 2) after the terms' measurement effects (unquantised)."""
@@ -152,18 +206,22 @@ class Plant:
         Central differences of :meth:`derivatives`; the analytic form at
         upright is in ``docs/plant_model.md`` and checked against this.
         """
-        s0 = np.array([0.0, math.pi, 0.0, 0.0]) if state is None else self._state(state)
-        A = np.empty((4, 4))
-        for j in range(4):
-            d = np.zeros(4)
+        s0 = self._state([0.0, math.pi, 0.0, 0.0] if state is None else state)
+        n = self.n_states
+        A = np.empty((n, n))
+        for j in range(n):
+            d = np.zeros(n)
             d[j] = eps
             A[:, j] = (self.derivatives(s0 + d, u) - self.derivatives(s0 - d, u)) / (2 * eps)
         B = ((self.derivatives(s0, u + eps) - self.derivatives(s0, u - eps)) / (2 * eps))
-        return A, B.reshape(4, 1)
+        return A, B.reshape(n, 1)
 
-    @staticmethod
-    def _state(state):
+    def _state(self, state):
         s = np.asarray(state, dtype=float).reshape(-1)
-        if s.shape != (4,) or not np.all(np.isfinite(s)):
-            raise PlantError(f"state must be 4 finite numbers [x, theta, x_dot, theta_dot], got {state!r}")
+        if s.shape not in ((4,), (self.n_states,)) or not np.all(np.isfinite(s)):
+            raise PlantError(f"state must be 4 finite numbers [x, theta, x_dot, theta_dot]"
+                             f"{' (or 6 with x_motor, x_motor_dot)' if self.compliant else ''}, "
+                             f"got {state!r}")
+        if s.shape == (4,) and self.compliant:
+            s = np.concatenate([s, [s[0], s[2]]])  # belt relaxed
         return s.copy()

@@ -1,0 +1,39 @@
+"""Effect catalogue: physics the nominal plant model leaves out, as plug-in terms.
+
+Importing this package registers every effect with :mod:`ipb_sim.terms`, so a
+rig file can list them under ``effects:``.  Names, parameters and units are
+part of the diagnoser's JSON contract:
+
+=============================  ==========================================  ==========================
+effect                         model                                       parameters
+=============================  ==========================================  ==========================
+``pendulum_coulomb_friction``  ``tau = -T tanh(theta'/0.01)``              ``torque`` N m
+``cart_coulomb_friction``      ``F = -F_c tanh(x'/0.005)``                 ``force`` N
+``pendulum_air_drag``          ``tau = -c theta' |theta'|``                ``coefficient`` N m s^2
+``input_delay``                ``u(t - d)`` (interval mean of the hold)    ``delay`` s
+``voltage_deadzone``           ``sign(u) max(|u| - u0, 0)``                ``threshold`` V
+``pendulum_encoder_slip``      angle steps at cart reversals (measured)    ``events`` count, ``offset`` rad
+``belt_compliance``            spring-damper belt, 2 extra states          ``stiffness`` N/m, ``damping`` N s/m
+``track_tilt``                 gravity along the track                     ``angle`` rad
+=============================  ==========================================  ==========================
+
+Each module's docstring derives its model.  To add your own effect, subclass
+:class:`ipb_sim.terms.Term` in a module, decorate it with
+:func:`ipb_sim.terms.register` and import the module before loading the rig.
+"""
+from .air_drag import PendulumAirDrag
+from .belt_compliance import BeltCompliance
+from .coulomb import CartCoulombFriction, PendulumCoulombFriction
+from .deadzone import VoltageDeadzone
+from .encoder_slip import PendulumEncoderSlip, cart_reversal_times
+from .input_delay import InputDelay
+from .track_tilt import TrackTilt
+
+#: Effect names in the catalogue (JSON contract), in the issue's order.
+CATALOGUE = ("pendulum_coulomb_friction", "cart_coulomb_friction", "pendulum_air_drag",
+             "input_delay", "voltage_deadzone", "pendulum_encoder_slip", "belt_compliance",
+             "track_tilt")
+
+__all__ = ["CATALOGUE", "BeltCompliance", "CartCoulombFriction", "InputDelay", "PendulumAirDrag",
+           "PendulumCoulombFriction", "PendulumEncoderSlip", "TrackTilt", "VoltageDeadzone",
+           "cart_reversal_times"]
