@@ -1,0 +1,1 @@
+"""Built-in control laws (plug-ins of :mod:`ipb_control.plugin`)."""

@@ -1,0 +1,127 @@
+"""The controller node's logic without ROS: law, estimator, envelope, swaps.
+
+:class:`ControlLoop` is what ``nodes/controller_node.py`` wires to topics.
+The node feeds it JointStates (:meth:`on_state`), limit switches
+(:meth:`on_limits`) and calibration results; its timer calls :meth:`tick`,
+which returns the voltage to publish.  :meth:`swap` replaces the law at run
+time: the new law is reset, then :meth:`Controller.start` hands it the
+current state and the last voltage (bumpless transfer).
+"""
+import math
+
+from . import envelope as env
+from .estimator import VelocityEstimator
+from .plugin import ControllerError, make_controller
+
+CONTROLLER_ERROR = "controller_error"
+
+
+class ControlLoop:
+    """One controller with its safety envelope.
+
+    Parameters
+    ----------
+    rig : Rig
+        The rig the law is designed for.
+    controller : str
+        Controller name (see :mod:`ipb_control.plugin`).
+    params : dict
+        The law's parameters.
+    rate : float
+        Control rate [Hz].
+    envelope_options : dict
+        Extra :class:`~ipb_control.envelope.SafetyEnvelope` keyword arguments.
+    velocity_cutoff_hz : float
+        Cut-off of the velocity estimate when JointStates carry no velocity.
+    """
+
+    def __init__(self, rig, controller="zero", params=None, rate=500.0, envelope_options=None,
+                 velocity_cutoff_hz=80.0):
+        if not (rate > 0 and math.isfinite(rate)):
+            raise ControllerError(f"rate must be a positive number of Hz, got {rate!r}")
+        self.rig = rig
+        self.rate = float(rate)
+        options = {"brake_time": min(env.dynamic_braking_time(rig), 10.0)}
+        options.update(envelope_options or {})
+        options.setdefault("voltage_limit", rig.voltage_limit)
+        self.envelope = env.SafetyEnvelope(period=1.0 / self.rate, **options)
+        self.estimator = VelocityEstimator(velocity_cutoff_hz)
+        self.x_offset = 0.0
+        self.state = None
+        self._state_arrival = None
+        self.left = self.right = False
+        self.u_last = 0.0
+        self.reason = env.STALE
+        self.last_error = ""
+        self.controller_name = None
+        self.controller = None
+        self._started = False
+        self.swap(controller, params, t=None)
+
+    # --- inputs --------------------------------------------------------------
+    def on_state(self, stamp, position, velocity, now):
+        """A JointState sampled at ``stamp`` [s] arrived at monotonic time ``now`` [s]."""
+        s = self.estimator.update(stamp, position, velocity)
+        s[0] += self.x_offset
+        self.state = s
+        self._state_arrival = now
+
+    def on_limits(self, left=None, right=None):
+        """Limit switch levels (None leaves one unchanged)."""
+        if left is not None:
+            self.left = bool(left)
+        if right is not None:
+            self.right = bool(right)
+
+    def set_calibration(self, x_offset, soft_limits):
+        """Apply a calibration: ``x_offset`` [m] added to raw x, ``soft_limits`` (min, max) [m]."""
+        self.x_offset = float(x_offset)
+        self.envelope.set_soft_limits(soft_limits)
+
+    def reset_safety(self):
+        """Clear a latched trip; the law restarts bumplessly from 0 V."""
+        self.envelope.reset()
+        self._started = False
+
+    # --- law ------------------------------------------------------------------
+    def swap(self, controller, params=None, t=None):
+        """Replace the law (raises :class:`ControllerError`, keeping the old one, on failure)."""
+        new = make_controller(controller, self.rig, params or {})
+        self.controller, self.controller_name = new, str(controller)
+        self.params = dict(params or {})
+        self._started = False
+        if t is not None and self.state is not None:
+            self._start(t)
+
+    def _start(self, t):
+        self.controller.start(t, self.state.copy(), self.u_last)
+        self._started = True
+
+    def tick(self, t, now):
+        """Voltage [V] to publish at controller time ``t`` [s], monotonic ``now`` [s].
+
+        Sets :attr:`reason` to the envelope's reason (``ok``, ``saturated``,
+        ``stale_state``, ...) or ``controller_error`` when the law raised.
+        The law runs only on a fresh state with no trip latched; after a
+        pause it restarts bumplessly (:meth:`Controller.start`).
+        """
+        age = math.inf if self._state_arrival is None else now - self._state_arrival
+        fresh = self.state is not None and age <= self.envelope.stale_periods * self.envelope.period
+        u = 0.0
+        if fresh and self.envelope.check_trips(self.state, self.left, self.right) is None:
+            try:
+                if not self._started:
+                    self._start(t)
+                u = self.controller.update(t, self.state.copy())
+            except Exception as exc:  # a user's plug-in must not take the node down
+                self.last_error = f"{type(exc).__name__}: {exc}"
+                self.u_last, self.reason = 0.0, CONTROLLER_ERROR
+                self._started = False
+                return 0.0
+        else:
+            self._started = False
+        volts, reason = self.envelope.apply(u, self.state, age,
+                                            upright_only=getattr(self.controller, "upright_only", False),
+                                            left=self.left, right=self.right)
+        self.u_last, self.reason = volts, reason
+        return volts

@@ -1,0 +1,1 @@
+"""ROS 2 nodes of ipb_control (thin wiring around the pure modules)."""

@@ -1,0 +1,172 @@
+"""The controller plug-in interface and how a law is found by name.
+
+A control law is a small pure-Python class, no ROS::
+
+    class MyController(Controller):
+        name = "mine"
+        defaults = {"gain": 2.0}          # every parameter the law accepts
+
+        def reset(self, rig, params):      # params = defaults updated by the user's
+            super().reset(rig, params)     # sets self.rig, self.params
+            ...
+
+        def update(self, t, state):        # t [s]; state = [x, theta, x_dot, theta_dot]
+            return -self.params["gain"] * state[0]   # armature voltage [V]
+
+``state`` follows the plant's order and :mod:`ipb_msgs.contract`: ``x`` [m]
+(0 at the track centre), ``theta`` [rad] (0 hanging, pi upright, CCW
+positive), their rates.  The returned voltage goes through the safety
+envelope (:mod:`ipb_control.envelope`) before it reaches the motor, so a law
+never has to saturate or check for NaN itself.
+
+A law is named by
+
+* a built-in name (``zero``, ``profile``, ``lqr``, ``pid``, ``pid_thesis``,
+  ``swingup``),
+* a name registered by an installed package in the entry-point group
+  ``ipb.controllers`` (``mine = my_pkg.my_module:MyController``), or
+* ``my_pkg.my_module:MyController`` directly.
+"""
+import importlib
+import math
+from importlib import metadata
+
+import numpy as np
+
+#: Entry-point group through which installed packages add controller names.
+ENTRY_POINT_GROUP = "ipb.controllers"
+
+BUILTIN = {
+    "zero": "ipb_control.laws.basic:ZeroController",
+    "profile": "ipb_control.laws.basic:ProfileController",
+    "lqr": "ipb_control.laws.lqr:LQRController",
+    "pid": "ipb_control.laws.pid:PIDController",
+    "pid_thesis": "ipb_control.laws.pid:ThesisPIDController",
+    "swingup": "ipb_control.laws.swingup:SwingUpController",
+}
+
+
+class ControllerError(ValueError):
+    """A controller name cannot be resolved or its parameters are bad."""
+
+
+class Controller:
+    """Base class of every control law (see the module docstring).
+
+    Attributes
+    ----------
+    name : str
+        Short name used in logs.
+    defaults : dict
+        Every parameter the law accepts with its default; :meth:`reset`
+        rejects unknown keys.
+    upright_only : bool
+        True for laws that only make sense near upright; the safety envelope
+        then applies its deviation cutoff.
+    """
+
+    name = "controller"
+    defaults = {}
+    upright_only = False
+
+    def reset(self, rig, params):
+        """Prepare the law for ``rig`` (:class:`ipb_sim.rig.Rig`) with ``params``.
+
+        Called once before the first :meth:`update` and again whenever the
+        rig or the parameters change.  Stores ``self.rig`` and the merged
+        ``self.params``.
+        """
+        self.rig = rig
+        self.params = merge_params(self.name, self.defaults, params)
+
+    def start(self, t, state, u_previous):
+        """Hook for bumpless transfer: the law takes over at ``t`` [s] from ``state``.
+
+        ``u_previous`` [V] is what the motor received last cycle (from the law
+        being replaced, or 0).  The default does nothing; laws with internal
+        state (integrators, filters, modes) initialise it here.
+        """
+
+    def update(self, t, state):
+        """Armature voltage [V] for ``state`` = [x, theta, x_dot, theta_dot] at ``t`` [s]."""
+        raise NotImplementedError
+
+
+def merge_params(name, defaults, params):
+    """``defaults`` updated by ``params``; unknown keys raise :class:`ControllerError`."""
+    params = dict(params or {})
+    unknown = sorted(set(params) - set(defaults))
+    if unknown:
+        raise ControllerError(f"controller {name!r}: unknown parameter {unknown[0]!r} "
+                              f"(known: {', '.join(sorted(defaults)) or 'none'})")
+    out = dict(defaults)
+    out.update(params)
+    return out
+
+
+def _import_spec(spec):
+    module_name, _, attr = spec.partition(":")
+    if not module_name or not attr:
+        raise ControllerError(f"controller {spec!r}: expected 'package.module:Class'")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ControllerError(f"controller {spec!r}: cannot import {module_name} ({exc})") from None
+    try:
+        return getattr(module, attr)
+    except AttributeError:
+        raise ControllerError(f"controller {spec!r}: {module_name} has no {attr!r}") from None
+
+
+def registered_names():
+    """Built-in names plus those installed packages add through :data:`ENTRY_POINT_GROUP`."""
+    names = set(BUILTIN)
+    names.update(ep.name for ep in metadata.entry_points(group=ENTRY_POINT_GROUP))
+    return sorted(names)
+
+
+def controller_class(name):
+    """Resolve a controller name (see the module docstring) to its class."""
+    name = str(name).strip()
+    if ":" in name:
+        cls = _import_spec(name)
+    elif name in BUILTIN:
+        cls = _import_spec(BUILTIN[name])
+    else:
+        eps = [ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP) if ep.name == name]
+        if not eps:
+            raise ControllerError(f"unknown controller {name!r} (known: {', '.join(registered_names())}, "
+                                  "or package.module:Class)")
+        try:
+            cls = eps[0].load()
+        except Exception as exc:  # an installed plug-in failing to import is the user's to see
+            raise ControllerError(f"controller {name!r}: entry point failed to load ({exc})") from None
+    if not (isinstance(cls, type) and callable(getattr(cls, "update", None))
+            and callable(getattr(cls, "reset", None))):
+        raise ControllerError(f"controller {name!r}: {cls!r} is not a class with reset() and update()")
+    return cls
+
+
+def make_controller(name, rig, params=None):
+    """Instantiate, and reset, the controller called ``name`` for ``rig``."""
+    ctrl = controller_class(name)()
+    ctrl.reset(rig, params or {})
+    return ctrl
+
+
+def deviation_from_upright(theta):
+    """Angle from upright in (-pi, pi] [rad], CCW positive (0 when upright)."""
+    return math.remainder(theta - math.pi, 2.0 * math.pi)
+
+
+def upright_error_state(state):
+    """``state`` with theta replaced by its deviation from upright: [x, phi, x_dot, theta_dot]."""
+    s = np.asarray(state, dtype=float).copy()
+    s[1] = deviation_from_upright(s[1])
+    return s
+
+
+
+def law_namespace(name):
+    """Node-parameter namespace of a law: its class's ``name`` (``lqr``, ``pid``, ...)."""
+    return controller_class(name).name
