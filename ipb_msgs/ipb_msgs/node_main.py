@@ -14,12 +14,17 @@ def spin_node(node_class, args=None):
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
+    node = None
     try:
         with rclpy.init(args=args):
             node = node_class()
             rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    finally:
+        # Nodes that hold files (the recorder) finish them here, also on SIGINT/SIGTERM.
+        if node is not None and hasattr(node, "close"):
+            node.close()
     return 0
 
 

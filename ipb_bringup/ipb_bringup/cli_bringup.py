@@ -1,0 +1,147 @@
+"""Start the simulated bench graph (plant, controller, recorder) as separate processes.
+
+``ipb bringup sim`` runs the plant simulator, a controller and the recorder,
+prints a live status line, stops them after ``--duration`` seconds (SIGINT,
+then SIGTERM) and prints a summary of the recorded bag.
+"""
+import math
+import os
+import sys
+import time
+
+from ipb_msgs.dds import apply_loopback_env
+from .graph import Graph, NodeSpec
+from .summary import summarize
+
+DEFAULTS = {"controller": "zero", "rig": "thesis", "duration": 10.0}
+
+
+def add_arguments(parser):
+    parser.add_argument("mode", choices=["sim"], help="sim: plant simulator instead of hardware")
+    parser.add_argument("--controller", default=DEFAULTS["controller"],
+                        help="control law for ipb_control's controller node (default %(default)s)")
+    parser.add_argument("--rig", default=DEFAULTS["rig"], help="rig preset or YAML (default %(default)s)")
+    parser.add_argument("--theta0", type=float, default=None,
+                        help="initial pendulum angle, degrees from upright (default: hanging, 30° swing)")
+    parser.add_argument("--initial-state", default=None,
+                        help="x,theta,x_dot,theta_dot in SI (overrides --theta0)")
+    parser.add_argument("--duration", type=float, default=DEFAULTS["duration"], help="seconds (default %(default)s)")
+    parser.add_argument("--rate", type=float, default=500.0, help="plant sample rate Hz (default %(default)s)")
+    parser.add_argument("--controller-rate", type=float, default=500.0, help="control rate Hz (default %(default)s)")
+    parser.add_argument("--record", default=None, help="output bag (default out/ipb_sim_<time>.mcap)")
+    parser.add_argument("--param", action="append", default=[], metavar="NODE:KEY=VALUE",
+                        help="extra node parameter, e.g. controller:q_theta=100 (repeatable)")
+    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: inherited or 0)")
+    parser.add_argument("--quiet", action="store_true", help="no live status")
+
+
+def initial_state(args):
+    if args.initial_state:
+        values = [float(v) for v in args.initial_state.split(",")]
+        if len(values) != 4:
+            raise ValueError("--initial-state needs 4 comma-separated numbers")
+        return values
+    if args.theta0 is not None:
+        return [0.0, math.pi + math.radians(args.theta0), 0.0, 0.0]
+    return [0.0, math.radians(30.0), 0.0, 0.0]
+
+
+def graph_nodes(args, record):
+    plant = {"rig": args.rig, "rate": args.rate, "initial_state": initial_state(args)}
+    control = {"rig": args.rig, "controller": args.controller, "rate": args.controller_rate}
+    extra = {"plant": plant, "controller": control, "recorder": {}}
+    for item in args.param:
+        node, _, kv = item.partition(":")
+        key, _, value = kv.partition("=")
+        if node not in extra or not key:
+            raise ValueError(f"--param {item!r}: use NODE:KEY=VALUE with NODE plant|controller|recorder")
+        extra[node][key] = _literal(value)
+    return [NodeSpec("ipb_sim", "plant", plant), NodeSpec("ipb_control", "controller", control),
+            NodeSpec("ipb_bringup", "recorder", {"output": os.path.abspath(record), **extra["recorder"]})]
+
+
+def _literal(text):
+    for cast in (int, float):
+        try:
+            return cast(text)
+        except ValueError:
+            pass
+    return {"true": True, "false": False}.get(text.lower(), text)
+
+
+class _Monitor:
+    """Subscribes to the measurement and command in this process for the status line."""
+
+    def __init__(self):
+        import rclpy
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64
+        from ipb_msgs import contract, qos
+
+        rclpy.init()
+        self.rclpy = rclpy
+        self.node = rclpy.create_node("ipb_bringup_monitor")
+        self.state = None
+        self.volts = float("nan")
+        self.node.create_subscription(JointState, contract.JOINT_STATES, self._on_js, qos.SENSOR)
+        self.node.create_subscription(Float64, contract.MOTOR_VOLTAGE, self._on_v, qos.COMMAND)
+
+    def _on_js(self, msg):
+        self.state = (msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, msg.position[0],
+                      msg.position[1])
+
+    def _on_v(self, msg):
+        self.volts = msg.data
+
+    def spin(self, seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.rclpy.spin_once(self.node, timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
+
+    def close(self):
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+
+def main(args):
+    record = args.record or time.strftime("out/ipb_sim_%Y%m%d_%H%M%S.mcap")
+    os.makedirs(os.path.dirname(os.path.abspath(record)), exist_ok=True)
+    try:
+        nodes = graph_nodes(args, record)
+    except ValueError as exc:
+        print(f"ipb bringup: error: {exc}", file=sys.stderr)
+        return 2
+    apply_loopback_env(args.domain_id)
+    log_dir = os.path.splitext(os.path.abspath(record))[0] + "_logs"
+    graph = Graph(nodes, domain_id=args.domain_id, log_dir=log_dir).start()
+    print(f"ipb bringup sim: rig {args.rig}, controller {args.controller}, {args.duration:g} s, "
+          f"recording {record} (node logs in {log_dir})", flush=True)
+    monitor = _Monitor()
+    start = time.monotonic()
+    t_first = None
+    early = []
+    try:
+        while time.monotonic() - start < args.duration:
+            monitor.spin(0.5)
+            early = graph.failed()
+            if early:
+                spec, code = early[0]
+                print(f"ipb bringup: node {spec.executable} exited early (code {code}); see {log_dir}",
+                      file=sys.stderr)
+                break
+            if monitor.state and not args.quiet:
+                t, x, th = monitor.state
+                t_first = t if t_first is None else t_first
+                dev = math.degrees(math.remainder(th - math.pi, 2 * math.pi))
+                print(f"  t={t - t_first:6.2f} s  x={x:+.4f} m  theta={math.degrees(th):+8.2f}° "
+                      f"(from upright {dev:+7.2f}°)  V={monitor.volts:+6.2f}", flush=True)
+    finally:
+        monitor.close()
+        codes = graph.stop()
+    print(f"stopped: {', '.join(f'{k} exit {v}' for k, v in codes.items())}")
+    if not os.path.exists(record):
+        print(f"ipb bringup: error: no bag written ({record})", file=sys.stderr)
+        return 1
+    text, _ = summarize(record)
+    print("\nSummary: " + text)
+    return 1 if early else 0

@@ -1,0 +1,61 @@
+"""``ros2 run ipb_bringup recorder``: record the /ipb/** topics to MCAP.
+
+Writes what rosbag2 writes (profile ros2, full ros2msg schemas, raw CDR),
+discovering new topics once per ``discovery_period``.  Parameters: ``output``
+(default ``ipb_<date>_<time>.mcap``), ``prefixes`` (default ``["/ipb/"]``).
+"""
+import importlib
+import time
+
+from rclpy.node import Node
+
+from ipb_bringup.bag import BagWriter
+from ipb_msgs import qos
+from ipb_msgs.node_main import run
+
+
+def message_class(type_name):
+    """``pkg/msg/Name`` -> the generated Python message class."""
+    pkg, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+class RecorderNode(Node):
+    """Subscribes (raw) to every matching topic and appends to one bag."""
+
+    def __init__(self):
+        super().__init__("recorder")
+        default = time.strftime("ipb_%Y%m%d_%H%M%S.mcap")
+        self.output = self.declare_parameter("output", default).value
+        self.prefixes = list(self.declare_parameter("prefixes", ["/ipb/"]).value)
+        period = self.declare_parameter("discovery_period", 0.2).value
+        self.bag = BagWriter(self.output)
+        self.subs = {}
+        self.create_timer(period, self.discover)
+        self.discover()
+        self.get_logger().info(f"recording {self.prefixes} to {self.output}")
+
+    def discover(self):
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subs or not any(topic.startswith(p) for p in self.prefixes):
+                continue
+            mtype = types[0]
+            self.subs[topic] = self.create_subscription(
+                message_class(mtype), topic,
+                lambda data, topic=topic, mtype=mtype: self.bag.write_raw(topic, mtype, data,
+                                                                          time.time_ns()),
+                qos.RECORD, raw=True)
+            self.get_logger().info(f"recording {topic} [{mtype}]")
+
+    def close(self):
+        """Finish the bag (summary and index); called on shutdown."""
+        self.bag.close()
+        print(f"recorder: wrote {self.bag.count} messages to {self.output}", flush=True)
+
+
+def main():
+    run(RecorderNode)
+
+
+if __name__ == "__main__":
+    main()

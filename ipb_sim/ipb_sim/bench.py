@@ -1,0 +1,118 @@
+"""The simulated bench as its sensors and driver see it (pure, no ROS).
+
+:class:`SimulatedBench` owns a :class:`~ipb_sim.plant.Plant`, advances it in
+fixed samples of ``1 / rate`` seconds and reports what the DAQ would: encoder
+positions (quantised), a filtered-difference velocity, limit switches, and the
+unquantised truth.  The command hold rule is the firmware's: the last voltage
+is held for at most ``command_timeout`` seconds, then the motor gets 0 V.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from .plant import Plant
+from .sensors import Encoders, LimitSwitches
+
+
+class VelocityEstimator:
+    """Velocity [unit/s] by a first-order low-pass filtered difference.
+
+    Parameters
+    ----------
+    dt : float
+        Sample period [s].
+    cutoff_hz : float
+        Filter corner [Hz]; the difference of quantised positions is noisy
+        (one pivot count over 2 ms is 0.31 rad/s), the filter trades that for
+        a lag of about ``1 / (2 pi cutoff)`` seconds.
+    """
+
+    def __init__(self, dt, cutoff_hz=50.0, width=2):
+        self.dt = float(dt)
+        tau = 1.0 / (2 * np.pi * cutoff_hz)
+        self.alpha = self.dt / (tau + self.dt)
+        self._last = None
+        self._vel = np.zeros(width)
+
+    def update(self, position, dt=None):
+        """Feed the newest position sample; returns the velocity estimate."""
+        position = np.asarray(position, dtype=float)
+        if self._last is not None:
+            raw = (position - self._last) / (self.dt if dt is None else dt)
+            self._vel = self._vel + self.alpha * (raw - self._vel)
+        self._last = position
+        return self._vel.copy()
+
+
+@dataclass
+class Sample:
+    """One sample of the simulated bench (SI units, contract order [x, theta])."""
+
+    t: float
+    position: np.ndarray
+    velocity: np.ndarray
+    true_position: np.ndarray
+    true_velocity: np.ndarray
+    limit_left: bool
+    limit_right: bool
+    voltage: float
+
+
+class SimulatedBench:
+    """Plant + encoders + switches + command hold, stepped at a fixed rate.
+
+    Parameters
+    ----------
+    rig : Rig or str
+        Rig or preset name.
+    rate : float
+        Sample rate [Hz] (500 by default, up to 1000).
+    initial_state : sequence of 4 floats
+        ``[x m, theta rad, x_dot m/s, theta_dot rad/s]``.
+    command_timeout : float
+        Longest a voltage is held without a new command [s].
+    """
+
+    def __init__(self, rig="thesis", rate=500.0, initial_state=(0.0, 0.0, 0.0, 0.0),
+                 command_timeout=0.05):
+        if not 0 < rate <= 5000:
+            raise ValueError(f"rate must be in (0, 5000] Hz, got {rate}")
+        self.plant = Plant(rig)
+        self.dt = 1.0 / rate
+        self.state = np.asarray(initial_state, dtype=float).copy()
+        self.plant._state(self.state)  # validates
+        self.encoders = Encoders(self.plant.rig)
+        self.switches = LimitSwitches(self.plant.rig)
+        self.velocity = VelocityEstimator(self.dt)
+        self.command_timeout = float(command_timeout)
+        self.t = 0.0
+        self._u = 0.0
+        self._u_time = -np.inf
+
+    def command(self, volts, t):
+        """A voltage command received at sim time ``t`` [s]."""
+        self._u = float(volts)
+        self._u_time = float(t)
+
+    def applied_voltage(self):
+        """What the motor gets now: the held command, or 0 V once it is stale."""
+        if self.t - self._u_time > self.command_timeout + 1e-9:
+            return 0.0
+        return float(self.plant.saturate(self._u))
+
+    def advance(self):
+        """Step one sample period and return the new :class:`Sample`."""
+        u = self.applied_voltage()
+        self.state = self.plant.step(self.state, u, self.dt)
+        self.t += self.dt
+        return self._sample(u)
+
+    def _sample(self, u):
+        """The :class:`Sample` of the current state (feeds the velocity filter once)."""
+        q = self.plant.measure(np.array([self.t]), self.state[None, :])[0]
+        measured = self.encoders.quantize(q)
+        left, right = self.switches.pressed(self.state[0])
+        return Sample(t=self.t, position=measured, velocity=self.velocity.update(measured),
+                      true_position=self.state[:2].copy(), true_velocity=self.state[2:].copy(),
+                      limit_left=left, limit_right=right,
+                      voltage=u)
