@@ -84,10 +84,13 @@ class BenchRenderer:
         Seed of the background, noise and drift.
     max_substeps : int
         Upper bound of the exposure sub-samples (blur quality vs cost).
+    substep_px : float
+        Bob travel between exposure sub-samples [px]; below the ~1 px anti-aliased
+        edge width the average of the copies is a smooth streak.
     """
 
     def __init__(self, setup, exposure=0.008, noise_sigma=2.0, lighting_drift=0.0,
-                 drift_period=7.0, clutter=60, distractors=1, seed=0, max_substeps=32):
+                 drift_period=7.0, clutter=60, distractors=1, seed=0, max_substeps=24, substep_px=0.75):
         if exposure < 0 or noise_sigma < 0 or max_substeps < 1:
             raise CameraConfigError("exposure, noise_sigma must be >= 0 and max_substeps >= 1")
         self.setup = setup
@@ -96,16 +99,21 @@ class BenchRenderer:
         self.lighting_drift = float(lighting_drift)
         self.drift_period = float(drift_period)
         self.max_substeps = int(max_substeps)
+        self.substep_px = float(substep_px)
         self._rng = np.random.default_rng(seed)
         intr = setup.intrinsics
         self.shape = (intr.height, intr.width, 3)
         self.background = self._draw_static(clutter, distractors)
         self._noise_pad = 64
         if self.noise_sigma > 0:
-            bank = self._rng.standard_normal(
-                (2, intr.height + self._noise_pad, intr.width + self._noise_pad, 3), dtype=np.float32)
-            self._noise_bank = np.rint(bank * self.noise_sigma).astype(np.int16)
+            # Noise bank read at a random row offset per frame; split into positive and negative
+            # uint8 parts because saturating uint8 add/subtract is ~10x faster than a mixed-type add.
+            bank = np.rint(self._rng.standard_normal(
+                (2, intr.height + self._noise_pad, intr.width, 3), dtype=np.float32) * self.noise_sigma)
+            self._noise_plus = np.clip(bank, 0, 255).astype(np.uint8)
+            self._noise_minus = np.clip(-bank, 0, 255).astype(np.uint8)
         self._accumulator = np.zeros(self.shape, np.float32)
+        self._templates = self._moving_templates()
 
     # -- static part --------------------------------------------------------------------------
     def _fill(self, image, plane_xy, bgr, z=None):
@@ -160,17 +168,15 @@ class BenchRenderer:
         return img
 
     # -- moving part --------------------------------------------------------------------------
-    def _moving_polygons(self, x, theta):
-        """Painter-ordered (polygon [m], BGR) of cart, rod and the two markers."""
+    def _moving_templates(self):
+        """Painter-ordered (polygon [m] at x=0 hanging, swings with theta?, BGR) of the moving parts."""
         scene = self.setup.scene
-        pivot, bob = marker_positions(scene, x, theta)
-        cw, ch = scene.cart_width / 2.0, scene.cart_height / 2.0
-        cart = _quad(np.array([[x - cw, ch], [x + cw, ch], [x + cw, -ch], [x - cw, -ch]]))
-        normal = np.array([np.cos(theta), np.sin(theta)]) * scene.rod_width / 2.0
-        rod = _quad(np.array([pivot + normal, bob + normal, bob - normal, pivot - normal]))
-        return [(cart, scene.cart_bgr), (rod, scene.rod_bgr),
-                (_circle(pivot, scene.coupler_marker_radius), scene.marker_bgr),
-                (_circle(bob, scene.bob_marker_radius), scene.marker_bgr)]
+        cw, ch, rw = scene.cart_width / 2.0, scene.cart_height / 2.0, scene.rod_width / 2.0
+        length = scene.pendulum_length
+        return [(_quad(np.array([[-cw, ch], [cw, ch], [cw, -ch], [-cw, -ch]])), False, scene.cart_bgr),
+                (_quad(np.array([[-rw, 0.0], [-rw, -length], [rw, -length], [rw, 0.0]])), True, scene.rod_bgr),
+                (_circle((0.0, 0.0), scene.coupler_marker_radius), False, scene.marker_bgr),
+                (_circle((0.0, -length), scene.bob_marker_radius), True, scene.marker_bgr)]
 
     def _substep_states(self, state):
         x, theta = float(state[0]), float(state[1])
@@ -179,13 +185,13 @@ class BenchRenderer:
         if self.exposure <= 0:
             return np.array([[x, theta]])
         scene = self.setup.scene
-        # Bob travel over the exposure in pixels bounds the number of sub-samples (0.5 px apart).
+        # Bob travel over the exposure in pixels sets the number of sub-samples (substep_px apart).
         ends = [marker_positions(scene, x + s * xd * self.exposure / 2, theta + s * thd * self.exposure / 2)[1]
                 for s in (-1.0, 1.0)]
         travel_m = np.hypot(*(ends[1] - ends[0]))
         depth = max(abs(self.setup.pose.position[2] - scene.pendulum_plane_z), 1e-3)
         travel_px = travel_m * self.setup.intrinsics.fx / depth
-        n = int(np.clip(np.ceil(travel_px / 0.5) + 1, 1, self.max_substeps))
+        n = int(np.clip(np.ceil(travel_px / self.substep_px) + 1, 1, self.max_substeps))
         offsets = (np.arange(n) + 0.5) / n - 0.5 if n > 1 else np.zeros(1)
         dt = offsets * self.exposure
         return np.column_stack([x + xd * dt, theta + thd * dt])
@@ -239,22 +245,33 @@ class BenchRenderer:
         return frame, RenderTruth(truth_px[0], truth_px[1], float(state[0]), float(state[1]), len(polys))
 
     def _project_substeps(self, subs):
-        """All sub-step polygons projected in one call: list (per sub-step) of int32 vertex arrays."""
-        shapes = [self._moving_polygons(xs, ths) for xs, ths in subs]
-        colours = [c for _, c in shapes[0]]
-        sizes = [len(p) for p, _ in shapes[0]]
-        flat = np.vstack([p for group in shapes for p, _ in group])
-        px = np.rint(project(self.setup, plane_points(self.setup, flat)) * _SCALE).astype(np.int32)
-        per_step = px.reshape(len(subs), sum(sizes), 2)
-        cuts = np.cumsum(sizes)[:-1]
-        return [np.split(step, cuts) for step in per_step], colours
+        """All sub-step polygons projected in one call: list (per sub-step) of int32 vertex arrays.
+
+        Parts that swing are the hanging template rotated by theta (CCW), which puts
+        the bob at ``(x + l sin theta, -l cos theta)`` as the contract says.
+        """
+        x, theta = subs[:, 0, None], subs[:, 1, None]
+        c, s = np.cos(theta), np.sin(theta)
+        parts = []
+        for poly, swings, _ in self._templates:
+            px, py = poly[None, :, 0], poly[None, :, 1]
+            if swings:
+                px, py = c * px - s * py, s * px + c * py
+            parts.append(np.stack([np.broadcast_to(px + x, (len(subs), len(poly))),
+                                   np.broadcast_to(py + 0.0 * x, (len(subs), len(poly)))], axis=2))
+        flat = np.concatenate(parts, axis=1)
+        pix = project(self.setup, plane_points(self.setup, flat.reshape(-1, 2)))
+        pix = np.rint(pix * _SCALE).astype(np.int32).reshape(flat.shape)
+        cuts = np.cumsum([len(poly) for poly, _, _ in self._templates])[:-1]
+        return [np.split(step, cuts) for step in pix], [colour for _, _, colour in self._templates]
 
     def _apply_lighting_and_noise(self, frame, t):
         if self.lighting_drift:
             gain = 1.0 + self.lighting_drift * np.sin(2.0 * np.pi * t / self.drift_period)
             cv2.convertScaleAbs(frame, frame, alpha=gain)
         if self.noise_sigma > 0:
-            h, w, _ = self.shape
+            h = self.shape[0]
             k = int(self._rng.integers(0, 2))
-            dy, dx = (int(v) for v in self._rng.integers(0, self._noise_pad, 2))
-            cv2.add(frame, self._noise_bank[k, dy:dy + h, dx:dx + w], frame, dtype=cv2.CV_8U)
+            dy = int(self._rng.integers(0, self._noise_pad))
+            cv2.add(frame, self._noise_plus[k, dy:dy + h], frame)
+            cv2.subtract(frame, self._noise_minus[k, dy:dy + h], frame)

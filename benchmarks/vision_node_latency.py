@@ -1,0 +1,154 @@
+"""Benchmark: tracker node at 60 fps, capture stamp -> publish latency (and accuracy) over ROS.
+
+``--mode camera`` (default): this process publishes pre-rendered synthetic
+frames (a 300 deg/s swing, distortion, blur, noise) on /ipb/camera/image_raw
+at 60 fps, each stamped with the wall time at which it is published, like a
+camera driver stamping at the end of readout.  The tracker node runs as a
+subprocess; its /ipb/vision/latency is then image transport + decoding +
+tracking + publishing, what the 5 ms target is about.
+
+``--mode sim``: end to end with the synthetic camera node: this process
+publishes an analytic swing on /ipb/sim/true_joint_states at 500 Hz, the
+camera node renders it (stamp = the state's time), the tracker tracks it.
+Latency then also includes rendering (~2-5 ms) and the state stream.
+
+Both run on a private ROS domain with loopback DDS and stop after
+``--seconds``.  Reports estimates/s, latency p50/p99/max, angle/cart error.
+
+    python benchmarks/vision_node_latency.py [--mode camera|sim] [--seconds 10] [--json out.json]
+"""
+
+import argparse
+import json
+import math
+import os
+import random
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from ipb_msgs.dds import apply_loopback_env, loopback_env
+
+AMPLITUDE = math.radians(60.0)
+OMEGA = 2.0 * math.pi * 0.8  # peak rate 60 deg * 5.03 rad/s = 302 deg/s
+FPS = 60.0
+
+
+def truth(t):
+    """Analytic bench motion: ``[x, theta, x_dot, theta_dot]`` at ``t`` [s]."""
+    return [0.3 * math.sin(0.5 * t), AMPLITUDE * math.sin(OMEGA * t),
+            0.15 * math.cos(0.5 * t), AMPLITUDE * OMEGA * math.cos(OMEGA * t)]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--mode", choices=("camera", "sim"), default="camera")
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--json", help="write the numbers here")
+    args = ap.parse_args()
+    domain = random.randint(100, 200)
+    env = loopback_env(domain_id=domain)
+    env["PYTHONUNBUFFERED"] = "1"
+    mods = ["ipb_vision.nodes.tracker_node"] + (["ipb_sim.camera.camera_node"] if args.mode == "sim" else [])
+    procs = [subprocess.Popen([sys.executable, "-m", mod], env=env) for mod in mods]
+    try:
+        result = _measure(domain, args.seconds, args.mode)
+    finally:
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+    result.update(mode=args.mode, cpu_count=os.cpu_count(), load_average_1min=os.getloadavg()[0])
+    print(json.dumps(result, indent=2))
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(result, fh, indent=2)
+
+
+def _prerender(n):
+    """``n`` frames of the swing at 60 fps and their states."""
+    from ipb_sim.camera import model, render
+
+    cam = render.BenchRenderer(model.load_setup(), seed=5)
+    states = [truth(k / FPS) for k in range(n)]
+    return [cam.render(st, t=k / FPS)[0] for k, st in enumerate(states)], states
+
+
+def _measure(domain, seconds, mode):
+    apply_loopback_env(domain_id=domain)
+    import rclpy
+    from sensor_msgs.msg import Image, JointState
+    from std_msgs.msg import Float64
+
+    from ipb_msgs import contract, qos
+    from ipb_msgs.convert import joint_state_to_arrays, make_joint_state
+    from ipb_sim.camera.image_msg import frame_to_image
+
+    rclpy.init()
+    node = rclpy.create_node("vision_latency_bench")
+    vision, latency = [], []
+    node.create_subscription(JointState, contract.VISION_JOINT_STATES,
+                             lambda m: vision.append(joint_state_to_arrays(m)[:2]), qos.SENSOR)
+    node.create_subscription(Float64, "/ipb/vision/latency", lambda m: latency.append(m.data), qos.SENSOR)
+    t0 = time.time()
+    shown = {}  # capture stamp -> true state (camera mode)
+    if mode == "camera":
+        frames, states = _prerender(120)
+        pub = node.create_publisher(Image, "/ipb/camera/image_raw", qos.SENSOR)
+        count = [0]
+
+        def publish_frame():
+            k = count[0] % len(frames)
+            stamp = time.time()
+            msg = frame_to_image(frames[k], stamp)
+            shown[msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9] = states[k]
+            pub.publish(msg)
+            count[0] += 1
+        node.create_timer(1.0 / FPS, publish_frame)
+    else:
+        pub = node.create_publisher(JointState, contract.SIM_TRUE_JOINT_STATES, qos.SENSOR)
+
+        def publish_state():
+            now = time.time()
+            st = truth(now - t0)
+            pub.publish(make_joint_state(now, st[:2], st[2:]))
+        node.create_timer(0.002, publish_state)
+    deadline = time.time() + 30.0  # discovery and first frames, bounded
+    while not latency and time.time() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    vision.clear(), latency.clear()
+    start = time.time()
+    while time.time() - start < seconds:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    published = count[0] if mode == "camera" else None
+    node.destroy_node()
+    rclpy.shutdown()
+    if not latency:
+        return {"error": "no vision estimates arrived"}
+    lat = np.array(latency) * 1e3
+    t = np.array([v[0] for v in vision])
+    est = np.array([v[1] for v in vision])
+    if mode == "camera":
+        true = np.array([shown.get(round(ti, 9), [np.nan] * 4)[:2] for ti in t])
+    else:
+        true = np.array([truth(ti - t0)[:2] for ti in t])
+    err_deg = np.degrees(np.abs(est[:, 1] - true[:, 1]))
+    out = {
+        "seconds": seconds, "estimates": len(t), "estimates_per_s": len(t) / seconds,
+        "latency_ms": {"p50": float(np.percentile(lat, 50)), "p99": float(np.percentile(lat, 99)),
+                       "max": float(lat.max())},
+        "angle_error_deg": {"mean": float(np.nanmean(err_deg)), "p95": float(np.nanpercentile(err_deg, 95))},
+        "cart_error_mm": {"mean": float(1e3 * np.nanmean(np.abs(est[:, 0] - true[:, 0])))},
+    }
+    if published is not None:
+        out["frames_published_total"] = published
+    return out
+
+
+if __name__ == "__main__":
+    main()

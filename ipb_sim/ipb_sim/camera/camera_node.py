@@ -1,0 +1,64 @@
+"""``ros2 run ipb_sim camera``: the synthetic camera, /ipb/sim/true_joint_states -> Image at 60 fps.
+
+Frames are taken on the grid k/fps of the plant's stamps (so the camera keeps
+up with a sped-up simulation), stamped with the capture time (middle of the
+exposure) and show the state at capture time minus ``lag`` [s] (injected
+latency, default 0).  Frames it cannot render in time are dropped, not queued.
+"""
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import Image, JointState
+
+from ipb_msgs import contract, qos
+from ipb_msgs.convert import joint_state_to_arrays
+from ipb_msgs.node_main import run
+from ipb_sim.camera.image_msg import frame_to_image
+from ipb_sim.camera.model import load_setup
+from ipb_sim.camera.render import BenchRenderer
+from ipb_sim.camera.timing import FrameClock, StateHistory
+
+IMAGE_TOPIC = "/ipb/camera/image_raw"
+
+
+class CameraNode(Node):
+    """Wiring of :class:`BenchRenderer` to the simulator's ground truth."""
+
+    def __init__(self):
+        super().__init__("camera")
+        config = self.declare_parameter("config", "").value
+        fps = self.declare_parameter("fps", 60.0).value
+        lag = self.declare_parameter("lag", 0.0).value
+        exposure = self.declare_parameter("exposure", 0.008).value
+        noise = self.declare_parameter("noise_sigma", 2.0).value
+        drift = self.declare_parameter("lighting_drift", 0.0).value
+        seed = self.declare_parameter("seed", 0).value
+        topic = self.declare_parameter("image_topic", IMAGE_TOPIC).value
+        self.renderer = BenchRenderer(load_setup(config or None), exposure=exposure, noise_sigma=noise,
+                                      lighting_drift=drift, seed=seed)
+        self.frame = np.empty(self.renderer.shape, np.uint8)
+        self.clock = FrameClock(fps, lag)
+        self.history = StateHistory(horizon=max(1.0, 2.0 * lag + 0.5))
+        self.pub = self.create_publisher(Image, topic, qos.SENSOR)
+        self.create_subscription(JointState, contract.SIM_TRUE_JOINT_STATES, self.on_state, qos.SENSOR)
+        self.get_logger().info(f"camera: {fps:g} fps on {topic}, injected lag {lag * 1e3:g} ms")
+
+    def on_state(self, msg):
+        t, pos, vel = joint_state_to_arrays(msg)
+        self.history.append(t, [pos[0], pos[1], vel[0], vel[1]])
+        t_capture = self.clock.due(t)
+        if t_capture is None:
+            return
+        state = self.history.at(self.clock.shown_time(t_capture))
+        if state is None:  # not yet `lag` seconds of history
+            return
+        state[2:] = [0.0 if v != v else v for v in state[2:]]  # no velocity -> no blur
+        frame, _ = self.renderer.render(state, t=t_capture, out=self.frame)
+        self.pub.publish(frame_to_image(frame, t_capture))
+
+
+def main():
+    run(CameraNode)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,74 @@
+"""``ros2 run ipb_vision tracker``: camera frames -> /ipb/vision/joint_states.
+
+Source ``topic`` subscribes a sensor_msgs/Image topic; any other ``source`` is
+an OpenCV VideoCapture device or file (ZED side-by-side -> left image).
+Estimates are stamped with the frame's capture time; /ipb/vision/latency is
+publish time minus capture time [s]; a lost marker or bad frame publishes no
+estimate and a diagnostic on /diagnostics.
+"""
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+from sensor_msgs.msg import Image, JointState
+from std_msgs.msg import Float64
+
+from ipb_msgs import contract, qos
+from ipb_msgs.convert import make_joint_state
+from ipb_msgs.node_main import run
+from ipb_vision.config import load_config
+from ipb_vision.frames import VideoSource, image_to_frame
+from ipb_vision.tracker import BadFrameError, MarkerTracker
+
+LATENCY_TOPIC = "/ipb/vision/latency"
+
+
+class TrackerNode(Node):
+    def __init__(self):
+        super().__init__("tracker")
+        config = self.declare_parameter("config", "").value
+        source = self.declare_parameter("source", "topic").value
+        topic = self.declare_parameter("image_topic", "/ipb/camera/image_raw").value
+        fps = self.declare_parameter("fps", 60.0).value
+        self.tracker = MarkerTracker(load_config(config or None))
+        self.pub = self.create_publisher(JointState, contract.VISION_JOINT_STATES, qos.SENSOR)
+        self.pub_latency = self.create_publisher(Float64, LATENCY_TOPIC, qos.SENSOR)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        if source == "topic":
+            self.create_subscription(Image, topic, self.on_image, qos.SENSOR)
+        else:
+            self.video = VideoSource(source, self.tracker.cfg.width, self.tracker.cfg.height, fps)
+            self.create_timer(0.5 / fps, self.on_timer)
+        self.get_logger().info(f"tracker: source {topic if source == 'topic' else source}")
+
+    def on_image(self, msg):
+        try:
+            frame, encoding, stamp = image_to_frame(msg)
+        except BadFrameError as exc:
+            return self.diagnose(f"bad frame: {exc}", DiagnosticStatus.ERROR)
+        self.track(frame, encoding, stamp)
+
+    def on_timer(self):
+        frame, stamp = self.video.read()
+        if frame is not None:
+            self.track(frame, "bgr8", stamp)
+
+    def track(self, frame, encoding, stamp):
+        res = self.tracker.process(frame, encoding)
+        if not res.ok:
+            level = DiagnosticStatus.ERROR if res.reason.startswith("bad frame") else DiagnosticStatus.WARN
+            return self.diagnose(res.reason, level)
+        self.pub.publish(make_joint_state(stamp, [res.x, res.theta]))
+        self.pub_latency.publish(Float64(data=self.get_clock().now().nanoseconds * 1e-9 - stamp))
+
+    def diagnose(self, reason, level):
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        array.status = [DiagnosticStatus(level=level, name="ipb_vision/tracker", message=reason)]
+        self.pub_diag.publish(array)
+
+
+def main():
+    run(TrackerNode)
+
+
+if __name__ == "__main__":
+    main()
