@@ -1,0 +1,56 @@
+"""Velocity from quantised positions: a finite difference, low-pass filtered.
+
+``v_k = v_{k-1} + alpha_k (dq_k / dt_k - v_{k-1})`` with
+``alpha_k = 1 - exp(-2 pi f_c dt_k)``: a first-order low-pass of cut-off
+``f_c`` on the raw difference, exact for uneven sample spacing (``dt`` is the
+firmware clock's, not the arrival time's).  The filter's group delay is
+``1 / (2 pi f_c)`` plus half a sample; the raw difference alone would carry
+one count per sample of noise (0.63 rad/s for 10000 counts/rev at 1 kHz).
+"""
+import math
+
+import numpy as np
+
+
+class VelocityError(ValueError):
+    """Bad filter parameters."""
+
+
+class FilteredDifference:
+    """Filtered-difference velocity of an n-vector position.
+
+    Parameters
+    ----------
+    cutoff_hz : float
+        Low-pass cut-off [Hz]; ``inf`` gives the raw difference.
+    n : int
+        Number of channels.
+    """
+
+    def __init__(self, cutoff_hz=50.0, n=2):
+        if not cutoff_hz > 0:
+            raise VelocityError(f"cutoff_hz must be > 0, got {cutoff_hz!r}")
+        self.cutoff_hz = float(cutoff_hz)
+        self.n = int(n)
+        self.reset()
+
+    def reset(self):
+        """Forget the history (new connection)."""
+        self._t = None
+        self._q = None
+        self._v = np.zeros(self.n)
+
+    def update(self, t, q):
+        """Feed position ``q`` [units] at firmware time ``t`` [s]; returns the velocity [units/s]."""
+        q = np.asarray(q, dtype=float)
+        if self._t is None:
+            self._t, self._q = t, q
+            return self._v.copy()
+        dt = t - self._t
+        if dt <= 0:
+            return self._v.copy()
+        raw = (q - self._q) / dt
+        alpha = 1.0 if math.isinf(self.cutoff_hz) else 1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * dt)
+        self._v = self._v + alpha * (raw - self._v)
+        self._t, self._q = t, q
+        return self._v.copy()
