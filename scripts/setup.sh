@@ -43,6 +43,8 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$HASH" ]; then
   "$VENV/bin/python" -m pip install -q --upgrade pip
   "$VENV/bin/python" -m pip install -q -r "$ROOT/requirements.txt"
   args=(); for p in "${PACKAGES[@]}"; do args+=(-e "$ROOT/$p"); done
-  "$VENV/bin/python" -m pip install -q --no-deps "${args[@]}"
+  # compat mode: a .pth path entry, so the real package beats the same-named
+  # top-level folder (a namespace package) when the repo root is on sys.path.
+  "$VENV/bin/python" -m pip install -q --no-deps --config-settings editable_mode=compat "${args[@]}"
   echo "$HASH" > "$STAMP"
 fi

@@ -7,6 +7,7 @@ then SIGTERM) and prints a summary of the recorded bag.
 import math
 import os
 import sys
+import threading
 import time
 
 from ipb_msgs.dds import apply_loopback_env
@@ -47,7 +48,9 @@ def initial_state(args):
 
 
 def graph_nodes(args, record):
-    plant = {"rig": args.rig, "rate": args.rate, "initial_state": initial_state(args)}
+    # Time starts once controller, recorder and the status monitor listen.
+    plant = {"rig": args.rig, "rate": args.rate, "initial_state": initial_state(args),
+             "wait_for_subscribers": 3}
     control = {"rig": args.rig, "controller": args.controller, "rate": args.controller_rate}
     extra = {"plant": plant, "controller": control, "recorder": {}}
     for item in args.param:
@@ -78,6 +81,8 @@ class _Monitor:
         from std_msgs.msg import Float64
         from ipb_msgs import contract, qos
 
+        import rclpy.executors
+
         rclpy.init()
         self.rclpy = rclpy
         self.node = rclpy.create_node("ipb_bringup_monitor")
@@ -85,6 +90,11 @@ class _Monitor:
         self.volts = float("nan")
         self.node.create_subscription(JointState, contract.JOINT_STATES, self._on_js, qos.SENSOR)
         self.node.create_subscription(Float64, contract.MOTOR_VOLTAGE, self._on_v, qos.COMMAND)
+        # A spinning thread keeps up with 500 Hz; a spin_once loop would not.
+        self.executor = rclpy.executors.SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
 
     def _on_js(self, msg):
         self.state = (msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, msg.position[0],
@@ -93,14 +103,17 @@ class _Monitor:
     def _on_v(self, msg):
         self.volts = msg.data
 
-    def spin(self, seconds):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.rclpy.spin_once(self.node, timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
+    def _spin(self):
+        try:
+            self.executor.spin()
+        except Exception:  # shutdown while spinning
+            pass
 
     def close(self):
+        self.executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()
         self.rclpy.try_shutdown()
+        self.thread.join(timeout=2.0)
 
 
 def main(args):
@@ -117,27 +130,34 @@ def main(args):
     print(f"ipb bringup sim: rig {args.rig}, controller {args.controller}, {args.duration:g} s, "
           f"recording {record} (node logs in {log_dir})", flush=True)
     monitor = _Monitor()
-    start = time.monotonic()
     t_first = None
     early = []
     try:
+        # The run's clock starts with the plant's first sample (node start-up takes ~1 s).
+        deadline = time.monotonic() + 60.0
+        while monitor.state is None and time.monotonic() < deadline and not graph.failed():
+            time.sleep(0.05)
+        start = time.monotonic()
         while time.monotonic() - start < args.duration:
-            monitor.spin(0.5)
             early = graph.failed()
-            if early:
-                spec, code = early[0]
-                print(f"ipb bringup: node {spec.executable} exited early (code {code}); see {log_dir}",
-                      file=sys.stderr)
+            if early or monitor.state is None:
+                what = (f"node {early[0][0].executable} exited early (code {early[0][1]})" if early
+                        else "no /ipb/joint_states within 60 s")
+                print(f"ipb bringup: error: {what}; see {log_dir}", file=sys.stderr)
+                early = early or [None]
                 break
-            if monitor.state and not args.quiet:
-                t, x, th = monitor.state
-                t_first = t if t_first is None else t_first
+            t, x, th = monitor.state
+            t_first = t if t_first is None else t_first
+            if not args.quiet:
                 dev = math.degrees(math.remainder(th - math.pi, 2 * math.pi))
                 print(f"  t={t - t_first:6.2f} s  x={x:+.4f} m  theta={math.degrees(th):+8.2f}° "
                       f"(from upright {dev:+7.2f}°)  V={monitor.volts:+6.2f}", flush=True)
+            time.sleep(min(0.5, max(0.0, args.duration - (time.monotonic() - start))))
     finally:
-        monitor.close()
-        codes = graph.stop()
+        try:
+            monitor.close()
+        finally:
+            codes = graph.stop()
     print(f"stopped: {', '.join(f'{k} exit {v}' for k, v in codes.items())}")
     if not os.path.exists(record):
         print(f"ipb bringup: error: no bag written ({record})", file=sys.stderr)

@@ -15,16 +15,20 @@ def spin_node(node_class, args=None):
     from rclpy.executors import ExternalShutdownException
 
     node = None
+    # Jazzy's rclpy.init() is not yet a context manager (that came in Kilted).
+    rclpy.init(args=args)
     try:
-        with rclpy.init(args=args):
-            node = node_class()
-            rclpy.spin(node)
+        node = node_class()
+        rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         # Nodes that hold files (the recorder) finish them here, also on SIGINT/SIGTERM.
-        if node is not None and hasattr(node, "close"):
-            node.close()
+        if node is not None:
+            if hasattr(node, "close"):
+                node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
     return 0
 
 

@@ -71,13 +71,17 @@ class SimulatedBench:
         ``[x m, theta rad, x_dot m/s, theta_dot rad/s]``.
     command_timeout : float
         Longest a voltage is held without a new command [s].
+    compiled : bool
+        Use the numba integrator.  Off by default: one sample at a time the
+        plain-Python step costs ~0.1 ms (5 % of a core at 500 Hz) and starts
+        at once, where compiling takes ~5 s.
     """
 
     def __init__(self, rig="thesis", rate=500.0, initial_state=(0.0, 0.0, 0.0, 0.0),
-                 command_timeout=0.05):
+                 command_timeout=0.05, compiled=False):
         if not 0 < rate <= 5000:
             raise ValueError(f"rate must be in (0, 5000] Hz, got {rate}")
-        self.plant = Plant(rig)
+        self.plant = Plant(rig, compiled=compiled)
         self.dt = 1.0 / rate
         self.state = np.asarray(initial_state, dtype=float).copy()
         self.plant._state(self.state)  # validates

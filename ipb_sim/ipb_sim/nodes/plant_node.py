@@ -30,6 +30,9 @@ class PlantNode(Node):
         timeout = self.declare_parameter("command_timeout", 0.05).value
         self.time_scale = self.declare_parameter("time_scale", 1.0).value
         self.publish_clock = self.declare_parameter("publish_clock", False).value
+        # Hold time at 0 until this many nodes listen (the recorder sees the start).
+        self.wait_for = self.declare_parameter("wait_for_subscribers", 0).value
+        self.wait_until = time.monotonic() + self.declare_parameter("wait_timeout", 10.0).value
         self.bench = SimulatedBench(rig, rate, list(initial), timeout)
         self.pub_meas = self.create_publisher(JointState, contract.JOINT_STATES, qos.SENSOR)
         self.pub_true = self.create_publisher(JointState, contract.SIM_TRUE_JOINT_STATES, qos.SENSOR)
@@ -48,6 +51,18 @@ class PlantNode(Node):
         self.bench.command(msg.data, self.bench.t)
 
     def on_tick(self):
+        if self.wait_for:
+            now = time.monotonic()
+            if self.pub_meas.get_subscription_count() < self.wait_for and now < self.wait_until:
+                return
+            # Matching is asymmetric: give the readers 0.5 s to match us too.
+            self.wait_until = min(self.wait_until, now + 0.5)
+            if now < self.wait_until:
+                return
+            self.get_logger().info(f"{self.pub_meas.get_subscription_count()} subscribers: starting")
+            self.wait_for = 0
+            self.t0_wall = time.monotonic()
+            self.t0_stamp = 0.0 if self.publish_clock else time.time()
         due = (time.monotonic() - self.t0_wall) * self.time_scale
         for _ in range(50):  # catch up after a late tick, bounded
             if self.bench.t + self.bench.dt > due + 1e-9:
