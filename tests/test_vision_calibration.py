@@ -29,8 +29,24 @@ def test_fit_recovers_the_camera_pose_homography(setup, cfg):
 
 @pytest.mark.parametrize("xy", [(-0.85, 0.3), (0.0, 0.517), (0.7, -0.4), (0.33, 0.0)])
 def test_pixels_to_plane_inverts_the_projection(setup, cfg, xy):
+    exact = cfg.with_homography(np.linalg.inv(model.plane_to_normalized_homography(setup)))
     px = model.project(setup, model.plane_points(setup, [xy]))
-    np.testing.assert_allclose(calibration.pixels_to_plane(cfg, px)[0], xy, atol=1e-6)
+    np.testing.assert_allclose(calibration.pixels_to_plane(exact, px)[0], xy, atol=1e-6)
+
+
+@pytest.mark.parametrize("xy", [(-0.85, 0.3), (0.0, 0.517), (0.7, -0.4)])
+def test_shipped_calibration_is_within_a_millimetre(setup, cfg, xy):
+    # The shipped homography was fitted from tracked centroids in rendered (noisy) frames.
+    px = model.project(setup, model.plane_points(setup, [xy]))
+    np.testing.assert_allclose(calibration.pixels_to_plane(cfg, px)[0], xy, atol=1e-3)
+
+
+def test_inconsistent_points_raise(setup, cfg):
+    px = model.project(setup, model.plane_points(setup, KNOWN))
+    wrong = KNOWN.copy()
+    wrong[0] += (0.1, 0.0)  # a mistyped cart position
+    with pytest.raises(calibration.CalibrationError, match="disagree"):
+        calibration.calibrate_plane(cfg, px, wrong)
 
 
 def test_noisy_points_give_mm_level_residual(setup, cfg):

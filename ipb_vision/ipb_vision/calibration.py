@@ -37,7 +37,7 @@ def pixels_to_plane(cfg, pixels):
     return apply_homography(cfg.homography, undistort_pixels(cfg, pixels))
 
 
-def calibrate_plane(cfg, pixels, plane_xy):
+def calibrate_plane(cfg, pixels, plane_xy, max_rms=0.01):
     """Fit the normalised-image -> plane homography from known points.
 
     Parameters
@@ -48,6 +48,9 @@ def calibrate_plane(cfg, pixels, plane_xy):
         Marker centroids in the distorted image [px].
     plane_xy : array_like, shape (N, 2)
         Their known pendulum-plane positions [m].
+    max_rms : float
+        Largest acceptable RMS residual [m]; above it the points disagree
+        (a wrong blob, a mistyped position) and :class:`CalibrationError` is raised.
 
     Returns
     -------
@@ -73,4 +76,6 @@ def calibrate_plane(cfg, pixels, plane_xy):
         raise CalibrationError("homography fit failed (degenerate points)")
     h = h / h[2, 2]
     rms = float(np.sqrt(np.mean(np.sum((apply_homography(h, norm) - xy) ** 2, axis=1))))
+    if not rms <= max_rms:
+        raise CalibrationError(f"points disagree: RMS residual {rms * 1e3:.1f} mm > {max_rms * 1e3:.1f} mm")
     return h, rms

@@ -59,6 +59,8 @@ class VideoSource:
     def read(self):
         """``(frame, capture time s)`` or ``(None, None)`` at the end of a file.
 
+        The frame buffer is reused by the next call (no per-frame allocation).
+
         A device frame is stamped when ``grab`` returns (the driver's
         timestamp is not exposed over UVC); a file frame at the source start
         time plus its position in the file.

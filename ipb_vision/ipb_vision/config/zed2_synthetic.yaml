@@ -4,7 +4,9 @@
 #   bob marker [m] (thesis table 4.1); frames whose marker distance is off by more than
 #   length_tolerance (relative) give no estimate.
 # plane.homography: undistorted normalised image -> pendulum plane (X, Y) [m], fitted by
-#   calibration.calibrate_plane from the coupler and hanging bob at cart x = -0.6, 0, 0.6 m.
+#   `ipb vision-calibrate --image cal_X.png X` from three frames rendered with
+#   `ipb render cal_X.png --motion still --x X` for X = -0.6, 0, 0.6 (seed 0, noise 2 DN):
+# plane.homography fitted by ipb vision-calibrate from 6 points (cal_-0.6.png at x=-0.6, cal_0.0.png at x=0, cal_0.6.png at x=0.6); RMS residual 0.084 mm
 camera:
   image_size:
   - 1280
@@ -36,13 +38,13 @@ tracking:
   roi_size: 100
 plane:
   homography:
-  - - 1.8009125851850694
-    - -0.030238206445568995
-    - 0.09713466694408324
-  - - -0.028374646650253132
-    - -1.8066859795917094
-    - 0.025633661592124473
-  - - -0.0269510038180464
-    - -0.05203646428009668
+  - - 1.80077116095561
+    - -0.03128395100814783
+    - 0.09734466983853424
+  - - -0.02844135861571262
+    - -1.8071512274933714
+    - 0.025831160185100007
+  - - -0.026497666301662046
+    - -0.05267037226194797
     - 1.0
   track_half_length: 0.905

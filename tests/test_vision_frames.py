@@ -1,0 +1,58 @@
+"""Tests of ipb_vision.frames (Image messages, video files) and ipb_sim.camera.image_msg."""
+import cv2
+import numpy as np
+import pytest
+
+from ipb_sim.camera.image_msg import frame_to_image
+from ipb_vision import frames
+from ipb_vision.tracker import BadFrameError
+
+
+def test_image_round_trip_without_copy():
+    img = np.random.default_rng(0).integers(0, 255, (720, 1280, 3), dtype=np.uint8)
+    msg = frame_to_image(img, 12.25)
+    frame, encoding, stamp = frames.image_to_frame(msg)
+    np.testing.assert_array_equal(frame, img)
+    assert encoding == "bgr8" and stamp == 12.25 and not frame.flags.owndata
+
+
+def test_padded_rows_are_cropped():
+    img = np.arange(2 * 4 * 3, dtype=np.uint8).reshape(2, 4, 3)
+    msg = frame_to_image(np.concatenate([img, np.zeros((2, 1, 3), np.uint8)], axis=1), 0.0)
+    msg.width = 4
+    np.testing.assert_array_equal(frames.image_to_frame(msg)[0], img)
+
+
+@pytest.mark.parametrize("change,message", [
+    (dict(encoding="mono8"), "unsupported encoding"),
+    (dict(height=0), "empty"),
+    (dict(step=100), "expected height\\*step"),
+])
+def test_bad_messages_raise(change, message):
+    msg = frame_to_image(np.zeros((10, 20, 3), np.uint8), 0.0)
+    for key, value in change.items():
+        setattr(msg, key, value)
+    with pytest.raises(BadFrameError, match=message):
+        frames.image_to_frame(msg)
+
+
+def test_video_file_source(tmp_path):
+    path = tmp_path / "v.mkv"
+    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"FFV1"), 50.0, (64, 32))
+    for k in range(3):
+        w.write(np.full((32, 64, 3), 40 * k, np.uint8))
+    w.release()
+    src = frames.VideoSource(str(path))
+    means, stamps = [], []
+    for _ in range(4):  # the frame buffer is reused: look at it before the next read
+        frame, stamp = src.read()
+        means.append(None if frame is None else float(frame.mean()))
+        stamps.append(stamp)
+    src.close()
+    assert means == [0.0, 40.0, 80.0, None]
+    assert stamps[2] - stamps[1] == pytest.approx(0.02, abs=1e-3)
+
+
+def test_missing_source_raises(tmp_path):
+    with pytest.raises(BadFrameError, match="cannot open"):
+        frames.VideoSource(str(tmp_path / "none.mkv"))
