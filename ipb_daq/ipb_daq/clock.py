@@ -60,6 +60,11 @@ class ClockMapper:
         """
         return (1.0 / (1.0 + self._b) - 1.0) * 1e6
 
+    @property
+    def unwrap_last_s(self):
+        """Unwrapped firmware time of the last sample [s]."""
+        return self._fw_us * 1e-6
+
     def unwrap(self, raw_us):
         """Unwrapped firmware time [us] of a raw u32 ``micros()`` value."""
         if self._raw is None:

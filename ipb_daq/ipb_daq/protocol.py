@@ -260,24 +260,28 @@ class FrameParser:
         Message type -> payload length (type byte included, CRC excluded).
     sequenced : bool
         Track the u16 sequence number at payload[1:3] for gap counting.
+    start_synced : bool
+        Treat the first bytes as a frame start (the firmware's command
+        receiver does: the host's first frame must not be lost).
     """
 
     lengths: dict = field(default_factory=lambda: dict(TELEMETRY_LENGTHS))
     sequenced: bool = True
+    start_synced: bool = False
     stats: ParserStats = field(default_factory=ParserStats)
 
     def __post_init__(self):
         self._max_chunk = wire_length(max(self.lengths.values())) - 1
         self._pending = bytearray()
         self._overflow = False
-        self._synced = False
+        self._synced = self.start_synced
         self._last_seq = None
 
     def resync(self):
         """Forget partial data and the sequence (new connection)."""
         self._pending.clear()
         self._overflow = False
-        self._synced = False
+        self._synced = self.start_synced
         self._last_seq = None
 
     def feed(self, data):

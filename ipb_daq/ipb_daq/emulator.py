@@ -1,0 +1,170 @@
+"""Firmware emulator: the DAQ firmware's wire behaviour, driven by the plant model.
+
+:class:`FirmwareEmulator` is what the Mega 2560 would be on a simulated
+bench: commands are parsed like ``ipb_rx_feed`` does and applied through the
+same safety rules (:mod:`ipb_daq.firmware_model`, checked against the C code),
+the plant (:class:`ipb_sim.plant.Plant`) is driven by the voltage the VNH5019
+would apply, the encoders are decoded edge by edge by the x4 table, and every
+:meth:`step` returns one telemetry frame.  ``ipb_daq.emulator_main`` runs it at
+1 kHz on a pseudo-terminal.
+
+Driver model (VNH5019, average over a PWM period): drive = duty/400 x supply;
+brake duty b shorts the armature a fraction b/400 of the time and leaves it
+open the rest, so the terminal voltage averages ``(1 - b/400)`` x back-EMF
+(full brake = shorted armature = 0 V; 0 V command = open, no current).
+"""
+import math
+
+import numpy as np
+
+from ipb_sim.plant import Plant
+from ipb_sim.sensors import Encoders, LimitSwitches
+
+from . import firmware_model as fm
+from . import protocol as P
+
+
+class EmulatorError(ValueError):
+    """Bad emulator parameters."""
+
+
+class EdgeDecoder:
+    """An encoder seen through the firmware's ISR: edges applied one by one.
+
+    ``capacity`` is the number of edges the firmware can serve per second
+    (None: unlimited).  Edges beyond it in a step are lost: the decoder sees
+    only the final channel state, as a late ISR would, so the count slips and
+    illegal transitions are counted - the failure the firmware reports.
+    """
+
+    def __init__(self, count=0, capacity=None):
+        self.true_count = int(count)
+        self.decoder = fm.QuadratureDecoder(fm.quadrature_state(self.true_count))
+        self.decoder.count = self.true_count
+        self.capacity = capacity
+        self._budget = 0.0
+
+    def move_to(self, count, dt):
+        """The encoder shaft is now at ``count`` [x4 counts], ``dt`` [s] after the last call."""
+        count = int(count)
+        steps = count - self.true_count
+        direction = 1 if steps > 0 else -1
+        n = abs(steps)
+        if self.capacity is not None:
+            self._budget = min(self._budget + self.capacity * dt, self.capacity * 0.01)
+            served = min(n, int(self._budget))
+            self._budget -= served
+        else:
+            served = n
+        for k in range(1, served + 1):
+            self.decoder.update(fm.quadrature_state(self.true_count + direction * k))
+        if served < n:
+            self.decoder.update(fm.quadrature_state(count))  # the ISR that finally runs
+        self.true_count = count
+
+    @property
+    def count(self):
+        return self.decoder.count
+
+    @property
+    def errors(self):
+        return self.decoder.errors
+
+
+class FirmwareEmulator:
+    """The firmware on a simulated bench.
+
+    Parameters
+    ----------
+    rig : str or Rig
+        Rig preset, path or object (``ipb_sim.rig``).
+    initial_state : sequence of 4 floats
+        ``[x m, theta rad, x_dot m/s, theta_dot rad/s]`` at power-on; the
+        pendulum count is 0 at theta = 0, the cart count 0 at x = 0 (plus
+        ``cart_zero_counts``), as after homing.
+    supply_voltage : float, optional
+        Driver supply [V]; the rig's voltage limit by default.
+    edge_capacity : float, optional
+        Edges per second each decoder can serve (None: unlimited). The real
+        firmware serves about 125 000 for both encoders together.
+    """
+
+    def __init__(self, rig="thesis", initial_state=(0.0, 0.0, 0.0, 0.0), supply_voltage=None,
+                 cart_zero_counts=0, edge_capacity=None, now_us=0):
+        self.plant = Plant(rig, compiled=False)
+        self.rig = self.plant.rig
+        self.state = np.asarray(initial_state, dtype=float).copy()
+        self.plant._state(self.state)
+        self.supply = float(supply_voltage or self.rig.voltage_limit)
+        if not (self.supply > 0 and math.isfinite(self.supply)):
+            raise EmulatorError(f"supply voltage must be finite and > 0 V, got {self.supply!r}")
+        self.encoders = Encoders(self.rig)
+        self.switches = LimitSwitches(self.rig)
+        self.cart_zero = int(cart_zero_counts)
+        self.t = 0.0              # simulated time since power-on [s]
+        counts = self._counts()
+        self.cart = EdgeDecoder(counts[0], edge_capacity)
+        self.pend = EdgeDecoder(counts[1], edge_capacity)
+        self.safety = fm.Safety(now_us)
+        self.rx = P.FrameParser(lengths=dict(P.COMMAND_PAYLOAD_LEN), sequenced=False,
+                                start_synced=True)
+        self.rejected = 0
+        self.seq = 0
+        self.driver_fault = False
+        self._last_us = now_us & 0xFFFFFFFF
+        self.voltage = 0.0        # terminal voltage applied during the last step [V]
+        self.safety.limits(self._pressed(), self.cart.count)
+
+    def _counts(self):
+        q = self.plant.measure(np.array([self.t]),
+                               self.state[None, :])[0]
+        c = self.encoders.counts(q)
+        return int(c[0]) + self.cart_zero, int(c[1])
+
+    def _pressed(self):
+        left, right = self.switches.pressed(self.state[0])
+        return (fm.LIMIT_LEFT if left else 0) | (fm.LIMIT_RIGHT if right else 0)
+
+    def receive(self, data, now_us):
+        """Bytes from the host arriving at firmware time ``now_us``."""
+        for payload in self.rx.feed(data):
+            if not self.safety.command(P.unpack_command(payload), now_us & 0xFFFFFFFF,
+                                       self.cart.count):
+                self.rejected += 1
+
+    @property
+    def rx_bad(self):
+        return (self.rx.stats.rejected() + self.rejected) & 0xFFFF
+
+    def terminal_voltage(self, out):
+        """Average armature voltage [V] for driver output ``out``."""
+        if out.brake == 0 and out.duty != 0:
+            return out.duty / fm.DUTY_MAX * self.supply
+        act = self.rig.actuator or {}
+        if act.get("type") != "dc_motor":
+            return 0.0
+        emf = act["back_emf_constant"] * self.state[2] / act["pulley_radius"]
+        return (1.0 - out.brake / fm.DUTY_MAX) * emf
+
+    def step(self, now_us):
+        """Advance to firmware time ``now_us`` [us, wraps] and return one telemetry frame."""
+        now_us &= 0xFFFFFFFF
+        dt = ((now_us - self._last_us) & 0xFFFFFFFF) * 1e-6
+        self._last_us = now_us
+        if dt > 0:
+            self.voltage = float(self.plant.saturate(self.terminal_voltage(self.safety.output())))
+            self.state = self.plant.step(self.state, self.voltage, dt)
+            self.t += dt
+        cart, pend = self._counts()
+        self.cart.move_to(cart, dt)
+        self.pend.move_to(pend, dt)
+        self.safety.limits(self._pressed(), self.cart.count)
+        self.safety.tick(now_us, self.driver_fault)
+        out = self.safety.output()
+        t = P.Telemetry(seq=self.seq, t_us=now_us, count_cart=self.cart.count,
+                        count_pend=self.pend.count, limit_count=self.safety.limit_count,
+                        duty=out.duty, flags=self.safety.flags(), err_cart=self.cart.errors,
+                        err_pend=self.pend.errors, rx_bad=self.rx_bad)
+        self.seq = (self.seq + 1) & 0xFFFF
+        self.last = t
+        return P.pack_telemetry(t)

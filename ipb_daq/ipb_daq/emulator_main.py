@@ -1,0 +1,140 @@
+"""``ros2 run ipb_daq emulator`` / ``python -m ipb_daq.emulator_main``: the firmware on a pty.
+
+Opens a pseudo-terminal, prints its path, optionally links it at ``--link``
+(a stable path for the bridge's ``port`` parameter) and runs a
+:class:`~ipb_daq.emulator.FirmwareEmulator` against the wall clock at
+``--rate`` Hz, reading commands and writing telemetry like the Mega 2560
+does.  No ROS needed.  Stops after ``--duration`` seconds (0 = until
+SIGINT/SIGTERM).
+
+    python -m ipb_daq.emulator_main --link /tmp/ipb_daq --rig thesis --initial-state 0 0.2 0 0
+    ros2 run ipb_daq bridge --ros-args -p port:=/tmp/ipb_daq
+"""
+import argparse
+import os
+import signal
+import sys
+import time
+import tty
+
+from .emulator import EmulatorError, FirmwareEmulator
+
+
+class PtyEndpoint:
+    """The firmware's side of a pseudo-terminal; the slave is what the bridge opens."""
+
+    def __init__(self, link=None):
+        self.master, self._slave = os.openpty()
+        tty.setraw(self._slave)          # no echo, no CR/LF translation before the bridge opens it
+        os.set_blocking(self.master, False)
+        self.path = os.ttyname(self._slave)
+        self.link = link
+        if link:
+            if os.path.islink(link):
+                os.unlink(link)
+            os.symlink(self.path, link)
+        self.dropped_bytes = 0
+
+    def read(self):
+        """All bytes the host has written so far (b"" if none)."""
+        chunks = []
+        while True:
+            try:
+                data = os.read(self.master, 4096)
+            except (BlockingIOError, OSError):
+                break
+            if not data:
+                break
+            chunks.append(data)
+        return b"".join(chunks)
+
+    def write(self, data):
+        """Write without blocking; bytes that do not fit are dropped (a UART does not wait)."""
+        try:
+            n = os.write(self.master, data)
+        except (BlockingIOError, OSError):
+            n = 0
+        self.dropped_bytes += len(data) - n
+
+    def close(self):
+        if self.link and os.path.islink(self.link):
+            os.unlink(self.link)
+        for fd in (self.master, self._slave):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+
+def wall_us():
+    """Firmware clock of the emulator: wall-clock microseconds modulo 2**32."""
+    return (time.time_ns() // 1000) & 0xFFFFFFFF
+
+
+def run(emulator, endpoint, rate=1000.0, duration=0.0, stop=lambda: False):
+    """Serve ``emulator`` on ``endpoint`` until ``duration`` [s] (0: forever) or ``stop()``."""
+    period = 1.0 / rate
+    start = time.monotonic()
+    next_tick = start
+    frames = 0
+    while not stop() and (duration <= 0 or time.monotonic() - start < duration):
+        now = time.monotonic()
+        if now < next_tick:
+            time.sleep(next_tick - now)
+        next_tick += period
+        late = time.monotonic() - next_tick
+        if late > 0.05:                  # stalled (swapped out, debugger): skip, seq shows the gap
+            skipped = int(late / period)
+            emulator.seq = (emulator.seq + skipped) & 0xFFFF
+            next_tick += skipped * period
+        data = endpoint.read()
+        if data:
+            emulator.receive(data, wall_us())
+        endpoint.write(emulator.step(wall_us()))
+        frames += 1
+    return frames
+
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(prog="ipb_daq emulator", description=__doc__.splitlines()[0])
+    ap.add_argument("--link", default="", help="create a symlink to the pty at this path")
+    ap.add_argument("--rig", default="thesis", help="rig preset or YAML path")
+    ap.add_argument("--initial-state", type=float, nargs=4, default=[0.0, 0.0, 0.0, 0.0],
+                    metavar=("X", "THETA", "XDOT", "THETADOT"))
+    ap.add_argument("--rate", type=float, default=1000.0, help="telemetry rate [Hz]")
+    ap.add_argument("--duration", type=float, default=0.0, help="stop after this many s (0: never)")
+    ap.add_argument("--supply-voltage", type=float, default=0.0, help="driver supply [V] (0: rig's)")
+    ap.add_argument("--edge-capacity", type=float, default=0.0,
+                    help="edges/s each decoder serves (0: unlimited)")
+    ap.add_argument("--ros-args", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+    return ap.parse_args(argv)
+
+
+def main(argv=None):
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    if not 0 < args.rate <= 5000:
+        print("ipb_daq emulator: error: --rate must be in (0, 5000] Hz", file=sys.stderr)
+        return 2
+    try:
+        emu = FirmwareEmulator(args.rig, args.initial_state, args.supply_voltage or None,
+                               edge_capacity=args.edge_capacity or None, now_us=wall_us())
+    except (EmulatorError, ValueError, OSError) as exc:
+        print(f"ipb_daq emulator: error: {exc}", file=sys.stderr)
+        return 2
+    stopping = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stopping.append(True))
+    endpoint = PtyEndpoint(args.link or None)
+    print(f"ipb_daq emulator: rig {emu.rig.name}, {args.rate:g} Hz on {endpoint.path}"
+          + (f" (link {args.link})" if args.link else ""), flush=True)
+    try:
+        frames = run(emu, endpoint, args.rate, args.duration, stop=lambda: bool(stopping))
+    finally:
+        endpoint.close()
+    print(f"ipb_daq emulator: {frames} frames, {endpoint.dropped_bytes} bytes dropped, "
+          f"{emu.rx.stats.frames_ok} commands, rx_bad {emu.rx_bad}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
