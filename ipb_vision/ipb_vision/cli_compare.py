@@ -1,0 +1,125 @@
+"""Compare vision against the encoders in a bag: lag, error statistics, plots, HTML report.
+
+Reads ``/ipb/joint_states`` (encoders) and ``/ipb/vision/joint_states``
+(camera, stamped with capture time) from an MCAP bag, estimates the lag of
+vision behind the encoders by cross-correlation, and prints the lag-compensated
+and uncompensated error statistics (mean, RMS, p95, max) overall and by cart
+region.  ``--json`` writes them; ``--report DIR`` writes PNG plots and an HTML
+page with the plots embedded.
+"""
+import json
+import sys
+
+import numpy as np
+
+from ipb_msgs import contract
+
+from .compare import CompareError, compare
+
+
+class BagReadError(ValueError):
+    """The bag cannot be read or lacks a topic."""
+
+
+def add_arguments(parser):
+    parser.add_argument("bag", help="MCAP bag with encoder and vision joint states")
+    parser.add_argument("--json", help="write the summary here")
+    parser.add_argument("--report", help="directory for PNG plots and index.html")
+    parser.add_argument("--encoder-topic", default=contract.JOINT_STATES)
+    parser.add_argument("--vision-topic", default=contract.VISION_JOINT_STATES)
+    parser.add_argument("--max-lag", type=float, default=1.0, help="largest lag searched [s]")
+    parser.add_argument("--region-half-width", type=float, default=0.2,
+                        help="half width of the centre cart region [m]")
+
+
+def _read_with_mcap(path, topic):
+    """Fallback reader (mcap + mcap_ros2 decoder) when ipb_bringup is not installed."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    t, pos = [], []
+    with open(path, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        for _, _, _, msg in reader.iter_decoded_messages(topics=[topic]):
+            index = {n: i for i, n in enumerate(msg.name)}
+            if not all(n in index for n in contract.JOINT_NAMES):
+                raise BagReadError(f"{topic}: JointState lacks joints {list(contract.JOINT_NAMES)}")
+            t.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+            pos.append([msg.position[index[n]] for n in contract.JOINT_NAMES])
+    if not t:
+        raise BagReadError(f"{path}: no messages on {topic}")
+    order = np.argsort(t, kind="stable")
+    return np.array(t)[order], np.array(pos, float)[order]
+
+
+def read_joint_states(path, topic):
+    """``(t, position (n, 2))`` of a JointState topic of a bag."""
+    try:
+        from ipb_bringup import bag
+    except ImportError:
+        bag = None
+    try:
+        if bag is not None:
+            try:
+                t, pos, _ = bag.read_joint_states(path, topic)
+            except bag.BagError as exc:
+                raise BagReadError(str(exc)) from None
+            return t, pos
+        return _read_with_mcap(path, topic)
+    except BagReadError:
+        raise
+    except Exception as exc:  # mcap raises a variety of types for damaged files
+        raise BagReadError(f"cannot read {path}: {exc}") from None
+
+
+def jsonable(value):
+    """``value`` with NaN/inf replaced by None (strict JSON has no NaN)."""
+    if isinstance(value, dict):
+        return {k: jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
+def _print_summary(s):
+    lag = s["lag_s"]
+    print(f"lag of vision behind encoders: {lag['used'] * 1e3:.2f} ms (angle xcorr), "
+          f"{lag['cart_xcorr'] * 1e3:.2f} ms (cart xcorr), {lag['angle_min_rms_curve'] * 1e3:.2f} ms (min RMS)")
+    c = s["counts"]
+    print(f"vision {c['vision_samples']} estimates at {c['vision_rate_hz']:.1f} Hz, {c['vision_gaps']} gaps; "
+          f"encoder {c['encoder_samples']} samples; overlap {c['span_s']:.1f} s")
+    print(f"{'':28s}{'n':>7s}{'mean':>9s}{'mean|e|':>9s}{'RMS':>9s}{'p95':>9s}{'max':>9s}")
+    for key, unit in (("angle_error_deg", "deg"), ("cart_error_mm", "mm")):
+        for case in ("compensated", "uncompensated"):
+            st = s[key][case]
+            print(f"{key.split('_')[0] + ' ' + case + ' [' + unit + ']':28s}{st['n']:7d}"
+                  + "".join(f"{st[k]:9.3f}" for k in ("mean", "mean_abs", "rms", "p95", "max")))
+    for name, r in s["regions"].items():
+        a, x = r["angle_error_deg"], r["cart_error_mm"]
+        print(f"region {name:7s}: n={a['n']:5d}  angle mean|e| {a['mean_abs']:.3f} deg p95 {a['p95']:.3f}; "
+              f"cart mean|e| {x['mean_abs']:.2f} mm p95 {x['p95']:.2f}")
+
+
+def main(args):
+    try:
+        if not args.max_lag > 0 or not args.region_half_width > 0:
+            raise CompareError("--max-lag and --region-half-width must be positive")
+        t_e, pos_e = read_joint_states(args.bag, args.encoder_topic)
+        t_v, pos_v = read_joint_states(args.bag, args.vision_topic)
+        summary, series = compare(t_e, pos_e, t_v, pos_v, max_lag=args.max_lag,
+                                  region_half_width=args.region_half_width)
+        _print_summary(summary)
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump(jsonable(summary), fh, indent=2)
+        if args.report:
+            from .report import write_report
+
+            page = write_report(summary, series, args.report, source=str(args.bag))
+            print(f"report: {page}")
+    except (BagReadError, CompareError, OSError) as exc:
+        print(f"ipb compare: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
