@@ -18,7 +18,8 @@ which the actuator terms (``dc_motor``) push the motor side at the
 motor-side speed and every other force acts on the cart.  It needs a
 ``dc_motor`` actuator with ``inertia > 0``.  Explicit RK4 at step ``h`` is
 stable for ``h sqrt(k / m_eff) < 2.8``: at 2 ms that allows ``k`` up to about
-1.5e6 N/m on the thesis cart (0.79 kg with the pendulum).
+1.4e6 N/m on the thesis cart (``m_eff`` between the bare 0.71 kg cart and 0.79 kg
+with the pendulum; the 315 kg reflected motor inertia barely moves).
 """
 from ..terms import Term, TermError, register
 from ._checks import require_nonnegative
