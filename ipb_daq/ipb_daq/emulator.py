@@ -152,7 +152,8 @@ class FirmwareEmulator:
         dt = ((now_us - self._last_us) & 0xFFFFFFFF) * 1e-6
         self._last_us = now_us
         if dt > 0:
-            self.voltage = float(self.plant.saturate(self.terminal_voltage(self.safety.output())))
+            u = self.terminal_voltage(self.safety.output())
+            self.voltage = max(-self.plant.u_limit, min(self.plant.u_limit, u))
             self.state = self.plant.step(self.state, self.voltage, dt)
             self.t += dt
         cart, pend = self._counts()

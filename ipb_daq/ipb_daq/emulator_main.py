@@ -71,28 +71,73 @@ def wall_us():
     return (time.time_ns() // 1000) & 0xFFFFFFFF
 
 
-def run(emulator, endpoint, rate=1000.0, duration=0.0, stop=lambda: False):
-    """Serve ``emulator`` on ``endpoint`` until ``duration`` [s] (0: forever) or ``stop()``."""
+class Lateness:
+    """How late frames left the emulator versus their sample time [s] (histogram, bounded memory)."""
+
+    BIN = 10e-6
+    BINS = 20_000  # up to 200 ms; later ones land in the last bin
+
+    def __init__(self):
+        self.counts = [0] * self.BINS
+        self.n = 0
+
+    def add(self, late_s):
+        self.counts[min(self.BINS - 1, max(0, int(late_s / self.BIN)))] += 1
+        self.n += 1
+
+    def percentile(self, q):
+        """Upper edge of the bin holding the ``q``-th percentile [s] (nan if empty)."""
+        if not self.n:
+            return float("nan")
+        target, seen = q / 100.0 * self.n, 0
+        for i, c in enumerate(self.counts):
+            seen += c
+            if seen >= target:
+                return (i + 1) * self.BIN
+        return self.BINS * self.BIN
+
+
+def run(emulator, endpoint, rate=1000.0, duration=0.0, stop=lambda: False, max_burst_s=0.2,
+        lateness=None):
+    """Serve ``emulator`` on ``endpoint`` until ``duration`` [s] (0: forever) or ``stop()``.
+
+    Sample ``i`` is stamped ``t0 + i / rate`` on the emulator's firmware clock
+    (wall-clock microseconds), like the firmware's timer-paced samples.  After
+    a stall of this process (CPU contention) the missed samples are sent in a
+    burst, up to ``max_burst_s`` of them; older ones are skipped and show up
+    as a sequence gap, as skipped slots do on the firmware.  Returns
+    ``(frames sent, samples skipped)``.
+    """
     period = 1.0 / rate
     start = time.monotonic()
-    next_tick = start
-    frames = 0
-    while not stop() and (duration <= 0 or time.monotonic() - start < duration):
+    t0_us = wall_us()
+    index = 0
+    skipped = 0
+    max_burst = max(1, int(max_burst_s * rate))
+    while not stop() and (duration <= 0 or index * period < duration):
+        wake = start + index * period
         now = time.monotonic()
-        if now < next_tick:
-            time.sleep(next_tick - now)
-        next_tick += period
-        late = time.monotonic() - next_tick
-        if late > 0.05:                  # stalled (swapped out, debugger): skip, seq shows the gap
-            skipped = int(late / period)
-            emulator.seq = (emulator.seq + skipped) & 0xFFFF
-            next_tick += skipped * period
+        if now < wake:
+            time.sleep(wake - now)
+            now = time.monotonic()
+        due = int((now - start) / period) + 1 - index
+        if due > max_burst:
+            lost = due - max_burst
+            emulator.seq = (emulator.seq + lost) & 0xFFFF
+            index += lost
+            skipped += lost
+            due = max_burst
         data = endpoint.read()
-        if data:
-            emulator.receive(data, wall_us())
-        endpoint.write(emulator.step(wall_us()))
-        frames += 1
-    return frames
+        for _ in range(due):
+            t_us = (t0_us + round(index * period * 1e6)) & 0xFFFFFFFF
+            if data:
+                emulator.receive(data, t_us)
+                data = b""
+            endpoint.write(emulator.step(t_us))
+            if lateness is not None:
+                lateness.add(time.monotonic() - (start + index * period))
+            index += 1
+    return index - skipped, skipped
 
 
 def parse_args(argv):
@@ -127,12 +172,15 @@ def main(argv=None):
     endpoint = PtyEndpoint(args.link or None)
     print(f"ipb_daq emulator: rig {emu.rig.name}, {args.rate:g} Hz on {endpoint.path}"
           + (f" (link {args.link})" if args.link else ""), flush=True)
+    late = Lateness()
     try:
-        frames = run(emu, endpoint, args.rate, args.duration, stop=lambda: bool(stopping))
+        frames, skipped = run(emu, endpoint, args.rate, args.duration, stop=lambda: bool(stopping),
+                              lateness=late)
     finally:
         endpoint.close()
-    print(f"ipb_daq emulator: {frames} frames, {endpoint.dropped_bytes} bytes dropped, "
-          f"{emu.rx.stats.frames_ok} commands, rx_bad {emu.rx_bad}", flush=True)
+    print(f"ipb_daq emulator: {frames} frames, {skipped} skipped, {endpoint.dropped_bytes} bytes "
+          f"dropped, {emu.rx.stats.frames_ok} commands, rx_bad {emu.rx_bad}, write lateness "
+          f"p50 {late.percentile(50) * 1e6:.0f} us p99 {late.percentile(99) * 1e6:.0f} us", flush=True)
     return 0
 
 

@@ -64,7 +64,11 @@ def crc16(data, crc=CRC_INIT):
 
 def cobs_encode(data):
     """COBS-encode ``data`` (no delimiter appended); same bytes as the C encoder."""
-    return bytes(_cobs_encode_exact(bytes(data)))
+    data = bytes(data)
+    if len(data) < 254:
+        # no block can reach 254 bytes: every zero-free run is one block (fast path)
+        return b"".join(bytes((len(run) + 1,)) + run for run in data.split(b"\x00"))
+    return bytes(_cobs_encode_exact(data))
 
 
 def _cobs_encode_exact(data):
