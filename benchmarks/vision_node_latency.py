@@ -10,7 +10,9 @@ tracking + publishing, what the 5 ms target is about.
 ``--mode sim``: end to end with the synthetic camera node: this process
 publishes an analytic swing on /ipb/sim/true_joint_states at 500 Hz, the
 camera node renders it (stamp = the state's time), the tracker tracks it.
-Latency then also includes rendering (~2-5 ms) and the state stream.
+Latency then also includes rendering (~2-5 ms) and the state stream; with
+``--lag`` the camera shows the state ``lag`` seconds old, and the error is
+taken against the truth at ``stamp - lag``.
 
 Both run on a private ROS domain with loopback DDS and stop after
 ``--seconds``.  Reports estimates/s, latency p50/p99/max, angle/cart error.
@@ -47,14 +49,17 @@ def main():
     ap.add_argument("--mode", choices=("camera", "sim"), default="camera")
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--json", help="write the numbers here")
+    ap.add_argument("--lag", type=float, default=0.0, help="sim mode: the camera node's injected lag [s]")
     args = ap.parse_args()
     domain = random.randint(100, 200)
     env = loopback_env(domain_id=domain)
     env["PYTHONUNBUFFERED"] = "1"
-    mods = ["ipb_vision.nodes.tracker_node"] + (["ipb_sim.camera.camera_node"] if args.mode == "sim" else [])
-    procs = [subprocess.Popen([sys.executable, "-m", mod], env=env) for mod in mods]
+    cmds = [["ipb_vision.nodes.tracker_node"]]
+    if args.mode == "sim":
+        cmds.append(["ipb_sim.camera.camera_node", "--ros-args", "-p", f"lag:={args.lag}"])
+    procs = [subprocess.Popen([sys.executable, "-m", *cmd], env=env) for cmd in cmds]
     try:
-        result = _measure(domain, args.seconds, args.mode)
+        result = _measure(domain, args.seconds, args.mode, args.lag)
     finally:
         for p in procs:
             p.terminate()
@@ -79,7 +84,7 @@ def _prerender(n):
     return [cam.render(st, t=k / FPS)[0] for k, st in enumerate(states)], states
 
 
-def _measure(domain, seconds, mode):
+def _measure(domain, seconds, mode, lag):
     apply_loopback_env(domain_id=domain)
     import rclpy
     from sensor_msgs.msg import Image, JointState
@@ -136,7 +141,7 @@ def _measure(domain, seconds, mode):
     if mode == "camera":
         true = np.array([shown.get(round(ti, 9), [np.nan] * 4)[:2] for ti in t])
     else:
-        true = np.array([truth(ti - t0)[:2] for ti in t])
+        true = np.array([truth(ti - t0 - lag)[:2] for ti in t])
     err_deg = np.degrees(np.abs(est[:, 1] - true[:, 1]))
     out = {
         "seconds": seconds, "estimates": len(t), "estimates_per_s": len(t) / seconds,

@@ -1,0 +1,77 @@
+"""Benchmark: tracker angle/cart error on the synthetic camera (ZED 2 distortion on), by pendulum speed.
+
+Each case renders ``--seconds`` of 60 fps video (8 ms exposure motion blur,
+2 DN sensor noise, +-10 % lighting drift, cluttered background with a blue
+distractor, cart sweeping +-0.45 m so all three regions are seen) and tracks
+it with the shipped config, whose plane homography was calibrated from
+rendered frames (not copied from the renderer).  Cases: swings with peak
+rates 100/300/600 deg/s and a constant 600 deg/s spin (full turns).  Truth is
+the state at the frame's capture time (mid-exposure).
+
+    python benchmarks/vision_accuracy.py [--seconds 10] [--json out.json]
+"""
+import argparse
+import json
+import math
+
+import numpy as np
+
+from ipb_sim.camera import model, render
+from ipb_vision import config, tracker
+
+CASES = (("swing", 100.0), ("swing", 300.0), ("swing", 600.0), ("spin", 600.0))
+
+
+def states(kind, peak_deg, t):
+    rate = math.radians(peak_deg)
+    x, xd = 0.45 * np.sin(0.9 * t), 0.405 * np.cos(0.9 * t)
+    if kind == "spin":
+        return np.column_stack([x, 0.3 + rate * t, xd, np.full_like(t, rate)])
+    w = 2 * math.pi * 1.1
+    amp = rate / w
+    return np.column_stack([x, amp * np.sin(w * t), xd, amp * w * np.cos(w * t)])
+
+
+def run_case(kind, peak_deg, seconds, seed):
+    cam = render.BenchRenderer(model.load_setup(), exposure=0.008, noise_sigma=2.0, lighting_drift=0.1,
+                               drift_period=4.0, seed=seed)
+    trk = tracker.MarkerTracker(config.load_config())
+    t = np.arange(0.0, seconds, 1 / 60.0)
+    st = states(kind, peak_deg, t)
+    frame = np.empty(cam.shape, np.uint8)
+    ang, cart, lost = [], [], 0
+    for k in range(len(t)):
+        cam.render(st[k], t=t[k], out=frame)
+        res = trk.process(frame)
+        if not res.ok:
+            lost += 1
+            continue
+        ang.append(math.degrees(math.remainder(res.theta - st[k, 1], 2 * math.pi)))
+        cart.append(1e3 * (res.x - st[k, 0]))
+    a, c = np.abs(ang), np.abs(cart)
+    return {"motion": kind, "peak_rate_deg_s": peak_deg, "frames": len(t), "lost": lost,
+            "full_searches": trk.full_searches,
+            "angle_error_deg": {"mean": float(a.mean()), "p95": float(np.percentile(a, 95)), "max": float(a.max()),
+                                "bias": float(np.mean(ang))},
+            "cart_error_mm": {"mean": float(c.mean()), "p95": float(np.percentile(c, 95)), "max": float(c.max())}}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--json")
+    args = ap.parse_args()
+    results = [run_case(kind, peak, args.seconds, args.seed) for kind, peak in CASES]
+    for r in results:
+        a, c = r["angle_error_deg"], r["cart_error_mm"]
+        print(f"{r['motion']:5s} {r['peak_rate_deg_s']:5.0f} deg/s: angle mean {a['mean']:.3f} p95 {a['p95']:.3f} "
+              f"max {a['max']:.3f} deg; cart mean {c['mean']:.2f} p95 {c['p95']:.2f} mm; "
+              f"lost {r['lost']}/{r['frames']}, full searches {r['full_searches']}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(results, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,59 @@
+"""Benchmark: tracker frames per second at 1280x720 on one core (OpenCV single-threaded, pinned).
+
+Pre-renders ``--frames`` frames of a 600 deg/s swing with the synthetic
+camera, then times :meth:`MarkerTracker.process` on them: tracking mode (ROI
+windows; the normal case) and, for reference, full-frame search on every
+frame (tracker reset before each frame, the cost while a marker is lost).
+
+    python benchmarks/vision_tracker_fps.py [--frames 600] [--json out.json]
+"""
+import argparse
+import json
+import math
+import os
+import time
+
+import cv2
+import numpy as np
+
+from ipb_sim.camera import model, render
+from ipb_vision import config, tracker
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=600)
+    ap.add_argument("--json")
+    args = ap.parse_args()
+    os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    cv2.setNumThreads(1)
+    cam = render.BenchRenderer(model.load_setup(), seed=3)
+    w = 2 * math.pi * 1.1
+    amp = math.radians(600.0) / w
+    t = np.arange(args.frames) / 60.0
+    frames = [cam.render([0.45 * math.sin(0.9 * ti), amp * math.sin(w * ti), 0.4 * math.cos(0.9 * ti),
+                          amp * w * math.cos(w * ti)], t=ti)[0] for ti in t]
+    out = {"frames": args.frames, "cpu": "1 core (sched_setaffinity), cv2.setNumThreads(1)",
+           "load_average_1min_at_start": os.getloadavg()[0]}
+    for mode in ("tracking", "full_search"):
+        trk = tracker.MarkerTracker(config.load_config())
+        trk.process(frames[0])
+        dt = np.empty(len(frames))
+        for k, f in enumerate(frames):
+            if mode == "full_search":
+                trk.reset()
+            t0 = time.perf_counter()
+            res = trk.process(f)
+            dt[k] = time.perf_counter() - t0
+            assert res.ok, res.reason
+        ms = dt * 1e3
+        out[mode] = {"fps": float(1.0 / dt.mean()), "mean_ms": float(ms.mean()),
+                     "p50_ms": float(np.percentile(ms, 50)), "p99_ms": float(np.percentile(ms, 99))}
+    print(json.dumps(out, indent=2))
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(out, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()
