@@ -2,7 +2,7 @@
 import importlib
 import sys
 
-from . import bag
+from ipb_msgs import bag
 
 #: bag sub-commands implemented in other packages' modules.
 EXTERNAL = {"import": "ipb_sim.cli_import", "play": "ipb_bringup.cli_play"}

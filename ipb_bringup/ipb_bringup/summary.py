@@ -4,7 +4,7 @@ import math
 import numpy as np
 
 from ipb_msgs import contract
-from . import bag
+from ipb_msgs import bag
 
 
 def summarize(path):

@@ -22,7 +22,7 @@ def add_arguments(parser):
 
 
 def main(args):
-    from ipb_bringup import bag
+    from ipb_msgs import bag
 
     try:
         rig = load_rig(args.rig)

@@ -9,7 +9,7 @@ import time
 
 from rclpy.node import Node
 
-from ipb_bringup.bag import BagWriter
+from ipb_msgs.bag import BagWriter
 from ipb_msgs import qos
 from ipb_msgs.node_main import run
 
@@ -44,8 +44,19 @@ class RecorderNode(Node):
                 message_class(mtype), topic,
                 lambda data, topic=topic, mtype=mtype: self.bag.write_raw(topic, mtype, data,
                                                                           time.time_ns()),
-                qos.RECORD, raw=True)
+                self.qos_for(topic), raw=True)
             self.get_logger().info(f"recording {topic} [{mtype}]")
+
+    def qos_for(self, topic):
+        """Latched (reliable, transient-local) publishers get a latched subscription, as in
+        rosbag2, so their last value is recorded; everything else best-effort."""
+        from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+        infos = self.get_publishers_info_by_topic(topic)
+        if infos and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                         and i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos):
+            return qos.LATCHED
+        return qos.RECORD
 
     def close(self):
         """Finish the bag (summary and index); called on shutdown."""

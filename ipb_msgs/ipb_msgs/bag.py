@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ipb_msgs import contract
+from . import contract
 
 
 class BagError(ValueError):

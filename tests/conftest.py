@@ -1,0 +1,78 @@
+"""Shared fixtures: loopback DDS for every ROS process a test starts.
+
+The test session gets its own ``ROS_DOMAIN_ID`` (from its PID, in 101..215,
+clear of the default 0) and the project's Fast DDS profile, applied to this
+process before any test imports rclpy and passed to every child process.
+"""
+import os
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+
+from ipb_msgs.dds import apply_loopback_env
+
+SESSION_DOMAIN_ID = 101 + os.getpid() % 115
+apply_loopback_env(SESSION_DOMAIN_ID)
+
+
+@pytest.fixture(scope="session")
+def ros_env():
+    """Environment for child processes that create ROS nodes."""
+    env = dict(os.environ)
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+@pytest.fixture
+def ros_node():
+    """An rclpy node in this process (rclpy initialised for the test, shut down after)."""
+    import rclpy
+
+    rclpy.init()
+    node = rclpy.create_node(f"ipb_test_{os.getpid()}")
+    yield node
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def spin_until(node, predicate, timeout):
+    """Spin ``node`` until ``predicate()`` is true or ``timeout`` [s] passes; returns the predicate."""
+    import rclpy
+
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and not predicate():
+        rclpy.spin_once(node, timeout_sec=0.05)
+    return predicate()
+
+
+def ipb_command(*args, env=None, timeout=120, check=False):
+    """Run the ``ipb`` CLI in a subprocess (``python -m ipb_bringup.cli``)."""
+    proc = subprocess.run([sys.executable, "-m", "ipb_bringup.cli", *args], env=env,
+                          capture_output=True, text=True, timeout=timeout)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"ipb {' '.join(args)} failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
+    return proc
+
+
+def non_loopback_sockets(pids):
+    """``[(pid, family, address)]`` of inet sockets of ``pids`` bound or sending off loopback."""
+    import psutil
+
+    bad = []
+    for pid in pids:
+        try:
+            conns = psutil.Process(pid).net_connections(kind="inet")
+        except psutil.NoSuchProcess:
+            continue
+        for c in conns:
+            for addr in (c.laddr, c.raddr):
+                if not addr:
+                    continue
+                ip = addr.ip
+                loop = ip.startswith("127.") or ip == "::1"
+                if not loop:
+                    bad.append((pid, socket.AddressFamily(c.family).name, f"{ip}:{addr.port}"))
+    return bad

@@ -1,0 +1,84 @@
+"""Real multi-process graphs over loopback DDS: plant <-> controller, recorder, sockets."""
+import os
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import ipb_command, non_loopback_sockets, spin_until
+from ipb_msgs import bag
+from ipb_bringup.graph import Graph, NodeSpec
+
+pytestmark = pytest.mark.ros
+
+PLANT = NodeSpec("ipb_sim", "plant", {"rig": "thesis", "initial_state": [0.0, 0.5, 0.0, 0.0]})
+STEP = NodeSpec("ipb_control", "controller", {
+    "rig": "thesis", "controller": "profile", "profile.kind": "step", "profile.amplitude": 6.0,
+    "deviation_cutoff_deg": 360.0})
+
+
+def test_plant_and_controller_exchange_messages_over_dds(ros_node):
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+    from ipb_msgs import qos
+
+    states, volts = [], []
+    ros_node.create_subscription(JointState, "/ipb/joint_states",
+                                 lambda m: states.append((m.position[0], m.position[1])), qos.SENSOR)
+    ros_node.create_subscription(Float64, "/ipb/motor/voltage", lambda m: volts.append(m.data), qos.COMMAND)
+    with Graph([PLANT, STEP]) as graph:
+        assert spin_until(ros_node, lambda: len(states) > 1000 and len(volts) > 500, timeout=40.0), \
+            f"got {len(states)} states, {len(volts)} commands; exited: {graph.failed()}"
+        bad = non_loopback_sockets(graph.pids + [os.getpid()])
+        n_sockets = sum(len(__import__("psutil").Process(p).net_connections("inet")) for p in graph.pids)
+    assert bad == [], f"sockets off loopback: {bad}"
+    assert n_sockets > 0  # the check looked at real DDS sockets
+    assert max(volts) == pytest.approx(6.0)
+    # the plant obeyed the controller: +6 V drives the cart to +x
+    xs = np.array(states)[:, 0]
+    assert xs[-1] > xs[0] + 1e-3
+    # and the pendulum swings (theta changes), in the contract's radians
+    assert np.ptp(np.array(states)[:, 1]) > 0.1
+
+
+def test_recorder_writes_a_rosbag2_bag_and_survives_sigkill(tmp_path, ros_env):
+    from rosbags.highlevel import AnyReader
+
+    good, killed = tmp_path / "good.mcap", tmp_path / "killed.mcap"
+    plant = NodeSpec("ipb_sim", "plant", {"rig": "thesis", "initial_state": [0.0, 0.5, 0.0, 0.0]})
+    graph = Graph([plant, NodeSpec("ipb_bringup", "recorder", {"output": str(good)}),
+                   NodeSpec("ipb_bringup", "recorder", {"output": str(killed)})]).start()
+    try:
+        deadline = time.monotonic() + 40
+        while time.monotonic() < deadline and (not killed.exists() or killed.stat().st_size < 300_000):
+            time.sleep(0.2)
+        os.kill(graph.procs[2][1].pid, signal.SIGKILL)
+        time.sleep(0.5)
+    finally:
+        codes = graph.stop()
+    assert codes["recorder"] in (0, -signal.SIGKILL)
+    with AnyReader([Path(good)]) as r:
+        topics = {c.topic for c in r.connections}
+        n = sum(1 for c, _, _ in r.messages(connections=[c for c in r.connections if c.topic == "/ipb/joint_states"]))
+    assert {"/ipb/joint_states", "/ipb/sim/true_joint_states", "/ipb/limit/left"} <= topics
+    assert n > 500
+    with pytest.raises(bag.BagError):
+        bag.read_joint_states(killed)  # no summary, torn last chunk
+    proc = ipb_command("bag", "recover", str(killed), str(tmp_path / "fixed.mcap"), env=ros_env)
+    assert proc.returncode == 0, proc.stderr
+    t, pos, _ = bag.read_joint_states(tmp_path / "fixed.mcap")
+    # lost at most the last 64 KiB chunk (~250 JointStates at ~250 B each)
+    assert len(t) > 300 and np.all(np.diff(t) > 0)
+
+
+def test_bringup_sim_runs_the_main_job(tmp_path, ros_env):
+    out = tmp_path / "run.mcap"
+    proc = ipb_command("bringup", "sim", "--duration", "2", "--record", str(out), env=ros_env, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "t=" in proc.stdout and "Summary:" in proc.stdout
+    counts = bag.topics(out)
+    assert counts["/ipb/joint_states"] > 800 and counts["/ipb/motor/voltage"] > 500
+    t, pos, _ = bag.read_joint_states(out)
+    assert pos[0, 1] == pytest.approx(np.radians(30.0), abs=0.01)  # the run starts at its start
