@@ -1,0 +1,104 @@
+"""The camera and tracker nodes over loopback DDS: estimates, injected lag, diagnostics."""
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import spin_until
+
+pytestmark = pytest.mark.ros
+
+LAG = 0.05
+
+
+def truth(t):
+    w = 2 * math.pi * 0.8
+    return [0.2 * math.sin(0.7 * t), 0.9 * math.sin(w * t), 0.14 * math.cos(0.7 * t), 0.9 * w * math.cos(w * t)]
+
+
+def _start(env, *cmd):
+    return subprocess.Popen([sys.executable, "-m", *cmd], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _stop(procs):
+    for p in procs:
+        p.terminate()
+    for p in procs:
+        try:
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(timeout=5)
+
+
+def test_camera_to_tracker_estimates_with_injected_lag(ros_node, ros_env):
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+
+    from ipb_msgs import contract, qos
+    from ipb_msgs.convert import joint_state_to_arrays, make_joint_state
+
+    pub = ros_node.create_publisher(JointState, contract.SIM_TRUE_JOINT_STATES, qos.SENSOR)
+    vision, latency = [], []
+    ros_node.create_subscription(JointState, contract.VISION_JOINT_STATES,
+                                 lambda m: vision.append(joint_state_to_arrays(m)[:2]), qos.SENSOR)
+    ros_node.create_subscription(Float64, "/ipb/vision/latency", lambda m: latency.append(m.data), qos.SENSOR)
+    clock = {"t": 0.0}
+
+    def tick():  # simulated time advancing 5 ms per call, as a plant would stamp it
+        clock["t"] += 0.005
+        st = truth(clock["t"])
+        pub.publish(make_joint_state(clock["t"], st[:2], st[2:]))
+    ros_node.create_timer(0.005, tick)
+    procs = [_start(ros_env, "ipb_sim.camera.camera_node", "--ros-args", "-p", f"lag:={LAG}"),
+             _start(ros_env, "ipb_vision.nodes.tracker_node")]
+    try:
+        ok = spin_until(ros_node, lambda: len(vision) >= 40, timeout=60.0)
+    finally:
+        _stop(procs)
+    assert ok, f"{len(vision)} estimates; stderr: {[p.stderr.read()[-500:] for p in procs]}"
+    t = np.array([v[0] for v in vision])
+    est = np.array([v[1] for v in vision])
+    # Stamps are capture times on the 60 fps grid of the plant's clock.
+    assert np.all(np.abs(t * 60.0 - np.round(t * 60.0)) < 1e-6)
+    shown = np.array([truth(ti - LAG)[1] for ti in t])
+    stamped = np.array([truth(ti)[1] for ti in t])
+    assert np.degrees(np.abs(est[:, 1] - shown)).mean() < 0.3
+    assert np.degrees(np.abs(est[:, 1] - stamped)).mean() > 3.0  # the lag really is in the images
+    assert latency and all(v > 0 for v in latency)
+
+
+def test_tracker_reports_bad_and_empty_frames(ros_node, ros_env):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import Image, JointState
+
+    from ipb_msgs import contract, qos
+    from ipb_sim.camera.image_msg import frame_to_image
+
+    pub = ros_node.create_publisher(Image, "/ipb/camera/image_raw", qos.SENSOR)
+    diags, vision = [], []
+    ros_node.create_subscription(DiagnosticArray, "/diagnostics",
+                                 lambda m: diags.extend((s.level, s.message) for s in m.status), 10)
+    ros_node.create_subscription(JointState, contract.VISION_JOINT_STATES, vision.append, qos.SENSOR)
+    blank = frame_to_image(np.zeros((720, 1280, 3), np.uint8), 1.0)
+    mono = frame_to_image(np.zeros((720, 1280, 3), np.uint8), 1.0)
+    mono.encoding = "mono8"
+    count = {"n": 0}
+
+    def send():
+        count["n"] += 1
+        pub.publish(blank if count["n"] % 2 else mono)
+    ros_node.create_timer(0.1, send)
+    proc = _start(ros_env, "ipb_vision.nodes.tracker_node")
+    try:
+        seen = lambda: {m.split(":")[0] for _, m in diags} >= {"marker lost", "bad frame"}  # noqa: E731
+        ok = spin_until(ros_node, seen, timeout=40.0)
+    finally:
+        _stop([proc])
+    assert ok, diags[:5]
+    levels = {m.split(":")[0]: lvl for lvl, m in diags}
+    assert levels["bad frame"] == b"\x02" and levels["marker lost"] == b"\x01"
+    assert vision == []
