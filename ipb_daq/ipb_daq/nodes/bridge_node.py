@@ -46,7 +46,7 @@ class BridgeNode(Node):
         self.create_service(Trigger, CLEAR_LATCH_SERVICE, self.on_clear_latch)
         self.judge = DiagnosticsJudge()
         self.limits = None
-        self.on_publish = None  # hook(sample, publish_time) for benchmarks
+        self.on_publish = None  # hook(sample, arrival, publish_time) for benchmarks
         self.link = SerialLink(p["port"], p["baud"], self.on_data, self.now_s, self.get_logger().info,
                                on_connect=self.on_connect, reconnect_period=p["reconnect_period"])
         self.create_timer(self.policy.keepalive / 2, self.on_tick)
@@ -68,7 +68,7 @@ class BridgeNode(Node):
                 self.pub_left.publish(Bool(data=s.limit_left))
                 self.pub_right.publish(Bool(data=s.limit_right))
             if self.on_publish is not None:
-                self.on_publish(s, self.now_s())
+                self.on_publish(s, arrival, self.now_s())
 
     def on_voltage(self, msg):
         self.link.write(self.policy.on_voltage(msg.data, self.now_s()))
