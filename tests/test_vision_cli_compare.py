@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from ipb_bringup.bag import BagWriter
+from ipb_msgs.bag import BagWriter
 from ipb_msgs import contract
 from ipb_sim.camera import model, render
 from ipb_vision import cli_compare, config, tracker
@@ -76,8 +76,8 @@ def test_bad_input_is_one_line_error(bag, capsys, argv, message):
     assert err.startswith("ipb compare: error:") and message in err and err.count("\n") == 1
 
 
-def test_fallback_reader_matches(bag):
-    t_a, pos_a = cli_compare.read_joint_states(str(bag), contract.VISION_JOINT_STATES)
-    t_b, pos_b = cli_compare._read_with_mcap(str(bag), contract.VISION_JOINT_STATES)
-    np.testing.assert_allclose(t_a, t_b)
-    np.testing.assert_allclose(pos_a, pos_b)
+def test_not_a_bag_is_one_line_error(tmp_path, capsys):
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not an mcap file" * 10)
+    assert _run([str(junk)]) == 2
+    assert capsys.readouterr().err.startswith("ipb compare: error:")

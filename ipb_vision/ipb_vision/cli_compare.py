@@ -32,44 +32,17 @@ def add_arguments(parser):
                         help="half width of the centre cart region [m]")
 
 
-def _read_with_mcap(path, topic):
-    """Fallback reader (mcap + mcap_ros2 decoder) when ipb_bringup is not installed."""
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-
-    t, pos = [], []
-    with open(path, "rb") as fh:
-        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
-        for _, _, _, msg in reader.iter_decoded_messages(topics=[topic]):
-            index = {n: i for i, n in enumerate(msg.name)}
-            if not all(n in index for n in contract.JOINT_NAMES):
-                raise BagReadError(f"{topic}: JointState lacks joints {list(contract.JOINT_NAMES)}")
-            t.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
-            pos.append([msg.position[index[n]] for n in contract.JOINT_NAMES])
-    if not t:
-        raise BagReadError(f"{path}: no messages on {topic}")
-    order = np.argsort(t, kind="stable")
-    return np.array(t)[order], np.array(pos, float)[order]
-
-
 def read_joint_states(path, topic):
-    """``(t, position (n, 2))`` of a JointState topic of a bag."""
+    """``(t, position (n, 2))`` of a JointState topic of a bag (via :mod:`ipb_msgs.bag`)."""
+    from ipb_msgs import bag
+
     try:
-        from ipb_bringup import bag
-    except ImportError:
-        bag = None
-    try:
-        if bag is not None:
-            try:
-                t, pos, _ = bag.read_joint_states(path, topic)
-            except bag.BagError as exc:
-                raise BagReadError(str(exc)) from None
-            return t, pos
-        return _read_with_mcap(path, topic)
-    except BagReadError:
-        raise
-    except Exception as exc:  # mcap raises a variety of types for damaged files
+        t, pos, _ = bag.read_joint_states(path, topic)
+    except bag.BagError as exc:
+        raise BagReadError(str(exc)) from None
+    except Exception as exc:  # mcap raises a variety of types for damaged or foreign files
         raise BagReadError(f"cannot read {path}: {exc}") from None
+    return t, pos
 
 
 def jsonable(value):
