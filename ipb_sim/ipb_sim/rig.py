@@ -127,16 +127,16 @@ def _check_value(where, key, value, kind):
         return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise RigError(f"{where}.{key} must be a number, got {value!r}")
-    value = float(value)
+    raw, value = value, float(value)
     if not math.isfinite(value):
-        raise RigError(f"{where}.{key} must be finite, got {value!r}")
+        raise RigError(f"{where}.{key} must be finite, got {raw!r}")
     if kind in ("pos", "int_pos") and value <= 0:
-        raise RigError(f"{where}.{key} must be positive, got {value!r}")
+        raise RigError(f"{where}.{key} must be positive, got {raw!r}")
     if kind == "nonneg" and value < 0:
-        raise RigError(f"{where}.{key} must not be negative, got {value!r}")
+        raise RigError(f"{where}.{key} must not be negative, got {raw!r}")
     if kind == "int_pos":
         if value != int(value):
-            raise RigError(f"{where}.{key} must be a whole number, got {value!r}")
+            raise RigError(f"{where}.{key} must be a whole number, got {raw!r}")
         return int(value)
     return value
 

@@ -1,0 +1,57 @@
+"""The ipb command: dispatch, `ipb run` like `ros2 run`, one-line errors."""
+import pytest
+
+from conftest import ipb_command
+from ipb_bringup import cli
+from ipb_bringup.cli_run import executables
+
+
+def test_help_lists_every_command(capsys):
+    assert cli.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    for name in cli.COMMANDS:
+        assert name in out
+
+
+def test_unknown_command_exits_2(capsys):
+    assert cli.main(["frobnicate"]) == 2
+    assert "unknown command" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("module", sorted(set(cli.COMMANDS.values())))
+def test_every_command_module_has_the_interface(module):
+    import importlib
+    mod = importlib.import_module(module)
+    assert callable(mod.add_arguments) and callable(mod.main) and mod.__doc__.strip()
+
+
+@pytest.mark.parametrize("package, names", [("ipb_sim", {"plant"}), ("ipb_bringup", {"recorder", "ipb"}),
+                                            ("ipb_control", {"controller"})])
+def test_run_finds_the_colcon_executables(package, names):
+    assert names <= set(executables(package))
+
+
+@pytest.mark.parametrize("args, expect", [(["run", "no_such_pkg", "x"], "package 'no_such_pkg' not found"),
+                                          (["run", "ipb_sim", "nope"], "no executable 'nope' in ipb_sim: ")])
+def test_run_errors(ros_env, args, expect):
+    proc = ipb_command(*args, env=ros_env)
+    assert proc.returncode == 2 and expect in proc.stderr
+
+
+def test_rig_show_and_bad_rig(tmp_path, ros_env):
+    proc = ipb_command("rig", "show", "thesis", env=ros_env)
+    assert proc.returncode == 0 and "torque_constant: 0.7007" in proc.stdout
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("gravity: 9.81\ncart: {mass: -2, viscous_friction: 0}\nencoders: {counts_per_rev: 4}\n"
+                   "track: {length: 1}\n")
+    proc = ipb_command("rig", "check", str(bad), env=ros_env)
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == f"ipb rig: error: rig {bad}: cart.mass must be positive, got -2"
+
+
+def test_bag_info_and_recover_errors(tmp_path, ros_env):
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"\x00" * 100)
+    for args in (["bag", "info", str(junk)], ["bag", "recover", str(junk), str(tmp_path / "o.mcap")]):
+        proc = ipb_command(*args, env=ros_env)
+        assert proc.returncode == 2 and proc.stderr.startswith("ipb bag: error:")
