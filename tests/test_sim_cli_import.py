@@ -4,7 +4,7 @@ import argparse
 import numpy as np
 import pytest
 
-from ipb_bringup import bag
+from ipb_msgs import bag
 from ipb_sim import cli_import
 
 

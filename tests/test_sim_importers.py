@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.io
 
-from ipb_bringup import bag
+from ipb_msgs import bag
 from ipb_sim import importers
 from ipb_sim.importers import ColumnSpec, ImportSpecError
 

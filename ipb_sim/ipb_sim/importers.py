@@ -326,7 +326,7 @@ def write_bag(path, recording):
     Each sample becomes one JointState stamped (and logged) at ``t`` and one
     Float64 logged at ``t``.  Returns the number of messages written.
     """
-    from ipb_bringup.bag import BagWriter
+    from ipb_msgs.bag import BagWriter
     from ipb_msgs import contract
 
     rec = recording
