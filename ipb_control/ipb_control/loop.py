@@ -51,6 +51,8 @@ class ControlLoop:
         self._state_arrival = None
         self.left = self.right = False
         self.u_last = 0.0
+        #: The law's own output last cycle, before the envelope [V] (NaN if it did not run).
+        self.u_law = math.nan
         self.reason = env.STALE
         self.last_error = ""
         self.controller_name = None
@@ -108,11 +110,13 @@ class ControlLoop:
         age = math.inf if self._state_arrival is None else now - self._state_arrival
         fresh = self.state is not None and age <= self.envelope.stale_periods * self.envelope.period
         u = 0.0
+        self.u_law = math.nan
         if fresh and self.envelope.check_trips(self.state, self.left, self.right) is None:
             try:
                 if not self._started:
                     self._start(t)
                 u = self.controller.update(t, self.state.copy())
+                self.u_law = u
             except Exception as exc:  # a user's plug-in must not take the node down
                 self.last_error = f"{type(exc).__name__}: {exc}"
                 self.u_last, self.reason = 0.0, CONTROLLER_ERROR

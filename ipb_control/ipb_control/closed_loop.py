@@ -1,0 +1,78 @@
+"""The closed loop in one process, no ROS: simulated bench + the controller node's logic.
+
+Used by ``ipb feasibility``, the motor search and the tests.  It runs the
+same :class:`~ipb_control.loop.ControlLoop` as the controller node against
+:class:`ipb_sim.bench.SimulatedBench` (quantised encoders, filtered
+difference velocity, limit switches, the firmware's command hold), one
+control period per bench sample: the command computed from the sample at
+``t`` is applied on ``[t, t + 1/rate)``.
+"""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ipb_sim.bench import SimulatedBench
+
+from .loop import ControlLoop
+
+
+@dataclass
+class ClosedLoopRun:
+    """Signals of one closed-loop run (arrays over the samples, SI units)."""
+
+    t: np.ndarray            #: [s]
+    state: np.ndarray        #: true [x, theta, x_dot, theta_dot], (n, 4)
+    measured: np.ndarray     #: measured [x, theta] the law saw, (n, 2)
+    u_law: np.ndarray        #: the law's demand before the envelope [V] (NaN when it did not run)
+    u: np.ndarray            #: voltage commanded to the motor [V]
+    reasons: list            #: envelope reason per sample
+
+
+def initial_state(theta0_deg, x0=0.0):
+    """State at rest ``theta0_deg`` [deg] from upright (CCW positive), cart at ``x0`` [m]."""
+    return np.array([x0, math.pi + math.radians(theta0_deg), 0.0, 0.0])
+
+
+def run_closed_loop(rig, controller="lqr", params=None, theta0_deg=5.0, duration=5.0, rate=500.0,
+                    x0=0.0, state0=None, envelope_options=None, compiled=True, stop_on_trip=True):
+    """Simulate ``duration`` [s] of the loop from rest at ``theta0_deg``.
+
+    Parameters
+    ----------
+    rig : Rig
+    controller : str
+        Controller name (see :mod:`ipb_control.plugin`).
+    params : dict
+        The law's parameters.
+    state0 : sequence, optional
+        Full initial state; overrides ``theta0_deg`` and ``x0``.
+    stop_on_trip : bool
+        End the run at the first latched trip (the rest would be 0 V anyway).
+    """
+    s0 = initial_state(theta0_deg, x0) if state0 is None else np.asarray(state0, dtype=float)
+    bench = SimulatedBench(rig, rate=rate, initial_state=s0, compiled=compiled)
+    loop = ControlLoop(rig, controller, params or {}, rate, envelope_options)
+    n = int(round(duration * rate)) + 1
+    t = np.empty(n)
+    state = np.empty((n, 4))
+    measured = np.empty((n, 2))
+    u_law = np.empty(n)
+    u = np.empty(n)
+    reasons = []
+    sample = bench._sample(0.0)
+    k_end = n
+    for k in range(n):
+        t[k], state[k], measured[k] = sample.t, bench.state[:4], sample.position
+        loop.on_state(sample.t, sample.position, sample.velocity, sample.t)
+        loop.on_limits(sample.limit_left, sample.limit_right)
+        u[k] = loop.tick(sample.t, sample.t)
+        u_law[k] = loop.u_law
+        reasons.append(loop.reason)
+        if stop_on_trip and loop.envelope.latched is not None:
+            k_end = k + 1
+            break
+        bench.command(u[k], sample.t)
+        sample = bench.advance()
+    return ClosedLoopRun(t[:k_end], state[:k_end], measured[:k_end], u_law[:k_end], u[:k_end],
+                         reasons)

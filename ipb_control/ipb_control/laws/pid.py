@@ -1,0 +1,134 @@
+"""PID on the pendulum angle: the thesis's law (app. F.1) and a modern variant.
+
+Both act on the deviation from upright ``phi = theta - pi`` (wrapped, CCW
+positive) and push the cart under the bob: a positive ``phi`` leans the bob
+to -x, so the voltage is ``-(P + I + D)``.  The thesis does not document its
+motor polarity, so its gains' signs (all negative in app. F.1) cannot be
+carried over; the physical sign is used instead.
+"""
+import math
+
+from ..plugin import Controller, ControllerError, deviation_from_upright
+
+
+def _check_numbers(name, params, keys, positive=()):
+    for key in keys:
+        value = params[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ControllerError(f"{name}: {key} must be a finite number, got {value!r}")
+        if key in positive and value <= 0:
+            raise ControllerError(f"{name}: {key} must be positive, got {value!r}")
+
+
+class ThesisPIDController(Controller):
+    """The thesis's PID (app. F.1, gains of table 5.1), with its rules.
+
+    On the angle error in degrees, ``u = -(Kp e + Ki sum(e dt) + Kd de/dt)``
+    clamped to +-``voltage_limit``; within ``deadband_deg`` of upright the
+    motor brakes (0 V) and the integral and error are cleared (F.1 lines
+    111-117); beyond ``active_deg`` it brakes (lines 125-128).  ``dt`` is the
+    time between updates.
+
+    The firmware as printed passes ``elapsed_time = 0.008`` [s] into a formula
+    written for microseconds (``divisor = 1e6``, lines 143-148), so its
+    integral is 1e6 times too small and its derivative 1e6 times too large.
+    ``firmware_scaling: true`` reproduces that literally; the default is the
+    law the authors meant.
+    """
+
+    name = "pid_thesis"
+    upright_only = True
+    defaults = {"kp": 30.04, "ki": 63.9, "kd": 0.0452, "deadband_deg": 0.4, "active_deg": 30.0,
+                "voltage_limit": 12.0, "firmware_scaling": False}
+
+    def reset(self, rig, params):
+        super().reset(rig, params)
+        p = self.params
+        _check_numbers(self.name, p, ("kp", "ki", "kd", "deadband_deg", "active_deg", "voltage_limit"),
+                       positive=("active_deg", "voltage_limit"))
+        scale = 1e6 if p["firmware_scaling"] else 1.0
+        self.ki, self.kd = p["ki"] / scale, p["kd"] * scale
+        self.cum_error = 0.0
+        self.last_error = 0.0
+        self.t_last = None
+
+    def start(self, t, state, u_previous):
+        self.cum_error = 0.0
+        self.last_error = math.degrees(deviation_from_upright(state[1]))
+        self.t_last = t
+
+    def update(self, t, state):
+        p = self.params
+        error = math.degrees(deviation_from_upright(state[1]))
+        dt = 0.0 if self.t_last is None else t - self.t_last
+        self.t_last = t
+        if abs(error) <= p["deadband_deg"]:
+            self.cum_error = 0.0  # F.1 lines 113-115; last_error is kept, as in the firmware
+            return 0.0
+        if abs(error) >= p["active_deg"]:
+            return 0.0
+        self.cum_error += error * dt
+        diff = (error - self.last_error) / dt if dt > 0 else 0.0
+        self.last_error = error
+        u = -(p["kp"] * error + self.ki * self.cum_error + self.kd * diff)
+        limit = p["voltage_limit"]
+        return max(-limit, min(limit, u))
+
+
+class PIDController(Controller):
+    """PID on the angle with derivative on measurement, filtering and anti-windup.
+
+    ``u = -(kp phi + I + kd phi_dot_f) - (kx (x - x_ref) + kxd x_dot)`` [V],
+    ``phi`` [rad].  ``phi_dot_f`` is the measured rate through a first-order
+    low-pass of ``derivative_cutoff_hz`` (derivative on measurement: no kick
+    from set-point changes).  The integrator ``I`` integrates ``ki phi`` and
+    is back-calculated with time constant ``tracking_time`` [s] whenever the
+    output saturates at ``voltage_limit`` (0 = the rig's).  ``kx``, ``kxd``
+    (V/m, V s/m, usually negative) add optional cart centring; 0 gives the
+    pure angle PID.  On start the integrator is set so the output equals the
+    previous law's voltage (bumpless transfer).
+    """
+
+    name = "pid"
+    upright_only = True
+    defaults = {"kp": 120.0, "ki": 600.0, "kd": 8.0, "derivative_cutoff_hz": 40.0,
+                "tracking_time": 0.05, "voltage_limit": 0.0, "kx": 0.0, "kxd": 0.0, "x_ref": 0.0}
+
+    def reset(self, rig, params):
+        super().reset(rig, params)
+        p = self.params
+        _check_numbers(self.name, p, tuple(self.defaults), positive=("derivative_cutoff_hz", "tracking_time"))
+        if p["voltage_limit"] < 0:
+            raise ControllerError(f"{self.name}: voltage_limit must not be negative")
+        self.limit = p["voltage_limit"] or rig.voltage_limit
+        self.integral = 0.0
+        self.rate_f = None
+        self.t_last = None
+
+    def _terms(self, state):
+        p = self.params
+        phi = deviation_from_upright(state[1])
+        return phi, (p["kp"] * phi + p["kd"] * self.rate_f
+                     + p["kx"] * (state[0] - p["x_ref"]) + p["kxd"] * state[2])
+
+    def start(self, t, state, u_previous):
+        self.rate_f = float(state[3])
+        self.t_last = t
+        _, rest = self._terms(state)
+        u_prev = max(-self.limit, min(self.limit, float(u_previous)))
+        self.integral = -u_prev - rest  # so that -(rest + integral) == u_previous
+
+    def update(self, t, state):
+        p = self.params
+        if self.t_last is None:
+            self.start(t, state, 0.0)
+        dt = max(0.0, t - self.t_last)
+        self.t_last = t
+        alpha = 1.0 - math.exp(-2 * math.pi * p["derivative_cutoff_hz"] * dt)
+        self.rate_f += alpha * (float(state[3]) - self.rate_f)
+        phi, rest = self._terms(state)
+        u = -(rest + self.integral)
+        u_sat = max(-self.limit, min(self.limit, u))
+        # Back-calculation: bleed the integrator by the saturation excess.
+        self.integral += dt * (p["ki"] * phi - (u_sat - u) / p["tracking_time"])
+        return u_sat
