@@ -56,3 +56,29 @@ def test_video_file_source(tmp_path):
 def test_missing_source_raises(tmp_path):
     with pytest.raises(BadFrameError, match="cannot open"):
         frames.VideoSource(str(tmp_path / "none.mkv"))
+
+
+@pytest.mark.parametrize("frame_id,encoding,shape", [("camera_left", "bgr8", (720, 1280, 3)),
+                                                     ("", "rgb8", (3, 5, 3)), ("abc", "bgr8", (2, 7, 3))])
+def test_raw_cdr_parse_matches_message(frame_id, encoding, shape):
+    from rclpy.serialization import serialize_message
+
+    img = np.random.default_rng(1).integers(0, 255, shape, dtype=np.uint8)
+    msg = frame_to_image(img, 1234.5, frame_id=frame_id, encoding=encoding)
+    frame, enc, stamp = frames.parse_image_cdr(serialize_message(msg))
+    np.testing.assert_array_equal(frame, img)
+    assert enc == encoding and stamp == pytest.approx(1234.5)
+
+
+def test_raw_cdr_rejects_garbage_and_bad_encoding():
+    from rclpy.serialization import serialize_message
+
+    with pytest.raises(BadFrameError, match="CDR"):
+        frames.parse_image_cdr(b"\x01\x02" + bytes(40))
+    msg = frame_to_image(np.zeros((4, 4, 3), np.uint8), 0.0)
+    msg.encoding = "mono8"
+    with pytest.raises(BadFrameError, match="unsupported encoding"):
+        frames.parse_image_cdr(serialize_message(msg))
+    msg.encoding, msg.step = "bgr8", 99
+    with pytest.raises(BadFrameError, match="height\\*step"):
+        frames.parse_image_cdr(serialize_message(msg))

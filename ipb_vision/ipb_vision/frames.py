@@ -3,6 +3,7 @@
 The ZED 2 over UVC delivers side-by-side stereo (2560x720 for 1280x720 per
 eye); :func:`ipb_vision.tracker.check_frame` takes the left half.
 """
+import struct
 import time
 
 import cv2
@@ -17,17 +18,52 @@ def image_to_frame(msg):
     Raises :class:`BadFrameError` for an unsupported encoding or a data size
     that does not match ``height * step``.
     """
-    if msg.encoding not in ENCODINGS:
-        raise BadFrameError(f"unsupported encoding {msg.encoding!r} (want one of {sorted(ENCODINGS)})")
-    h, w, step = int(msg.height), int(msg.width), int(msg.step)
     data = np.frombuffer(msg.data, np.uint8)
+    frame = _frame_view(data, int(msg.height), int(msg.width), int(msg.step), msg.encoding)
+    stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return frame, msg.encoding, stamp
+
+
+def _cdr_string(buf, pos, base):
+    pos = base + ((pos - base + 3) & ~3)
+    (length,) = struct.unpack_from("<I", buf, pos)
+    end = pos + 4 + length
+    if length == 0 or end > len(buf):
+        raise BadFrameError("malformed CDR string in Image")
+    return bytes(buf[pos + 4:end - 1]).decode("utf-8", "replace"), end
+
+
+def parse_image_cdr(buf):
+    """``(frame view, encoding, capture time s)`` straight from a serialised sensor_msgs/Image.
+
+    For a subscription with ``raw=True``: the pixel data is a view into
+    ``buf`` (little-endian CDR), which skips building the Python message and
+    its 2.7 MB copy per 1280x720 frame.
+    """
+    buf = memoryview(buf)
+    if len(buf) < 32 or bytes(buf[:2]) != b"\x00\x01":
+        raise BadFrameError("not a little-endian CDR sensor_msgs/Image")
+    base = 4
+    sec, nsec = struct.unpack_from("<iI", buf, base)
+    _, pos = _cdr_string(buf, base + 8, base)
+    pos = base + ((pos - base + 3) & ~3)
+    height, width = struct.unpack_from("<II", buf, pos)
+    encoding, pos = _cdr_string(buf, pos + 8, base)
+    pos += 1  # is_bigendian (uint8)
+    pos = base + ((pos - base + 3) & ~3)
+    step, size = struct.unpack_from("<II", buf, pos)
+    data = np.frombuffer(buf, np.uint8, count=min(size, len(buf) - pos - 8), offset=pos + 8)
+    return _frame_view(data, height, width, step, encoding), encoding, sec + nsec * 1e-9
+
+
+def _frame_view(data, h, w, step, encoding):
+    if encoding not in ENCODINGS:
+        raise BadFrameError(f"unsupported encoding {encoding!r} (want one of {sorted(ENCODINGS)})")
     if h == 0 or w == 0 or data.size == 0:
         raise BadFrameError("empty frame")
     if step < 3 * w or data.size != h * step:
         raise BadFrameError(f"image data is {data.size} bytes, expected height*step = {h}*{step}")
-    frame = data.reshape(h, step)[:, :3 * w].reshape(h, w, 3)
-    stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-    return frame, msg.encoding, stamp
+    return data.reshape(h, step)[:, :3 * w].reshape(h, w, 3)
 
 
 class VideoSource:

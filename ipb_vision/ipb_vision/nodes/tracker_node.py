@@ -15,7 +15,7 @@ from ipb_msgs import contract, qos
 from ipb_msgs.convert import make_joint_state
 from ipb_msgs.node_main import run
 from ipb_vision.config import load_config
-from ipb_vision.frames import VideoSource, image_to_frame
+from ipb_vision.frames import VideoSource, parse_image_cdr
 from ipb_vision.tracker import BadFrameError, MarkerTracker
 
 LATENCY_TOPIC = "/ipb/vision/latency"
@@ -33,15 +33,16 @@ class TrackerNode(Node):
         self.pub_latency = self.create_publisher(Float64, LATENCY_TOPIC, qos.SENSOR)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         if source == "topic":
-            self.create_subscription(Image, topic, self.on_image, qos.SENSOR)
+            # raw: the pixels are used in place in the serialised message (no Python Image built).
+            self.create_subscription(Image, topic, self.on_image, qos.SENSOR, raw=True)
         else:
             self.video = VideoSource(source, self.tracker.cfg.width, self.tracker.cfg.height, fps)
             self.create_timer(0.5 / fps, self.on_timer)
         self.get_logger().info(f"tracker: source {topic if source == 'topic' else source}")
 
-    def on_image(self, msg):
+    def on_image(self, data):
         try:
-            frame, encoding, stamp = image_to_frame(msg)
+            frame, encoding, stamp = parse_image_cdr(data)
         except BadFrameError as exc:
             return self.diagnose(f"bad frame: {exc}", DiagnosticStatus.ERROR)
         self.track(frame, encoding, stamp)
