@@ -151,3 +151,49 @@ def meets_targets(kpis, small_max_deg=3.0):
     if kpis["peak_cart_excursion_m"] > cart_max:
         reasons.append(f"cart {kpis['peak_cart_excursion_m']:.3f} m > {cart_max:g} m")
     return not reasons, reasons
+
+
+def kpis_from_bag(path, topic=None, start=None):
+    """:func:`recovery_kpis` of a recorded run (MCAP, see :mod:`ipb_msgs.bag`).
+
+    Parameters
+    ----------
+    path : str
+        The bag.
+    topic : str, optional
+        JointState topic (default ``/ipb/joint_states``, the measurement).
+    start : float, optional
+        Evaluation start [s after the first JointState]; default: the first
+        non-zero voltage command (when the law takes over), or the first
+        sample when the bag has no voltage topic.
+
+    Windows are chosen on the bag's log times (common to every topic); the
+    KPI times use the JointState stamps.
+    """
+    from ipb_msgs import bag, contract
+
+    topic = topic or contract.JOINT_STATES
+    data = bag.read_bag(path, [topic, contract.MOTOR_VOLTAGE])
+    if not data.get(topic):
+        raise KPIError(f"{path}: no messages on {topic} (topics: {', '.join(sorted(data)) or 'none'})")
+    log_js = np.array([m[0] for m in data[topic]])
+    t, pos, _ = bag.joint_state_arrays(data[topic])
+    volts = data.get(contract.MOTOR_VOLTAGE, [])
+    log_u = np.array([m[0] for m in volts])
+    u = np.array([m[1].data for m in volts], dtype=float)
+    if start is not None:
+        t_start = log_js[0] + float(start)
+    elif u.size and np.any(u != 0):
+        t_start = log_u[np.flatnonzero(u != 0)[0]]
+    else:
+        t_start = log_js[0]
+    keep = log_js >= t_start
+    if keep.sum() < 2:
+        raise KPIError(f"{path}: fewer than two JointStates after the start")
+    order = np.argsort(t[keep], kind="stable")
+    t, pos = t[keep][order], pos[keep][order]
+    u_window = u[log_u >= t_start] if u.size else None
+    out = recovery_kpis(t, pos[:, 1], pos[:, 0], None, u_window)
+    out["topic"] = topic
+    out["samples"] = int(t.size)
+    return out

@@ -1,0 +1,61 @@
+"""Closed-loop KPIs of a recording: rise and settling time, overshoot, cart excursion, peak voltage.
+
+``ipb kpi REC.mcap [--json OUT]`` evaluates the recovery of the pendulum
+from its initial deviation (definitions in :mod:`ipb_control.kpi`, after
+thesis section 5.2.1.1) and checks the thesis's section 2.6.2 targets.
+"""
+import json
+import sys
+
+PROG = "ipb kpi"
+
+
+def add_arguments(parser):
+    parser.add_argument("bag", help="MCAP recording (ipb bringup --record / ipb record)")
+    parser.add_argument("--topic", help="JointState topic (default /ipb/joint_states; "
+                                        "/ipb/sim/true_joint_states for the simulator's truth)")
+    parser.add_argument("--start", type=float,
+                        help="start [s after the first sample] (default: first non-zero voltage)")
+    parser.add_argument("--json", metavar="OUT", help="also write the KPIs as JSON")
+
+
+def format_kpis(k):
+    """Human-readable lines of :func:`ipb_control.kpi.recovery_kpis` output."""
+    def fmt(value, unit, digits=3):
+        return "n/a" if value is None else f"{value:.{digits}f} {unit}"
+    lines = [f"initial deviation   {k['initial_deviation_deg']:+.3f} deg",
+             f"rise time 10-90 %   {fmt(k['rise_time_s'], 's')}",
+             f"settling time 5 %   {fmt(k['settling_time_s'], 's')}",
+             f"max overshoot       {k['overshoot_deg']:.3f} deg",
+             f"peak deviation      {k['peak_deviation_deg']:.3f} deg",
+             f"peak cart excursion {k['peak_cart_excursion_m']:.4f} m",
+             f"peak voltage        {fmt(k['peak_voltage_v'], 'V', 2)}",
+             f"duration            {k['duration_s']:.2f} s"]
+    if k["fallen"]:
+        lines.append("the pendulum FELL (beyond 30 deg)")
+    return lines
+
+
+def main(args):
+    from ipb_msgs.bag import BagError
+
+    from .kpi import KPIError, kpis_from_bag, meets_targets
+
+    try:
+        k = kpis_from_bag(args.bag, args.topic, args.start)
+    except (BagError, KPIError, OSError) as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    ok, reasons = meets_targets(k)
+    k["targets_met"], k["target_failures"] = ok, reasons
+    print(f"{args.bag}: {k['samples']} samples on {k['topic']}")
+    print("\n".join(format_kpis(k)))
+    print("thesis targets (section 2.6.2): " + ("met" if ok else "NOT met: " + "; ".join(reasons)))
+    if args.json:
+        try:
+            with open(args.json, "w") as fh:
+                json.dump(k, fh, indent=2)
+        except OSError as exc:
+            print(f"{PROG}: error: cannot write {args.json} ({exc.strerror})", file=sys.stderr)
+            return 2
+    return 0

@@ -1,0 +1,77 @@
+"""Controller plug-in resolution: built-ins, module:Class specs, the entry-point group."""
+import math
+import sys
+import textwrap
+
+import pytest
+
+from ipb_control import plugin
+from ipb_control.plugin import Controller, ControllerError
+from ipb_sim.rig import load_rig
+
+
+@pytest.fixture(scope="module")
+def rig():
+    return load_rig("thesis")
+
+
+@pytest.mark.parametrize("name", sorted(plugin.BUILTIN))
+def test_every_builtin_resolves_to_a_controller(name, rig):
+    ctrl = plugin.make_controller(name, rig)
+    assert isinstance(ctrl, Controller)
+    assert ctrl.name == name
+
+
+def test_module_class_spec_loads_a_user_controller(tmp_path, monkeypatch, rig):
+    (tmp_path / "my_laws.py").write_text(textwrap.dedent("""
+        from ipb_control.plugin import Controller
+
+        class Gain(Controller):
+            name = "gain"
+            defaults = {"k": 2.0}
+
+            def update(self, t, state):
+                return -self.params["k"] * state[0]
+    """))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    ctrl = plugin.make_controller("my_laws:Gain", rig, {"k": 3.0})
+    assert ctrl.update(0.0, [0.5, math.pi, 0.0, 0.0]) == pytest.approx(-1.5)
+    assert plugin.law_namespace("my_laws:Gain") == "gain"
+
+
+def test_entry_point_group_adds_names(tmp_path, monkeypatch, rig):
+    (tmp_path / "ep_laws.py").write_text(
+        "from ipb_control.plugin import Controller\n"
+        "class Five(Controller):\n    name = 'five'\n    def update(self, t, s):\n        return 5.0\n")
+    dist = tmp_path / "ep_laws-1.0.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: ep-laws\nVersion: 1.0\n")
+    (dist / "entry_points.txt").write_text(f"[{plugin.ENTRY_POINT_GROUP}]\nfive = ep_laws:Five\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert "five" in plugin.registered_names()
+    assert plugin.make_controller("five", rig).update(0.0, [0, 0, 0, 0]) == 5.0
+
+
+@pytest.mark.parametrize("name, message", [
+    ("no_such_law", "unknown controller"),
+    ("no_such_module_xyz:Law", "cannot import"),
+    ("ipb_control.plugin:NoSuchClass", "has no"),
+    ("ipb_control.plugin:deviation_from_upright", "not a class"),
+    ("ipb_control.plugin:", "expected"),
+])
+def test_bad_names_raise_controller_error(name, message):
+    with pytest.raises(ControllerError, match=message):
+        plugin.controller_class(name)
+
+
+def test_unknown_parameter_is_rejected(rig):
+    with pytest.raises(ControllerError, match="unknown parameter 'Qx'"):
+        plugin.make_controller("lqr", rig, {"Qx": 1.0})
+
+
+@pytest.mark.parametrize("theta, expected", [
+    (math.pi, 0.0), (math.pi + 0.1, 0.1), (math.pi - 0.1, -0.1),
+    (3 * math.pi + 0.1, 0.1), (-math.pi + 0.2, 0.2), (0.1, 0.1 - math.pi),
+])
+def test_deviation_from_upright_wraps(theta, expected):
+    assert plugin.deviation_from_upright(theta) == pytest.approx(expected, abs=1e-12)
