@@ -5,7 +5,8 @@ Method (thesis section 6.2, made sub-pixel and cheap):
 1. Each marker (coupler at the pivot, bob) is searched in a ``roi_size``
    square around where it is predicted (last centroid + last pixel velocity),
    then in a second square further ahead in the direction of motion; only if
-   both miss is the whole frame searched.  HSV ``inRange`` mask,
+   both miss is the whole frame searched (at half resolution for seeds, each
+   then measured at full resolution in a window).  HSV ``inRange`` mask,
    8-connected components, the component nearest the prediction with a
    plausible area wins; its moment centroid is the marker position [px].
    A blob cut by the window edge is re-searched in a window centred on it.
@@ -18,7 +19,7 @@ Method (thesis section 6.2, made sub-pixel and cheap):
    ``length_tolerance``, or the frame yields nothing.
 
 A missing marker yields ``ok=False`` and a reason, never a guessed angle.
-All image buffers (window and full-frame HSV, mask, labels) are allocated once.
+All image buffers (window and half-resolution HSV, mask, labels) are allocated once.
 """
 import math
 from dataclasses import dataclass
@@ -31,6 +32,8 @@ from .calibration import apply_homography, undistort_pixels
 #: ROS sensor_msgs/Image encodings the tracker reads, and the HSV conversion for each.
 ENCODINGS = {"bgr8": cv2.COLOR_BGR2HSV, "rgb8": cv2.COLOR_RGB2HSV}
 COUPLER, BOB = 0, 1
+#: Most blobs a full-frame search measures (largest first); bounds its cost in a blue-cluttered scene.
+MAX_SEEDS = 12
 
 
 class BadFrameError(ValueError):
@@ -100,9 +103,10 @@ class MarkerTracker:
         self._hsv_roi = np.empty((s, s, 3), np.uint8)
         self._mask_roi = np.empty((s, s), np.uint8)
         self._labels_roi = np.empty((s, s), np.int32)
-        self._hsv_full = np.empty((cfg.height, cfg.width, 3), np.uint8)
-        self._mask_full = np.empty((cfg.height, cfg.width), np.uint8)
-        self._labels_full = np.empty((cfg.height, cfg.width), np.int32)
+        self._small_size = (cfg.width // 2, cfg.height // 2)
+        self._small = np.empty((cfg.height // 2, cfg.width // 2, 3), np.uint8)
+        self._hsv_small = np.empty_like(self._small)
+        self._mask_small = np.empty(self._small.shape[:2], np.uint8)
         self._markers = (_Marker(), _Marker())
         self._theta = None
         self.full_searches = 0
@@ -124,7 +128,7 @@ class MarkerTracker:
         return stats[1:n][keep], cents[1:n][keep]
 
     def _search_window(self, image, code, center, recentred=False):
-        """Centroid [px] of the blob nearest ``center`` inside the window around it, or None."""
+        """``(centroid [px], area [px])`` of the blob nearest ``center`` in the window around it, or None."""
         s = self.cfg.roi_size
         h, w = image.shape[:2]
         x0 = int(min(max(round(center[0]) - s // 2, 0), w - s))
@@ -140,7 +144,7 @@ class MarkerTracker:
                or (top + bh == s and y0 + s < h))
         if cut and not recentred:
             return self._search_window(image, code, cents[i] + (x0, y0), recentred=True)
-        return None if cut else cents[i] + (x0, y0)
+        return None if cut else (cents[i] + (x0, y0), int(stats[i, cv2.CC_STAT_AREA]))
 
     def _track_marker(self, image, code, marker):
         if marker.pos is None:
@@ -148,21 +152,40 @@ class MarkerTracker:
         ahead = marker.pos + marker.vel
         found = self._search_window(image, code, ahead)
         if found is not None:
-            return found, "roi"
+            return found[0], "roi"
         if np.hypot(*marker.vel) > 2.0:
             found = self._search_window(image, code, marker.pos + 2.5 * marker.vel)
             if found is not None:
-                return found, "ahead"
+                return found[0], "ahead"
         return None, "lost"
+
+    def _full_frame_blobs(self, image, code):
+        """Centroids ``(n, 2)`` and areas of the marker-coloured blobs anywhere in the frame.
+
+        Seeds come from external contours of the mask of a half-resolution copy
+        (cheap on a mostly empty mask); each is then measured at full
+        resolution in a window, exactly as when tracking.
+        """
+        cv2.resize(image, self._small_size, dst=self._small, interpolation=cv2.INTER_NEAREST)
+        cv2.cvtColor(self._small, code, dst=self._hsv_small)
+        cv2.inRange(self._hsv_small, self._low, self._high, dst=self._mask_small)
+        contours, _ = cv2.findContours(self._mask_small, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        boxes = sorted((cv2.boundingRect(c) for c in contours), key=lambda b: -b[2] * b[3])[:MAX_SEEDS]
+        cents, areas = [], []
+        for x, y, w, h in boxes:
+            found = self._search_window(image, code, (2.0 * x + w - 0.5, 2.0 * y + h - 0.5))
+            if found is not None and all(np.hypot(*(found[0] - c)) > 1.0 for c in cents):
+                cents.append(found[0])
+                areas.append(found[1])
+        return np.array(cents, float).reshape(-1, 2), np.array(areas, float)
 
     def _full_search(self, image, code, known):
         """Find the missing markers in the whole frame; ``known`` holds centroids already found."""
         self.full_searches += 1
-        stats, cents = self._components(image, code, self._hsv_full, self._mask_full, self._labels_full)
+        cents, area = self._full_frame_blobs(image, code)
         if len(cents) == 0:
             return known
         plane = apply_homography(self.cfg.homography, undistort_pixels(self.cfg, cents))
-        area = stats[:, cv2.CC_STAT_AREA].astype(float)
         length, tol = self.cfg.pendulum_length, self.cfg.length_tolerance * self.cfg.pendulum_length
         on_track = (np.abs(plane[:, 1]) < tol) & (np.abs(plane[:, 0]) < self.cfg.track_half_length + tol)
         best, best_cost = None, math.inf
