@@ -234,6 +234,41 @@ def _iter_decoded(path, topics=None, lenient=False):
             raise BagError(f"{path}: not a readable MCAP bag ({type(exc).__name__}: {exc})") from None
 
 
+def iter_raw(path):
+    """Yield ``(topic, msg_type, log_time_ns, cdr_bytes)`` in file order (no decoding, streaming)."""
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    schemas, channels = {}, {}
+    try:
+        with open(path, "rb") as f:
+            for record in StreamReader(f, skip_magic=False).records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record.name
+                elif isinstance(record, Channel):
+                    channels[record.id] = (record.topic, schemas.get(record.schema_id, ""))
+                elif isinstance(record, Message) and record.channel_id in channels:
+                    topic, mtype = channels[record.channel_id]
+                    yield topic, mtype, record.log_time, record.data
+    except OSError as exc:
+        raise BagError(f"{path}: cannot read ({exc.strerror})") from None
+    except Exception as exc:  # mcap raises many types for corrupt input
+        raise BagError(f"{path}: not a readable MCAP bag ({type(exc).__name__}: {exc})") from None
+
+
+def topic_types(path):
+    """``{topic: message type}`` from the bag's summary (a full scan if it has none)."""
+    try:
+        from mcap.reader import make_reader
+        with open(path, "rb") as f:
+            summary = make_reader(f).get_summary()
+        if summary is not None:
+            return {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
+    except Exception:  # no usable summary (e.g. a torn bag): scan
+        pass
+    return {topic: mtype for topic, mtype, _, _ in iter_raw(path)}
+
+
 def topics(path):
     """``{topic: message count}`` of a bag."""
     counts = {}
