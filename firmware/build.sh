@@ -4,7 +4,9 @@
 #   firmware/build.sh [OUTDIR]        (default: firmware/build)
 #
 # Needs: gcc-avr avr-libc arduino-core-avr (apt).  ARDUINO_AVR=/path overrides
-# the Arduino AVR core location.  Flash with:
+# the Arduino AVR core location; IPB_FW_PROFILE=1 builds without LTO and
+# inlining so that a simavr profile (firmware/sim/fw_sim "profile") can name
+# every function.  Flash with:
 #   avrdude -p atmega2560 -c wiring -P /dev/ttyACM0 -b 115200 -D -U flash:w:OUTDIR/ipb_daq_fw.hex:i
 set -euo pipefail
 
@@ -22,8 +24,10 @@ done
 [ -f "$AVR/cores/arduino/Arduino.h" ] || { echo "build.sh: error: Arduino AVR core not found at $AVR (apt-get install arduino-core-avr)" >&2; exit 2; }
 
 mkdir -p "$OUT/core" "$OUT/sketch"
+OPT=(-flto=auto -fno-fat-lto-objects)
+[ "${IPB_FW_PROFILE:-0}" = "1" ] && OPT=(-fno-inline -fno-inline-small-functions)
 COMMON=(-mmcu=$MCU -DF_CPU=16000000L -DARDUINO=10807 -DARDUINO_AVR_MEGA2560 -DARDUINO_ARCH_AVR
-        -Os -g -ffunction-sections -fdata-sections -flto=auto -fno-fat-lto-objects
+        -Os -g -ffunction-sections -fdata-sections "${OPT[@]}"
         -I"$AVR/cores/arduino" -I"$AVR/variants/mega")
 CFLAGS=("${COMMON[@]}" -std=gnu11)
 CXXFLAGS=("${COMMON[@]}" -std=gnu++11 -fno-exceptions -fno-threadsafe-statics -fno-rtti)
@@ -55,7 +59,7 @@ cp "$SKETCH/ipb_daq_fw.ino" "$OUT/sketch/ipb_daq_fw.cpp"
 mkdir -p "$OUT/sketch/src" && cp "$SKETCH"/src/*.h "$OUT/sketch/src/"
 avr-g++ "${CXXFLAGS[@]}" "${WARN[@]}" -c "$OUT/sketch/ipb_daq_fw.cpp" -o "$OUT/sketch/ipb_daq_fw.cpp.o"
 
-avr-gcc -mmcu=$MCU -Os -flto=auto -Wl,--gc-sections -o "$OUT/ipb_daq_fw.elf" \
+avr-gcc -mmcu=$MCU -Os "${OPT[@]}" -Wl,--gc-sections -o "$OUT/ipb_daq_fw.elf" \
     "$OUT"/sketch/*.o "$OUT/core/core.a" -lm
 avr-objcopy -O ihex -R .eeprom "$OUT/ipb_daq_fw.elf" "$OUT/ipb_daq_fw.hex"
 

@@ -19,8 +19,12 @@
  * thesis's code also treats HIGH as pressed).
  *
  * Timing: every ISR is one call.  Encoder ISRs are a table lookup (see
- * src/ipb_quad.h).  The 1 kHz sample copies the counts inside one
- * ATOMIC_BLOCK, so a multi-byte count is never read half-updated.
+ * src/ipb_quad.h).  The 1 kHz sample copies the counts inside one short
+ * ATOMIC_BLOCK, so a multi-byte count is never read half-updated.  The safety
+ * state is shared with the limit-switch ISR only, so the main loop guards it
+ * by masking INT0/INT1 (a switch edge meanwhile stays pending in EIFR and is
+ * served on unmask), never by a global cli: encoder edges are never held off
+ * for more than the count copy.
  */
 #include <Arduino.h>
 #include <util/atomic.h>
@@ -30,7 +34,8 @@
 #include "src/ipb_safety.h"
 
 static const uint32_t SAMPLE_PERIOD_US = 1000;  // 1 kHz telemetry
-static const uint32_t BAUD = 1000000;           // 16 MHz / (8 * (1 + 1)): exact with U2X
+// 1 Mbaud: UBRR0 = 1 with U2X0, 16 MHz / (8 * (1 + 1)) exactly.
+static const uint8_t UBRR_1MBAUD = 1;
 
 static ipb_quad_t g_pend;
 static ipb_quad_t g_cart;
@@ -38,6 +43,18 @@ static ipb_safety_t g_safety;  // shared with the limit ISR: touch inside ATOMIC
 static ipb_rx_t g_rx;
 static uint16_t g_rejected;    // valid frames with out-of-range arguments
 static uint16_t g_seq;
+
+/* USART0, driven here instead of through Arduino's Serial: its per-byte path
+ * (write() plus the UDRE ISR) measured about 14 us per byte in simavr, 47 %
+ * of the CPU at 33 kB/s; these one-line ISRs cost about 2-3 us per byte. */
+static uint8_t g_tx[IPB_TELEMETRY_WIRE_LEN];
+static volatile uint8_t g_tx_len;
+static volatile uint8_t g_tx_pos;
+static volatile uint8_t g_rx_ring[64];          // power of two
+static volatile uint8_t g_rx_head;              // written by the RX ISR only
+static uint8_t g_rx_tail;                       // read by the main loop only
+static volatile uint16_t g_rx_dropped;          // ring full: the frame will fail its CRC
+static uint16_t g_tx_skipped;                   // previous frame still going out
 static uint32_t g_next_sample_us;
 
 /* Channel state (B << 1) | A of each encoder, one port read each. */
@@ -79,6 +96,17 @@ static void apply_output(ipb_output_t o)
     }
 }
 
+/* Hold the limit ISR off while the main loop touches g_safety. */
+static inline void safety_lock(void) { EIMSK &= (uint8_t)~((1u << INT0) | (1u << INT1)); }
+static inline void safety_unlock(void) { EIMSK |= (uint8_t)((1u << INT0) | (1u << INT1)); }
+
+static inline int32_t cart_count(void)
+{
+    int32_t c = 0;
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { c = g_cart.count; }
+    return c;
+}
+
 /* Called from the limit ISR (interrupts off): latch and brake at once. */
 static inline void on_limit_edge(void)
 {
@@ -86,6 +114,53 @@ static inline void on_limit_edge(void)
     apply_output(ipb_safety_output(&g_safety));
 }
 
+static inline void uart_tx_next(void)
+{
+    UDR0 = g_tx[g_tx_pos++];
+    if (g_tx_pos >= g_tx_len) {
+        UCSR0B &= (uint8_t)~(1u << UDRIE0);
+    }
+}
+
+static inline void uart_rx_push(void)
+{
+    uint8_t b = UDR0;
+    uint8_t next = (uint8_t)((g_rx_head + 1u) & 63u);
+    if (next != g_rx_tail) {
+        g_rx_ring[g_rx_head] = b;
+        g_rx_head = next;
+    } else {
+        g_rx_dropped++;
+    }
+}
+
+static void uart_init(void)
+{
+    UBRR0 = UBRR_1MBAUD;
+    UCSR0A = (1u << U2X0);
+    UCSR0C = (1u << UCSZ01) | (1u << UCSZ00);   // 8N1
+    UCSR0B = (1u << RXEN0) | (1u << TXEN0) | (1u << RXCIE0);
+}
+
+static inline uint8_t uart_tx_busy(void)
+{
+    return (UCSR0B & (1u << UDRIE0)) != 0;
+}
+
+/* Start sending `n` bytes (n <= sizeof g_tx); the UDRE ISR does the rest. */
+static void uart_send(const uint8_t *p, uint8_t n)
+{
+    uint8_t i;
+    for (i = 0; i < n; i++) {
+        g_tx[i] = p[i];
+    }
+    g_tx_pos = 0;
+    g_tx_len = n;
+    UCSR0B |= (1u << UDRIE0);
+}
+
+ISR(USART0_UDRE_vect) { uart_tx_next(); }
+ISR(USART0_RX_vect) { uart_rx_push(); }
 ISR(INT3_vect) { ipb_quad_update(&g_pend, pend_state()); }
 ISR(INT2_vect, ISR_ALIASOF(INT3_vect));
 ISR(INT5_vect) { ipb_quad_update(&g_cart, cart_state()); }
@@ -129,25 +204,27 @@ void setup()
     EIFR = 0x3Fu;
     EIMSK = 0x3Fu;
 
-    Serial.begin(BAUD);
-    Serial.write((uint8_t)0);                   // a delimiter: the host syncs at once
+    uart_init();
+    static const uint8_t delimiter = 0;
+    uart_send(&delimiter, 1);                   // the host syncs at once
     g_next_sample_us = micros() + SAMPLE_PERIOD_US;
 }
 
 static void handle_commands(void)
 {
     ipb_command_t cmd;
-    int n = Serial.available();
-    while (n-- > 0) {
-        if (!ipb_rx_feed(&g_rx, (uint8_t)Serial.read(), &cmd)) {
+    while (g_rx_tail != g_rx_head) {
+        uint8_t b = g_rx_ring[g_rx_tail];
+        g_rx_tail = (uint8_t)((g_rx_tail + 1u) & 63u);
+        if (!ipb_rx_feed(&g_rx, b, &cmd)) {
             continue;
         }
-        ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
-            if (!ipb_safety_command(&g_safety, &cmd, micros(), g_cart.count)) {
-                g_rejected++;
-            }
-            apply_output(ipb_safety_output(&g_safety));
+        safety_lock();
+        if (!ipb_safety_command(&g_safety, &cmd, micros(), cart_count())) {
+            g_rejected++;
         }
+        apply_output(ipb_safety_output(&g_safety));
+        safety_unlock();
     }
 }
 
@@ -156,25 +233,37 @@ static void send_sample(void)
     ipb_telemetry_t t;
     uint8_t wire[IPB_TELEMETRY_WIRE_LEN];
     size_t n;
-    ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
+    ipb_output_t out;
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {          // the sample: counts and time together
         t.t_us = micros();
-        // Poll the switches too: an edge shorter than the ISR latency is caught here.
-        ipb_safety_limits(&g_safety, limit_pins(), g_cart.count);
-        ipb_safety_tick(&g_safety, t.t_us, driver_fault());
-        ipb_output_t out = ipb_safety_output(&g_safety);
-        apply_output(out);
         t.count_cart = g_cart.count;
         t.count_pend = g_pend.count;
         t.err_cart = g_cart.errors;
         t.err_pend = g_pend.errors;
-        t.limit_count = g_safety.limit_count;
-        t.duty = out.duty;
-        t.flags = ipb_safety_flags(&g_safety);
     }
+    safety_lock();
+    // Poll the switches too: an edge shorter than the ISR latency is caught here.
+    ipb_safety_limits(&g_safety, limit_pins(), t.count_cart);
+    ipb_safety_tick(&g_safety, t.t_us, driver_fault());
+    out = ipb_safety_output(&g_safety);
+    apply_output(out);
+    t.limit_count = g_safety.limit_count;
+    t.duty = out.duty;
+    t.flags = ipb_safety_flags(&g_safety);
+    safety_unlock();
     t.seq = g_seq++;
-    t.rx_bad = (uint16_t)(g_rx.bad + g_rejected);
+    t.rx_bad = (uint16_t)(g_rx.bad + g_rejected + g_rx_dropped);
     n = ipb_pack_telemetry(&t, wire);
-    Serial.write(wire, n);                      // 33 bytes: fits the 64-byte TX buffer
+    // The previous frame needs 330 us of line time; under heavy encoder-ISR load
+    // it may still be going out.  Wait for it (bounded) rather than drop this one.
+    uint32_t start = micros();
+    while (uart_tx_busy()) {
+        if ((uint32_t)(micros() - start) > SAMPLE_PERIOD_US) {
+            g_tx_skipped++;                     // the host sees a sequence gap
+            return;
+        }
+    }
+    uart_send(wire, (uint8_t)n);
 }
 
 void loop()
