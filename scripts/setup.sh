@@ -39,12 +39,16 @@ STAMP="$VENV/.ipb-setup-stamp"
 files=("$ROOT/requirements.txt"); for p in "${PACKAGES[@]}"; do files+=("$ROOT/$p/setup.py"); done
 HASH="$(cat "${files[@]}" | sha256sum | cut -d' ' -f1)"
 if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$HASH" ]; then
-  echo "ipb setup: installing Python dependencies (first run downloads ~400 MB, a few minutes)"
-  "$VENV/bin/python" -m pip install -q --upgrade pip
-  "$VENV/bin/python" -m pip install -q -r "$ROOT/requirements.txt"
+  echo "ipb setup: installing Python dependencies (first run downloads ~400 MB, a few minutes; log: $VENV/setup.log)"
+  log="$VENV/setup.log"
   args=(); for p in "${PACKAGES[@]}"; do args+=(-e "$ROOT/$p"); done
   # compat mode: a .pth path entry, so the real package beats the same-named
   # top-level folder (a namespace package) when the repo root is on sys.path.
-  "$VENV/bin/python" -m pip install -q --no-deps --config-settings editable_mode=compat "${args[@]}"
+  if ! { "$VENV/bin/python" -m pip install -r "$ROOT/requirements.txt" \
+         && "$VENV/bin/python" -m pip install --no-deps --config-settings editable_mode=compat "${args[@]}"; } >"$log" 2>&1; then
+    tail -30 "$log" >&2
+    echo "ipb setup: error: pip failed (full log: $log)" >&2
+    exit 1
+  fi
   echo "$HASH" > "$STAMP"
 fi
