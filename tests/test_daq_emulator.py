@@ -78,3 +78,14 @@ def test_edge_decoder_tracks_each_edge_both_ways():
         dec.move_to(target, 1e-3)
         assert (dec.count, dec.errors) == (target, 0)
     assert fm.quadrature_state(dec.count) == dec.decoder.state
+
+
+def test_hold_until_command_freezes_the_plant_until_the_first_voltage():
+    emu = FirmwareEmulator("thesis", [0.0, 3.0, 0.0, 0.0], hold_until_command=True)
+    t, now = run(emu, 0.2, 0)
+    assert emu.state[1] == 3.0 and t.count_pend == int(emu.encoders.counts(emu.state[None, :2])[0][1])
+    emu.receive(P.pack_command(P.brake()), now)        # not a voltage: still held
+    run(emu, 0.05, now)
+    assert emu.state[1] == 3.0
+    run(emu, 0.3, now + 50_000, P.set_voltage(0.0, 12.0))
+    assert emu.state[1] != 3.0                          # released: the pendulum falls

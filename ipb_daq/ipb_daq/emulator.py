@@ -86,11 +86,16 @@ class FirmwareEmulator:
         Driver supply [V]; the rig's voltage limit by default.
     edge_capacity : float, optional
         Edges per second each decoder can serve (None: unlimited). The real
-        firmware serves about 125 000 for both encoders together.
+        firmware counts exactly up to about 83 000 edges/s (simavr, see
+        firmware/PROTOCOL.md).
+    hold_until_command : bool
+        Keep the plant frozen at ``initial_state`` until the first valid
+        SET_VOLTAGE, like a hand holding the pendulum until the controller
+        runs (the graph's processes start seconds apart).
     """
 
     def __init__(self, rig="thesis", initial_state=(0.0, 0.0, 0.0, 0.0), supply_voltage=None,
-                 cart_zero_counts=0, edge_capacity=None, now_us=0):
+                 cart_zero_counts=0, edge_capacity=None, now_us=0, hold_until_command=False):
         self.plant = Plant(rig, compiled=False)
         self.rig = self.plant.rig
         self.state = np.asarray(initial_state, dtype=float).copy()
@@ -113,6 +118,7 @@ class FirmwareEmulator:
         self.driver_fault = False
         self._last_us = now_us & 0xFFFFFFFF
         self.voltage = 0.0        # terminal voltage applied during the last step [V]
+        self.holding = bool(hold_until_command)
         self.safety.limits(self._pressed(), self.cart.count)
 
     def _counts(self):
@@ -128,9 +134,11 @@ class FirmwareEmulator:
     def receive(self, data, now_us):
         """Bytes from the host arriving at firmware time ``now_us``."""
         for payload in self.rx.feed(data):
-            if not self.safety.command(P.unpack_command(payload), now_us & 0xFFFFFFFF,
-                                       self.cart.count):
+            cmd = P.unpack_command(payload)
+            if not self.safety.command(cmd, now_us & 0xFFFFFFFF, self.cart.count):
                 self.rejected += 1
+            elif cmd.type == P.CMD_SET_VOLTAGE:
+                self.holding = False
 
     @property
     def rx_bad(self):
@@ -151,7 +159,7 @@ class FirmwareEmulator:
         now_us &= 0xFFFFFFFF
         dt = ((now_us - self._last_us) & 0xFFFFFFFF) * 1e-6
         self._last_us = now_us
-        if dt > 0:
+        if dt > 0 and not self.holding:
             u = self.terminal_voltage(self.safety.output())
             self.voltage = max(-self.plant.u_limit, min(self.plant.u_limit, u))
             self.state = self.plant.step(self.state, self.voltage, dt)

@@ -151,6 +151,8 @@ def parse_args(argv):
     ap.add_argument("--supply-voltage", type=float, default=0.0, help="driver supply [V] (0: rig's)")
     ap.add_argument("--edge-capacity", type=float, default=0.0,
                     help="edges/s each decoder serves (0: unlimited)")
+    ap.add_argument("--hold-until-command", action="store_true",
+                    help="freeze the plant until the first SET_VOLTAGE (pendulum held by hand)")
     ap.add_argument("--ros-args", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
     return ap.parse_args(argv)
 
@@ -162,7 +164,8 @@ def main(argv=None):
         return 2
     try:
         emu = FirmwareEmulator(args.rig, args.initial_state, args.supply_voltage or None,
-                               edge_capacity=args.edge_capacity or None, now_us=wall_us())
+                               edge_capacity=args.edge_capacity or None, now_us=wall_us(),
+                               hold_until_command=args.hold_until_command)
     except (EmulatorError, ValueError, OSError) as exc:
         print(f"ipb_daq emulator: error: {exc}", file=sys.stderr)
         return 2
