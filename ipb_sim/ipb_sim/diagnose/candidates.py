@@ -1,0 +1,275 @@
+"""Try effects: fit each on the first 70 % of a recording, score it on the last 30 %.
+
+For every candidate the nominal parameters are refit *together with* the
+effect (so an effect only counts for what a nominal refit cannot absorb),
+starting from the best point of the effect's coarse grid (:mod:`.catalogue`).
+Evidence, all relative to a reference fit (the nominal refit, or the model
+with the findings accepted so far):
+
+* ``heldout_improvement``: fraction by which the weighted squared prediction
+  error on the held-out part falls (parameters fixed from the fit part; only
+  the shooting segments' initial states are estimated there);
+* ``heldout_t``: paired t statistic of that gain over ~1 s blocks;
+* ``fit_improvement``, ``delta_aic``, ``delta_bic``: on the fit part, with the
+  sample count replaced by the effective count ``n / tau`` (``tau`` the
+  residual's integrated autocorrelation time; residuals are not white);
+* ``residual_correlation``: correlation of the reference residual with the
+  change the effect makes to the prediction (its signature in this recording);
+* parameters with standard errors from the Jacobian, inflated by ``sqrt(tau)``.
+"""
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .catalogue import Context
+from .model import FitModel
+from .refit import segment_length, stride_for
+from .shooting import ShootingProblem, estimate_states
+
+
+@dataclass
+class Score:
+    """A fitted model and its scores."""
+
+    effects: tuple
+    values: dict
+    stderr: dict
+    train_cost: float
+    train_n: int
+    train_residual: np.ndarray   # (n_train, 2)
+    holdout_residual: np.ndarray  # (n_all, 2), states re-estimated with parameters fixed
+    holdout_cost: float
+    holdout_blocks: np.ndarray
+    states: np.ndarray
+    model: object = None
+    evidence: dict = field(default_factory=dict)
+
+
+def autocorrelation_time(r, max_lag=None):
+    """Integrated autocorrelation time [samples] of a residual (summed to the first zero crossing)."""
+    r = np.asarray(r, dtype=float) - np.mean(r)
+    n = r.size
+    if n < 4 or not np.any(r):
+        return 1.0
+    f = np.fft.rfft(r, 2 * n)
+    ac = np.fft.irfft(f * np.conj(f))[:n]
+    ac = ac / ac[0]
+    max_lag = max_lag or n // 4
+    neg = np.nonzero(ac[:max_lag] <= 0)[0]
+    end = neg[0] if neg.size else max_lag
+    return float(max(1.0, 1.0 + 2.0 * np.sum(ac[1:end])))
+
+
+def autocorrelation(r, lags):
+    """Normalised autocorrelation of ``r`` at integer ``lags``."""
+    r = np.asarray(r, dtype=float) - np.mean(r)
+    n = r.size
+    f = np.fft.rfft(r, 2 * n)
+    ac = np.fft.irfft(f * np.conj(f))[:n]
+    return ac[np.asarray(lags)] / ac[0] if ac[0] > 0 else np.zeros(len(lags))
+
+
+class Engine:
+    """Fits and scores models on one recording (see module docstring).
+
+    Parameters
+    ----------
+    rig : Rig
+    rec : Recording
+        The whole recording; the first ``fit_fraction`` is fitted.
+    specs : dict name -> EffectSpec
+        Effects that may be tried.
+    """
+
+    def __init__(self, rig, rec, specs, noise_rms, fit_fraction=0.7, progress=None, model_specs=None):
+        self.rig, self.rec = rig, rec
+        # Every non-structural effect is in the one compiled model, tried or not, so the
+        # numba compile (seconds) is shared by all diagnoses in a process.
+        self.specs = dict(model_specs or {})
+        self.specs.update(specs)
+        self.tried = dict(specs)
+        self.noise_rms = np.asarray(noise_rms, dtype=float)
+        self.cut = int(round(rec.t.size * fit_fraction))
+        self.train = rec.slice(0, self.cut, " [fit]")
+        self.progress = progress or (lambda msg: None)
+        self._models = {}
+        self.weights = None
+
+    # --- models ---------------------------------------------------------------------
+    def model_for(self, effects):
+        """The shared model containing every effect (structural ones only when asked)."""
+        structural = tuple(sorted(e for e in effects if self.specs[e].structural))
+        if structural not in self._models:
+            terms = []
+            for name, spec in self.specs.items():
+                if spec.structural and name not in structural:
+                    continue
+                params = dict(spec.neutral) if not spec.structural else None
+                if params is None:  # structural: start from its first grid point
+                    ctx = Context(None, self.train, None, None)
+                    params = dict(self._first_grid_point(spec, ctx))
+                from ..terms import term_class
+                terms.append(term_class(name)(**params))
+            model = FitModel(self.rig, terms)
+            model.add_nominal_params()
+            for name in self.specs:
+                if not self.specs[name].structural or name in structural:
+                    for key in model.terms[model.term_index(name)].param_names:
+                        model.add_term_param(name, key, 1.0)
+                        if not self.specs[name].structural:
+                            model.free[f"{name}.{key}"].nominal = self.specs[name].neutral[key]
+            self._models[structural] = model
+        return self._models[structural]
+
+    def _first_grid_point(self, spec, ctx):
+        model = self._models.get(())
+        ctx = Context(model, self.train, np.zeros((self.train.t.size, 2)), self.weights)
+        return spec.grid(ctx)[0]
+
+    def translate(self, values, src, dst):
+        """Values of ``src`` model expressed for ``dst`` (same deviations from nominal)."""
+        out = {}
+        for key, p in dst.free.items():
+            if key in values and key in src.free:
+                out[key] = p.nominal + (values[key] - src.free[key].nominal)
+            else:
+                out[key] = p.nominal
+        return out
+
+    def _states_for(self, states, model):
+        n = model.plant.n_states
+        if states.shape[1] == n:
+            return states
+        if n == 6:
+            return np.concatenate([states, states[:, [0, 2]]], axis=1)
+        return states[:, :4]
+
+    def problem(self, model, rec=None, cut=None):
+        rec = self.train if rec is None else rec
+        return ShootingProblem(model, rec, self.weights, segment_length(model), stride_for(rec), cut=cut)
+
+    # --- fits -------------------------------------------------------------------------------
+    def nominal(self):
+        """Nominal refit (two passes, balanced weights) scored on the held-out part."""
+        from .refit import refit_nominal
+        model = self.model_for(())
+        names = self.nominal_names(model)
+        sub = {k: model.free[k] for k in names}
+        saved = model.free
+        model.free = sub
+        try:
+            fit, self.weights = refit_nominal(model, self.train, self.noise_rms, progress=self.progress)
+        finally:
+            model.free = saved
+        values = {**model.nominal_values(), **fit.values}
+        return self._finish((), model, values, fit)
+
+    def nominal_names(self, model):
+        return [k for k in model.free if "." in k and k.split(".")[0] in ("actuator", "cart", "pendulum")]
+
+    def fit(self, effects, start, grid_effect=None, max_iter=12):
+        """Fit the nominal parameters plus ``effects``, starting from Score ``start``.
+
+        ``grid_effect`` (one of ``effects``) gets its starting point from its grid.
+        """
+        model = self.model_for(effects)
+        values = self.translate(start.values, start.model, model)
+        states = self._states_for(start.states, model)
+        prob = self.problem(model)
+        if grid_effect is not None:
+            spec = self.specs[grid_effect]
+            ctx = Context(model, self.train, start.train_residual, self.weights)
+            best, best_cost = None, math.inf
+            for point in spec.grid(ctx):
+                trial = dict(values)
+                trial.update({f"{grid_effect}.{k}": v for k, v in point.items()})
+                r = prob._residual_vector(trial, states)
+                cost = float(r @ r)
+                if np.isfinite(cost) and cost < best_cost:
+                    best, best_cost = point, cost
+            if best is None:
+                best = spec.grid(ctx)[0]
+            values.update({f"{grid_effect}.{k}": v for k, v in best.items()})
+            for key, (scale, lo, hi) in spec.scale(ctx, best).items():
+                p = model.free[f"{grid_effect}.{key}"]
+                p.scale, p.lower, p.upper = scale, lo, hi
+        names = self.nominal_names(model)
+        for e in effects:
+            spec = self.specs[e]
+            names += [f"{e}.{k}" for k in model.terms[model.term_index(e)].param_names if k not in spec.fixed]
+        fit = prob.fit(values, names, states=states, max_nfev=max_iter)
+        return self._finish(tuple(effects), model, {**values, **fit.values}, fit)
+
+    def _finish(self, effects, model, values, fit):
+        hold = self.holdout(model, values, fit.states)
+        w = self.weights
+        r = hold[self.cut:]
+        ss = (r[:, 0] * w[0]) ** 2 * (0 in model.signals()) + (r[:, 1] * w[1]) ** 2 * (1 in model.signals())
+        nblocks = max(4, int(round((self.rec.t[-1] - self.rec.t[self.cut]) / 1.0)))
+        blocks = np.array([b.sum() for b in np.array_split(ss, nblocks)])
+        stderr = dict(fit.stderr)
+        return Score(effects, values, stderr, fit.cost, fit.n_res, fit.residual, hold, float(ss.sum()),
+                     blocks, fit.states, model)
+
+    def holdout(self, model, values, train_states, max_iter=8):
+        """Residual on the whole recording with parameters fixed and segment states estimated.
+
+        Segments before the split start from the fit's states; the held-out
+        segments start from the smoothed data; all states are then refined.
+        """
+        prob = self.problem(model, self.rec, cut=self.cut)
+        states = prob.initial_states(values)
+        nfit = int(np.searchsorted(prob.bounds, self.cut))
+        k = min(nfit, train_states.shape[0])
+        states[:k] = train_states[:k] if train_states.shape[1] == states.shape[1] else states[:k]
+        fit = prob.fit(values, [], states=states, max_nfev=max_iter)
+        return fit.residual
+
+    # --- evidence ----------------------------------------------------------------------------
+    def evidence(self, cand, ref):
+        """Evidence dict of ``cand`` against ``ref`` (see module docstring)."""
+        w = self.weights
+        sig = cand.model.signals()
+        rr = np.concatenate([ref.train_residual[:, s] * w[s] for s in sig])
+        rc = np.concatenate([cand.train_residual[:, s] * w[s] for s in sig])
+        tau = float(np.mean([autocorrelation_time(ref.train_residual[:, s]) for s in sig]))
+        n_full = self.train.t.size * len(sig)
+        n_eff = max(2.0, n_full / tau)
+        k = sum(1 for key in cand.values if key.split(".")[0] in cand.effects
+                and key.split(".")[1] not in self.specs[key.split(".")[0]].fixed) \
+            - sum(1 for key in ref.values if key.split(".")[0] in ref.effects
+                  and key.split(".")[1] not in self.specs[key.split(".")[0]].fixed)
+        ratio = max(cand.train_cost, 1e-300) / max(ref.train_cost, 1e-300)
+        d_ll = -n_eff * math.log(ratio)
+        sig_change = rr - rc
+        corr = float(np.corrcoef(rr, sig_change)[0, 1]) if np.std(sig_change) > 0 and np.std(rr) > 0 else 0.0
+        d = ref.holdout_blocks - cand.holdout_blocks
+        t_stat = float(np.mean(d) / (np.std(d, ddof=1) / math.sqrt(d.size))) if np.std(d) > 0 else 0.0
+        tau_c = float(np.mean([autocorrelation_time(cand.train_residual[:, s]) for s in sig]))
+        new_effect = [e for e in cand.effects if e not in ref.effects]
+        zmin = math.inf
+        params, stderr = {}, {}
+        for e in new_effect:
+            for key in cand.model.terms[cand.model.term_index(e)].param_names:
+                full = f"{e}.{key}"
+                params[key] = float(cand.values[full])
+                if full in cand.stderr:
+                    se = cand.stderr[full] * math.sqrt(tau_c)
+                    stderr[key] = float(se)
+                    if se > 0:
+                        zmin = min(zmin, abs(params[key]) / se)
+                    else:
+                        zmin = min(zmin, math.inf)
+        return {
+            "heldout_improvement": float(1.0 - cand.holdout_cost / max(ref.holdout_cost, 1e-300)),
+            "heldout_t": t_stat,
+            "fit_improvement": float(1.0 - ratio),
+            "delta_aic": float(d_ll - 2 * k),
+            "delta_bic": float(d_ll - k * math.log(n_eff)),
+            "residual_correlation": corr,
+            "effective_samples": float(n_eff),
+            "parameter_z": float(zmin) if math.isfinite(zmin) else 1e9,
+            "_params": params,
+            "_stderr": stderr,
+        }

@@ -1,0 +1,204 @@
+"""What the diagnoser knows about each effect: how to start a fit of it and what it means.
+
+One :class:`EffectSpec` per catalogue effect (:mod:`ipb_sim.effects`): the
+words a report uses, where its signature lives, which rigs it can occur on,
+and a coarse grid of starting points scaled to the rig and the recording
+(fits of non-smooth effects need a start in the right basin).  A user's own
+effect is tried when its term class has ``fit_grid`` (a list of parameter
+dicts) and optionally ``fit_scale`` ({param: (scale, lower, upper)}).
+"""
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..effects import cart_reversal_times
+from ..terms import term_class
+
+
+@dataclass
+class Context:
+    """What a grid needs: the model, the training recording and the nominal residual."""
+
+    model: object
+    rec: object
+    residual: np.ndarray  # (n, 2) measured minus nominal prediction
+    weights: np.ndarray
+
+
+@dataclass
+class EffectSpec:
+    """How to try one effect (see module docstring)."""
+
+    name: str
+    words: str
+    signature: str
+    needs: tuple                 # of "cart", "pendulum", "input", "motor", "cart_reversals"
+    grid: object                 # ctx -> list of {param: value}
+    scale: object                # (ctx, start) -> {param: (scale, lower, upper)}
+    fixed: tuple = ()            # parameters held at the grid value (discrete)
+    neutral: dict = field(default_factory=dict)
+    structural: bool = False     # changes the state vector (own compiled model)
+
+
+def _mgl(ctx):
+    core = ctx.model.plant.core
+    return core[1] * core[4] * core[2]
+
+
+def _rate_rms(ctx, j):
+    d = np.gradient(ctx.rec.q[:, j], ctx.rec.dt)
+    return float(np.sqrt(np.mean(d ** 2))) + 1e-9
+
+
+def _force_per_input(ctx):
+    rig = ctx.model.rig
+    act = rig.actuator
+    if act is None:
+        return ctx.model.plant.core[0] * rig.gravity
+    if act["type"] == "dc_motor":
+        return act["torque_constant"] / (act["resistance"] * act["pulley_radius"])
+    return act["gain"]
+
+
+def _u_peak(ctx):
+    return float(np.max(np.abs(ctx.rec.u))) + 1e-9
+
+
+_FRACTIONS = (0.0005, 0.001, 0.002, 0.004, 0.008, 0.016, 0.03)
+
+
+def _rel(start, key, lower=0.0, floor=1e-12):
+    return {key: (max(0.3 * abs(start[key]), floor), lower, math.inf)}
+
+
+def _grid_pend_coulomb(ctx):
+    return [{"torque": f * _mgl(ctx)} for f in _FRACTIONS]
+
+
+def _grid_air_drag(ctx):
+    w2 = _rate_rms(ctx, 1) ** 2
+    return [{"coefficient": f * _mgl(ctx) / w2} for f in _FRACTIONS]
+
+
+def _grid_cart_coulomb(ctx):
+    fu = _force_per_input(ctx) * _u_peak(ctx)
+    return [{"force": f * fu} for f in (0.002, 0.005, 0.01, 0.02, 0.04, 0.08, 0.15)]
+
+
+def _grid_delay(ctx):
+    return [{"delay": d} for d in (0.001, 0.002, 0.004, 0.008, 0.015, 0.03, 0.06)]
+
+
+def _grid_deadzone(ctx):
+    return [{"threshold": f * _u_peak(ctx)} for f in (0.002, 0.005, 0.01, 0.02, 0.04, 0.08, 0.15)]
+
+
+def _grid_tilt(ctx):
+    return [{"angle": s * a} for a in (1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2) for s in (1, -1)]
+
+
+def _grid_slip(ctx):
+    """Every ``events`` count, with the best total offset by linear least squares."""
+    t, x = ctx.rec.t, ctx.rec.q[:, 0]
+    rev = cart_reversal_times(t, x)
+    out = []
+    r = ctx.residual[:, 1]
+    for events in range(1, min(rev.size, 30) + 1):
+        basis = np.searchsorted(rev[:events], t, side="right") / events
+        denom = float(basis @ basis)
+        if denom <= 0:
+            continue
+        out.append({"events": float(events), "offset": float(basis @ r / denom)})
+    return out
+
+
+def _grid_belt(ctx):
+    core = ctx.model.plant.core
+    m_cart = core[7] + core[1]
+    out = []
+    for f_hz in (3.0, 6.0, 12.0, 25.0, 50.0):
+        k = m_cart * (2 * math.pi * f_hz) ** 2
+        for zeta in (0.05, 0.2, 0.7):
+            out.append({"stiffness": k, "damping": 2 * zeta * math.sqrt(k * m_cart)})
+    return out
+
+
+def _scale_belt(ctx, start):
+    return {"stiffness": (0.3 * start["stiffness"], 1e-3 * start["stiffness"], math.inf),
+            "damping": (0.3 * start["damping"] + 1e-3, 0.0, math.inf)}
+
+
+SPECS = {
+    "pendulum_coulomb_friction": EffectSpec(
+        "pendulum_coulomb_friction", "dry (Coulomb) friction at the pendulum pivot",
+        "at pendulum velocity reversals; constant amplitude loss per swing", ("pendulum",),
+        _grid_pend_coulomb, lambda c, s: _rel(s, "torque"), neutral={"torque": 0.0}),
+    "cart_coulomb_friction": EffectSpec(
+        "cart_coulomb_friction", "dry (Coulomb) friction on the cart",
+        "when the cart reverses or starts from rest", ("cart",),
+        _grid_cart_coulomb, lambda c, s: _rel(s, "force"), neutral={"force": 0.0}),
+    "pendulum_air_drag": EffectSpec(
+        "pendulum_air_drag", "quadratic air drag on the pendulum",
+        "at high pendulum speed; loss growing with swing amplitude", ("pendulum",),
+        _grid_air_drag, lambda c, s: _rel(s, "coefficient"), neutral={"coefficient": 0.0}),
+    "input_delay": EffectSpec(
+        "input_delay", "a transport delay of the motor input",
+        "right after each voltage step", ("cart", "input"),
+        _grid_delay, lambda c, s: _rel(s, "delay"), neutral={"delay": 0.0}),
+    "voltage_deadzone": EffectSpec(
+        "voltage_deadzone", "a dead zone of the motor drive (small voltages do nothing)",
+        "at small voltages and voltage zero crossings", ("cart", "input"),
+        _grid_deadzone, lambda c, s: _rel(s, "threshold"), neutral={"threshold": 0.0}),
+    "pendulum_encoder_slip": EffectSpec(
+        "pendulum_encoder_slip", "pendulum-encoder counts lost when the cart reverses",
+        "steps of the measured angle at cart reversals", ("cart", "pendulum", "cart_reversals"),
+        _grid_slip, lambda c, s: {"offset": (max(abs(s["offset"]), 1e-4) * 0.3, -math.inf, math.inf)},
+        fixed=("events",), neutral={"events": 0.0, "offset": 0.0}),
+    "belt_compliance": EffectSpec(
+        "belt_compliance", "an elastic drive belt between motor pulley and cart",
+        "oscillation of the cart after voltage steps", ("cart", "input", "motor"),
+        _grid_belt, _scale_belt, structural=True),
+    "track_tilt": EffectSpec(
+        "track_tilt", "a track that is not level",
+        "cart drift at zero input; shifted pendulum rest angle", ("cart",),
+        _grid_tilt, lambda c, s: {"angle": (max(0.3 * abs(s["angle"]), 1e-5), -0.2, 0.2)},
+        neutral={"angle": 0.0}),
+}
+
+
+def user_spec(name):
+    """An :class:`EffectSpec` for a registered user term with ``fit_grid``, else None."""
+    cls = term_class(name)
+    grid = getattr(cls, "fit_grid", None)
+    if not grid:
+        return None
+    scales = getattr(cls, "fit_scale", {})
+
+    def scale(ctx, start):
+        return {k: scales.get(k, (max(0.3 * abs(v), 1e-9), -math.inf, math.inf)) for k, v in start.items()}
+
+    neutral = getattr(cls, "fit_neutral", None)
+    return EffectSpec(name, getattr(cls, "fit_words", cls.__doc__.strip().splitlines()[0] if cls.__doc__ else name),
+                      getattr(cls, "fit_signature", "see the term's documentation"), (),
+                      lambda ctx: [dict(g) for g in grid], scale, neutral=neutral or {},
+                      structural=neutral is None)
+
+
+def not_applicable(spec, model, rec):
+    """Why ``spec`` cannot be identified on this rig/recording, or None."""
+    rig = model.rig
+    if "cart" in spec.needs and model.mode == 1:
+        return "the cart is fixed"
+    if "pendulum" in spec.needs and model.mode == 2:
+        return "the rig has no pendulum"
+    if "input" in spec.needs and (rig.actuator is None or not np.any(np.abs(rec.u) > 0)):
+        return "the recording has no input"
+    if "motor" in spec.needs and (rig.actuator is None or rig.actuator["type"] != "dc_motor"
+                                  or rig.actuator["inertia"] <= 0):
+        return "the rig has no dc_motor with inertia"
+    if "cart_reversals" in spec.needs and cart_reversal_times(rec.t, rec.q[:, 0]).size == 0:
+        return "the cart never reverses"
+    if spec.name == "track_tilt" and model.mode == 1:
+        return "with the cart fixed a tilt only shifts the rest angle (same as an encoder offset)"
+    return None

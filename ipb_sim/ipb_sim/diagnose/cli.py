@@ -1,0 +1,99 @@
+"""Locate a sim-vs-real mismatch in a recording, name the missing physics, fit it.
+
+``ipb diagnose REC.mcap [--rig RIG.yaml] [--json OUT.json] [--report DIR] [--rig-out IMPROVED.yaml]``
+refits the rig's nominal parameters on the first 70 % of the recording, tries
+every catalogue effect (multiple-shooting prediction error), scores each on
+the held-out 30 %, and prints where the model failed, what is missing and how
+much the improved model gains.  Exit 0 on success, 2 on bad input.
+"""
+import json
+import sys
+from pathlib import Path
+
+
+def add_arguments(parser):
+    """Arguments of ``ipb diagnose``."""
+    parser.add_argument("bag", help="MCAP recording with /ipb/joint_states (and /ipb/motor/voltage)")
+    parser.add_argument("--rig", default="thesis", help="rig preset name or YAML (default: thesis)")
+    parser.add_argument("--json", dest="json_out", metavar="OUT.json", help="write the JSON result here")
+    parser.add_argument("--report", metavar="DIR", help="write an HTML report with plots into DIR")
+    parser.add_argument("--rig-out", metavar="IMPROVED.yaml",
+                        help="write the improved rig here (default: DIR/improved.yaml with --report)")
+    parser.add_argument("--effects", nargs="+", metavar="NAME", help="only try these effects")
+    parser.add_argument("--fit-fraction", type=float, default=0.7,
+                        help="share of the recording used for fitting (default 0.7)")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def _error(msg):
+    print(f"ipb diagnose: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def main(args):
+    """Run the diagnosis; see the module docstring."""
+    from ..plant import PlantError
+    from ..rig import RigError, load_rig
+    from ..terms import TermError
+    from .data import load_bag_recording
+    from .errors import DiagnoseError
+
+    if not 0.3 <= args.fit_fraction <= 0.9:
+        return _error("--fit-fraction must be between 0.3 and 0.9")
+    say = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    try:
+        rig = load_rig(args.rig)
+        needs_input = rig.actuator is not None and not rig.cart_fixed
+        rec = load_bag_recording(args.bag, needs_input=needs_input)
+        from .pipeline import diagnose
+        diag = diagnose(rec, rig, progress=say, fit_fraction=args.fit_fraction, effects=args.effects)
+    except (RigError, DiagnoseError, TermError, PlantError) as exc:
+        return _error(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+    rig_out = args.rig_out or (str(Path(args.report) / "improved.yaml") if args.report else None)
+    try:
+        if rig_out:
+            Path(rig_out).parent.mkdir(parents=True, exist_ok=True)
+            diag.improved_rig.save(rig_out, header=f"improved by ipb diagnose from {rec.name}\n"
+                                   f"{diag.result['fit']['verdict']}")
+        if args.json_out:
+            Path(args.json_out).write_text(json.dumps(diag.result, indent=2))
+        html_path = None
+        if args.report:
+            from .report import write_report
+            html_path = write_report(diag, args.report, rig_out)
+    except OSError as exc:
+        return _error(f"cannot write output ({exc.strerror}: {exc.filename})")
+    for line in summary_lines(diag, rig_out, html_path):
+        print(line)
+    return 0
+
+
+def summary_lines(diag, rig_out=None, html_path=None):
+    """The terminal summary: where, what, the improved model, the held-out gain."""
+    from .localise import describe
+    from .refit import fmt_rms
+    res = diag.result
+    fit = res["fit"]
+    lines = ["WHERE the nominal model (after its refit) fails:"]
+    where = describe(res["mismatch"]["windows"], res["mismatch"]["regions"])
+    lines += where or ["  nowhere in particular (residual spread evenly)"]
+    lines.append(f"  nominal refit: {fmt_rms(fit['nominal']['rms'])} "
+                 f"(encoder quantisation {fmt_rms(fit['nominal']['noise_rms'])})")
+    lines.append("WHAT is missing:")
+    if not res["findings"]:
+        lines.append(f"  nothing: {fit['verdict']}")
+    for k, f in enumerate(res["findings"], 1):
+        lines.append(f"  {k}. {f['effect']}: {f['summary']}")
+    for tie in fit["separating_experiments"]:
+        lines.append(f"  {tie['effects'][0]} and {tie['effects'][1]} are indistinguishable on this "
+                     f"recording; to separate them: {tie['experiment']}")
+    hold = fit["holdout"]
+    lines.append(f"FIT on held-out data ({hold['start']:.1f} .. {hold['end']:.1f} s): nominal "
+                 f"{fmt_rms(hold['nominal_rms'])} -> improved {fmt_rms(hold['improved_rms'])} "
+                 f"({-100 * hold['improvement']:+.1f} % weighted squared error)")
+    if rig_out:
+        lines.append(f"improved rig: {rig_out}")
+    if html_path:
+        lines.append(f"report: {html_path}")
+    lines.append(f"({fit['seconds']:.1f} s)")
+    return lines

@@ -1,0 +1,36 @@
+"""Write the concealed-effect benchmark suite of recordings (MCAP bags + manifest.json).
+
+``ipb bench-suite OUT_DIR [--rig thesis] [--seed 0] [--only NAME ...]`` writes
+every case of :mod:`ipb_sim.diagnose.suite` (each catalogue effect alone at
+three sizes, pairs, null cases) and a ``manifest.json`` with the truth; score
+it with ``benchmarks/diagnose_suite_score.py OUT_DIR``.
+"""
+import sys
+
+
+def add_arguments(parser):
+    """Arguments of ``ipb bench-suite``."""
+    parser.add_argument("out_dir", help="folder for the bags and manifest.json")
+    parser.add_argument("--rig", default="thesis", help="rig preset or YAML (default: thesis)")
+    parser.add_argument("--seed", type=int, default=0, help="suite seed (default 0)")
+    parser.add_argument("--only", nargs="+", metavar="TEXT", help="only cases whose name contains TEXT")
+
+
+def main(args):
+    """Write the suite; see the module docstring."""
+    from ..plant import PlantError
+    from ..rig import RigError, load_rig
+    from ..terms import TermError
+    from .suite import write_suite
+    try:
+        load_rig(args.rig)
+        manifest = write_suite(args.out_dir, args.rig, args.seed, args.only,
+                               progress=lambda m: print(m, file=sys.stderr, flush=True))
+    except (RigError, TermError, PlantError) as exc:
+        print(f"ipb bench-suite: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"ipb bench-suite: error: cannot write {exc.filename} ({exc.strerror})", file=sys.stderr)
+        return 2
+    print(f"wrote {len(manifest['cases'])} recordings and manifest.json to {args.out_dir}")
+    return 0

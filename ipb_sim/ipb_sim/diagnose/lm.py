@@ -1,0 +1,79 @@
+"""A small bounded Levenberg-Marquardt solver on the normal equations.
+
+The shooting problems have thousands of residuals but < ~150 unknowns, so
+``J^T J`` is small; solving it directly avoids the dense SVD that
+``scipy.optimize.least_squares`` performs every iteration (which dominates
+the run time on a loaded 2-core machine).  Bounds are enforced by clipping
+the step (projected LM), which is enough for the simple box constraints of
+physical parameters.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class LMResult:
+    """Solution ``x``, residual ``fun``, Jacobian ``jac`` at ``x``, evaluation counts."""
+
+    x: np.ndarray
+    fun: np.ndarray
+    jac: np.ndarray
+    cost: float
+    nfev: int
+    njev: int
+
+
+def levenberg_marquardt(fun, jac, x0, lower, upper, max_iter=20, ftol=1e-6, lam0=1e-3):
+    """Minimise ``0.5 * |fun(x)|^2`` for ``lower <= x <= upper``.
+
+    Parameters
+    ----------
+    fun : callable x -> residual vector
+    jac : callable x -> Jacobian (m, n)
+    x0 : array (n,)
+    lower, upper : arrays (n,)
+    max_iter : int
+        Jacobian evaluations at most.
+    ftol : float
+        Stop when an accepted step lowers the cost by less than this fraction.
+    """
+    x = np.clip(np.asarray(x0, dtype=float), lower, upper)
+    r = fun(x)
+    cost = 0.5 * float(r @ r)
+    nfev, njev = 1, 0
+    lam = lam0
+    J = None
+    for _ in range(max_iter):
+        J = jac(x)
+        njev += 1
+        g = J.T @ r
+        H = J.T @ J
+        d = np.diag(H).copy()
+        d[d <= 0] = 1.0
+        # Active set: a parameter on a bound whose gradient pushes it outwards stays put.
+        active = ((x <= lower) & (g > 0)) | ((x >= upper) & (g < 0))
+        free = ~active
+        improved = False
+        for _try in range(8):
+            step = np.zeros_like(x)
+            try:
+                Hf = H[np.ix_(free, free)] + lam * np.diag(d[free])
+                step[free] = np.linalg.solve(Hf, -g[free])
+            except np.linalg.LinAlgError:
+                lam *= 10
+                continue
+            x_new = np.clip(x + step, lower, upper)
+            r_new = fun(x_new)
+            nfev += 1
+            cost_new = 0.5 * float(r_new @ r_new)
+            if np.isfinite(cost_new) and cost_new < cost:
+                rel = (cost - cost_new) / max(cost, 1e-300)
+                x, r, cost = x_new, r_new, cost_new
+                lam = max(lam / 3.0, 1e-9)
+                improved = True
+                break
+            lam *= 4.0
+        if not improved or rel < ftol:
+            break
+    return LMResult(x, r, J if J is not None else jac(x), cost, nfev, njev)

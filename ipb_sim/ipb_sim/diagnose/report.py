@@ -1,0 +1,161 @@
+"""HTML report of a diagnosis, with its plots embedded as PNG (and also saved as files).
+
+Plots: measured vs nominal vs improved prediction (overlay, held-out part
+shaded), residuals before/after with the located windows, and the residual
+autocorrelation before/after (a model that explains the data leaves white
+residuals).
+"""
+import base64
+import html
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .candidates import autocorrelation
+
+SIGNALS = ("x", "theta")
+LABELS = {"x": "cart x [mm]", "theta": "pendulum theta [mrad]"}
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _png(fig):
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
+    _plt().close(fig)
+    return buf.getvalue()
+
+
+def figures(diag):
+    """``{name: png bytes}`` of the report's plots."""
+    plt = _plt()
+    rec, cut, sig = diag.rec, diag.cut, diag.signals
+    t = rec.t
+    pred_nom = rec.q - diag.nominal.holdout_residual
+    pred_imp = rec.q - diag.improved.holdout_residual
+    out = {}
+    fig, axes = plt.subplots(len(sig), 1, figsize=(10, 3 * len(sig)), squeeze=False)
+    for ax, s in zip(axes[:, 0], sig):
+        ax.plot(t, rec.q[:, s] * 1e3, "k", lw=1.2, label="measured")
+        ax.plot(t, pred_nom[:, s] * 1e3, "tab:red", lw=0.8, label="nominal (refit)")
+        if diag.improved.effects:
+            ax.plot(t, pred_imp[:, s] * 1e3, "tab:blue", lw=0.8, ls="--",
+                    label="improved: " + ", ".join(diag.improved.effects))
+        ax.axvspan(t[cut], t[-1], color="0.9", zorder=0, label="held out")
+        ax.set_ylabel(LABELS[SIGNALS[s]])
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("t [s]")
+    out["overlay"] = _png(fig)
+    fig, axes = plt.subplots(len(sig), 1, figsize=(10, 3 * len(sig)), squeeze=False)
+    for ax, s in zip(axes[:, 0], sig):
+        ax.plot(t, diag.nominal.holdout_residual[:, s] * 1e3, "tab:red", lw=0.6, label="nominal (refit)")
+        if diag.improved.effects:
+            ax.plot(t, diag.improved.holdout_residual[:, s] * 1e3, "tab:blue", lw=0.6, label="improved")
+        for w in diag.result["mismatch"]["windows"]:
+            if w["signal"] == SIGNALS[s]:
+                ax.axvspan(w["start"], w["end"], color="gold", alpha=0.3, zorder=0)
+        ax.axvline(t[cut], color="k", ls=":", lw=1)
+        ax.set_ylabel("residual " + LABELS[SIGNALS[s]])
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("t [s]  (dotted: start of the held-out part; yellow: located windows)")
+    out["residuals"] = _png(fig)
+    lags = np.arange(0, min(int(round(2.0 / rec.dt)), cut // 2))
+    fig, axes = plt.subplots(1, len(sig), figsize=(10, 3), squeeze=False)
+    for ax, s in zip(axes[0], sig):
+        ax.plot(lags * rec.dt, autocorrelation(diag.nominal.holdout_residual[cut:, s], lags), "tab:red",
+                label="nominal (refit)")
+        if diag.improved.effects:
+            ax.plot(lags * rec.dt, autocorrelation(diag.improved.holdout_residual[cut:, s], lags),
+                    "tab:blue", label="improved")
+        ax.axhline(0, color="k", lw=0.5)
+        ax.set_title(f"held-out {SIGNALS[s]} residual autocorrelation", fontsize=9)
+        ax.set_xlabel("lag [s]")
+        ax.legend(fontsize=8)
+    out["autocorrelation"] = _png(fig)
+    return out
+
+
+def _table(rows, head):
+    cells = "".join(f"<th>{html.escape(h)}</th>" for h in head)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>" for r in rows)
+    return f"<table><tr>{cells}</tr>{body}</table>"
+
+
+def _fmt_rms(d):
+    return ", ".join(f"{k} {v * 1e3:.3g} {'mm' if k == 'x' else 'mrad'}" for k, v in d.items())
+
+
+def write_report(diag, folder, improved_rig_path=None):
+    """Write ``index.html``, the PNGs and ``diagnosis.json`` into ``folder``; returns the HTML path."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    res = diag.result
+    figs = figures(diag)
+    for name, data in figs.items():
+        (folder / f"{name}.png").write_bytes(data)
+    (folder / "diagnosis.json").write_text(json.dumps(res, indent=2))
+    fit = res["fit"]
+    parts = [f"<h1>ipb diagnose: {html.escape(fit['recording']['name'])}</h1>",
+             f"<p>Rig <b>{html.escape(fit['recording']['rig'])}</b> ({html.escape(fit['recording']['mode'])}), "
+             f"{fit['recording']['duration']:.1f} s at {fit['recording']['rate_hz']:.0f} Hz. "
+             f"Fitted on the first {100 * diag.cut / diag.rec.t.size:.0f} %, scored on the rest.</p>",
+             f"<h2>Verdict</h2><p>{html.escape(fit['verdict'])}</p>"]
+    for tie in fit["separating_experiments"]:
+        parts.append(f"<p><b>Indistinguishable on this recording:</b> {html.escape(' and '.join(tie['effects']))}."
+                     f" To separate them: {html.escape(tie['experiment'])}.</p>")
+    parts.append("<h2>1. Where the nominal model fails</h2>")
+    win = res["mismatch"]["windows"]
+    parts.append(_table([(f"{w['start']:.2f}", f"{w['end']:.2f}", w["signal"],
+                          f"{w['rms'] * 1e3:.3g} {'mm' if w['signal'] == 'x' else 'mrad'}") for w in win],
+                        ["start [s]", "end [s]", "signal", "residual RMS"]) if win
+                 else "<p>No window stands out (residual spread evenly).</p>")
+    reg = res["mismatch"]["regions"]
+    if reg:
+        parts.append(_table([(r["region"], r["signal"], f"{r['ratio']:.1f}x",
+                              f"{100 * r['fraction_of_time']:.0f} %") for r in reg],
+                            ["state region", "signal", "mean-square residual vs average", "share of time"]))
+    parts.append("<h2>2. What physics is missing</h2>")
+    rows = []
+    for c in fit["candidates"]:
+        if "skipped" in c:
+            rows.append((c["effect"], "skipped: " + c["skipped"], "", "", "", "", ""))
+            continue
+        ev = c["evidence"]
+        params = ", ".join(f"{k}={v:.3g}±{c['stderr'].get(k, 0):.2g}" for k, v in c["parameters"].items())
+        rows.append((c["effect"], "FINDING" if c["finding"] else "-", params,
+                     f"{100 * ev['heldout_improvement']:.1f} %", f"{ev['heldout_t']:.1f}",
+                     f"{ev['delta_bic']:.0f}", f"{ev['residual_correlation']:.2f}"))
+    parts.append(_table(rows, ["effect", "verdict", "parameters (alone)", "held-out gain", "t",
+                               "dBIC", "residual corr."]))
+    for f in res["findings"]:
+        parts.append(f"<p>{html.escape(f['summary'])}</p>")
+    parts.append("<h2>3. The improved model</h2>")
+    if improved_rig_path:
+        parts.append(f"<p>Written to <code>{html.escape(str(improved_rig_path))}</code>; "
+                     f"<code>ipb simulate --rig {html.escape(str(improved_rig_path))}</code> uses it.</p>")
+    parts.append(_table([(k, f"{fit['nominal']['rig_values'].get(k, float('nan')):.6g}", f"{v:.6g}")
+                         for k, v in fit["improved"]["parameters"].items()],
+                        ["parameter", "rig file", "fitted"]))
+    parts.append("<h2>4. The fit improving (held-out data)</h2>")
+    hold = fit["holdout"]
+    parts.append(f"<p>Held out {hold['start']:.1f} .. {hold['end']:.1f} s: nominal {_fmt_rms(hold['nominal_rms'])}; "
+                 f"improved {_fmt_rms(hold['improved_rms'])} (weighted squared error "
+                 f"{-100 * hold['improvement']:+.1f} %). Encoder quantisation noise "
+                 f"{_fmt_rms(fit['nominal']['noise_rms'])}.</p>")
+    for name in ("overlay", "residuals", "autocorrelation"):
+        b64 = base64.b64encode(figs[name]).decode()
+        parts.append(f'<p><img alt="{name}" src="data:image/png;base64,{b64}"></p>')
+    style = ("body{font-family:sans-serif;max-width:1000px;margin:2em auto}table{border-collapse:collapse}"
+             "td,th{border:1px solid #bbb;padding:2px 6px;font-size:90%}")
+    page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>ipb diagnose</title>"
+            f"<style>{style}</style></head><body>{''.join(parts)}</body></html>")
+    path = folder / "index.html"
+    path.write_text(page)
+    return path

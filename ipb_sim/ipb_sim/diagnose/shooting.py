@@ -1,0 +1,300 @@
+"""Multiple-shooting prediction error of a :class:`~.model.FitModel` on a recording.
+
+The recording is cut into segments of ``segment_s`` seconds.  Each segment is
+simulated from its own initial state (free, estimated from the data) with the
+recorded input, so an unstable or chaotic pendulum never has to be followed
+open-loop for longer than one segment.  Soft continuity residuals (segment
+``j``'s end state minus segment ``j+1``'s initial state, weighted like
+``continuity_weight`` samples) tie the segments together, so slow effects
+(decay of a free swing over many periods) still count.
+
+Residuals are in units of each signal's weight ``1 / sigma`` and taken every
+``stride`` samples; the Jacobian is formed by forward differences with all
+segments' same state component perturbed at once (their rows do not overlap;
+the continuity rows' dependence on the next segment is the exact ``-1``).
+"""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import savgol_filter
+
+from .errors import DiagnoseError
+from .lm import levenberg_marquardt
+
+
+@dataclass
+class ShootingFit:
+    """Result of :meth:`ShootingProblem.fit`."""
+
+    values: dict          # fitted free parameters
+    states: np.ndarray    # (n_seg, 4) initial states
+    residual: np.ndarray  # (n, 2) measured minus predicted [x m, theta rad] (whole recording)
+    cost: float           # sum of squared weighted sample residuals (continuity excluded)
+    n_res: int            # number of weighted sample residuals
+    stderr: dict          # 1-sigma of the free parameters, from the Jacobian
+    nfev: int
+    jac: np.ndarray = None  # weighted Jacobian at the solution (scaled units)
+
+
+#: Which measured signal (0 = x, 1 = theta) each state component belongs to, and
+#: whether it is a rate: [x, theta, x', theta', x_motor, x_motor'].
+STATE_SIGNAL = (0, 1, 0, 1, 0, 0)
+STATE_IS_RATE = (False, False, True, True, False, True)
+
+
+def estimate_states(rec, model, offset=0.0, window_s=0.06):
+    """States ``(n, n_states)`` from the measured positions: Savitzky-Golay position and rate.
+
+    A compliant drive's motor side starts relaxed (``x_motor = x``).
+    """
+    n = rec.t.size
+    win = max(7, int(round(window_s / rec.dt)) | 1)
+    win = min(win, (n - 1) | 1 if (n - 1) % 2 else n - 2)
+    q = rec.q.copy()
+    q[:, 1] -= offset
+    s = np.zeros((n, model.plant.n_states))
+    for j in range(2):
+        s[:, j] = savgol_filter(q[:, j], win, 3)
+        s[:, j + 2] = savgol_filter(q[:, j], win, 3, deriv=1, delta=rec.dt)
+    if s.shape[1] == 6:
+        s[:, 4], s[:, 5] = s[:, 0], s[:, 2]
+    if model.mode == 1:
+        s[:, 0], s[:, 2] = 0.0, 0.0
+    if model.mode == 2:
+        s[:, 1], s[:, 3] = 0.0, 0.0
+    return s
+
+
+class ShootingProblem:
+    """Multiple-shooting least squares for ``model`` on ``rec``.
+
+    Parameters
+    ----------
+    model : FitModel
+    rec : Recording
+    weights : sequence of 2 floats
+        ``1 / sigma`` of [x, theta] residuals [1/m, 1/rad].
+    segment_s : float
+        Segment length [s].
+    stride : int
+        Use every ``stride``-th sample in the residual.
+    continuity_weight : float
+        Weight of a continuity gap, in equivalent samples.
+    """
+
+    def __init__(self, model, rec, weights, segment_s=2.0, stride=5, continuity_weight=10.0, cut=None):
+        self.model, self.rec = model, rec
+        self.weights = np.asarray(weights, dtype=float)
+        n = rec.t.size
+        if cut is None:
+            self.bounds = _bounds(0, n - 1, rec.dt, segment_s)
+        else:  # a segment boundary exactly at the fit / held-out split
+            self.bounds = np.concatenate([_bounds(0, cut, rec.dt, segment_s)[:-1],
+                                          _bounds(cut, n - 1, rec.dt, segment_s)])
+        self.stride = max(1, int(stride))
+        self.signals = model.signals()
+        self.dims = model.state_dims()
+        self.max_step = rec.dt * 1.0001
+        self.cw = math.sqrt(continuity_weight)
+        # Velocity gaps are weighted like position gaps times a typical time scale.
+        self.tscale = self._time_scale()
+        self.sample_idx = [np.arange(a, b, self.stride) for a, b in zip(self.bounds[:-1], self.bounds[1:])]
+        self.sample_idx[-1] = np.append(self.sample_idx[-1], n - 1) if self.sample_idx[-1][-1] != n - 1 \
+            else self.sample_idx[-1]
+
+    @property
+    def n_segments(self):
+        return self.bounds.size - 1
+
+    def _time_scale(self):
+        core = self.model.plant.core
+        if self.model.mode != 2:
+            m, l, J, g = core[1], core[2], core[3], core[4]
+            return math.sqrt(J / (m * g * l))
+        return 0.1
+
+    # --- simulation -------------------------------------------------------------
+    def simulate(self, values, states):
+        """Trajectory ``(n, 4)`` stitched from segments and segment end states ``(n_seg, 4)``."""
+        params, core, offset, transforms = self.model.arrays(values)
+        t = self.rec.t
+        u = self.model.input_for(t, self.rec.u.copy(), transforms)
+        ns = states.shape[1]
+        traj = np.empty((t.size, ns))
+        ends = np.empty((self.n_segments, ns))
+        run = self.model.plant._run
+        for j in range(self.n_segments):
+            a, b = self.bounds[j], self.bounds[j + 1]
+            seg = run(states[j], t[a:b + 1], u[a:b + 1], params, core, self.max_step)
+            traj[a:b] = seg[:-1]
+            ends[j] = seg[-1]
+        traj[-1] = ends[-1]
+        return traj, ends, offset, transforms
+
+    def predict(self, values, states):
+        """Predicted measurement ``(n, 2)``."""
+        traj, _, offset, transforms = self.simulate(values, states)
+        return self.model.measure(self.rec.t, traj, offset, transforms)
+
+    def _residual_vector(self, values, states):
+        traj, ends, offset, transforms = self.simulate(values, states)
+        y = self.model.measure(self.rec.t, traj, offset, transforms)
+        idx = np.concatenate(self.sample_idx)
+        parts = [(self.rec.q[idx, s] - y[idx, s]) * self.weights[s] for s in self.signals]
+        gaps = []
+        for j in range(self.n_segments - 1):
+            for d in self.dims:
+                gaps.append((ends[j, d] - states[j + 1, d]) * self._gap_weight(d))
+        return np.concatenate(parts + [np.asarray(gaps)])
+
+    # --- packing ------------------------------------------------------------------
+    def _state_scale(self):
+        return np.array([1.0 / self.weights[STATE_SIGNAL[d]] / (self.tscale if STATE_IS_RATE[d] else 1.0)
+                         for d in range(6)])
+
+    def pack(self, values, states, names):
+        sc = self._state_scale()
+        g = [(values[k] - self.model.free[k].nominal) / self.model.free[k].scale for k in names]
+        s = [states[j, d] / sc[d] for j in range(self.n_segments) for d in self.dims]
+        return np.array(g + s, dtype=float)
+
+    def unpack(self, z, names, base_values, base_states):
+        values = dict(base_values)
+        for i, k in enumerate(names):
+            p = self.model.free[k]
+            values[k] = p.nominal + z[i] * p.scale
+        states = base_states.copy()
+        sc = self._state_scale()
+        zs = z[len(names):]
+        if zs.size:
+            states[:, list(self.dims)] = zs.reshape(self.n_segments, len(self.dims)) * sc[list(self.dims)]
+        return values, states
+
+    def initial_states(self, values):
+        """Segment initial states from the smoothed data (true coordinates)."""
+        s = estimate_states(self.rec, self.model, values.get("pendulum.encoder_offset", 0.0))
+        return s[self.bounds[:-1]].copy()
+
+    # --- fitting ----------------------------------------------------------------------
+    def fit(self, values, names, states=None, fit_states=True, max_nfev=15, ftol=1e-4):
+        """Least-squares fit of the free parameters ``names`` (and the segment states).
+
+        Returns a :class:`ShootingFit`.
+        """
+        names = list(names)
+        states = self.initial_states(values) if states is None else np.asarray(states, dtype=float).copy()
+        base_values = dict(values)
+        z0 = self.pack(values, states, names)
+        ng = len(names)
+        if not fit_states:
+            z0 = z0[:ng]
+        lo = np.full(z0.size, -np.inf)
+        hi = np.full(z0.size, np.inf)
+        for i, k in enumerate(names):
+            p = self.model.free[k]
+            lo[i] = (p.lower - p.nominal) / p.scale
+            hi[i] = (p.upper - p.nominal) / p.scale
+            z0[i] = min(max(z0[i], lo[i] + 1e-9 if np.isfinite(lo[i]) else z0[i]),
+                        hi[i] - 1e-9 if np.isfinite(hi[i]) else z0[i])
+        nd = len(self.dims)
+
+        def full(z):
+            return z if fit_states else np.concatenate([z, self.pack(base_values, states, [])])
+
+        cache = {}
+
+        def fun(z):
+            key = z.tobytes()
+            if key not in cache:
+                cache.clear()
+                v, s = self.unpack(full(z), names, base_values, states)
+                cache[key] = self._residual_vector(v, s)
+            return cache[key]
+
+        def jac(z):
+            r0 = fun(z)
+            cols = np.zeros((r0.size, z.size))
+            h = 1e-4
+            for i in range(ng):
+                zp = z.copy()
+                step = h if zp[i] + h <= hi[i] else -h
+                zp[i] += step
+                v, s = self.unpack(full(zp), names, base_values, states)
+                cols[:, i] = (self._residual_vector(v, s) - r0) / step
+            if fit_states:
+                nseg = self.n_segments
+                rows_seg = self._row_segments()
+                ncont = (nseg - 1) * nd
+                for di in range(nd):
+                    zp = z.copy()
+                    zp[ng + di::nd] += h
+                    v, s = self.unpack(zp, names, base_values, states)
+                    dr = (self._residual_vector(v, s) - r0) / h
+                    nsamp = r0.size - ncont
+                    for j in range(nseg):
+                        col = ng + j * nd + di
+                        mask = rows_seg == j
+                        cols[:nsamp][mask, col] = dr[:nsamp][mask]
+                    for j in range(nseg - 1):
+                        # Gap row (j, d): depends on segment j's end (perturbed sim) and
+                        # segment j+1's start (coefficient -w exactly).
+                        r_own = nsamp + j * nd
+                        block = dr[r_own:r_own + nd]
+                        w_next = self._gap_weight(self.dims[di]) * self._state_scale()[self.dims[di]]
+                        own_col = ng + j * nd + di
+                        cols[r_own:r_own + nd, own_col] = block
+                        cols[r_own + di, own_col] += w_next  # remove the -w*h of segment j+1 from dr
+                        cols[r_own + di, ng + (j + 1) * nd + di] = -w_next
+            return cols
+
+        res = levenberg_marquardt(fun, jac, z0, lo, hi, max_iter=max_nfev, ftol=ftol)
+        v, s = self.unpack(full(res.x), names, base_values, states)
+        pred = self.predict(v, s)
+        resid = self.rec.q - pred
+        r = self._residual_vector(v, s)
+        nsamp = sum(len(i) for i in self.sample_idx) * len(self.signals)
+        cost = float(np.sum(r[:nsamp] ** 2))
+        stderr = self._stderr(res, names, cost, nsamp)
+        return ShootingFit(v, s, resid, cost, nsamp, stderr, res.nfev, res.jac)
+
+    def _gap_weight(self, d):
+        return self.weights[STATE_SIGNAL[d]] * (self.tscale if STATE_IS_RATE[d] else 1.0) * self.cw
+
+    def _row_segments(self):
+        per = np.concatenate([np.full(len(i), j) for j, i in enumerate(self.sample_idx)])
+        return np.concatenate([per for _ in self.signals])
+
+    def _stderr(self, res, names, cost, nsamp):
+        ng = len(names)
+        if ng == 0:
+            return {}
+        J = res.jac
+        dof = max(1, nsamp - J.shape[1])
+        s2 = cost / dof
+        try:
+            cov = np.linalg.pinv(J.T @ J) * s2
+        except np.linalg.LinAlgError:
+            return {k: math.inf for k in names}
+        out = {}
+        for i, k in enumerate(names):
+            out[k] = float(math.sqrt(max(cov[i, i], 0.0)) * self.model.free[k].scale)
+        return out
+
+    def rms(self, residual, region=None):
+        """Per-signal RMS ``{"x": m, "theta": rad}`` of a residual (n, 2)."""
+        r = residual if region is None else residual[region]
+        names = ("x", "theta")
+        return {names[s]: float(np.sqrt(np.mean(r[:, s] ** 2))) for s in self.signals}
+
+
+def _bounds(i0, i1, dt, segment_s):
+    nseg = max(1, int(round((i1 - i0) * dt / segment_s)))
+    return np.linspace(i0, i1, nseg + 1).round().astype(int)
+
+
+def check_recording_fits_rig(rec, model):
+    """Reject recordings that cannot be this rig (e.g. cart moving on a fixed-cart rig)."""
+    if model.mode == 1 and np.ptp(rec.q[:, 0]) > 0.01:
+        raise DiagnoseError("the rig's cart is fixed but the recording's cart moves "
+                            f"{np.ptp(rec.q[:, 0]):.3f} m")

@@ -1,0 +1,85 @@
+"""Verdicts: which candidates count as missing physics, their order, and ties.
+
+A candidate is a *finding* only if all hold (against the reference model):
+
+* the held-out weighted squared error falls by at least ``MIN_HELDOUT`` (5 %),
+* that fall is consistent across held-out blocks (paired t >= ``MIN_T``),
+* the information criterion on the fit part prefers it (``delta_bic >= MIN_BIC``,
+  with the effective sample count),
+* its parameter differs from zero by ``MIN_Z`` standard errors.
+
+Findings are ranked by the held-out gain.  Two findings are
+*indistinguishable* when their held-out errors do not differ significantly
+(paired block t below ``TIE_T``) and the weaker explains at least
+``TIE_SHARE`` of the stronger's gain; the report then names an experiment
+that would separate them.  No finding means "the nominal model explains the
+recording to the noise level".
+"""
+import math
+
+import numpy as np
+
+MIN_HELDOUT = 0.05
+MIN_T = 2.5
+MIN_BIC = 10.0
+MIN_Z = 3.0
+TIE_T = 2.0
+TIE_SHARE = 0.7
+
+NULL_VERDICT = "the nominal model explains the recording to the noise level"
+
+#: Experiments that separate pairs (unordered) of effects.
+SEPARATING = {
+    frozenset(("cart_coulomb_friction", "voltage_deadzone")):
+        "reverse the voltage while the cart is still moving (or push the cart by hand with the motor "
+        "leads open): Coulomb friction acts on the cart's velocity sign, a dead zone on the voltage's",
+    frozenset(("pendulum_coulomb_friction", "pendulum_air_drag")):
+        "release free swings from several amplitudes (e.g. 10, 30, 90 deg): Coulomb friction removes a "
+        "fixed angle per swing, air drag a loss growing with amplitude",
+    frozenset(("pendulum_coulomb_friction", "pendulum_encoder_slip")):
+        "let the pendulum swing with the cart held still: slip needs cart reversals, friction does not",
+    frozenset(("input_delay", "belt_compliance")):
+        "apply sharp voltage steps and record at the highest rate: a delay shifts the response, an "
+        "elastic belt rings at its resonance",
+    frozenset(("input_delay", "voltage_deadzone")):
+        "apply a slow voltage ramp through zero: a dead zone delays motion only at small voltages, a "
+        "transport delay shifts every change equally",
+    frozenset(("track_tilt", "cart_coulomb_friction")):
+        "command the same voltage steps in both directions and compare: a tilt makes them asymmetric, "
+        "Coulomb friction does not",
+    frozenset(("track_tilt", "voltage_deadzone")):
+        "hold zero volts with the motor leads open and watch for drift: only a tilt moves the cart",
+}
+
+
+def is_finding(ev):
+    """True when evidence ``ev`` meets every criterion of the module docstring."""
+    return (ev["heldout_improvement"] >= MIN_HELDOUT and ev["heldout_t"] >= MIN_T
+            and ev["delta_bic"] >= MIN_BIC and ev["parameter_z"] >= MIN_Z)
+
+
+def rank(scored):
+    """``[(name, score, evidence)]`` of findings, best held-out gain first."""
+    good = [item for item in scored if is_finding(item[2])]
+    return sorted(good, key=lambda item: -item[2]["heldout_improvement"])
+
+
+def tie(best, other):
+    """True when ``other`` explains the held-out data as well as ``best`` (module docstring)."""
+    eb, eo = best[2], other[2]
+    if eo["heldout_improvement"] < TIE_SHARE * eb["heldout_improvement"]:
+        return False
+    d = other[1].holdout_blocks - best[1].holdout_blocks
+    if np.std(d) == 0:
+        return True
+    t = float(np.mean(d) / (np.std(d, ddof=1) / math.sqrt(d.size)))
+    return t < TIE_T
+
+
+def separating_experiment(a, b, specs):
+    """Words for an experiment telling effects ``a`` and ``b`` apart."""
+    known = SEPARATING.get(frozenset((a, b)))
+    if known:
+        return known
+    return (f"record a run that excites {specs[a].signature} without {specs[b].signature} "
+            f"(and the reverse)")

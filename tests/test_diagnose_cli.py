@@ -1,0 +1,71 @@
+"""Tests of the ``ipb diagnose`` and ``ipb bench-suite`` command modules: exit codes, outputs."""
+import argparse
+import json
+
+import pytest
+
+from ipb_sim.diagnose import cli, cli_bench_suite
+
+
+def _args(module, argv):
+    parser = argparse.ArgumentParser()
+    module.add_arguments(parser)
+    return parser.parse_args(argv)
+
+
+def _one_error_line(capsys):
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("ipb ")
+    assert "Traceback" not in err[0]
+    return err[0]
+
+
+def test_corrupt_bag_exits_2_with_one_line(tmp_path, capsys):
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(b"not a bag at all" * 100)
+    assert cli.main(_args(cli, [str(bad), "--quiet"])) == 2
+    assert "error" in _one_error_line(capsys)
+
+
+def test_missing_topics_exit_2(tmp_path, capsys):
+    from ipb_msgs.bag import BagWriter
+    from ipb_msgs import contract
+    path = tmp_path / "empty.mcap"
+    with BagWriter(path) as bag:
+        bag.write_bool(contract.LIMIT_LEFT, 0.0, False)
+    assert cli.main(_args(cli, [str(path), "--quiet"])) == 2
+    assert "/ipb/joint_states" in _one_error_line(capsys)
+
+
+@pytest.mark.parametrize("rig_text", ["gravity: [", "cart: {mass: -1}\ngravity: 9.8\nencoders: {}\ntrack: {}"])
+def test_bad_rig_exits_2(tmp_path, capsys, rig_text):
+    rig = tmp_path / "rig.yaml"
+    rig.write_text(rig_text)
+    assert cli.main(_args(cli, [str(tmp_path / "x.mcap"), "--rig", str(rig), "--quiet"])) == 2
+    assert "rig" in _one_error_line(capsys)
+
+
+def test_bench_suite_bad_rig_exits_2(tmp_path, capsys):
+    assert cli_bench_suite.main(_args(cli_bench_suite, [str(tmp_path), "--rig", "nosuchrig"])) == 2
+    _one_error_line(capsys)
+
+
+def test_diagnose_writes_json_report_and_rig(tmp_path, capsys):
+    from ipb_sim.diagnose import suite
+    from ipb_sim.rig import load_rig
+    case = suite.Case("cli_case", [{"name": "pendulum_coulomb_friction", "torque": 5e-4}], "swing", 3,
+                      duration=12.0)
+    suite.write_case(case, tmp_path)
+    out = tmp_path / "out.json"
+    code = cli.main(_args(cli, [str(tmp_path / "cli_case.mcap"), "--json", str(out), "--report",
+                                str(tmp_path / "rep"), "--effects", "pendulum_coulomb_friction", "--quiet"]))
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "WHERE" in text and "WHAT" in text and "held-out" in text
+    res = json.loads(out.read_text())
+    assert set(res) == {"findings", "indistinguishable", "mismatch", "fit"}
+    assert res["findings"][0]["effect"] == "pendulum_coulomb_friction"
+    html = (tmp_path / "rep" / "index.html").read_text()
+    assert html.count("data:image/png;base64,") == 3
+    improved = load_rig(str(tmp_path / "rep" / "improved.yaml"))
+    assert improved.effects[0]["name"] == "pendulum_coulomb_friction"

@@ -1,0 +1,113 @@
+"""End-to-end tests of ipb_sim.diagnose.pipeline on short simulated recordings, one per effect family.
+
+Each fast case tries the true effect and a look-alike (the full catalogue runs
+in the slow tests and in benchmarks/diagnose_suite_score.py).
+"""
+import math
+
+import numpy as np
+import pytest
+
+from ipb_sim.diagnose import suite
+from ipb_sim.diagnose.data import uniform_recording
+from ipb_sim.diagnose.errors import DiagnoseError
+from ipb_sim.diagnose.pipeline import diagnose
+from ipb_sim.plant import Plant
+from ipb_sim.rig import load_rig
+
+TOP_KEYS = {"findings", "indistinguishable", "mismatch", "fit"}
+
+
+@pytest.fixture(scope="module")
+def rig():
+    return load_rig("thesis")
+
+
+def _run(rig, effects, excitation, tried, seed=5, duration=14.0):
+    case = suite.Case("t", effects, excitation, seed, duration=duration)
+    stamps, q, t_u, u, _ = suite.simulate_case(case)
+    return diagnose(uniform_recording(stamps, q, t_u, u, name="t"), rig, effects=tried)
+
+
+def _check_contract(res):
+    assert set(res) == TOP_KEYS
+    for f in res["findings"]:
+        assert {"effect", "parameters", "stderr", "evidence", "summary"} <= set(f)
+        assert set(f["parameters"]) == set(f["stderr"])
+        assert isinstance(f["summary"], str) and f["summary"].endswith(".")
+    for w in res["mismatch"]["windows"]:
+        assert set(w) == {"start", "end", "signal", "rms"} and w["start"] <= w["end"]
+    assert {"nominal", "improved", "holdout"} <= set(res["fit"])
+    for pair in res["indistinguishable"]:
+        assert len(pair) == 2
+
+
+@pytest.mark.parametrize("effect,params,excitation,tried", [
+    ("pendulum_coulomb_friction", {"torque": 4e-4}, "swing", ["pendulum_coulomb_friction", "pendulum_air_drag"]),
+    ("input_delay", {"delay": 0.003}, "steps", ["input_delay", "voltage_deadzone"]),
+    ("pendulum_encoder_slip", {"events": 3, "offset": -6 * math.pi / 10000}, "steps_swing",
+     ["pendulum_encoder_slip", "pendulum_coulomb_friction"]),
+])
+def test_effect_family_is_found_and_fitted(rig, effect, params, excitation, tried):
+    diag = _run(rig, [{"name": effect, **params}], excitation, tried)
+    res = diag.to_json()
+    _check_contract(res)
+    assert res["findings"] and res["findings"][0]["effect"] == effect
+    for key, true in params.items():
+        assert res["findings"][0]["parameters"][key] == pytest.approx(true, rel=0.25)
+    assert res["fit"]["holdout"]["improvement"] > 0.1
+    improved = diag.improved_rig
+    assert [e["name"] for e in improved.effects] == [effect]
+    Plant(improved)  # the improved rig builds a plant
+
+
+def test_null_case_finds_nothing(rig):
+    diag = _run(rig, [], "steps", ["cart_coulomb_friction", "track_tilt"])
+    res = diag.to_json()
+    _check_contract(res)
+    assert res["findings"] == []
+    assert res["fit"]["verdict"] == "the nominal model explains the recording to the noise level"
+    assert res["fit"]["nominal"]["rms_over_noise"]["x"] < 2.0
+
+
+def test_cart_fixed_rig_pendulum_only(rig):
+    fixed = rig.with_overrides({"cart.fixed": True})
+    true = fixed.with_overrides({"effects": [{"name": "pendulum_air_drag", "coefficient": 4e-4}]})
+    t = np.arange(0, 14, 0.002)
+    s = Plant(true).simulate([0.0, 1.2, 0.0, 0.0], t, np.zeros_like(t))
+    from ipb_sim.sensors import Encoders
+    q = Encoders(fixed).quantize(s[:, :2])
+    diag = diagnose(uniform_recording(t, q, name="fixed"), fixed,
+                    effects=["pendulum_air_drag", "pendulum_coulomb_friction", "cart_coulomb_friction"])
+    res = diag.to_json()
+    assert res["findings"][0]["effect"] == "pendulum_air_drag"
+    skipped = {c["effect"]: c.get("skipped") for c in res["fit"]["candidates"]}
+    assert "fixed" in skipped["cart_coulomb_friction"]
+    assert "x" not in res["fit"]["nominal"]["rms"]
+
+
+def test_unknown_effect_name_is_rejected(rig):
+    t = np.arange(0, 2, 0.002)
+    rec = uniform_recording(t, np.zeros((t.size, 2)))
+    with pytest.raises(DiagnoseError, match="unknown"):
+        diagnose(rec, rig, effects=["warp_drive"])
+
+
+def test_moving_cart_on_fixed_cart_rig_is_rejected(rig):
+    t = np.arange(0, 2, 0.002)
+    rec = uniform_recording(t, np.stack([0.1 * t, np.zeros_like(t)], axis=1))
+    with pytest.raises(DiagnoseError, match="fixed"):
+        diagnose(rec, rig.with_overrides({"cart.fixed": True}))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("effect,params,excitation", [
+    ("belt_compliance", {"stiffness": 8000.0, "damping": 20.0}, "steps"),
+    ("cart_coulomb_friction", {"force": 0.1}, "steps"),
+    ("voltage_deadzone", {"threshold": 0.05}, "chirp"),
+    ("track_tilt", {"angle": 0.005}, "steps"),
+])
+def test_full_catalogue_finds_cart_side_effects(rig, effect, params, excitation):
+    diag = _run(rig, [{"name": effect, **params}], excitation, None, duration=20.0)
+    res = diag.to_json()
+    assert res["findings"][0]["effect"] == effect or any(effect in p for p in res["indistinguishable"])

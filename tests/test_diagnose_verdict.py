@@ -1,0 +1,46 @@
+"""Tests of ipb_sim.diagnose.verdict: finding criteria, ranking, ties, separating experiments."""
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from ipb_sim.diagnose import verdict
+from ipb_sim.diagnose.catalogue import SPECS
+
+GOOD = {"heldout_improvement": 0.4, "heldout_t": 5.0, "delta_bic": 50.0, "parameter_z": 10.0}
+
+
+@pytest.mark.parametrize("key,bad", [("heldout_improvement", 0.01), ("heldout_t", 1.0),
+                                     ("delta_bic", 2.0), ("parameter_z", 1.5)])
+def test_each_criterion_can_veto_a_finding(key, bad):
+    assert verdict.is_finding(GOOD)
+    assert not verdict.is_finding({**GOOD, key: bad})
+
+
+def test_rank_orders_by_heldout_gain_and_drops_non_findings():
+    items = [("a", None, {**GOOD, "heldout_improvement": 0.2}), ("b", None, GOOD),
+             ("c", None, {**GOOD, "heldout_t": 0.0})]
+    assert [i[0] for i in verdict.rank(items)] == ["b", "a"]
+
+
+def _score(blocks):
+    return SimpleNamespace(holdout_blocks=np.asarray(blocks, dtype=float))
+
+
+def test_equal_heldout_errors_are_a_tie_and_clear_differences_are_not():
+    rng = np.random.default_rng(0)
+    base = rng.uniform(1, 2, 12)
+    best = ("a", _score(base), GOOD)
+    same = ("b", _score(base + rng.normal(0, 0.01, 12)), {**GOOD, "heldout_improvement": 0.39})
+    worse = ("c", _score(base + 0.5), {**GOOD, "heldout_improvement": 0.39})
+    weak = ("d", _score(base), {**GOOD, "heldout_improvement": 0.1})
+    assert verdict.tie(best, same)
+    assert not verdict.tie(best, worse)
+    assert not verdict.tie(best, weak)
+
+
+def test_separating_experiment_known_pair_and_fallback():
+    known = verdict.separating_experiment("voltage_deadzone", "cart_coulomb_friction", SPECS)
+    assert "velocity" in known
+    fallback = verdict.separating_experiment("input_delay", "track_tilt", SPECS)
+    assert SPECS["input_delay"].signature in fallback
