@@ -81,3 +81,11 @@ def test_angle_errors_wrap():
 def test_bad_series_raise(make, message):
     with pytest.raises(compare.CompareError, match=message):
         compare.compare(*make())
+
+
+def test_whole_turn_offsets_do_not_move_the_lag():
+    t_e, pos_e, t_v, pos_v = series(0.1)
+    pos_v[len(pos_v) // 2:, 1] -= 2 * math.pi  # vision restarted its turn count after a gap
+    summary, _ = compare.compare(t_e, pos_e, t_v, pos_v)
+    assert summary["lag_s"]["angle_xcorr"] == pytest.approx(0.1, abs=1e-3)
+    assert summary["angle_error_deg"]["compensated"]["max"] < 1.0

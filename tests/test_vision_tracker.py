@@ -134,3 +134,14 @@ def test_tracking_allocates_no_full_size_images(cfg, camera):
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     assert peak < frames[0].nbytes // 10
+
+
+def test_unwrap_continues_across_short_gaps_and_restarts_after_long_ones(cfg, camera):
+    trk = tracker.MarkerTracker(cfg, unwrap_gap=0.15)
+    first = trk.process(camera.render([0.0, 2.0 * math.pi + 0.2])[0], stamp=0.0)
+    assert first.theta == pytest.approx(0.2, abs=0.01)  # a fresh start: [-pi/2, 3pi/2)
+    spun = [trk.process(camera.render([0.0, th])[0], stamp=0.1 * k).theta
+            for k, th in enumerate((1.5, 2.8, 4.1), start=1)]
+    np.testing.assert_allclose(spun, [1.5, 2.8, 4.1], atol=0.01)  # steps < pi, 0.1 s apart: continuous
+    late = trk.process(camera.render([0.0, 4.9])[0], stamp=1.0)  # 0.7 s later: turn count unknown
+    assert late.theta == pytest.approx(4.9 - 2 * math.pi, abs=0.01)

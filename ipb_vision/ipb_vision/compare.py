@@ -5,10 +5,10 @@ series: the encoders ``(t_e, [x, theta])`` and the vision estimate
 ``(t_v, [x, theta])``.  Vision that lags by ``tau`` satisfies
 ``vision(t) ~ encoder(t - tau)``.
 
-* Lag: both series are resampled on a uniform grid (the encoder period) over
-  their common span, vision only where a frame is near (gaps from lost
-  markers are left out), and cross-correlated; the peak is refined to a
-  fraction of a grid step by a parabola through its three samples.
+* Lag: normalised cross-correlation of the vision samples with the encoder
+  series shifted by each candidate lag (a grid of the encoder period), at the
+  frame times, so gaps from lost markers need no special care; the peak is
+  refined to a fraction of a grid step by a parabola through three samples.
 * Errors: ``vision(t_v) - encoder(t_v - tau)`` at each frame (angle wrapped
   to (-pi, pi]), with the estimated lag (compensated) and with none.
 * Error vs assumed latency: RMS error as a function of the ``tau`` assumed.
@@ -21,6 +21,9 @@ import numpy as np
 
 CART, ANGLE = 0, 1
 REGIONS = ("left", "centre", "right")
+#: Smallest encoder range [rad], [m] over which a lag is estimated (below, it would fit noise).
+MIN_ANGLE_RANGE = 0.02
+MIN_CART_RANGE = 0.01
 
 
 class CompareError(ValueError):
@@ -65,55 +68,66 @@ def errors_at_lag(t_e, pos_e, t_v, pos_v, lag):
     return out
 
 
-def cross_correlation_lag(t_e, sig_e, t_v, sig_v, max_lag=1.0, grid_dt=None):
-    """Lag [s] of ``sig_v`` behind ``sig_e`` by cross-correlation with parabolic refinement.
+def cross_correlation_lag(t_e, sig_e, t_v, sig_v, max_lag=1.0, grid_dt=None, circular=False, min_range=0.0):
+    """Lag [s] of ``sig_v`` behind ``sig_e`` by normalised cross-correlation, parabola-refined.
 
-    Returns ``(lag, lags, correlation)``: the estimate and the normalised
-    correlation curve over ``lags`` in ``[-max_lag, max_lag]``.
+    For each candidate lag ``tau`` on a grid of step ``grid_dt`` (default: the
+    encoder period, clipped to 0.5-5 ms) the Pearson correlation of the vision
+    samples ``sig_v(t_i)`` with the encoder at ``t_i - tau`` (linearly
+    interpolated; the encoder is the dense series) is computed over the frames
+    for which ``t_i - tau`` lies inside the encoder record.  Working at the
+    frame times needs no resampling of the sparse, gappy vision series, and a
+    per-lag normalisation does not favour the lags with the longest overlap.
+    The peak is refined by a parabola through it and its two neighbours.
+
+    ``circular`` (angles): the similarity is the mean of ``cos(v_i - e(t_i - tau))``
+    instead, blind to whole turns between the two series (vision restarts its
+    turn count after a long gap; the encoders count on).
+
+    A signal whose encoder range over the overlap is below ``min_range`` (e.g. a
+    cart that stood still) raises :class:`CompareError`: its lag is noise.
+
+    Returns ``(lag, lags, correlation)``.
     """
     if grid_dt is None:
-        grid_dt = float(np.clip(np.median(np.diff(t_e)), 2e-4, 5e-3))
+        grid_dt = float(np.clip(np.median(np.diff(t_e)), 5e-4, 5e-3))
     t0, t1 = max(t_e[0], t_v[0]), min(t_e[-1], t_v[-1])
     if t1 - t0 < 1.0:
         raise CompareError(f"series overlap {max(t1 - t0, 0.0):.3f} s only; need at least 1 s")
-    grid = np.arange(t0, t1, grid_dt)
-    e = np.interp(grid, t_e, sig_e)
-    v = np.interp(grid, t_v, sig_v)
-    frame_dt = np.median(np.diff(t_v))
-    idx = np.clip(np.searchsorted(t_v, grid), 1, len(t_v) - 1)
-    gap = t_v[idx] - t_v[idx - 1]
-    valid = gap <= 2.5 * frame_dt  # interpolation across lost frames is not data
-    mv = valid.astype(float)
-    v = np.where(valid, v, 0.0)
-    me = np.ones_like(e)
-    n = len(grid)
-    k_max = min(int(round(max_lag / grid_dt)), n // 2)
-    size = 1 << int(np.ceil(np.log2(2 * n)))
-    lags_idx = np.arange(-k_max, k_max + 1)
-    fft = {name: np.fft.rfft(arr, size) for name, arr in
-           (("v", v), ("vv", v * v), ("mv", mv), ("e", e), ("ee", e * e), ("me", me))}
-
-    def xcorr(a, b):
-        """sum_i a[i] b[i - k] for k in lags_idx (positive k: a is late)."""
-        return np.fft.irfft(fft[a] * np.conj(fft[b]), size)[lags_idx % size]
-
-    # Pearson correlation over the overlap at each lag (an unnormalised sum would favour
-    # small lags, whose overlap is longest, and bias the peak towards zero).
-    count = xcorr("mv", "me")
-    sum_v, sum_e = xcorr("v", "me"), xcorr("mv", "e")
-    cov = xcorr("v", "e") - sum_v * sum_e / count
-    var_v = xcorr("vv", "me") - sum_v ** 2 / count
-    var_e = xcorr("mv", "ee") - sum_e ** 2 / count
-    if not (np.all(var_v > 0) and np.all(var_e > 0)):
+    during = (t_e >= t0) & (t_e <= t1)
+    if np.ptp(sig_e[during]) <= min_range:
         raise CompareError("signal does not move: no lag can be estimated")
-    corr = cov / np.sqrt(var_v * var_e)
-    i = int(np.argmax(corr))
+    k_max = int(round(max_lag / grid_dt))
+    lags = np.arange(-k_max, k_max + 1) * grid_dt
+    corr = np.full(len(lags), np.nan)
+    chunk = max(1, 2_000_000 // max(len(t_v), 1))  # bound the (lags x frames) work arrays
+    for j0 in range(0, len(lags), chunk):
+        tau = lags[j0:j0 + chunk, None]
+        shifted = t_v[None, :] - tau
+        inside = (shifted >= t_e[0]) & (shifted <= t_e[-1])
+        e = np.interp(shifted, t_e, sig_e)
+        v = np.broadcast_to(sig_v, e.shape)
+        n = inside.sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            if circular:
+                corr[j0:j0 + chunk] = np.where(n >= 3, np.where(inside, np.cos(v - e), 0.0).sum(axis=1) / n,
+                                               np.nan)
+                continue
+            mv = np.where(inside, v, 0.0).sum(axis=1) / n
+            me = np.where(inside, e, 0.0).sum(axis=1) / n
+            dv = np.where(inside, v - mv[:, None], 0.0)
+            de = np.where(inside, e - me[:, None], 0.0)
+            r = (dv * de).sum(axis=1) / np.sqrt((dv * dv).sum(axis=1) * (de * de).sum(axis=1))
+        corr[j0:j0 + chunk] = np.where(n >= 3, r, np.nan)
+    if not np.any(np.isfinite(corr)) or np.nanmax(corr) - np.nanmin(corr) < 1e-9:
+        raise CompareError("signal does not move: no lag can be estimated")
+    i = int(np.nanargmax(corr))
     delta = 0.0
-    if 0 < i < len(corr) - 1:
+    if 0 < i < len(corr) - 1 and np.isfinite(corr[i - 1]) and np.isfinite(corr[i + 1]):
         den = corr[i - 1] - 2.0 * corr[i] + corr[i + 1]
         if den < 0:
             delta = 0.5 * (corr[i - 1] - corr[i + 1]) / den
-    return float((lags_idx[i] + delta) * grid_dt), lags_idx * grid_dt, corr
+    return float(lags[i] + delta * grid_dt), lags, corr
 
 
 def latency_curve(t_e, pos_e, t_v, pos_v, lags):
@@ -158,9 +172,11 @@ def compare(t_e, pos_e, t_v, pos_v, max_lag=1.0, region_half_width=0.2, curve_po
     t_v, pos_v = _check(t_v, pos_v, "vision")
     if t_v[-1] <= t_e[0] or t_v[0] >= t_e[-1]:
         raise CompareError("encoder and vision stamps do not overlap in time")
-    lag_theta, lags, corr_theta = cross_correlation_lag(t_e, pos_e[:, ANGLE], t_v, pos_v[:, ANGLE], max_lag)
+    lag_theta, lags, corr_theta = cross_correlation_lag(t_e, pos_e[:, ANGLE], t_v, pos_v[:, ANGLE], max_lag,
+                                                        circular=True, min_range=MIN_ANGLE_RANGE)
     try:
-        lag_x, _, corr_x = cross_correlation_lag(t_e, pos_e[:, CART], t_v, pos_v[:, CART], max_lag)
+        lag_x, _, corr_x = cross_correlation_lag(t_e, pos_e[:, CART], t_v, pos_v[:, CART], max_lag,
+                                                 min_range=MIN_CART_RANGE)
     except CompareError:
         lag_x, corr_x = math.nan, np.full_like(corr_theta, np.nan)
     lag = lag_theta

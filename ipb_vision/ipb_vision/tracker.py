@@ -14,7 +14,8 @@ Method (thesis section 6.2, made sub-pixel and cheap):
    track-plane homography to ``(X, Y)`` [m] in the pendulum plane.
 3. ``x = X_coupler``; ``theta = atan2(dX, -dY)`` of the bob relative to the
    coupler, which is the contract's convention (0 hanging down, CCW positive
-   seen from the camera), unwrapped against the previous estimate.
+   seen from the camera), unwrapped against the previous estimate when it is
+   recent, else in ``[-pi/2, 3pi/2)``.
 4. The marker distance must match the pendulum length within
    ``length_tolerance``, or the frame yields nothing.
 
@@ -34,6 +35,9 @@ ENCODINGS = {"bgr8": cv2.COLOR_BGR2HSV, "rgb8": cv2.COLOR_RGB2HSV}
 COUPLER, BOB = 0, 1
 #: Most blobs a full-frame search measures (largest first); bounds its cost in a blue-cluttered scene.
 MAX_SEEDS = 12
+#: Frames without an estimate after which theta is no longer unwrapped against the last one
+#: (10 frames at 60 fps is 167 ms: half a turn at 1080 deg/s).
+UNWRAP_MAX_FRAMES = 10
 
 
 class BadFrameError(ValueError):
@@ -91,9 +95,19 @@ class _Marker:
 
 
 class MarkerTracker:
-    """Stateful tracker of the two markers; call :meth:`process` once per frame in order."""
+    """Stateful tracker of the two markers; call :meth:`process` once per frame in order.
 
-    def __init__(self, cfg):
+    Parameters
+    ----------
+    cfg : ipb_vision.config.TrackerConfig
+    unwrap_gap : float
+        Longest gap [s] (with stamps) or :data:`UNWRAP_MAX_FRAMES` frames
+        without an estimate across which theta is unwrapped continuously;
+        after a longer one the pendulum may have turned by more than half a
+        turn, so theta restarts in ``[-pi/2, 3pi/2)``.
+    """
+
+    def __init__(self, cfg, unwrap_gap=0.15):
         self.cfg = cfg
         s = cfg.roi_size
         if cfg.width < s or cfg.height < s:
@@ -109,6 +123,10 @@ class MarkerTracker:
         self._mask_small = np.empty(self._small.shape[:2], np.uint8)
         self._markers = (_Marker(), _Marker())
         self._theta = None
+        self._frame = 0
+        self._last_ok_frame = 0
+        self._last_ok_stamp = None
+        self.unwrap_gap = float(unwrap_gap)
         self.full_searches = 0
 
     def reset(self):
@@ -207,8 +225,13 @@ class MarkerTracker:
         return list(best) if best is not None else known
 
     # -- per frame ----------------------------------------------------------------------------
-    def process(self, frame, encoding="bgr8"):
-        """Track one frame; returns a :class:`TrackResult` (never raises on bad frames)."""
+    def process(self, frame, encoding="bgr8", stamp=None):
+        """Track one frame; returns a :class:`TrackResult` (never raises on bad frames).
+
+        ``stamp`` [s], the capture time, lets the angle unwrapping notice
+        frames that never reached the tracker.
+        """
+        self._frame += 1
         try:
             image = check_frame(frame, encoding, self.cfg.width, self.cfg.height)
         except BadFrameError as exc:
@@ -237,8 +260,14 @@ class MarkerTracker:
             return TrackResult(False, reason=f"marker distance {dist:.3f} m does not match pendulum length "
                                              f"{self.cfg.pendulum_length:.3f} m", search=tuple(search))
         theta = math.atan2(d[0], -d[1])
-        if self._theta is not None:
+        gap_frames = self._frame - self._last_ok_frame
+        gap_s = None if stamp is None or self._last_ok_stamp is None else stamp - self._last_ok_stamp
+        if self._theta is not None and gap_frames <= UNWRAP_MAX_FRAMES and (gap_s is None or gap_s <= self.unwrap_gap):
             theta = self._theta + math.remainder(theta - self._theta, 2.0 * math.pi)
-        self._theta = theta
+        else:
+            # After a long gap the turn count is unknowable: principal value in [-pi/2, 3pi/2),
+            # whose cut (rod horizontal to the left) is away from both hanging (0) and upright (pi).
+            theta = (theta + 0.5 * math.pi) % (2.0 * math.pi) - 0.5 * math.pi
+        self._theta, self._last_ok_frame, self._last_ok_stamp = theta, self._frame, stamp
         return TrackResult(True, float(plane[COUPLER, 0]), theta, found[COUPLER].copy(), found[BOB].copy(),
                            search=tuple(search))

@@ -53,7 +53,7 @@ class TrackerNode(Node):
             self.track(frame, "bgr8", stamp)
 
     def track(self, frame, encoding, stamp):
-        res = self.tracker.process(frame, encoding)
+        res = self.tracker.process(frame, encoding, stamp)
         if not res.ok:
             level = DiagnosticStatus.ERROR if res.reason.startswith("bad frame") else DiagnosticStatus.WARN
             return self.diagnose(res.reason, level)
