@@ -33,7 +33,7 @@ def main():
     args = ap.parse_args()
 
     start = time.perf_counter()
-    plant = Plant(args.rig, compiled=True)
+    plant = Plant(args.rig).compile()
     run(plant, 0.01, args.rate)
     compile_s = time.perf_counter() - start
     fast = [run(plant, args.seconds, args.rate) for _ in range(args.repeats)]

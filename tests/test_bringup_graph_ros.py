@@ -75,10 +75,23 @@ def test_recorder_writes_a_rosbag2_bag_and_survives_sigkill(tmp_path, ros_env):
 
 def test_bringup_sim_runs_the_main_job(tmp_path, ros_env):
     out = tmp_path / "run.mcap"
-    proc = ipb_command("bringup", "sim", "--duration", "2", "--record", str(out), env=ros_env, timeout=120)
+    proc = ipb_command("bringup", "sim", "--duration", "2", "--record", str(out), "--controller", "zero",
+                       "--rig", "thesis", "--hanging", "30", env=ros_env, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "t=" in proc.stdout and "Summary:" in proc.stdout
     counts = bag.topics(out)
     assert counts["/ipb/joint_states"] > 800 and counts["/ipb/motor/voltage"] > 500
     t, pos, _ = bag.read_joint_states(out)
     assert pos[0, 1] == pytest.approx(np.radians(30.0), abs=0.01)  # the run starts at its start
+
+
+def test_default_main_job_holds_the_pendulum_up(tmp_path, ros_env):
+    """README command 1's defaults: LQR on the upgraded rig from 5° stays within the cutoff."""
+    out = tmp_path / "lqr.mcap"
+    proc = ipb_command("bringup", "sim", "--duration", "4", "--record", str(out), "--quiet",
+                       env=ros_env, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    t, pos, _ = bag.read_joint_states(out)
+    dev = np.degrees(np.abs(np.remainder(pos[:, 1], 2 * np.pi) - np.pi))
+    assert dev[0] == pytest.approx(5.0, abs=0.05)
+    assert dev.max() < 10.0 and np.all(dev[t > t[0] + 3.0] < 2.0)

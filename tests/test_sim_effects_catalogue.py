@@ -67,7 +67,8 @@ def test_rig_yaml_round_trip_builds_and_simulates(tmp_path, spec):
 
 
 def _compiled_matches_uncompiled(rig):
-    states = [Plant(rig, compiled=c).simulate([0.0, 0.3, 0.0, 0.0], T, U) for c in (True, False)]
+    states = [Plant(rig).compile().simulate([0.0, 0.3, 0.0, 0.0], T, U),
+              Plant(rig, compiled=False).simulate([0.0, 0.3, 0.0, 0.0], T, U)]
     np.testing.assert_allclose(states[0], states[1], rtol=0, atol=1e-9)
 
 

@@ -30,6 +30,8 @@ def frictionless(rig=THESIS, **extra):
 def test_energy_conserved_without_friction(compiled):
     # Large swing with a free, light cart: strong coupling, 10 s at 500 Hz.
     plant = Plant(frictionless(cart__mass=0.3), compiled=compiled)
+    if compiled:
+        plant.compile()
     t = np.arange(0.0, 10.0 + 1e-9, 0.002)
     traj = plant.simulate([0.0, 2.5, 0.0, 0.0], t, 0.0)
     e = plant.energy(traj)
@@ -147,7 +149,7 @@ def test_inverse_dynamics_round_trip(state):
 def test_compiled_matches_python():
     t = np.arange(0.0, 3.0, 0.002)
     u = 6.0 * np.sign(np.sin(2 * np.pi * 0.7 * t))
-    a = Plant("thesis", compiled=True).simulate([0.0, 0.4, 0.0, 0.0], t, u)
+    a = Plant("thesis").compile().simulate([0.0, 0.4, 0.0, 0.0], t, u)
     b = Plant("thesis", compiled=False).simulate([0.0, 0.4, 0.0, 0.0], t, u)
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-10)
 
@@ -196,3 +198,13 @@ def test_cart_only_and_force_input_rigs():
     expected = (2.0 / b1) * (0.5 - (M / b1) * (1 - math.exp(-b1 * 0.5 / M)))
     assert traj[-1, 0] == pytest.approx(expected, rel=1e-6)
     assert np.all(traj[:, 1] == 0.0)
+
+
+def test_short_jobs_do_not_compile_long_ones_do():
+    plant = Plant("thesis")
+    plant.simulate([0.0, 0.4, 0.0, 0.0], np.arange(0.0, 1.0, 0.002), 0.0)
+    plant.linearize()
+    assert plant._fast is None
+    from ipb_sim.plant import COMPILE_THRESHOLD
+    plant.simulate([0.0, 0.4, 0.0, 0.0], np.arange(COMPILE_THRESHOLD + 1) * 0.002, 0.0)
+    assert plant._fast is not None

@@ -14,7 +14,8 @@ from ipb_msgs.dds import apply_loopback_env
 from .graph import Graph, NodeSpec
 from .summary import summarize
 
-DEFAULTS = {"controller": "zero", "rig": "thesis", "duration": 10.0}
+#: The main job: LQR holding the pendulum up on the `upgraded` rig after a 5° disturbance.
+DEFAULTS = {"controller": "lqr", "rig": "upgraded", "duration": 10.0, "theta0": 5.0}
 
 
 def add_arguments(parser):
@@ -22,8 +23,10 @@ def add_arguments(parser):
     parser.add_argument("--controller", default=DEFAULTS["controller"],
                         help="control law for ipb_control's controller node (default %(default)s)")
     parser.add_argument("--rig", default=DEFAULTS["rig"], help="rig preset or YAML (default %(default)s)")
-    parser.add_argument("--theta0", type=float, default=None,
-                        help="initial pendulum angle, degrees from upright (default: hanging, 30° swing)")
+    parser.add_argument("--theta0", type=float, default=DEFAULTS["theta0"],
+                        help="initial pendulum angle, degrees from upright (default %(default)s)")
+    parser.add_argument("--hanging", type=float, default=None, metavar="DEG",
+                        help="start hanging, released DEG degrees from straight down (overrides --theta0)")
     parser.add_argument("--initial-state", default=None,
                         help="x,theta,x_dot,theta_dot in SI (overrides --theta0)")
     parser.add_argument("--duration", type=float, default=DEFAULTS["duration"], help="seconds (default %(default)s)")
@@ -42,15 +45,15 @@ def initial_state(args):
         if len(values) != 4:
             raise ValueError("--initial-state needs 4 comma-separated numbers")
         return values
-    if args.theta0 is not None:
-        return [0.0, math.pi + math.radians(args.theta0), 0.0, 0.0]
-    return [0.0, math.radians(30.0), 0.0, 0.0]
+    if args.hanging is not None:
+        return [0.0, math.radians(args.hanging), 0.0, 0.0]
+    return [0.0, math.pi + math.radians(args.theta0), 0.0, 0.0]
 
 
 def graph_nodes(args, record):
     # Time starts once controller, recorder and the status monitor listen.
     plant = {"rig": args.rig, "rate": args.rate, "initial_state": initial_state(args),
-             "wait_for_subscribers": 3}
+             "wait_for_subscribers": 3, "wait_for_command": True, "wait_timeout": 60.0}
     control = {"rig": args.rig, "controller": args.controller, "rate": args.controller_rate}
     extra = {"plant": plant, "controller": control, "recorder": {}}
     for item in args.param:

@@ -35,6 +35,10 @@ STATE_NAMES = ("x", "theta", "x_dot", "theta_dot")
 BELT_STATE_NAMES = ("x_motor", "x_motor_dot")
 
 
+#: Longer simulations compile the numba integrator; shorter ones run in Python.
+COMPILE_THRESHOLD = 20_000
+
+
 class PlantError(ValueError):
     """Bad input to the plant (wrong shapes, non-finite or unsorted times)."""
 
@@ -49,7 +53,11 @@ class Plant:
     terms : list of Term, optional
         Replaces the rig's nominal terms and effects (advanced use: fitting).
     compiled : bool
-        Use the numba-compiled integrator when available (default True).
+        Allow the numba-compiled integrator (default True).  It is compiled
+        lazily (~5 s, once per set of term classes and process): only for a
+        :meth:`simulate` longer than ``COMPILE_THRESHOLD`` samples or when
+        :attr:`_run` is asked for; everything else runs the same equations in
+        plain Python (0.1 ms a step), so nodes and short jobs start at once.
     max_step : float
         Largest RK4 step [s]; samples further apart are sub-stepped.
     """
@@ -84,8 +92,30 @@ class Plant:
         self.params = np.array([v for t in self.terms for v in t.param_values()], dtype=float)
         self.n_states = 6 if self.compliant else 4
         self.state_names = STATE_NAMES + (BELT_STATE_NAMES if self.compliant else ())
-        self._rhs, self._rk4, self._run = integrator.build(self.terms, compiled=compiled)
+        self._py = integrator.build(self.terms, compiled=False)
+        self._fast = None
         self.u_limit = rig_.voltage_limit
+
+    @property
+    def _rhs(self):
+        return (self._fast or self._py)[0]
+
+    @property
+    def _run(self):
+        """The trajectory integrator: compiled (built on first use) unless ``compiled=False``."""
+        if self.compiled and self._fast is None:
+            self._fast = integrator.build(self.terms, compiled=True)
+        return (self._fast or self._py)[2]
+
+    def compile(self):
+        """Build the numba integrator now (else on first long use); returns self."""
+        self._run  # noqa: B018 - the property builds it
+        return self
+
+    def _integrator_for(self, n_samples):
+        if self._fast is None and (not self.compiled or n_samples <= COMPILE_THRESHOLD):
+            return self._py[2]
+        return self._run
 
     # --- physical quantities -------------------------------------------------
     @property
@@ -170,7 +200,8 @@ class Plant:
         """State after ``dt`` [s] with ``u`` held (sub-stepped to ``max_step``)."""
         t = np.array([0.0, float(dt)])
         uu = np.array([float(self.saturate(u)), 0.0])
-        out = self._run(self._state(state), t, uu, self.params, self.core, self.max_step)[1]
+        out = self._integrator_for(2)(self._state(state), t, uu, self.params, self.core,
+                                      self.max_step)[1]
         return out[:np.size(state)]
 
     def simulate(self, state0, t, u):
@@ -189,8 +220,8 @@ class Plant:
         for term in self.terms:
             u = np.asarray(term.transform_input(t, u), dtype=float)
         u = self.saturate(u)
-        out = np.asarray(self._run(self._state(state0), t, u, self.params, self.core,
-                                   self.max_step))
+        out = np.asarray(self._integrator_for(t.size)(self._state(state0), t, u, self.params,
+                                                      self.core, self.max_step))
         return out[:, :np.size(state0)]
 
     def measure(self, t, states):

@@ -33,11 +33,7 @@ def initial_state(t, pos, vel, n_diff=5):
     return np.array([pos[0, 0], pos[0, 1], v0[0], v0[1]])
 
 
-#: Below this many samples the plain-Python integrator (0.1 ms a step) beats compiling (~5 s).
-COMPILE_THRESHOLD = 50_000
-
-
-def replay(rig, t, pos, vel, t_cmd, u_cmd, quantize=True, compiled=None):
+def replay(rig, t, pos, vel, t_cmd, u_cmd, quantize=True, compiled=True):
     """Simulated measurement at the recorded stamps: ``(t, pos, q_sim, states_sim)``.
 
     ``t`` and ``pos`` are the recording with duplicate stamps dropped.
@@ -51,16 +47,15 @@ def replay(rig, t, pos, vel, t_cmd, u_cmd, quantize=True, compiled=None):
         Recorded command log times [s] and voltages [V].
     quantize : bool
         Report positions through the rig's encoders.
-    compiled : bool, optional
-        Force the numba (True) or Python (False) integrator; by default
-        numba for recordings longer than ``COMPILE_THRESHOLD`` samples.
+    compiled : bool
+        Allow the numba integrator (see :class:`ipb_sim.plant.Plant`).
     """
     if len(t) < 2:
         raise ReplayError("the recording has fewer than two JointState samples")
     t = np.asarray(t, dtype=float)
     keep = np.concatenate([[True], np.diff(t) > 0])  # duplicate stamps: keep the first
     t, pos, vel = t[keep], np.asarray(pos)[keep], np.asarray(vel)[keep]
-    plant = Plant(rig, compiled=len(t) > COMPILE_THRESHOLD if compiled is None else compiled)
+    plant = Plant(rig, compiled=compiled)
     u = zoh(np.asarray(t_cmd, dtype=float), np.asarray(u_cmd, dtype=float), t) \
         if len(t_cmd) else np.zeros_like(t)
     states = plant.simulate(initial_state(t, pos, vel), t, u)

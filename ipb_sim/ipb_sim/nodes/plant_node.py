@@ -32,6 +32,9 @@ class PlantNode(Node):
         self.publish_clock = self.declare_parameter("publish_clock", False).value
         # Hold time at 0 until this many nodes listen (the recorder sees the start).
         self.wait_for = self.declare_parameter("wait_for_subscribers", 0).value
+        # ...and, optionally, until a controller is publishing (its start-up can take seconds).
+        self.wait_command = self.declare_parameter("wait_for_command", False).value
+        self.got_command = False
         self.wait_until = time.monotonic() + self.declare_parameter("wait_timeout", 10.0).value
         self.bench = SimulatedBench(rig, rate, list(initial), timeout)
         self.pub_meas = self.create_publisher(JointState, contract.JOINT_STATES, qos.SENSOR)
@@ -48,19 +51,22 @@ class PlantNode(Node):
                                f"initial state {list(initial)}")
 
     def on_voltage(self, msg):
+        self.got_command = True
         self.bench.command(msg.data, self.bench.t)
 
     def on_tick(self):
-        if self.wait_for:
+        if self.wait_for or self.wait_command:
             now = time.monotonic()
-            if self.pub_meas.get_subscription_count() < self.wait_for and now < self.wait_until:
+            ready = (self.pub_meas.get_subscription_count() >= self.wait_for
+                     and (self.got_command or not self.wait_command))
+            if not ready and now < self.wait_until:
                 return
             # Matching is asymmetric: give the readers 0.5 s to match us too.
             self.wait_until = min(self.wait_until, now + 0.5)
             if now < self.wait_until:
                 return
             self.get_logger().info(f"{self.pub_meas.get_subscription_count()} subscribers: starting")
-            self.wait_for = 0
+            self.wait_for, self.wait_command = 0, False
             self.t0_wall = time.monotonic()
             self.t0_stamp = 0.0 if self.publish_clock else time.time()
         due = (time.monotonic() - self.t0_wall) * self.time_scale
