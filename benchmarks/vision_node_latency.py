@@ -16,6 +16,9 @@ taken against the truth at ``stamp - lag``.
 
 Both run on a private ROS domain with loopback DDS and stop after
 ``--seconds``.  Reports estimates/s, latency p50/p99/max, angle/cart error.
+A 1280x720 bgr8 frame is 2.7 MB: larger than Fast DDS's default 512 KB
+shared-memory segment, so it travels as UDP fragments unless the profile
+sets a larger ``segment_size`` (try ``IPB_DDS_PROFILE=/path/profile.xml``).
 
     python benchmarks/vision_node_latency.py [--mode camera|sim] [--seconds 10] [--json out.json]
 """

@@ -40,7 +40,13 @@ class CameraNode(Node):
         self.history = StateHistory(horizon=max(1.0, 2.0 * lag + 0.5))
         self.pub = self.create_publisher(Image, topic, qos.SENSOR)
         self.create_subscription(JointState, contract.SIM_TRUE_JOINT_STATES, self.on_state, qos.SENSOR)
+        self.published = 0
+        self.create_timer(10.0, self.report)
         self.get_logger().info(f"camera: {fps:g} fps on {topic}, injected lag {lag * 1e3:g} ms")
+
+    def report(self):
+        self.get_logger().info(f"camera: {self.published} frames published, {self.clock.dropped} dropped "
+                               "(rendering could not keep up)")
 
     def on_state(self, msg):
         t, pos, vel = joint_state_to_arrays(msg)
@@ -54,6 +60,7 @@ class CameraNode(Node):
         state[2:] = [0.0 if v != v else v for v in state[2:]]  # no velocity -> no blur
         frame, _ = self.renderer.render(state, t=t_capture, out=self.frame)
         self.pub.publish(frame_to_image(frame, t_capture))
+        self.published += 1
 
 
 def main():

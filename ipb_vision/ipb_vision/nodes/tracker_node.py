@@ -38,6 +38,8 @@ class TrackerNode(Node):
         else:
             self.video = VideoSource(source, self.tracker.cfg.width, self.tracker.cfg.height, fps)
             self.create_timer(0.5 / fps, self.on_timer)
+        self.counts = {"frames": 0, "estimates": 0}
+        self.create_timer(10.0, lambda: self.get_logger().info(f"tracker: {self.counts}"))
         self.get_logger().info(f"tracker: source {topic if source == 'topic' else source}")
 
     def on_image(self, data):
@@ -54,13 +56,17 @@ class TrackerNode(Node):
 
     def track(self, frame, encoding, stamp):
         res = self.tracker.process(frame, encoding, stamp)
+        self.counts["frames"] += 1
         if not res.ok:
             level = DiagnosticStatus.ERROR if res.reason.startswith("bad frame") else DiagnosticStatus.WARN
             return self.diagnose(res.reason, level)
         self.pub.publish(make_joint_state(stamp, [res.x, res.theta]))
+        self.counts["estimates"] += 1
         self.pub_latency.publish(Float64(data=self.get_clock().now().nanoseconds * 1e-9 - stamp))
 
     def diagnose(self, reason, level):
+        key = reason.split(":")[0]
+        self.counts[key] = self.counts.get(key, 0) + 1
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
         array.status = [DiagnosticStatus(level=level, name="ipb_vision/tracker", message=reason)]
