@@ -96,7 +96,8 @@ class ControlLoop:
             self._start(t)
 
     def _start(self, t):
-        self.controller.start(t, self.state.copy(), self.u_last)
+        driven = self.reason in (env.OK, env.SATURATED)
+        self.controller.start(t, self.state.copy(), self.u_last if driven else None)
         self._started = True
 
     def tick(self, t, now):

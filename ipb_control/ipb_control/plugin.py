@@ -82,9 +82,11 @@ class Controller:
     def start(self, t, state, u_previous):
         """Hook for bumpless transfer: the law takes over at ``t`` [s] from ``state``.
 
-        ``u_previous`` [V] is what the motor received last cycle (from the law
-        being replaced, or 0).  The default does nothing; laws with internal
-        state (integrators, filters, modes) initialise it here.
+        ``u_previous`` [V] is what the motor received last cycle from the law
+        being replaced, or None when no law was driving it (first start,
+        after a safety trip or a stale state).  The default does nothing;
+        laws with internal state (integrators, filters, modes) initialise it
+        here.
         """
 
     def update(self, t, state):

@@ -86,7 +86,9 @@ class PIDController(Controller):
     output saturates at ``voltage_limit`` (0 = the rig's).  ``kx``, ``kxd``
     (V/m, V s/m, usually negative) add optional cart centring; 0 gives the
     pure angle PID.  On start the integrator is set so the output equals the
-    previous law's voltage (bumpless transfer).
+    previous law's voltage (bumpless transfer); with ``ki = 0`` there is no
+    integrator to absorb the difference and the law starts from its own
+    output.
     """
 
     name = "pid"
@@ -114,14 +116,16 @@ class PIDController(Controller):
     def start(self, t, state, u_previous):
         self.rate_f = float(state[3])
         self.t_last = t
-        _, rest = self._terms(state)
-        u_prev = max(-self.limit, min(self.limit, float(u_previous)))
-        self.integral = -u_prev - rest  # so that -(rest + integral) == u_previous
+        self.integral = 0.0
+        if u_previous is not None and self.params["ki"] != 0:
+            _, rest = self._terms(state)
+            u_prev = max(-self.limit, min(self.limit, float(u_previous)))
+            self.integral = -u_prev - rest  # so that -(rest + integral) == u_previous
 
     def update(self, t, state):
         p = self.params
         if self.t_last is None:
-            self.start(t, state, 0.0)
+            self.start(t, state, None)
         dt = max(0.0, t - self.t_last)
         self.t_last = t
         alpha = 1.0 - math.exp(-2 * math.pi * p["derivative_cutoff_hz"] * dt)

@@ -5,10 +5,11 @@ The pendulum's energy with the cart held, ``E = J theta'^2 / 2 - m g l cos theta
 acceleration ``a`` as ``dE/dt = -m l a theta' cos theta`` (from the plant's
 equations, :mod:`ipb_sim.dynamics`).  The law
 
-    a = k (E - E_up) sign(theta' cos theta) - kx x - kv x'
+    a = sat(k (E - E_up) sign(theta' cos theta), accel_limit) - kx x - kv x'
 
-(clipped to ``accel_limit``) therefore drives ``E`` to ``E_up = m g l``
-monotonically, while the PD term keeps the cart near the centre.  The
+therefore drives ``E`` to ``E_up = m g l`` monotonically, while the PD term
+(outside the pump's saturation, so it can always brake the cart; the sum is
+limited to ``3 accel_limit``) keeps the cart near the centre.  The
 acceleration is turned into the actuator input by the rig's static model
 (:func:`accel_to_input`).  Within ``catch_deg`` of upright the law hands
 over to :class:`~ipb_control.laws.lqr.LQRController`; it returns to
@@ -62,7 +63,7 @@ class SwingUpController(Controller):
 
     name = "swingup"
     upright_only = False
-    defaults = {"energy_gain": 40.0, "accel_limit": 4.0, "kx": 6.0, "kv": 4.0, "catch_deg": 20.0,
+    defaults = {"energy_gain": 100.0, "accel_limit": 2.0, "kx": 2.0, "kv": 2.0, "catch_deg": 20.0,
                 "release_deg": 40.0, "lqr_Q": LQRController.defaults["Q"],
                 "lqr_R": LQRController.defaults["R"]}
 
@@ -105,6 +106,7 @@ class SwingUpController(Controller):
         direction = thd * math.cos(th)
         # At rest hanging the pump has no direction: kick in +x to start the swing.
         sign = math.copysign(1.0, direction) if abs(direction) > 1e-3 else 1.0
-        accel = p["energy_gain"] * error * sign - p["kx"] * x - p["kv"] * xd
-        accel = max(-p["accel_limit"], min(p["accel_limit"], accel))
+        limit = p["accel_limit"]
+        pump = max(-limit, min(limit, p["energy_gain"] * error * sign))
+        accel = max(-3 * limit, min(3 * limit, pump - p["kx"] * x - p["kv"] * xd))
         return accel_to_input(self.rig, accel, xd)
