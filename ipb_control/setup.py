@@ -27,5 +27,5 @@ setup(
     maintainer_email="ipb@example.org",
     description=_DESCRIPTION,
     license="MIT",
-    entry_points={"console_scripts": ['controller = ipb_control.nodes.controller_node:main']},
+    entry_points={"console_scripts": ['controller = ipb_control.nodes.controller_node:main', 'calibration = ipb_control.nodes.calibration_node:main']},
 )

@@ -27,5 +27,5 @@ setup(
     maintainer_email="ipb@example.org",
     description=_DESCRIPTION,
     license="MIT",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ['tracker = ipb_vision.nodes.tracker_node:main']},
 )

@@ -16,6 +16,14 @@ COMMANDS = {
     "simulate": "ipb_sim.cli_simulate",
     "bag": "ipb_bringup.cli_bag",
     "rig": "ipb_sim.cli_rig",
+    "diagnose": "ipb_sim.diagnose.cli",
+    "bench-suite": "ipb_sim.diagnose.cli_bench_suite",
+    "feasibility": "ipb_control.cli_feasibility",
+    "kpi": "ipb_control.cli_kpi",
+    "render": "ipb_sim.camera.cli_render",
+    "track": "ipb_vision.cli_track",
+    "compare": "ipb_vision.cli_compare",
+    "vision-calibrate": "ipb_vision.cli_calibrate",
 }
 
 
