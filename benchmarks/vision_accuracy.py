@@ -4,9 +4,10 @@ Each case renders ``--seconds`` of 60 fps video (8 ms exposure motion blur,
 2 DN sensor noise, +-10 % lighting drift, cluttered background with a blue
 distractor, cart sweeping +-0.45 m so all three regions are seen) and tracks
 it with the shipped config, whose plane homography was calibrated from
-rendered frames (not copied from the renderer).  Cases: swings with peak
-rates 100/300/600 deg/s and a constant 600 deg/s spin (full turns).  Truth is
-the state at the frame's capture time (mid-exposure).
+rendered frames (not copied from the renderer).  Cases: the pendulum at
+rest (noise floor), swings with peak rates 100/300/600 deg/s and a constant
+600 deg/s spin (full turns).  Truth is the state at the frame's capture time
+(mid-exposure).
 
 ``--mismatch`` adds the 600 deg/s swing seen by a camera whose intrinsics
 differ from the ones the tracker assumes (fx, fy +0.5 %, principal point
@@ -27,12 +28,14 @@ import numpy as np
 from ipb_sim.camera import model, render
 from ipb_vision import calibration, cli_calibrate, config, tracker
 
-CASES = (("swing", 100.0), ("swing", 300.0), ("swing", 600.0), ("spin", 600.0))
+CASES = (("still", 0.0), ("swing", 100.0), ("swing", 300.0), ("swing", 600.0), ("spin", 600.0))
 
 
 def states(kind, peak_deg, t):
     rate = math.radians(peak_deg)
     x, xd = 0.45 * np.sin(0.9 * t), 0.405 * np.cos(0.9 * t)
+    if kind == "still":  # noise floor: the estimate's scatter with nothing moving
+        return np.tile([0.2, 0.4, 0.0, 0.0], (len(t), 1))
     if kind == "spin":
         return np.column_stack([x, 0.3 + rate * t, xd, np.full_like(t, rate)])
     w = 2 * math.pi * 1.1
@@ -82,7 +85,7 @@ def run_case(kind, peak_deg, seconds, seed, setup=None):
     return {"motion": kind + (" (intrinsics off)" if setup is not None else ""), "peak_rate_deg_s": peak_deg, "frames": len(t), "lost": lost,
             "full_searches": trk.full_searches,
             "angle_error_deg": {"mean": float(a.mean()), "p95": float(np.percentile(a, 95)), "max": float(a.max()),
-                                "bias": float(np.mean(ang))},
+                                "bias": float(np.mean(ang)), "std": float(np.std(ang))},
             "cart_error_mm": {"mean": float(c.mean()), "p95": float(np.percentile(c, 95)), "max": float(c.max())}}
 
 
@@ -99,7 +102,7 @@ def main():
     for r in results:
         a, c = r["angle_error_deg"], r["cart_error_mm"]
         print(f"{r['motion']:24s} {r['peak_rate_deg_s']:5.0f} deg/s: angle mean {a['mean']:.3f} p95 {a['p95']:.3f} "
-              f"max {a['max']:.3f} deg; cart mean {c['mean']:.2f} p95 {c['p95']:.2f} mm; "
+              f"max {a['max']:.3f} std {a['std']:.3f} deg; cart mean {c['mean']:.2f} p95 {c['p95']:.2f} mm; "
               f"lost {r['lost']}/{r['frames']}, full searches {r['full_searches']}")
     if args.json:
         with open(args.json, "w") as fh:
