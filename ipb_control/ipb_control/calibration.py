@@ -61,20 +61,26 @@ class HomingConfig:
                 raise CalibrationError(f"homing {key} must be a positive number, got {value!r}")
 
 
-def config_for_rig(rig, seek_voltage=None, **overrides):
-    """A :class:`HomingConfig` with timeouts from the rig's no-load speed at the seek voltage.
+def config_for_rig(rig, seek_voltage=None, seek_speed=0.1, **overrides):
+    """A :class:`HomingConfig` for ``rig``.
 
-    Each switch gets ``2 x`` the time to cross the whole track plus 5 s.
+    The seek voltage (unless given) is the one giving a no-load cart speed
+    of ``seek_speed`` [m/s], at most the rig's limit: the switch position is
+    read one sample late, so the error is ``speed / rate`` (1 mm at 0.1 m/s
+    and 100 Hz).  Each switch gets ``2 x`` the time to cross the whole track
+    at the resulting speed plus 5 s.
     """
     act = rig.actuator
-    v = seek_voltage if seek_voltage is not None else min(6.0, rig.voltage_limit / 2)
     travel = rig.track["length"] + 2 * rig.track["end_stop_margin"]
     if act is not None and act["type"] == "dc_motor":
         kt, kb, res, dm, r = (act[k] for k in ("torque_constant", "back_emf_constant", "resistance",
                                                "damping", "pulley_radius"))
-        speed = r * kt * v / (kt * kb + res * dm)
-        timeout = 2 * travel / speed + 5.0
+        speed_per_volt = r * kt / (kt * kb + res * dm)
+        v = seek_voltage if seek_voltage is not None else min(seek_speed / speed_per_volt,
+                                                               rig.voltage_limit)
+        timeout = 2 * travel / (speed_per_volt * v) + 5.0
     else:
+        v = seek_voltage if seek_voltage is not None else min(1.0, rig.voltage_limit)
         timeout = 60.0
     options = {"seek_voltage": v, "seek_timeout": timeout, "centre_timeout": timeout,
                "centre_voltage": v,

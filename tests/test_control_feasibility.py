@@ -1,0 +1,105 @@
+"""Feasibility: limits in closed form, the thesis's conclusion, motor scaling and search, the CLI."""
+import argparse
+import math
+
+import pytest
+
+from ipb_control import cli_feasibility, feasibility as fz
+from ipb_sim.rig import load_rig
+
+
+@pytest.fixture(scope="module")
+def thesis():
+    return load_rig("thesis")
+
+
+def test_limits_of_the_thesis_motor(thesis):
+    lim = fz.motor_limits(thesis)
+    # no-load speed 12 * 0.7007 / (0.7007^2 + 4.5562 * 7.4356e-3) rad/s = 16.02 rad/s (table 3.3)
+    assert lim["speed_mps"] / 0.006 == pytest.approx(16.02, abs=0.01)
+    # datasheet 150 RPM x 6 mm: 0.0942 m/s; the identified model gives 0.0961 m/s
+    assert lim["speed_mps"] == pytest.approx(150 * 2 * math.pi / 60 * 0.006, rel=0.03)
+    assert lim["torque_nm"] == pytest.approx(0.7007 * 12 / 4.5562)
+    assert lim["force_n"] == pytest.approx(lim["torque_nm"] / 0.006)
+
+
+@pytest.fixture(scope="module")
+def thesis_5deg(thesis):
+    return fz.assess(thesis, "lqr", {}, 5.0, 3.0)
+
+
+def test_thesis_motor_cannot_stabilise_5_deg(thesis_5deg):
+    res = thesis_5deg
+    assert not res["stabilised"]
+    assert res["kpis"]["fallen"]
+    # the cart runs at its top speed and the law needs far more than the supply
+    assert res["peaks"]["speed_mps"] == pytest.approx(res["limits"]["speed_mps"], rel=0.01)
+    assert res["required"]["voltage_v"] > 3 * res["limits"]["voltage_v"]
+    assert res["peaks"]["voltage_v"] == pytest.approx(12.0)
+
+
+def test_upgraded_rig_stabilises_5_deg():
+    res = fz.assess(load_rig("upgraded"), "lqr", {}, 5.0, 4.0)
+    assert res["stabilised"] and res["targets_met"], res["reasons"]
+
+
+def test_scaling_follows_the_gear_ratio(thesis):
+    rig = fz.scaled_motor_rig(thesis, 35.0, 24.0)
+    a, b = thesis.actuator, rig.actuator
+    assert b["torque_constant"] == pytest.approx(a["torque_constant"] / 2)
+    assert b["back_emf_constant"] == pytest.approx(a["back_emf_constant"] / 2)
+    assert b["inertia"] == pytest.approx(a["inertia"] / 4)
+    assert b["damping"] == pytest.approx(a["damping"] / 4)
+    assert b["resistance"] == a["resistance"] and b["voltage_limit"] == 24.0
+
+
+def test_upgraded_preset_is_the_catalogue_motor(thesis):
+    expected = fz.scaled_motor_rig(thesis, 4.4, 12.0).actuator
+    shipped = load_rig("upgraded").actuator
+    assert shipped["type"] == expected["type"] == "dc_motor"
+    for key in ("torque_constant", "back_emf_constant",
+                                                       "resistance", "inertia", "damping",
+                                                       "pulley_radius", "voltage_limit"):
+        assert shipped[key] == pytest.approx(expected[key], rel=1e-5), key
+
+
+def test_catalogue_order_cheapest_supply_then_from_the_thesis_ratio_down():
+    order = fz.catalogue(ratios=(100.0, 70.0, 10.0), voltages=(12.0, 24.0))
+    assert order == [(70.0, 12.0), (10.0, 12.0), (100.0, 12.0), (70.0, 24.0), (10.0, 24.0), (100.0, 24.0)]
+
+
+@pytest.mark.parametrize("kw", [{"ratio": 0.0, "voltage": 12.0}, {"ratio": 10.0, "voltage": 30.0}])
+def test_bad_candidates(thesis, kw):
+    with pytest.raises(fz.FeasibilityError):
+        fz.scaled_motor_rig(thesis, **kw)
+
+
+def test_search_picks_the_first_candidate_meeting_the_targets(thesis):
+    seen = []
+    ratio, voltage, rig, results, all_met = fz.search_motors(
+        thesis, ratios=(70.0, 4.4), voltages=(12.0,), cases=(1.0,), duration=3.0,
+        log=lambda r, v, res: seen.append((r, v)))
+    assert (ratio, voltage, all_met) == (4.4, 12.0, True)
+    assert seen == [(70.0, 12.0), (4.4, 12.0)]
+
+
+def _cli(argv):
+    parser = argparse.ArgumentParser()
+    cli_feasibility.add_arguments(parser)
+    return cli_feasibility.main(parser.parse_args(argv))
+
+
+def test_cli_reports_the_thesis_conclusion(capsys):
+    assert _cli(["--rig", "thesis", "--controller", "lqr", "--theta0", "5", "--duration", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "NOT stabilised" in out and "REQUIRED > LIMIT" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--rig", "no_such_rig"], "no such preset"), (["--controller", "nope"], "unknown controller"),
+    (["--param", "oops"], "KEY=VALUE"), (["--write-rig", "x.yaml"], "needs --search"),
+])
+def test_cli_errors_are_one_line(capsys, argv, message):
+    assert _cli(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("ipb feasibility: error: ") and message in err and err.count("\n") == 1

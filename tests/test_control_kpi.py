@@ -1,0 +1,126 @@
+"""KPIs on signals with closed-form answers, and from an MCAP recording through ``ipb kpi``."""
+import argparse
+import json
+import math
+
+import numpy as np
+import pytest
+
+from ipb_control import cli_kpi, kpi
+from ipb_msgs import bag, contract
+
+TAU = 0.2
+
+
+def decay(d0=5.0, n=2001, duration=4.0):
+    t = np.linspace(0.0, duration, n)
+    return t, d0 * np.exp(-t / TAU)
+
+
+def test_rise_time_of_an_exponential_is_tau_ln9():
+    t, y = decay()
+    assert kpi.rise_time(t, y) == pytest.approx(TAU * math.log(9), abs=2 * (t[1] - t[0]))
+
+
+def test_settling_time_of_an_exponential_is_tau_ln20():
+    t, y = decay()
+    assert kpi.settling_time(t, y) == pytest.approx(TAU * math.log(20), abs=2 * (t[1] - t[0]))
+
+
+@pytest.mark.parametrize("zeta", [0.2, 0.5])
+def test_overshoot_of_a_damped_oscillator(zeta):
+    wn = 10.0
+    wd = wn * math.sqrt(1 - zeta ** 2)
+    t = np.linspace(0, 3, 30001)
+    # free response from y0 = 1 at rest
+    y = np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta * wn / wd * np.sin(wd * t))
+    assert kpi.overshoot(t, y) == pytest.approx(math.exp(-zeta * math.pi / math.sqrt(1 - zeta ** 2)),
+                                                rel=1e-4)
+
+
+def test_no_overshoot_and_negative_initial_side():
+    t, y = decay(d0=-3.0)
+    assert kpi.overshoot(t, y) == 0.0
+    assert kpi.rise_time(t, y) == pytest.approx(TAU * math.log(9), abs=0.01)
+
+
+def test_unsettled_signal_has_no_settling_time():
+    t = np.linspace(0, 1, 101)
+    assert kpi.settling_time(t, np.cos(20 * t)) is None
+
+
+def test_recovery_kpis_and_fall():
+    t, dev = decay(d0=5.0)
+    theta = math.pi + np.radians(dev)
+    x = 0.05 * np.sin(3 * t)
+    u = np.linspace(-7.0, 2.0, t.size)
+    k = kpi.recovery_kpis(t, theta, x, t, u)
+    assert k["initial_deviation_deg"] == pytest.approx(5.0)
+    assert k["settling_time_s"] == pytest.approx(TAU * math.log(20), abs=0.005)
+    assert k["peak_cart_excursion_m"] == pytest.approx(0.05, abs=1e-4)
+    assert k["peak_voltage_v"] == pytest.approx(7.0)
+    assert not k["fallen"]
+    assert kpi.meets_targets(k) == (True, [])
+    fell = kpi.recovery_kpis(t, math.pi + np.radians(5.0 * np.exp(t)), x)
+    assert fell["fallen"] and fell["settling_time_s"] is None
+    assert "fell" in kpi.meets_targets(fell)[1]
+
+
+@pytest.mark.parametrize("d0, settle, cart, ok", [
+    (2.0, 1.9, 0.09, True), (2.0, 2.1, 0.05, False), (2.0, 1.0, 0.11, False),
+    (10.0, 4.9, 0.19, True), (10.0, 5.1, 0.1, False), (10.0, 1.0, 0.21, False),
+])
+def test_targets_small_and_large(d0, settle, cart, ok):
+    k = {"initial_deviation_deg": d0, "settling_time_s": settle, "overshoot_deg": 0.0,
+         "peak_cart_excursion_m": cart, "fallen": False}
+    assert kpi.meets_targets(k)[0] is ok
+
+
+@pytest.mark.parametrize("t, y", [([0.0], [1.0]), ([0, 1], [1.0, math.nan]), ([1, 0], [1, 1])])
+def test_bad_signals(t, y):
+    with pytest.raises(kpi.KPIError):
+        kpi.rise_time(t, y)
+
+
+@pytest.fixture
+def recording(tmp_path):
+    """1 s of rest at 5 deg (controller not yet acting), then an exponential recovery."""
+    path = tmp_path / "rec.mcap"
+    with bag.BagWriter(str(path)) as w:
+        for k in range(3001):
+            t = 100.0 + k * 0.002
+            since = max(0.0, t - 101.0)
+            dev = 5.0 * math.exp(-since / TAU)
+            w.write_joint_state(contract.JOINT_STATES, t, [0.01 * since, math.pi + math.radians(dev)])
+            w.write_float64(contract.MOTOR_VOLTAGE, t, 0.0 if t < 101.0 else -3.0 * math.exp(-since))
+    return path
+
+
+def test_kpis_from_bag_start_at_the_first_command(recording):
+    k = kpi.kpis_from_bag(str(recording))
+    assert k["initial_deviation_deg"] == pytest.approx(5.0, abs=0.05)
+    assert k["settling_time_s"] == pytest.approx(TAU * math.log(20), abs=0.01)
+    assert k["peak_voltage_v"] == pytest.approx(3.0, abs=0.01)
+    assert k["duration_s"] == pytest.approx(5.0, abs=0.01)
+
+
+def _cli(argv):
+    parser = argparse.ArgumentParser()
+    cli_kpi.add_arguments(parser)
+    return cli_kpi.main(parser.parse_args(argv))
+
+
+def test_cli_writes_json(recording, tmp_path, capsys):
+    out = tmp_path / "k.json"
+    assert _cli([str(recording), "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["targets_met"] is True
+    assert "settling time" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv", [["/nonexistent.mcap"], ["REC", "--topic", "/nope"]])
+def test_cli_bad_input_is_one_line_and_code_2(recording, capsys, argv):
+    argv = [str(recording) if a == "REC" else a for a in argv]
+    assert _cli(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("ipb kpi: error: ") and err.count("\n") == 1

@@ -1,0 +1,120 @@
+"""ControlLoop: staleness, swaps (bumpless), a failing plug-in, calibration offsets, the estimator."""
+import math
+
+import numpy as np
+import pytest
+
+from ipb_control import envelope as env
+from ipb_control.estimator import VelocityEstimator
+from ipb_control.loop import CONTROLLER_ERROR, ControlLoop
+from ipb_control.plugin import Controller, ControllerError
+from ipb_sim.rig import load_rig
+
+RATE = 500.0
+DT = 1.0 / RATE
+
+
+class Constant(Controller):
+    name = "constant"
+    defaults = {"volts": 2.0}
+
+    def update(self, t, state):
+        return self.params["volts"]
+
+
+class Broken(Controller):
+    name = "broken"
+
+    def update(self, t, state):
+        raise RuntimeError("boom")
+
+
+@pytest.fixture(scope="module")
+def rig():
+    return load_rig("upgraded")
+
+
+def feed(loop, t, dev_deg=2.0, x=0.0, vel=(0.0, 0.0)):
+    loop.on_state(t, [x, math.pi + math.radians(dev_deg)], list(vel), now=t)
+
+
+def test_output_is_zero_before_any_state(rig):
+    loop = ControlLoop(rig, f"{__name__}:Constant", {}, RATE)
+    assert loop.tick(0.0, 0.0) == 0.0
+    assert loop.reason == env.STALE
+
+
+def test_stale_after_three_periods(rig):
+    loop = ControlLoop(rig, f"{__name__}:Constant", {}, RATE)
+    feed(loop, 0.0)
+    assert loop.tick(0.0, 2.9 * DT) == 2.0
+    assert loop.tick(0.0, 3.2 * DT) == 0.0
+    assert loop.reason == env.STALE
+
+
+def test_failing_plugin_gives_zero_and_the_error(rig):
+    loop = ControlLoop(rig, f"{__name__}:Broken", {}, RATE)
+    feed(loop, 0.0)
+    assert loop.tick(0.0, 0.0) == 0.0
+    assert loop.reason == CONTROLLER_ERROR
+    assert "boom" in loop.last_error
+
+
+def test_swap_to_pid_is_bumpless(rig):
+    loop = ControlLoop(rig, "lqr", {}, RATE)
+    t = 0.0
+    feed(loop, t, dev_deg=1.0, vel=(0.01, 0.05))
+    u_lqr = loop.tick(t, t)
+    assert loop.reason == env.OK
+    loop.swap("pid", {}, t=t)
+    t += DT
+    feed(loop, t, dev_deg=1.0, vel=(0.01, 0.05))
+    assert loop.tick(t, t) == pytest.approx(u_lqr, abs=0.05)
+    assert loop.controller_name == "pid"
+
+
+def test_bad_swap_keeps_the_running_law(rig):
+    loop = ControlLoop(rig, "lqr", {}, RATE)
+    with pytest.raises(ControllerError):
+        loop.swap("no_such_law", {}, t=0.0)
+    assert loop.controller_name == "lqr"
+
+
+def test_trip_stops_the_law_and_reset_restarts_it(rig):
+    loop = ControlLoop(rig, f"{__name__}:Constant", {}, RATE)
+    feed(loop, 0.0)
+    loop.on_limits(right=True)
+    assert loop.tick(0.0, 0.0) == 0.0
+    assert loop.reason == env.LIMIT_RIGHT
+    loop.on_limits(right=False)
+    assert loop.tick(DT, 0.0) == 0.0
+    loop.reset_safety()
+    assert loop.tick(2 * DT, 0.0) == 2.0
+
+
+def test_calibration_offset_and_soft_limits(rig):
+    loop = ControlLoop(rig, f"{__name__}:Constant", {}, RATE)
+    loop.set_calibration(-0.70, (-0.65, 0.65))
+    feed(loop, 0.0, x=1.0)  # raw 1.0 m is 0.30 m from the centre
+    assert loop.state[0] == pytest.approx(0.30)
+    assert loop.tick(0.0, 0.0) == 2.0
+    feed(loop, DT, x=1.40)
+    assert loop.tick(DT, DT) == 0.0
+    assert loop.reason == env.SOFT_LIMIT
+
+
+def test_velocity_is_estimated_when_missing():
+    est = VelocityEstimator(cutoff_hz=math.inf)
+    est.update(0.0, [0.0, 1.0], [math.nan, math.nan])
+    state = est.update(0.01, [0.001, 1.02], [math.nan, math.nan])
+    np.testing.assert_allclose(state[2:], [0.1, 2.0])
+    # a message velocity wins
+    state = est.update(0.02, [0.002, 1.04], [0.5, math.nan])
+    np.testing.assert_allclose(state[2:], [0.5, 2.0])
+
+
+def test_velocity_filter_is_first_order():
+    est = VelocityEstimator(cutoff_hz=10.0)
+    est.update(0.0, [0.0, 0.0], [math.nan] * 2)
+    state = est.update(0.01, [0.01, 0.0], [math.nan] * 2)
+    assert state[2] == pytest.approx(1.0 * (1 - math.exp(-2 * math.pi * 10.0 * 0.01)))
