@@ -40,3 +40,12 @@ def test_history_interpolates_and_forgets():
     assert hist.at(0.5) is None  # in the future
     hist.append(0.2, [9, 9, 9, 9])  # out of order: ignored
     assert hist.latest == pytest.approx(0.29)
+
+
+def test_history_refuses_to_bridge_lost_samples():
+    hist = timing.StateHistory(horizon=1.0)
+    for t in (0.0, 0.002, 0.004, 0.2, 0.202):
+        hist.append(t, [t, 0.0, 0.0, 0.0])
+    assert hist.at(0.003, max_gap=0.02)[0] == pytest.approx(0.003)
+    assert hist.at(0.1, max_gap=0.02) is None
+    assert hist.at(0.1)[0] == pytest.approx(0.1)  # without a limit it interpolates

@@ -3,7 +3,9 @@
 Frames are taken on the grid k/fps of the plant's stamps (so the camera keeps
 up with a sped-up simulation), stamped with the capture time (middle of the
 exposure) and show the state at capture time minus ``lag`` [s] (injected
-latency, default 0).  Frames it cannot render in time are dropped, not queued.
+latency, default 0).  Frames it cannot render in time are dropped, not queued;
+frames whose instant falls in a gap of the true-state stream longer than
+``max_state_gap`` [s] are skipped rather than showing an interpolated state.
 """
 import numpy as np
 from rclpy.node import Node
@@ -33,6 +35,7 @@ class CameraNode(Node):
         drift = self.declare_parameter("lighting_drift", 0.0).value
         seed = self.declare_parameter("seed", 0).value
         topic = self.declare_parameter("image_topic", IMAGE_TOPIC).value
+        self.max_gap = self.declare_parameter("max_state_gap", 0.02).value
         self.renderer = BenchRenderer(load_setup(config or None), exposure=exposure, noise_sigma=noise,
                                       lighting_drift=drift, seed=seed)
         self.frame = np.empty(self.renderer.shape, np.uint8)
@@ -41,12 +44,13 @@ class CameraNode(Node):
         self.pub = self.create_publisher(Image, topic, qos.SENSOR)
         self.create_subscription(JointState, contract.SIM_TRUE_JOINT_STATES, self.on_state, qos.SENSOR)
         self.published = 0
+        self.skipped = 0
         self.create_timer(10.0, self.report)
         self.get_logger().info(f"camera: {fps:g} fps on {topic}, injected lag {lag * 1e3:g} ms")
 
     def report(self):
         self.get_logger().info(f"camera: {self.published} frames published, {self.clock.dropped} dropped "
-                               "(rendering could not keep up)")
+                               f"(rendering could not keep up), {self.skipped} skipped (no true state)")
 
     def on_state(self, msg):
         t, pos, vel = joint_state_to_arrays(msg)
@@ -54,8 +58,9 @@ class CameraNode(Node):
         t_capture = self.clock.due(t)
         if t_capture is None:
             return
-        state = self.history.at(self.clock.shown_time(t_capture))
-        if state is None:  # not yet `lag` seconds of history
+        state = self.history.at(self.clock.shown_time(t_capture), max_gap=self.max_gap)
+        if state is None:  # not yet `lag` seconds of history, or true states were lost there
+            self.skipped += 1
             return
         state[2:] = [0.0 if v != v else v for v in state[2:]]  # no velocity -> no blur
         frame, _ = self.renderer.render(state, t=t_capture, out=self.frame)

@@ -47,14 +47,21 @@ class StateHistory:
         """Time of the newest sample [s], or None."""
         return self._t[-1] if self._t else None
 
-    def at(self, t):
-        """State at ``t`` [s], interpolated; None when ``t`` is outside the kept history."""
+    def at(self, t, max_gap=math.inf):
+        """State at ``t`` [s], interpolated; None when ``t`` is outside the kept history.
+
+        Also None when the samples around ``t`` are more than ``max_gap`` [s]
+        apart (samples were lost): a straight line across the gap is a state
+        the bench never was in.
+        """
         if not self._t or t < self._t[0] or t > self._t[-1]:
             return None
         times = np.fromiter(self._t, float, len(self._t))
         i = int(np.searchsorted(times, t))
         if times[i] == t or i == 0:
             return self._s[i].copy()
+        if times[i] - times[i - 1] > max_gap:
+            return None
         w = (t - times[i - 1]) / (times[i] - times[i - 1])
         return (1.0 - w) * self._s[i - 1] + w * self._s[i]
 
