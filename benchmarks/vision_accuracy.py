@@ -82,8 +82,8 @@ def run_case(kind, peak_deg, seconds, seed, setup=None):
         ang.append(math.degrees(math.remainder(res.theta - st[k, 1], 2 * math.pi)))
         cart.append(1e3 * (res.x - st[k, 0]))
     a, c = np.abs(ang), np.abs(cart)
-    return {"motion": kind + (" (intrinsics off)" if setup is not None else ""), "peak_rate_deg_s": peak_deg, "frames": len(t), "lost": lost,
-            "full_searches": trk.full_searches,
+    return {"motion": kind + (" (intrinsics off)" if setup is not None else ""), "peak_rate_deg_s": peak_deg,
+            "frames": len(t), "lost": lost, "full_searches": trk.full_searches,
             "angle_error_deg": {"mean": float(a.mean()), "p95": float(np.percentile(a, 95)), "max": float(a.max()),
                                 "bias": float(np.mean(ang)), "std": float(np.std(ang))},
             "cart_error_mm": {"mean": float(c.mean()), "p95": float(np.percentile(c, 95)), "max": float(c.max())}}
