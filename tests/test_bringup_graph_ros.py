@@ -95,3 +95,23 @@ def test_default_main_job_holds_the_pendulum_up(tmp_path, ros_env):
     dev = np.degrees(np.abs(np.remainder(pos[:, 1], 2 * np.pi) - np.pi))
     assert dev[0] == pytest.approx(5.0, abs=0.05)
     assert dev.max() < 10.0 and np.all(dev[t > t[0] + 3.0] < 2.0)
+
+
+def test_bringup_vision_then_compare_finds_the_injected_lag(tmp_path, ros_env):
+    import json
+
+    out = tmp_path / "vis.mcap"
+    proc = ipb_command("bringup", "sim", "--vision", "--camera-lag", "0.05", "--controller", "zero",
+                       "--rig", "thesis", "--hanging", "25", "--duration", "8", "--record", str(out),
+                       "--quiet", env=ros_env, timeout=180)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    counts = bag.topics(out)
+    assert counts.get("/ipb/vision/joint_states", 0) >= 5
+    assert "/ipb/camera/image_raw" not in counts  # images are not recorded unless asked
+    report = tmp_path / "report"
+    proc = ipb_command("compare", str(out), "--json", str(tmp_path / "c.json"), "--report", str(report),
+                       env=ros_env)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads((tmp_path / "c.json").read_text())
+    assert abs(result["lag_s"]["used"] - 0.05) < 1.0 / 60.0  # within one frame at 60 fps
+    assert list(report.glob("*.html")) and list(report.glob("*.png"))

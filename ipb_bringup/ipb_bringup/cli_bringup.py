@@ -12,6 +12,8 @@ import time
 
 from ipb_msgs.dds import apply_loopback_env
 from .graph import Graph, NodeSpec
+
+IMAGE_TOPIC = "/ipb/camera/image_raw"
 from .summary import summarize
 
 #: The main job: LQR holding the pendulum up on the `upgraded` rig after a 5° disturbance.
@@ -33,6 +35,12 @@ def add_arguments(parser):
     parser.add_argument("--rate", type=float, default=500.0, help="plant sample rate Hz (default %(default)s)")
     parser.add_argument("--controller-rate", type=float, default=500.0, help="control rate Hz (default %(default)s)")
     parser.add_argument("--record", default=None, help="output bag (default out/ipb_sim_<time>.mcap)")
+    parser.add_argument("--vision", action="store_true",
+                        help="also run the synthetic camera (ipb_sim camera) and the tracker (ipb_vision tracker)")
+    parser.add_argument("--camera-lag", type=float, default=0.0, metavar="S",
+                        help="with --vision: extra camera latency to inject [s] (default 0)")
+    parser.add_argument("--record-images", action="store_true",
+                        help="with --vision: record the camera images too (~165 MB/s)")
     parser.add_argument("--param", action="append", default=[], metavar="NODE:KEY=VALUE",
                         help="extra node parameter, e.g. controller:q_theta=100 (repeatable)")
     parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: inherited or 0)")
@@ -55,15 +63,26 @@ def graph_nodes(args, record):
     plant = {"rig": args.rig, "rate": args.rate, "initial_state": initial_state(args),
              "wait_for_subscribers": 3, "wait_for_command": True, "wait_timeout": 60.0}
     control = {"rig": args.rig, "controller": args.controller, "rate": args.controller_rate}
-    extra = {"plant": plant, "controller": control, "recorder": {}}
+    recorder = {"output": os.path.abspath(record)}
+    if args.vision:  # the camera renders from the ground truth: start once it listens
+        plant["wait_for_truth_subscribers"] = 2
+    if args.vision and not args.record_images:
+        recorder["exclude"] = [IMAGE_TOPIC]
+    camera = {"lag": args.camera_lag}
+    tracker = {"source": "topic", "image_topic": IMAGE_TOPIC}
+    extra = {"plant": plant, "controller": control, "recorder": recorder, "camera": camera,
+             "tracker": tracker}
     for item in args.param:
         node, _, kv = item.partition(":")
         key, _, value = kv.partition("=")
         if node not in extra or not key:
-            raise ValueError(f"--param {item!r}: use NODE:KEY=VALUE with NODE plant|controller|recorder")
+            raise ValueError(f"--param {item!r}: use NODE:KEY=VALUE with NODE one of {', '.join(extra)}")
         extra[node][key] = _literal(value)
-    return [NodeSpec("ipb_sim", "plant", plant), NodeSpec("ipb_control", "controller", control),
-            NodeSpec("ipb_bringup", "recorder", {"output": os.path.abspath(record), **extra["recorder"]})]
+    nodes = [NodeSpec("ipb_sim", "plant", plant), NodeSpec("ipb_control", "controller", control),
+             NodeSpec("ipb_bringup", "recorder", recorder)]
+    if args.vision:
+        nodes += [NodeSpec("ipb_sim", "camera", camera), NodeSpec("ipb_vision", "tracker", tracker)]
+    return nodes
 
 
 def _literal(text):

@@ -2,7 +2,8 @@
 
 Writes what rosbag2 writes (profile ros2, full ros2msg schemas, raw CDR),
 discovering new topics once per ``discovery_period``.  Parameters: ``output``
-(default ``ipb_<date>_<time>.mcap``), ``prefixes`` (default ``["/ipb/"]``).
+(default ``ipb_<date>_<time>.mcap``), ``prefixes`` (default ``["/ipb/"]``),
+``exclude`` (topics not to record).
 """
 import importlib
 import time
@@ -28,6 +29,8 @@ class RecorderNode(Node):
         default = time.strftime("ipb_%Y%m%d_%H%M%S.mcap")
         self.output = self.declare_parameter("output", default).value
         self.prefixes = list(self.declare_parameter("prefixes", ["/ipb/"]).value)
+        # e.g. camera images (~165 MB/s at 60 fps, 1280x720 RGB) unless they are wanted
+        self.exclude = set(self.declare_parameter("exclude", [""]).value) - {""}
         period = self.declare_parameter("discovery_period", 0.2).value
         self.bag = BagWriter(self.output)
         self.subs = {}
@@ -37,7 +40,8 @@ class RecorderNode(Node):
 
     def discover(self):
         for topic, types in self.get_topic_names_and_types():
-            if topic in self.subs or not any(topic.startswith(p) for p in self.prefixes):
+            if (topic in self.subs or topic in self.exclude
+                    or not any(topic.startswith(p) for p in self.prefixes)):
                 continue
             mtype = types[0]
             self.subs[topic] = self.create_subscription(

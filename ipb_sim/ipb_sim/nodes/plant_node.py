@@ -32,6 +32,7 @@ class PlantNode(Node):
         self.publish_clock = self.declare_parameter("publish_clock", False).value
         # Hold time at 0 until this many nodes listen (the recorder sees the start).
         self.wait_for = self.declare_parameter("wait_for_subscribers", 0).value
+        self.wait_for_truth = self.declare_parameter("wait_for_truth_subscribers", 0).value
         # ...and, optionally, until a controller is publishing (its start-up can take seconds).
         self.wait_command = self.declare_parameter("wait_for_command", False).value
         self.got_command = False
@@ -55,9 +56,10 @@ class PlantNode(Node):
         self.bench.command(msg.data, self.bench.t)
 
     def on_tick(self):
-        if self.wait_for or self.wait_command:
+        if self.wait_for or self.wait_for_truth or self.wait_command:
             now = time.monotonic()
             ready = (self.pub_meas.get_subscription_count() >= self.wait_for
+                     and self.pub_true.get_subscription_count() >= self.wait_for_truth
                      and (self.got_command or not self.wait_command))
             if not ready and now < self.wait_until:
                 return
@@ -66,7 +68,7 @@ class PlantNode(Node):
             if now < self.wait_until:
                 return
             self.get_logger().info(f"{self.pub_meas.get_subscription_count()} subscribers: starting")
-            self.wait_for, self.wait_command = 0, False
+            self.wait_for, self.wait_for_truth, self.wait_command = 0, 0, False
             self.t0_wall = time.monotonic()
             self.t0_stamp = 0.0 if self.publish_clock else time.time()
         due = (time.monotonic() - self.t0_wall) * self.time_scale
