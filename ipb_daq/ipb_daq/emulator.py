@@ -154,10 +154,19 @@ class FirmwareEmulator:
         emf = act["back_emf_constant"] * self.state[2] / act["pulley_radius"]
         return (1.0 - out.brake / fm.DUTY_MAX) * emf
 
+    #: Longest plant step [s]: a longer gap means this process was stopped
+    #: (or the clock re-based); the emulated world pauses instead of
+    #: integrating through it.
+    MAX_GAP_S = 0.25
+
+    def rebase(self, now_us):
+        """Make ``now_us`` the current firmware time without advancing the plant."""
+        self._last_us = now_us & 0xFFFFFFFF
+
     def step(self, now_us):
         """Advance to firmware time ``now_us`` [us, wraps] and return one telemetry frame."""
         now_us &= 0xFFFFFFFF
-        dt = ((now_us - self._last_us) & 0xFFFFFFFF) * 1e-6
+        dt = min(((now_us - self._last_us) & 0xFFFFFFFF) * 1e-6, self.MAX_GAP_S)
         self._last_us = now_us
         if dt > 0 and not self.holding:
             u = self.terminal_voltage(self.safety.output())

@@ -1,5 +1,10 @@
 """``ros2 run ipb_daq emulator`` / ``python -m ipb_daq.emulator_main``: the firmware on a pty.
 
+Options come as ``--name value`` or, so that ``ipb run``/launch graphs can start
+it like a node, as ROS parameters ``--ros-args -p name:=value`` (names with
+underscores: ``link``, ``rig``, ``initial_state``, ``rate``, ``duration``,
+``supply_voltage``, ``edge_capacity``, ``hold_until_command``).
+
 Opens a pseudo-terminal, prints its path, optionally links it at ``--link``
 (a stable path for the bridge's ``port`` parameter) and runs a
 :class:`~ipb_daq.emulator.FirmwareEmulator` against the wall clock at
@@ -111,6 +116,7 @@ def run(emulator, endpoint, rate=1000.0, duration=0.0, stop=lambda: False, max_b
     period = 1.0 / rate
     start = time.monotonic()
     t0_us = wall_us()
+    emulator.rebase(t0_us)
     index = 0
     skipped = 0
     max_burst = max(1, int(max_burst_s * rate))
@@ -140,6 +146,22 @@ def run(emulator, endpoint, rate=1000.0, duration=0.0, stop=lambda: False, max_b
     return index - skipped, skipped
 
 
+def ros_parameters(rest):
+    """``{name: value}`` of ``-p name:=value`` pairs after ``--ros-args`` (values parsed as YAML)."""
+    import yaml
+
+    out, i = {}, 0
+    rest = rest or []
+    while i < len(rest):
+        if rest[i] in ("-p", "--param") and i + 1 < len(rest) and ":=" in rest[i + 1]:
+            name, value = rest[i + 1].split(":=", 1)
+            out[name] = yaml.safe_load(value)
+            i += 2
+        else:
+            i += 1
+    return out
+
+
 def parse_args(argv):
     ap = argparse.ArgumentParser(prog="ipb_daq emulator", description=__doc__.splitlines()[0])
     ap.add_argument("--link", default="", help="create a symlink to the pty at this path")
@@ -154,11 +176,26 @@ def parse_args(argv):
     ap.add_argument("--hold-until-command", action="store_true",
                     help="freeze the plant until the first SET_VOLTAGE (pendulum held by hand)")
     ap.add_argument("--ros-args", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
-    return ap.parse_args(argv)
+    args = ap.parse_args(argv)
+    for name, value in ros_parameters(args.ros_args).items():
+        if not hasattr(args, name) or name == "ros_args":
+            raise EmulatorError(f"unknown parameter {name!r}")
+        setattr(args, name, value)
+    try:
+        args.initial_state = [float(v) for v in args.initial_state]
+    except (TypeError, ValueError):
+        raise EmulatorError(f"initial_state must be 4 numbers, got {args.initial_state!r}") from None
+    if len(args.initial_state) != 4:
+        raise EmulatorError(f"initial_state must be 4 numbers, got {args.initial_state!r}")
+    return args
 
 
 def main(argv=None):
-    args = parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        args = parse_args(sys.argv[1:] if argv is None else argv)
+    except EmulatorError as exc:
+        print(f"ipb_daq emulator: error: {exc}", file=sys.stderr)
+        return 2
     if not 0 < args.rate <= 5000:
         print("ipb_daq emulator: error: --rate must be in (0, 5000] Hz", file=sys.stderr)
         return 2

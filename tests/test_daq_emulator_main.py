@@ -1,0 +1,56 @@
+"""The emulator's pty runner: arguments, ROS-style parameters, frames on the pty."""
+import os
+import time
+
+import pytest
+
+from ipb_daq import protocol as P
+from ipb_daq.emulator import FirmwareEmulator
+from ipb_daq.emulator_main import Lateness, PtyEndpoint, main, parse_args, run
+
+
+def test_ros_parameters_override_options():
+    a = parse_args(["--rig", "thesis", "--ros-args", "-p", "rig:=upgraded", "-p",
+                    "initial_state:=[0.0, 3.1, 0.0, 0.0]", "-p", "hold_until_command:=true"])
+    assert a.rig == "upgraded" and a.initial_state == [0.0, 3.1, 0.0, 0.0] and a.hold_until_command
+
+
+@pytest.mark.parametrize("argv", [["--ros-args", "-p", "bogus:=1"], ["--rate", "0"],
+                                  ["--ros-args", "-p", "initial_state:=[1, 2]"], ["--rig", "nope"]])
+def test_bad_input_is_one_line_and_exit_code_2(argv, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("ipb_daq emulator: error:")
+
+
+def test_run_writes_paced_frames_and_reads_commands(tmp_path):
+    link = str(tmp_path / "daq")
+    ep = PtyEndpoint(link)
+    host = os.open(link, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
+    try:
+        emu = FirmwareEmulator("thesis", [0.0, 0.2, 0.0, 0.0])
+        os.write(host, P.pack_command(P.set_voltage(3.0, 12.0)))
+        late = Lateness()
+        t0 = time.monotonic()
+        sent, skipped = run(emu, ep, rate=1000.0, duration=0.2, lateness=late)
+        elapsed = time.monotonic() - t0
+        data = b""
+        while True:
+            try:
+                chunk = os.read(host, 65536)
+            except BlockingIOError:
+                break
+            if not chunk:
+                break
+            data += chunk
+    finally:
+        os.close(host)
+        ep.close()
+    frames = [P.unpack_telemetry(p) for p in P.FrameParser().feed(b"\x00" + data)]
+    assert sent + skipped == 200 and len(frames) == sent and elapsed >= 0.19
+    assert frames[-1].seq == sent + skipped - 1     # skipped samples leave sequence gaps
+    assert {b.t_us - a.t_us for a, b in zip(frames, frames[1:]) if b.seq == a.seq + 1} <= {999, 1000, 1001}
+    assert frames[5].duty == 100                    # the command arrived through the pty ...
+    assert frames[-1].has(P.FLAG_WATCHDOG)          # ... and was not repeated: watchdog brake
+    assert late.n == sent and late.percentile(50) >= 0
+    assert not os.path.exists(link)                 # the link is removed on close
