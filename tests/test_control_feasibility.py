@@ -57,9 +57,8 @@ def test_upgraded_preset_is_the_catalogue_motor(thesis):
     expected = fz.scaled_motor_rig(thesis, 4.4, 12.0).actuator
     shipped = load_rig("upgraded").actuator
     assert shipped["type"] == expected["type"] == "dc_motor"
-    for key in ("torque_constant", "back_emf_constant",
-                                                       "resistance", "inertia", "damping",
-                                                       "pulley_radius", "voltage_limit"):
+    for key in ("torque_constant", "back_emf_constant", "resistance", "inertia", "damping",
+                "pulley_radius", "voltage_limit"):
         assert shipped[key] == pytest.approx(expected[key], rel=1e-5), key
 
 

@@ -1,0 +1,76 @@
+"""Controller and calibration nodes in a real multi-process graph over loopback DDS."""
+import json
+import math
+
+import pytest
+
+from conftest import spin_until
+from ipb_bringup.graph import Graph, NodeSpec
+from ipb_control.calibration_result import RESULT_TOPIC, STATUS_TOPIC, CalibrationResult
+
+pytestmark = pytest.mark.ros
+
+
+def _deviation(theta):
+    return math.degrees(math.remainder(theta - math.pi, 2 * math.pi))
+
+
+def test_controller_balances_the_plant_and_swaps_law_at_run_time(ros_node):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+    from ipb_msgs import qos
+
+    theta = []
+    status = []
+    ros_node.create_subscription(JointState, "/ipb/sim/true_joint_states",
+                                 lambda m: theta.append(m.position[1]), qos.SENSOR)
+    ros_node.create_subscription(String, "/ipb/control/status",
+                                 lambda m: status.append(json.loads(m.data)), qos.LATCHED)
+    plant = NodeSpec("ipb_sim", "plant", {"rig": "upgraded", "wait_for_command": True,
+                                          "initial_state": [0.0, math.pi + math.radians(3.0), 0.0, 0.0]})
+    control = NodeSpec("ipb_control", "controller", {"rig": "upgraded", "controller": "lqr"})
+    with Graph([plant, control]) as graph:
+        assert spin_until(ros_node, lambda: len(theta) > 1500, timeout=40.0), graph.failed()
+        assert abs(_deviation(theta[-1])) < 1.0  # balanced after 3 s
+        client = ros_node.create_client(SetParameters, "/ipb_controller/set_parameters")
+        assert client.wait_for_service(timeout_sec=10.0)
+        request = SetParameters.Request(parameters=[Parameter(
+            name="controller", value=ParameterValue(type=ParameterType.PARAMETER_STRING,
+                                                    string_value="pid"))])
+        future = client.call_async(request)
+        assert spin_until(ros_node, future.done, timeout=10.0)
+        assert future.result().results[0].successful
+        n = len(theta)
+        assert spin_until(ros_node, lambda: len(theta) > n + 250, timeout=10.0)
+        # the swap was bumpless: the pendulum never left +-2 deg around the switch
+        assert max(abs(_deviation(th)) for th in theta[n - 100:]) < 2.0
+        assert spin_until(ros_node, lambda: status and status[-1]["controller"] == "pid", timeout=5.0)
+        bad = client.call_async(SetParameters.Request(parameters=[Parameter(
+            name="controller", value=ParameterValue(type=ParameterType.PARAMETER_STRING,
+                                                    string_value="no_such_law"))]))
+        assert spin_until(ros_node, bad.done, timeout=10.0)
+        assert not bad.result().results[0].successful
+        assert "unknown controller" in bad.result().results[0].reason
+    assert not graph.failed() or all(code in (0, -2, 130) for _, code in graph.failed())
+
+
+def test_calibration_node_homes_against_the_simulated_switches(ros_node):
+    from std_msgs.msg import String
+    from ipb_msgs import qos
+
+    results, statuses = [], []
+    ros_node.create_subscription(String, RESULT_TOPIC, lambda m: results.append(m.data), qos.LATCHED)
+    ros_node.create_subscription(String, STATUS_TOPIC, lambda m: statuses.append(json.loads(m.data)),
+                                 qos.LATCHED)
+    plant = NodeSpec("ipb_sim", "plant", {"rig": "upgraded", "initial_state": [0.3, 0.0, 0.0, 0.0]})
+    # 3.9 V: a 0.5 m/s seek keeps the test short (switch read one 10 ms sample late: 5 mm)
+    calib = NodeSpec("ipb_control", "calibration", {"rig": "upgraded", "seek_voltage": 3.9})
+    with Graph([plant, calib]) as graph:
+        done = lambda: results and statuses and statuses[-1]["phase"] == "done"  # noqa: E731
+        assert spin_until(ros_node, done, timeout=60.0), (statuses[-1:], graph.failed())
+    res = CalibrationResult.from_json(results[-1])
+    assert res.track_length_m == pytest.approx(1.48, abs=0.015)
+    assert res.x_offset_m == pytest.approx(0.0, abs=0.01)
+    assert "calibrated: track" in statuses[-1]["message"]
