@@ -19,13 +19,15 @@ pick_python() {
 }
 
 if [ "${1:-}" = "--firmware" ]; then
+  # firmware build (gcc-avr, avr-libc, arduino-core-avr) and the simavr harness (libsimavr-dev)
   need=()
-  command -v avr-gcc >/dev/null 2>&1 || need+=(gcc-avr avr-libc)
-  command -v simavr >/dev/null 2>&1 || need+=(simavr)
+  for pkg in gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev libelf-dev; do
+    dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
+  done
   if [ ${#need[@]} -gt 0 ]; then
     echo "ipb setup: installing ${need[*]} (apt-get)"
     SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
-    $SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need[@]}" >/dev/null \
+    { $SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need[@]}"; } >/dev/null 2>&1 \
       || echo "ipb setup: warning: could not install ${need[*]}; firmware build tests will be skipped" >&2
   fi
 fi
