@@ -1,5 +1,4 @@
 """SerialLink over a pseudo-terminal: data, writes, loss and reconnection."""
-import os
 import threading
 import time
 
