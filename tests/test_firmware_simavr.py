@@ -33,10 +33,10 @@ def sim(tmp_path_factory):
                            capture_output=True, text=True, timeout=300)
     assert build.returncode == 0, build.stderr
     exe = out / "fw_sim"
-    libelf = next(iter(sorted(Path("/usr/lib/x86_64-linux-gnu").glob("libelf.so*"))), None)
+    # libsimavr needs libelf; Debian ships its runtime (libelf1) but the -dev symlink only
+    # with libelf-dev, so link the versioned name
     cc = subprocess.run(["gcc", "-O2", "-I/usr/include/simavr", "-o", str(exe), str(HARNESS),
-                         "-lsimavr"] + ([str(libelf)] if libelf else ["-lelf"]),
-                        capture_output=True, text=True)
+                         "-lsimavr", "-l:libelf.so.1"], capture_output=True, text=True)
     if cc.returncode != 0:
         pytest.skip(f"cannot build the simavr harness: {cc.stderr[-300:]}")
 

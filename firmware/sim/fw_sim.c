@@ -2,6 +2,7 @@
  * fw_sim.c - run the built firmware (ipb_daq_fw.elf) in simavr and drive its
  * pins from a script, for tests/test_firmware_simavr.py.
  *
+ *   gcc -O2 -I/usr/include/simavr -o fw_sim fw_sim.c -lsimavr -l:libelf.so.1
  *   fw_sim FIRMWARE.elf TELEMETRY.bin < script
  *
  * Every byte the firmware sends on UART0 is appended to TELEMETRY.bin (the
