@@ -23,7 +23,8 @@ def test_mapped_time_tracks_sample_time_plus_min_delay(drift_ppm):
     settled = slice(5000, None)                                # after the first 5 s
     err = mapped[settled] - ideal[settled]
     assert np.max(np.abs(err)) < 30e-6
-    assert np.all(mapped <= host)
+    assert np.all(mapped[settled] <= host[settled])
+    assert np.all(np.diff(mapped) > 0)
     assert m.drift_ppm == pytest.approx(drift_ppm, abs=5.0)
 
 
@@ -43,6 +44,15 @@ def test_firmware_reset_restarts_mapping():
     t = m.update(1000, 102.5)                                  # board rebooted: micros() small again
     assert m.resets == 1
     assert t == pytest.approx(102.5)
+
+
+def test_stamps_stay_increasing_when_the_first_arrivals_are_late():
+    m = ClockMapper()
+    # a burst of stale samples (read late, all at once), then prompt ones
+    out = [m.update(1000 * k, 10.0) for k in range(50)]
+    out += [m.update(1000 * k, 9.95 + k * 1e-3 + 1e-4) for k in range(50, 400)]
+    assert np.all(np.diff(out) > 0)
+    assert out[-1] == pytest.approx(9.95 + 399e-3 + 1e-4, abs=1e-6)
 
 
 def test_bad_parameters():

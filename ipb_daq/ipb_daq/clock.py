@@ -39,6 +39,7 @@ class ClockMapper:
         self.block_s = float(block_s)
         self.reset_jump_us = int(reset_jump_s * 1e6)
         self.resets = 0
+        self.held = 0  # stamps nudged forward to stay increasing
         self.reset()
 
     def reset(self):
@@ -51,6 +52,7 @@ class ClockMapper:
         self._a = None           # fitted offset [s] at fw = self._t0
         self._b = 0.0            # fitted drift [s/s]
         self._t0 = 0.0
+        self._last_out = -float("inf")
 
     @property
     def drift_ppm(self):
@@ -101,7 +103,14 @@ class ClockMapper:
             offset = min([m[1] for m in self._minima] + [self._block_min[1]])
         else:
             offset = self._a + self._b * (fw_s - self._t0)
-        return min(fw_s + offset, host_s)
+        out = min(fw_s + offset, host_s)
+        # While the envelope settles (first blocks) a better minimum moves the
+        # mapping earlier; keep stamps strictly increasing for the consumers.
+        if out <= self._last_out:
+            out = self._last_out + 1e-6
+            self.held += 1
+        self._last_out = out
+        return out
 
     def _fit(self):
         if len(self._minima) < 2:
