@@ -15,7 +15,10 @@ differ from the ones the tracker assumes (fx, fy +0.5 %, principal point
 homography is then fitted from rendered hanging-pendulum frames of that
 camera with ``ipb vision-calibrate``'s method, as a user would.
 
-    python benchmarks/vision_accuracy.py [--seconds 10] [--mismatch] [--json out.json]
+``--rolling`` adds the 600 deg/s swing through a rolling shutter with a
+15 ms readout, tracked without and with the tracker's compensation.
+
+    python benchmarks/vision_accuracy.py [--seconds 10] [--mismatch] [--rolling] [--json out.json]
 """
 import argparse
 import json
@@ -64,10 +67,12 @@ def calibrated_config(setup, seed):
     return cfg.with_homography(homography)
 
 
-def run_case(kind, peak_deg, seconds, seed, setup=None):
+def run_case(kind, peak_deg, seconds, seed, setup=None, readout=0.0, compensate=False):
     cfg = config.load_config() if setup is None else calibrated_config(setup, seed)
+    if compensate:
+        cfg = config.config_from_dict({**cfg.to_dict(), "camera": {**cfg.to_dict()["camera"], "readout_time": readout}})
     cam = render.BenchRenderer(setup or model.load_setup(), exposure=0.008, noise_sigma=2.0, lighting_drift=0.1,
-                               drift_period=4.0, seed=seed)
+                               drift_period=4.0, seed=seed, readout_time=readout)
     trk = tracker.MarkerTracker(cfg)
     t = np.arange(0.0, seconds, 1 / 60.0)
     st = states(kind, peak_deg, t)
@@ -75,14 +80,17 @@ def run_case(kind, peak_deg, seconds, seed, setup=None):
     ang, cart, lost = [], [], 0
     for k in range(len(t)):
         cam.render(st[k], t=t[k], out=frame)
-        res = trk.process(frame)
+        res = trk.process(frame, stamp=t[k])
         if not res.ok:
             lost += 1
             continue
         ang.append(math.degrees(math.remainder(res.theta - st[k, 1], 2 * math.pi)))
         cart.append(1e3 * (res.x - st[k, 0]))
     a, c = np.abs(ang), np.abs(cart)
-    return {"motion": kind + (" (intrinsics off)" if setup is not None else ""), "peak_rate_deg_s": peak_deg,
+    label = kind + (" (intrinsics off)" if setup is not None else "")
+    if readout:
+        label += f" (rolling {readout * 1e3:g} ms, {'compensated' if compensate else 'uncompensated'})"
+    return {"motion": label, "peak_rate_deg_s": peak_deg,
             "frames": len(t), "lost": lost, "full_searches": trk.full_searches,
             "angle_error_deg": {"mean": float(a.mean()), "p95": float(np.percentile(a, 95)), "max": float(a.max()),
                                 "bias": float(np.mean(ang)), "std": float(np.std(ang))},
@@ -94,14 +102,18 @@ def main():
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--mismatch", action="store_true", help="add the intrinsics-mismatch case")
+    ap.add_argument("--rolling", action="store_true", help="add the rolling-shutter cases")
     ap.add_argument("--json")
     args = ap.parse_args()
     results = [run_case(kind, peak, args.seconds, args.seed) for kind, peak in CASES]
     if args.mismatch:
         results.append(run_case("swing", 600.0, args.seconds, args.seed, mismatched_setup()))
+    if args.rolling:
+        for compensate in (False, True):
+            results.append(run_case("swing", 600.0, args.seconds, args.seed, readout=0.015, compensate=compensate))
     for r in results:
         a, c = r["angle_error_deg"], r["cart_error_mm"]
-        print(f"{r['motion']:24s} {r['peak_rate_deg_s']:5.0f} deg/s: angle mean {a['mean']:.3f} p95 {a['p95']:.3f} "
+        print(f"{r['motion']:48s} {r['peak_rate_deg_s']:5.0f} deg/s: angle mean {a['mean']:.3f} p95 {a['p95']:.3f} "
               f"max {a['max']:.3f} std {a['std']:.3f} deg; cart mean {c['mean']:.2f} p95 {c['p95']:.2f} mm; "
               f"lost {r['lost']}/{r['frames']}, full searches {r['full_searches']}")
     if args.json:

@@ -79,3 +79,17 @@ def test_render_into_buffer(clean):
 def test_bad_state_raises(clean, state):
     with pytest.raises(model.CameraConfigError):
         clean.render(state)
+
+
+def test_rolling_shutter_shows_lower_rows_later(setup):
+    # Bob below the middle row, moving right: with a rolling shutter it is exposed later, so drawn further right.
+    omega = math.radians(600.0)
+    glob = render.BenchRenderer(setup, exposure=0.0, noise_sigma=0.0, clutter=0, distractors=0)
+    roll = render.BenchRenderer(setup, exposure=0.0, noise_sigma=0.0, clutter=0, distractors=0, readout_time=0.015)
+    state = [0.0, 0.0, 0.0, omega]
+    (f_glob, truth), (f_roll, _) = glob.render(state), roll.render(state)
+    delay = (truth.bob_px[1] - 359.5) * 0.015 / 720  # [s]
+    shifted = model.project(setup, model.plane_points(setup, model.marker_positions(setup.scene, 0.0, omega * delay)))
+    np.testing.assert_allclose(_blue_centroid(f_glob, truth.bob_px), truth.bob_px, atol=0.15)
+    np.testing.assert_allclose(_blue_centroid(f_roll, truth.bob_px), shifted[1], atol=0.15)
+    assert shifted[1][0] - truth.bob_px[0] > 1.0

@@ -145,3 +145,21 @@ def test_unwrap_continues_across_short_gaps_and_restarts_after_long_ones(cfg, ca
     np.testing.assert_allclose(spun, [1.5, 2.8, 4.1], atol=0.01)  # steps < pi, 0.1 s apart: continuous
     late = trk.process(camera.render([0.0, 4.9])[0], stamp=1.0)  # 0.7 s later: turn count unknown
     assert late.theta == pytest.approx(4.9 - 2 * math.pi, abs=0.01)
+
+
+@pytest.mark.parametrize("readout", [0.0, 0.015])
+def test_rolling_shutter_is_compensated(cfg, readout):
+    omega = math.radians(600.0)
+    cam = render.BenchRenderer(model.load_setup(), exposure=0.004, noise_sigma=2.0, seed=5, readout_time=0.015)
+    trk = tracker.MarkerTracker(config.config_from_dict(
+        {**cfg.to_dict(), "camera": {**cfg.to_dict()["camera"], "readout_time": readout}}))
+    errors = []
+    for k in range(12):
+        t = k / 60.0
+        res = trk.process(cam.render([0.1, omega * t, 0.0, omega], t=t)[0], stamp=t)
+        errors.append(math.degrees(res.theta - omega * t))
+    steady = np.abs(errors[2:])
+    if readout:
+        assert steady.max() < 0.3  # compensated once the velocity is known
+    else:
+        assert steady.max() > 1.5  # a 15 ms readout skews a 600 deg/s bob hanging below the pivot by ~2 deg

@@ -2,7 +2,8 @@
 
 The YAML layout (see ``config/zed2_synthetic.yaml``)::
 
-    camera:   {image_size: [W, H], fx, fy, cx, cy, distortion: {k1, k2, p1, p2, k3}}
+    camera:   {image_size: [W, H], fx, fy, cx, cy, distortion: {k1, k2, p1, p2, k3},
+               fps, readout_time}
     markers:  {hsv_low: [H, S, V], hsv_high: [H, S, V], min_area_px, max_area_px,
                pendulum_length, length_tolerance}
     tracking: {roi_size}
@@ -12,6 +13,9 @@ The YAML layout (see ``config/zed2_synthetic.yaml``)::
 (``cv2.undistortPoints`` output) to the pendulum plane ``(X, Y)`` [m], X along
 the track to the right seen from the camera, Y up, origin at the pivot height
 at the track centre.  It is written by ``ipb vision-calibrate``.
+``camera.readout_time`` [s] is the rolling-shutter readout (first to last
+row; 0 for a global shutter) the tracker compensates; ``camera.fps`` is the
+frame rate assumed when frames come without stamps.
 """
 from dataclasses import dataclass, replace
 from importlib import resources
@@ -42,6 +46,8 @@ class TrackerConfig:
     roi_size: int
     homography: np.ndarray
     track_half_length: float
+    fps: float = 60.0
+    readout_time: float = 0.0
 
     def with_homography(self, homography):
         """Copy with another normalised-image -> plane homography."""
@@ -55,7 +61,8 @@ class TrackerConfig:
         return {
             "camera": {"image_size": [self.width, self.height], "fx": float(k[0, 0]), "fy": float(k[1, 1]),
                        "cx": float(k[0, 2]), "cy": float(k[1, 2]),
-                       "distortion": {n: float(v) for n, v in zip(("k1", "k2", "p1", "p2", "k3"), d)}},
+                       "distortion": {n: float(v) for n, v in zip(("k1", "k2", "p1", "p2", "k3"), d)},
+                       "fps": self.fps, "readout_time": self.readout_time},
             "markers": {"hsv_low": list(self.hsv_low), "hsv_high": list(self.hsv_high),
                         "min_area_px": self.min_area_px, "max_area_px": self.max_area_px,
                         "pendulum_length": self.pendulum_length, "length_tolerance": self.length_tolerance},
@@ -93,11 +100,14 @@ def config_from_dict(data):
         cfg = TrackerConfig(width, height, kmat, dcoef, low, high, int(markers.get("min_area_px", 12)),
                             int(markers.get("max_area_px", 4000)), float(markers["pendulum_length"]),
                             float(markers.get("length_tolerance", 0.15)), int(tracking.get("roi_size", 100)),
-                            homography, float(plane.get("track_half_length", 1.0)))
+                            homography, float(plane.get("track_half_length", 1.0)), float(cam.get("fps", 60.0)),
+                            float(cam.get("readout_time", 0.0)))
     except (KeyError, TypeError, ValueError) as exc:
         raise TrackerConfigError(f"bad or missing value: {exc}") from None
     if width <= 0 or height <= 0 or kmat[0, 0] <= 0 or kmat[1, 1] <= 0:
         raise TrackerConfigError("image size and focal lengths must be positive")
+    if not cfg.fps > 0 or not 0 <= cfg.readout_time < 1.0 / cfg.fps:
+        raise TrackerConfigError("camera.fps must be > 0 and 0 <= camera.readout_time < 1/fps")
     if len(low) != 3 or len(high) != 3 or any(lo > hi for lo, hi in zip(low, high)):
         raise TrackerConfigError("hsv_low/hsv_high must be 3 values each with low <= high")
     if homography.shape != (3, 3) or not np.all(np.isfinite(homography)) or abs(np.linalg.det(homography)) < 1e-12:

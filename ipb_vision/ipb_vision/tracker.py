@@ -16,7 +16,9 @@ Method (thesis section 6.2, made sub-pixel and cheap):
    coupler, which is the contract's convention (0 hanging down, CCW positive
    seen from the camera), unwrapped against the previous estimate when it is
    recent, else in ``[-pi/2, 3pi/2)``.
-4. The marker distance must match the pendulum length within
+4. With a rolling shutter (``camera.readout_time`` > 0) each centroid is
+   first moved back along its pixel velocity to the middle row's time.
+5. The marker distance must match the pendulum length within
    ``length_tolerance``, or the frame yields nothing.
 
 A missing marker yields ``ok=False`` and a reason, never a guessed angle.
@@ -48,7 +50,8 @@ class BadFrameError(ValueError):
 class TrackResult:
     """Outcome of one frame.
 
-    ``ok`` True: ``x`` [m], ``theta`` [rad] and both centroids [px] are set.
+    ``ok`` True: ``x`` [m], ``theta`` [rad] and both centroids [px] (as seen in the
+    image, before any rolling-shutter compensation) are set.
     ``ok`` False: they are None and ``reason`` says why.  ``search`` names the
     window that found each marker: ``"roi"``, ``"ahead"``, ``"full"`` or ``"lost"``.
     """
@@ -126,6 +129,7 @@ class MarkerTracker:
         self._frame = 0
         self._last_ok_frame = 0
         self._last_ok_stamp = None
+        self._prev_stamp = None
         self.unwrap_gap = float(unwrap_gap)
         self.full_searches = 0
 
@@ -224,6 +228,30 @@ class MarkerTracker:
                     best, best_cost = (cents[c], cents[b]), cost
         return list(best) if best is not None else known
 
+    def _frame_period(self, stamp):
+        """Time since the previous frame [s]: from the stamps, else the configured frame rate."""
+        prev, self._prev_stamp = self._prev_stamp, stamp
+        if stamp is not None and prev is not None and stamp > prev:
+            return stamp - prev
+        return 1.0 / self.cfg.fps
+
+    def _at_capture_time(self, found, search, period):
+        """Centroids moved back to the capture time of the middle row (rolling-shutter compensation).
+
+        A marker on row ``v`` was exposed ``(v - v_mid) * readout / H`` later; it is
+        moved back along its pixel velocity.  Markers just (re)acquired have no
+        velocity yet and are used as seen.
+        """
+        pts = np.array(found, dtype=float)
+        if self.cfg.readout_time <= 0:
+            return pts
+        h = self.cfg.height
+        for k, marker in enumerate(self._markers):
+            if search[k] != "full":
+                delay = (pts[k, 1] - 0.5 * (h - 1)) * self.cfg.readout_time / h
+                pts[k] -= marker.vel / period * delay
+        return pts
+
     # -- per frame ----------------------------------------------------------------------------
     def process(self, frame, encoding="bgr8", stamp=None):
         """Track one frame; returns a :class:`TrackResult` (never raises on bad frames).
@@ -232,6 +260,7 @@ class MarkerTracker:
         frames that never reached the tracker.
         """
         self._frame += 1
+        period = self._frame_period(stamp)
         try:
             image = check_frame(frame, encoding, self.cfg.width, self.cfg.height)
         except BadFrameError as exc:
@@ -252,7 +281,8 @@ class MarkerTracker:
         if found[COUPLER] is None or found[BOB] is None:
             missing = [n for n, f in zip(("coupler", "bob"), found) if f is None]
             return TrackResult(False, reason=f"marker lost: {' and '.join(missing)}", search=tuple(search))
-        plane = apply_homography(self.cfg.homography, undistort_pixels(self.cfg, np.array(found)))
+        plane = apply_homography(self.cfg.homography,
+                                 undistort_pixels(self.cfg, self._at_capture_time(found, search, period)))
         d = plane[BOB] - plane[COUPLER]
         dist = math.hypot(d[0], d[1])
         if abs(dist - self.cfg.pendulum_length) > self.cfg.length_tolerance * self.cfg.pendulum_length:

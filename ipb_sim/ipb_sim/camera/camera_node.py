@@ -33,11 +33,12 @@ class CameraNode(Node):
         exposure = self.declare_parameter("exposure", 0.008).value
         noise = self.declare_parameter("noise_sigma", 2.0).value
         drift = self.declare_parameter("lighting_drift", 0.0).value
+        readout = self.declare_parameter("readout_time", 0.0).value
         seed = self.declare_parameter("seed", 0).value
         topic = self.declare_parameter("image_topic", IMAGE_TOPIC).value
         self.max_gap = self.declare_parameter("max_state_gap", 0.02).value
         self.renderer = BenchRenderer(load_setup(config or None), exposure=exposure, noise_sigma=noise,
-                                      lighting_drift=drift, seed=seed)
+                                      lighting_drift=drift, seed=seed, readout_time=readout)
         self.frame = np.empty(self.renderer.shape, np.uint8)
         self.clock = FrameClock(fps, lag)
         self.history = StateHistory(horizon=max(1.0, 2.0 * lag + 0.5))

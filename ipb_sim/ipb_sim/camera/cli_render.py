@@ -42,6 +42,8 @@ def add_arguments(parser):
     parser.add_argument("--exposure", type=float, default=0.008, help="exposure time [s]")
     parser.add_argument("--noise", type=float, default=2.0, help="sensor noise sigma [DN]")
     parser.add_argument("--lighting-drift", type=float, default=0.0, help="relative brightness drift amplitude")
+    parser.add_argument("--readout-time", type=float, default=0.0,
+                        help="rolling-shutter readout, first to last row [s] (0: global shutter)")
     parser.add_argument("--seed", type=int, default=0)
 
 
@@ -86,7 +88,7 @@ def render_files(args):
         raise RenderInputError("--fps and --seconds must be positive")
     setup = load_setup(args.config)
     cam = BenchRenderer(setup, exposure=args.exposure, noise_sigma=args.noise,
-                        lighting_drift=args.lighting_drift, seed=args.seed)
+                        lighting_drift=args.lighting_drift, seed=args.seed, readout_time=args.readout_time)
     n = 1 if out.suffix == ".png" else max(1, int(round(args.seconds * args.fps)))
     t = np.arange(n) / args.fps
     states = motion_states(args, t)

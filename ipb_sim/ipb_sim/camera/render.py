@@ -87,12 +87,16 @@ class BenchRenderer:
     substep_px : float
         Bob travel between exposure sub-samples [px]; below the ~1 px anti-aliased
         edge width the average of the copies is a smooth streak.
+    readout_time : float
+        Rolling-shutter readout, first to last row [s]; 0 is a global shutter.
+        The capture time is that of the middle row.
     """
 
     def __init__(self, setup, exposure=0.008, noise_sigma=2.0, lighting_drift=0.0,
-                 drift_period=7.0, clutter=60, distractors=1, seed=0, max_substeps=24, substep_px=0.75):
-        if exposure < 0 or noise_sigma < 0 or max_substeps < 1:
-            raise CameraConfigError("exposure, noise_sigma must be >= 0 and max_substeps >= 1")
+                 drift_period=7.0, clutter=60, distractors=1, seed=0, max_substeps=24, substep_px=0.75,
+                 readout_time=0.0):
+        if exposure < 0 or noise_sigma < 0 or max_substeps < 1 or readout_time < 0:
+            raise CameraConfigError("exposure, noise_sigma, readout_time must be >= 0 and max_substeps >= 1")
         self.setup = setup
         self.exposure = float(exposure)
         self.noise_sigma = float(noise_sigma)
@@ -100,6 +104,7 @@ class BenchRenderer:
         self.drift_period = float(drift_period)
         self.max_substeps = int(max_substeps)
         self.substep_px = float(substep_px)
+        self.readout_time = float(readout_time)
         self._rng = np.random.default_rng(seed)
         intr = setup.intrinsics
         self.shape = (intr.height, intr.width, 3)
@@ -114,6 +119,10 @@ class BenchRenderer:
             self._noise_minus = np.clip(-bank, 0, 255).astype(np.uint8)
         self._accumulator = np.zeros(self.shape, np.float32)
         self._templates = self._moving_templates()
+        self._tpl_x = np.concatenate([poly[:, 0] for poly, _, _ in self._templates])
+        self._tpl_y = np.concatenate([poly[:, 1] for poly, _, _ in self._templates])
+        self._tpl_swings = np.concatenate([np.full(len(poly), swings) for poly, swings, _ in self._templates])
+        self._tpl_cuts = np.cumsum([len(poly) for poly, _, _ in self._templates])[:-1]
 
     # -- static part --------------------------------------------------------------------------
     def _fill(self, image, plane_xy, bgr, z=None):
@@ -220,7 +229,8 @@ class BenchRenderer:
         frame = np.empty(self.shape, np.uint8) if out is None else out
         frame[:] = self.background
         subs = self._substep_states(state)
-        polys, colours = self._project_substeps(subs)
+        x_dot, theta_dot = (float(state[k]) if len(state) > k else 0.0 for k in (2, 3))
+        polys, colours = self._project_substeps(subs, x_dot, theta_dot)
         allpts = np.vstack([p for group in polys for p in group]) / _SCALE
         h, w, _ = self.shape
         x0 = int(np.clip(np.floor(allpts[:, 0].min()) - 3, 0, w))
@@ -244,26 +254,36 @@ class BenchRenderer:
         truth_px = project(self.setup, plane_points(self.setup, marker_positions(scene, state[0], state[1])))
         return frame, RenderTruth(truth_px[0], truth_px[1], float(state[0]), float(state[1]), len(polys))
 
-    def _project_substeps(self, subs):
+    def _plane_vertices(self, xs, thetas):
+        """Pendulum-plane vertices ``(n, M, 2)`` of all moving parts for per-vertex states ``(n, M)``.
+
+        Parts that swing are the hanging template rotated by theta (CCW), which
+        puts the bob at ``(x + l sin theta, -l cos theta)`` as the contract says.
+        """
+        tx, ty, swings = self._tpl_x, self._tpl_y, self._tpl_swings
+        c, s = np.cos(thetas), np.sin(thetas)
+        return np.stack([np.where(swings, c * tx - s * ty, tx) + xs, np.where(swings, s * tx + c * ty, ty)
+                         + 0.0 * xs], axis=2)
+
+    def _project_substeps(self, subs, x_dot=0.0, theta_dot=0.0):
         """All sub-step polygons projected in one call: list (per sub-step) of int32 vertex arrays.
 
-        Parts that swing are the hanging template rotated by theta (CCW), which puts
-        the bob at ``(x + l sin theta, -l cos theta)`` as the contract says.
+        With a rolling shutter each vertex is drawn where the bench is when its
+        row is exposed: ``(v - v_ref) * readout_time / H`` after the reference
+        (middle) row, found from a first projection at the sub-step's instant.
         """
-        x, theta = subs[:, 0, None], subs[:, 1, None]
-        c, s = np.cos(theta), np.sin(theta)
-        parts = []
-        for poly, swings, _ in self._templates:
-            px, py = poly[None, :, 0], poly[None, :, 1]
-            if swings:
-                px, py = c * px - s * py, s * px + c * py
-            parts.append(np.stack([np.broadcast_to(px + x, (len(subs), len(poly))),
-                                   np.broadcast_to(py + 0.0 * x, (len(subs), len(poly)))], axis=2))
-        flat = np.concatenate(parts, axis=1)
-        pix = project(self.setup, plane_points(self.setup, flat.reshape(-1, 2)))
-        pix = np.rint(pix * _SCALE).astype(np.int32).reshape(flat.shape)
-        cuts = np.cumsum([len(poly) for poly, _, _ in self._templates])[:-1]
-        return [np.split(step, cuts) for step in pix], [colour for _, _, colour in self._templates]
+        n, m = len(subs), len(self._tpl_x)
+        xs = np.broadcast_to(subs[:, 0:1], (n, m))
+        thetas = np.broadcast_to(subs[:, 1:2], (n, m))
+        flat = self._plane_vertices(xs, thetas)
+        pix = project(self.setup, plane_points(self.setup, flat.reshape(-1, 2))).reshape(n, m, 2)
+        if self.readout_time > 0 and (x_dot or theta_dot):
+            h = self.shape[0]
+            delay = (pix[:, :, 1] - 0.5 * (h - 1)) * (self.readout_time / h)
+            flat = self._plane_vertices(xs + x_dot * delay, thetas + theta_dot * delay)
+            pix = project(self.setup, plane_points(self.setup, flat.reshape(-1, 2))).reshape(n, m, 2)
+        pix = np.rint(pix * _SCALE).astype(np.int32)
+        return [np.split(step, self._tpl_cuts) for step in pix], [colour for _, _, colour in self._templates]
 
     def _apply_lighting_and_noise(self, frame, t):
         if self.lighting_drift:

@@ -1,5 +1,7 @@
 # Tracker settings for the synthetic ZED 2 camera of ipb_sim.camera (config/zed2_bench.yaml).
-# camera: the thesis's ZED 2 left-image intrinsics (section 6.3.2), 1280x720.
+# camera: the thesis's ZED 2 left-image intrinsics (section 6.3.2), 1280x720; frame rate
+#   assumed for unstamped frames; rolling-shutter readout [s] to compensate (0: global shutter,
+#   as the synthetic camera renders by default; measure it for a real sensor).
 # markers: OpenCV HSV band of the blue paint (H 0-179); areas in px; pendulum_length = pivot to
 #   bob marker [m] (thesis table 4.1); frames whose marker distance is off by more than
 #   length_tolerance (relative) give no estimate.
@@ -21,6 +23,8 @@ camera:
     p1: 5.9933e-05
     p2: -0.000815951
     k3: -0.00532588
+  fps: 60.0
+  readout_time: 0.0
 markers:
   hsv_low:
   - 100
