@@ -100,6 +100,11 @@ class ControlLoop:
         self.controller.start(t, self.state.copy(), self.u_last if driven else None)
         self._started = True
 
+    def fresh(self, now):
+        """True when the newest state is younger than the envelope's stale limit."""
+        return self._state_arrival is not None and \
+            now - self._state_arrival <= self.envelope.stale_periods * self.envelope.period
+
     def tick(self, t, now):
         """Voltage [V] to publish at controller time ``t`` [s], monotonic ``now`` [s].
 
@@ -109,7 +114,7 @@ class ControlLoop:
         pause it restarts bumplessly (:meth:`Controller.start`).
         """
         age = math.inf if self._state_arrival is None else now - self._state_arrival
-        fresh = self.state is not None and age <= self.envelope.stale_periods * self.envelope.period
+        fresh = self.fresh(now)
         u = 0.0
         self.u_law = math.nan
         if fresh and self.envelope.check_trips(self.state, self.left, self.right) is None:

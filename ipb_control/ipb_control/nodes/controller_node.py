@@ -8,7 +8,10 @@ changes.  A latched trip is cleared by the ``/ipb/control/reset`` service
 The law's parameters are the node parameters under its name, e.g.
 ``-p controller:=lqr -p lqr.Q:="[1.0, 100.0, 1.0, 1.0]"`` (undeclared names
 are accepted for this).  Setting ``controller`` or a ``<law>.<key>`` at run
-time swaps (or re-tunes) the law bumplessly.
+time swaps (or re-tunes) the law bumplessly.  ``trigger:=state`` computes
+and publishes on each JointState arrival instead of on the timer (lower
+latency when the DAQ's sample clock is the loop's clock); the timer then
+only publishes the 0 V of a stale input.
 """
 import json
 import time
@@ -40,7 +43,10 @@ class ControllerNode(Node):
         p = {k: self._declare(k, v) for k, v in (
             ("rate", 500.0), ("controller", "zero"), ("rig", "thesis"),
             ("voltage_limit", 0.0), ("deviation_cutoff_deg", 30.0), ("stale_periods", 3.0),
-            ("velocity_cutoff_hz", 80.0), ("wait_for_calibration", False))}
+            ("velocity_cutoff_hz", 80.0), ("wait_for_calibration", False), ("trigger", "timer"))}
+        if p["trigger"] not in ("timer", "state"):
+            raise ValueError(f"trigger must be timer or state, got {p['trigger']!r}")
+        self.on_arrival = p["trigger"] == "state"
         options = {"stale_periods": p["stale_periods"],
                    "deviation_cutoff": p["deviation_cutoff_deg"] * 3.141592653589793 / 180.0}
         rig = load_rig(p["rig"])
@@ -85,6 +91,8 @@ class ControllerNode(Node):
             self.get_logger().warning(str(exc), throttle_duration_sec=5.0)
             return
         self.loop.on_state(t, pos, vel, time.monotonic())
+        if self.on_arrival:
+            self.publish_command()
 
     def on_calibration(self, msg):
         try:
@@ -98,6 +106,11 @@ class ControllerNode(Node):
                                f"soft limits {result.soft_limits_m}")
 
     def on_timer(self):
+        if self.on_arrival and self.loop.fresh(time.monotonic()):
+            return  # commands go out as states arrive; the timer only covers a stale input
+        self.publish_command()
+
+    def publish_command(self):
         if not self.calibrated:
             return
         self.pub.publish(Float64(data=float(self.loop.tick(self.now(), time.monotonic()))))

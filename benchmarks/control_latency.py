@@ -1,0 +1,157 @@
+"""JointState -> voltage latency of the controller node across processes over DDS.
+
+This process publishes ``/ipb/joint_states`` at the control rate; the
+controller node (a separate process, ``ipb run ipb_control controller``)
+runs the :class:`Echo` law, whose voltage encodes the sequence number the
+JointState carried, so each command can be matched to the sample it was
+computed from.  Reported per rate:
+
+* latency p50 / p99 / max [ms]: JointState publish -> first voltage
+  computed from it arriving back here.  With ``trigger:=timer`` (the node's
+  default) this includes waiting for the node's next timer tick, up to one
+  period; with ``trigger:=state`` the node answers each arrival;
+* unanswered samples: JointStates no voltage was ever computed from;
+* missed cycles: controller periods with no voltage arriving (from the gaps
+  between arrivals longer than 1.5 periods).
+
+Usage: ``python benchmarks/control_latency.py [--duration 10] [--rates 500 1000]``.
+"""
+import argparse
+import math
+import os
+import sys
+import threading
+import time
+
+import numpy as np
+
+SEQ_MODULUS = 5000
+X_PER_SEQ = 2e-6     # m of "cart position" per sequence number (|x| < 1 cm)
+VOLTS_PER_X = 1000.0  # the echo law's gain: volts = 1000 * x (< 10 V)
+
+
+try:
+    from ipb_control.plugin import Controller
+except ImportError:  # only the benchmark's parent needs ipb_control importable here
+    Controller = object
+
+
+class Echo(Controller):
+    """Voltage = 1000 x: echoes the sequence number encoded in the cart position."""
+
+    name = "echo"
+
+    def update(self, t, state):
+        return VOLTS_PER_X * state[0]
+
+
+def decode(volts):
+    return int(round(volts / VOLTS_PER_X / X_PER_SEQ)) % SEQ_MODULUS
+
+
+def measure(rate, duration, domain_id, trigger="timer"):
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+
+    from ipb_bringup.graph import Graph, NodeSpec
+    from ipb_msgs import contract, qos
+    from ipb_msgs.convert import make_joint_state
+    from ipb_msgs.dds import apply_loopback_env
+
+    apply_loopback_env(domain_id)
+    here = os.path.dirname(os.path.abspath(__file__))
+    os.environ["PYTHONPATH"] = here + os.pathsep + os.environ.get("PYTHONPATH", "")
+    spec = NodeSpec("ipb_control", "controller", {"rig": "upgraded", "rate": float(rate),
+                                                  "controller": "control_latency:Echo",
+                                                  "trigger": trigger})
+    arrivals = []  # (perf_counter, seq)
+    sent = {}      # seq -> publish perf_counter (latest use of that seq)
+    with Graph([spec], domain_id=domain_id):
+        rclpy.init()
+        node = rclpy.create_node("ipb_latency_bench")
+        node.create_subscription(Float64, contract.MOTOR_VOLTAGE,
+                                 lambda m: arrivals.append((time.perf_counter(), decode(m.data))),
+                                 qos.COMMAND)
+        pub = node.create_publisher(JointState, contract.JOINT_STATES, qos.SENSOR)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        spin = threading.Thread(target=executor.spin, daemon=True)
+        spin.start()
+        deadline = time.monotonic() + 30.0
+        while not arrivals and time.monotonic() < deadline:  # wait for the node to come up
+            pub.publish(make_joint_state(0.0, [0.0, math.pi], [0.0, 0.0]))
+            time.sleep(0.05)
+        if not arrivals:
+            raise RuntimeError("the controller node never answered")
+        time.sleep(0.5)
+        arrivals.clear()
+        period = 1.0 / rate
+        n = int(duration * rate)
+        publish_times = np.empty(n)
+        t0 = time.perf_counter() + 0.1
+        for k in range(n):
+            target = t0 + k * period
+            left = target - time.perf_counter()
+            if left > 0:  # plain sleep: a busy wait would hold the GIL from the receiving thread
+                time.sleep(left)
+            seq = k % SEQ_MODULUS
+            msg = make_joint_state(k * period, [seq * X_PER_SEQ, math.pi], [0.0, 0.0])
+            now = time.perf_counter()
+            pub.publish(msg)
+            publish_times[k] = now
+        time.sleep(0.2)
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    # match each sample k to the first arrival after its publish carrying its sequence number
+    arr_t = np.array([a[0] for a in arrivals])
+    arr_s = np.array([a[1] for a in arrivals])
+    latencies, unanswered = [], 0
+    for k in range(n):
+        seq = k % SEQ_MODULUS
+        window_end = publish_times[k] + 0.5  # the same seq comes back 10 s later at most
+        i0 = np.searchsorted(arr_t, publish_times[k])
+        i1 = np.searchsorted(arr_t, window_end)
+        hit = np.flatnonzero(arr_s[i0:i1] == seq)
+        if hit.size:
+            latencies.append(arr_t[i0 + hit[0]] - publish_times[k])
+        else:
+            unanswered += 1
+    gaps = np.diff(arr_t)
+    missed = int(np.sum(np.maximum(0, np.round(gaps[gaps > 1.5 * period] / period) - 1)))
+    lat = np.array(latencies) * 1e3
+    return {"rate": rate, "trigger": trigger, "samples": n, "commands": len(arrivals),
+            "p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
+            "max_ms": float(lat.max()), "unanswered": unanswered, "missed_cycles": missed,
+            "longest_gap_ms": float(gaps.max() * 1e3) if gaps.size else math.nan}
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=10.0, help="seconds per rate (default 10)")
+    parser.add_argument("--rates", type=float, nargs="+", default=[500.0, 1000.0])
+    parser.add_argument("--triggers", nargs="+", default=["timer", "state"], choices=["timer", "state"],
+                        help="controller node trigger modes to measure (default both)")
+    parser.add_argument("--domain-id", type=int, default=100 + os.getpid() % 100)
+    args = parser.parse_args(argv)
+    try:
+        import psutil
+        load = os.getloadavg()
+        print(f"machine: {psutil.cpu_count()} CPUs, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+    except (ImportError, OSError):
+        pass
+    print(f"{'trigger':>7} {'rate Hz':>8} {'samples':>8} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8} "
+          f"{'unanswered':>10} {'missed':>7} {'longest gap ms':>15}")
+    for trigger in args.triggers:
+        for rate in args.rates:
+            r = measure(rate, args.duration, args.domain_id, trigger)
+            print(f"{trigger:>7} {r['rate']:8g} {r['samples']:8d} {r['p50_ms']:8.3f} {r['p99_ms']:8.3f} "
+                  f"{r['max_ms']:8.2f} "
+                  f"{r['unanswered']:10d} {r['missed_cycles']:7d} {r['longest_gap_ms']:15.2f}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
