@@ -3,7 +3,9 @@
 Pre-renders ``--frames`` frames of a 600 deg/s swing with the synthetic
 camera, then times :meth:`MarkerTracker.process` on them: tracking mode (ROI
 windows; the normal case) and, for reference, full-frame search on every
-frame (tracker reset before each frame, the cost while a marker is lost).
+frame (tracker reset before each frame, the cost while a marker is lost).  ``fps`` is from wall time per
+call (includes being descheduled on a busy machine), ``cpu_fps`` from the
+thread's CPU time over the whole loop.
 
     python benchmarks/vision_tracker_fps.py [--frames 600] [--json out.json]
 """
@@ -39,6 +41,7 @@ def main():
         trk = tracker.MarkerTracker(config.load_config())
         trk.process(frames[0])
         dt = np.empty(len(frames))
+        cpu0 = time.thread_time()
         for k, f in enumerate(frames):
             if mode == "full_search":
                 trk.reset()
@@ -46,8 +49,9 @@ def main():
             res = trk.process(f)
             dt[k] = time.perf_counter() - t0
             assert res.ok, res.reason
+        cpu = time.thread_time() - cpu0
         ms = dt * 1e3
-        out[mode] = {"fps": float(1.0 / dt.mean()), "mean_ms": float(ms.mean()),
+        out[mode] = {"fps": float(1.0 / dt.mean()), "cpu_fps": float(len(frames) / cpu), "mean_ms": float(ms.mean()),
                      "p50_ms": float(np.percentile(ms, 50)), "p99_ms": float(np.percentile(ms, 99))}
     print(json.dumps(out, indent=2))
     if args.json:
