@@ -2,8 +2,8 @@
 
 ``--mode camera`` (default): this process publishes pre-rendered synthetic
 frames (a 300 deg/s swing, distortion, blur, noise) on /ipb/camera/image_raw
-at 60 fps, each stamped with the wall time at which it is published, like a
-camera driver stamping at the end of readout.  The tracker node runs as a
+at 60 fps, each stamped with the wall time just before it is published (the
+message already built), like a camera driver stamping at the end of readout.  The tracker node runs as a
 subprocess; its /ipb/vision/latency is then image transport + decoding +
 tracking + publishing, what the 5 ms target is about.
 
@@ -95,6 +95,7 @@ def _measure(domain, seconds, mode, lag):
 
     from ipb_msgs import contract, qos
     from ipb_msgs.convert import joint_state_to_arrays, make_joint_state
+    from ipb_msgs.units import seconds_to_stamp
     from ipb_sim.camera.image_msg import frame_to_image
 
     rclpy.init()
@@ -112,8 +113,9 @@ def _measure(domain, seconds, mode, lag):
 
         def publish_frame():
             k = count[0] % len(frames)
-            stamp = time.time()
-            msg = frame_to_image(frames[k], stamp)
+            msg = frame_to_image(frames[k], 0.0)
+            # Stamped when the frame is in memory and about to be sent, as a driver stamps at readout.
+            msg.header.stamp.sec, msg.header.stamp.nanosec = seconds_to_stamp(time.time())
             shown[msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9] = states[k]
             pub.publish(msg)
             count[0] += 1
