@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from ipb_daq import protocol as P
-from ipb_daq.emulator import EdgeDecoder, FirmwareEmulator
+from ipb_daq.emulator import EdgeBudget, EdgeDecoder, FirmwareEmulator
 from ipb_daq import firmware_model as fm
 
 
@@ -61,21 +61,38 @@ def test_corrupt_commands_are_counted_and_ignored():
     assert t.rx_bad == 2 and t.duty == 100
 
 
-@pytest.mark.parametrize("capacity,lost", [(None, False), (20_000.0, True)])
+@pytest.mark.parametrize("capacity,lost", [(None, False), (60_000.0, False), (20_000.0, True)])
 def test_edges_beyond_capacity_are_lost_and_counted(capacity, lost):
-    dec = EdgeDecoder(0, capacity)
+    budget = EdgeBudget(capacity)
+    dec = EdgeDecoder(0, budget)
     position = 0
     for _ in range(200):                               # 50 counts per ms = 50 000 edges/s
+        budget.refill(1e-3)
         position += 50
-        dec.move_to(position, 1e-3)
+        dec.move_to(position)
     assert (dec.count != position) == lost
-    assert (dec.errors > 0) == lost or (not lost and dec.errors == 0)
+    if not lost:
+        assert dec.errors == 0
+    else:                      # 30 of 50 lost per ms: 30 mod 4 = 2 -> seen as illegal jumps
+        assert dec.errors == 200
+
+
+def test_both_encoders_share_the_budget():
+    budget = EdgeBudget(60_000.0)                      # enough for one at 50 000/s, not for two
+    a, b = EdgeDecoder(0, budget), EdgeDecoder(0, budget)
+    for k in range(1, 201):
+        budget.refill(1e-3)
+        a.move_to(50 * k)
+        b.move_to(-50 * k)
+    # b gets 10 of its 50 edges per ms; 40 lost is a multiple of 4: the ISR sees the
+    # right channel state and nothing looks wrong - quadrature cannot see every loss
+    assert a.count == 10_000 and b.count == -2_000 and b.errors == 0
 
 
 def test_edge_decoder_tracks_each_edge_both_ways():
     dec = EdgeDecoder(7)
     for target in (10, -3, 250, 249):
-        dec.move_to(target, 1e-3)
+        dec.move_to(target)
         assert (dec.count, dec.errors) == (target, 0)
     assert fm.quadrature_state(dec.count) == dec.decoder.state
 

@@ -28,34 +28,52 @@ class EmulatorError(ValueError):
     """Bad emulator parameters."""
 
 
+class EdgeBudget:
+    """Edges per second the firmware's ISRs can serve, shared by both encoders.
+
+    Refilled with ``capacity * dt`` per step and capped at 10 ms worth, like
+    a CPU that cannot bank idle time; None = unlimited.
+    """
+
+    def __init__(self, capacity=None):
+        self.capacity = capacity
+        self.available = 0.0
+
+    def refill(self, dt):
+        if self.capacity is not None:
+            self.available = min(self.available + self.capacity * dt, self.capacity * 0.01)
+
+    def take(self, n):
+        """Serve up to ``n`` edges; returns how many were served."""
+        if self.capacity is None:
+            return n
+        served = min(n, int(self.available))
+        self.available -= served
+        return served
+
+
 class EdgeDecoder:
     """An encoder seen through the firmware's ISR: edges applied one by one.
 
-    ``capacity`` is the number of edges the firmware can serve per second
-    (None: unlimited).  Edges beyond it in a step are lost: the decoder sees
-    only the final channel state, as a late ISR would, so the count slips and
-    illegal transitions are counted - the failure the firmware reports.
+    Edges beyond what ``budget`` (an :class:`EdgeBudget`) serves in a step are
+    lost: the decoder sees only the final channel state, as a late ISR would,
+    so the count slips and illegal transitions are counted - the failure the
+    firmware reports.
     """
 
-    def __init__(self, count=0, capacity=None):
+    def __init__(self, count=0, budget=None):
         self.true_count = int(count)
         self.decoder = fm.QuadratureDecoder(fm.quadrature_state(self.true_count))
         self.decoder.count = self.true_count
-        self.capacity = capacity
-        self._budget = 0.0
+        self.budget = budget if budget is not None else EdgeBudget(None)
 
-    def move_to(self, count, dt):
-        """The encoder shaft is now at ``count`` [x4 counts], ``dt`` [s] after the last call."""
+    def move_to(self, count):
+        """The encoder shaft is now at ``count`` [x4 counts]."""
         count = int(count)
         steps = count - self.true_count
         direction = 1 if steps > 0 else -1
         n = abs(steps)
-        if self.capacity is not None:
-            self._budget = min(self._budget + self.capacity * dt, self.capacity * 0.01)
-            served = min(n, int(self._budget))
-            self._budget -= served
-        else:
-            served = n
+        served = self.budget.take(n)
         for k in range(1, served + 1):
             self.decoder.update(fm.quadrature_state(self.true_count + direction * k))
         if served < n:
@@ -85,7 +103,7 @@ class FirmwareEmulator:
     supply_voltage : float, optional
         Driver supply [V]; the rig's voltage limit by default.
     edge_capacity : float, optional
-        Edges per second each decoder can serve (None: unlimited). The real
+        Edges per second both decoders together can serve (None: unlimited). The real
         firmware counts exactly up to about 83 000 edges/s (simavr, see
         firmware/PROTOCOL.md).
     hold_until_command : bool
@@ -108,8 +126,9 @@ class FirmwareEmulator:
         self.cart_zero = int(cart_zero_counts)
         self.t = 0.0              # simulated time since power-on [s]
         counts = self._counts()
-        self.cart = EdgeDecoder(counts[0], edge_capacity)
-        self.pend = EdgeDecoder(counts[1], edge_capacity)
+        self.edges = EdgeBudget(edge_capacity)
+        self.cart = EdgeDecoder(counts[0], self.edges)
+        self.pend = EdgeDecoder(counts[1], self.edges)
         self.safety = fm.Safety(now_us)
         self.rx = P.FrameParser(lengths=dict(P.COMMAND_PAYLOAD_LEN), sequenced=False,
                                 start_synced=True)
@@ -174,8 +193,9 @@ class FirmwareEmulator:
             self.state = self.plant.step(self.state, self.voltage, dt)
             self.t += dt
         cart, pend = self._counts()
-        self.cart.move_to(cart, dt)
-        self.pend.move_to(pend, dt)
+        self.edges.refill(dt)
+        self.cart.move_to(cart)
+        self.pend.move_to(pend)
         self.safety.limits(self._pressed(), self.cart.count)
         self.safety.tick(now_us, self.driver_fault)
         out = self.safety.output()
