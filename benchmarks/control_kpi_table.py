@@ -1,0 +1,77 @@
+"""KPI table (README): thesis vs upgraded rig, LQR vs PID, small and large initial angles.
+
+Each case runs the real multi-process graph, ``ipb bringup sim --controller C
+--rig R --theta0 D --duration S --record case.mcap`` (plant, controller and
+recorder as separate processes over loopback DDS), then evaluates the bag
+with :func:`ipb_control.kpi.kpis_from_bag` (the measured
+``/ipb/joint_states``).  The same case is also simulated in one process
+(:func:`ipb_control.closed_loop.run_closed_loop`) for comparison.  Prints a
+Markdown table.
+
+Usage: ``python benchmarks/control_kpi_table.py [--out DIR] [--duration 8]``.
+"""
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+
+from ipb_control.closed_loop import run_closed_loop
+from ipb_control.kpi import kpis_from_bag, meets_targets, recovery_kpis
+from ipb_sim.rig import load_rig
+
+CASES = [(rig, ctrl, theta0) for rig in ("thesis", "upgraded") for ctrl in ("lqr", "pid")
+         for theta0 in (2.0, 10.0)]
+
+
+def run_graph(rig, controller, theta0, duration, out_dir, domain_id):
+    bag = os.path.join(out_dir, f"{rig}_{controller}_{theta0:g}deg.mcap")
+    cmd = [sys.executable, "-m", "ipb_bringup.cli", "bringup", "sim", "--controller", controller,
+           "--rig", rig, "--theta0", str(theta0), "--duration", str(duration), "--record", bag,
+           "--quiet", "--domain-id", str(domain_id)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=duration + 120)
+    if proc.returncode != 0 or not os.path.exists(bag):
+        raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr[-2000:]}")
+    return bag
+
+
+def fmt(value, spec):
+    return "—" if value is None else format(value, spec)
+
+
+def row(k):
+    if k["fallen"]:
+        return "fell", "—", "—", fmt(k["peak_cart_excursion_m"], ".3f"), fmt(k["peak_voltage_v"], ".1f")
+    return (fmt(k["rise_time_s"], ".3f"), fmt(k["settling_time_s"], ".2f"), fmt(k["overshoot_deg"], ".2f"),
+            fmt(k["peak_cart_excursion_m"], ".3f"), fmt(k["peak_voltage_v"], ".1f"))
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default=None, help="directory for the bags (default: a temp dir)")
+    parser.add_argument("--duration", type=float, default=8.0, help="seconds per run (default 8)")
+    parser.add_argument("--domain-id", type=int, default=100 + os.getpid() % 100)
+    args = parser.parse_args(argv)
+    out_dir = args.out or tempfile.mkdtemp(prefix="ipb_kpi_")
+    os.makedirs(out_dir, exist_ok=True)
+    load = os.getloadavg()
+    print(f"bags in {out_dir}; load average at start {load[0]:.2f}")
+    print("| rig | law | θ0 | rise 10–90 % [s] | settling 5 % [s] | overshoot [°] | cart peak [m] "
+          "| peak V | targets | in-process sim: settling [s] / cart [m] |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for rig_name, controller, theta0 in CASES:
+        bag = run_graph(rig_name, controller, theta0, args.duration, out_dir, args.domain_id)
+        k = kpis_from_bag(bag)
+        ok, reasons = meets_targets(k)
+        run = run_closed_loop(load_rig(rig_name), controller, {}, theta0, args.duration)
+        ks = recovery_kpis(run.t, run.measured[:, 1], run.measured[:, 0], run.t, run.u)
+        sim = "fell" if ks["fallen"] else (f"{fmt(ks['settling_time_s'], '.2f')} / "
+                                           f"{ks['peak_cart_excursion_m']:.3f}")
+        verdict = "met" if ok else "; ".join(reasons)
+        print(f"| {rig_name} | {controller} | {theta0:g}° | " + " | ".join(row(k))
+              + f" | {verdict} | {sim} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
