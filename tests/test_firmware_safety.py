@@ -106,16 +106,21 @@ def test_limit_press_latches_and_captures_count_until_cleared():
     assert tw.output() == fm.Output(-200, 0)
 
 
-def test_clear_latch_on_pressed_switch_relatches_unless_driving_away():
+def test_clear_latch_on_pressed_switch_lets_it_stand_or_leave_but_not_push():
     tw = Twin()
     tw.command(P.set_voltage(-6.0, 12.0), now=0)
     tw.limits(LEFT, count=-5)
-    tw.command(P.clear_latch(), now=1, count=-5)      # still requesting -x: re-latched
+    tw.command(P.clear_latch(), now=1, count=-5)      # still requesting -x: latched again
+    assert tw.output().brake == 400 and tw.py.latch == LEFT
+    tw.command(P.set_voltage(0.0, 12.0), now=2)       # stop pushing; still latched
     assert tw.output().brake == 400
-    tw.command(P.set_voltage(6.0, 12.0), now=2)       # request away, still latched
+    tw.command(P.clear_latch(), now=3)                # standing on the switch: cleared
+    assert tw.output() == fm.Output(0, 0) and tw.py.latch == 0
+    tw.command(P.set_voltage(-1.0, 12.0), now=4)      # into the switch again: latched
     assert tw.output().brake == 400
-    tw.command(P.clear_latch(), now=3)
-    assert tw.output() == fm.Output(200, 0)
+    tw.command(P.set_voltage(6.0, 12.0), now=5)
+    tw.command(P.clear_latch(), now=6)
+    assert tw.output() == fm.Output(200, 0)           # leaving
     tw.limits(0)
     tw.limits(LEFT)                                   # bounce while leaving: no latch
     assert tw.output() == fm.Output(200, 0)

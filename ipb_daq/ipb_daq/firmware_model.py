@@ -80,12 +80,21 @@ class Safety:
         self.last_cmd_us = now_us & 0xFFFFFFFF
         self.limit_count = 0
 
+    def _requested_duty(self):
+        return 0 if self.mode == MODE_BRAKE else self.duty_req
+
     def _away_from(self):
-        d = 0 if self.mode == MODE_BRAKE else self.duty_req
+        d = self._requested_duty()
         return LIMIT_LEFT if d > 0 else LIMIT_RIGHT if d < 0 else 0
 
-    def _update_latch(self, count_cart):
-        newly = self.pressed & ~self._away_from() & ~self.latch & 3
+    def _towards(self):
+        d = self._requested_duty()
+        return LIMIT_RIGHT if d > 0 else LIMIT_LEFT if d < 0 else 0
+
+    def _update_latch(self, pressed_before, count_cart):
+        edge = self.pressed & ~pressed_before & 3
+        want = (edge & ~self._away_from()) | (self.pressed & self._towards())
+        newly = want & ~self.latch & 3
         if not newly:
             return
         self.latch |= newly
@@ -122,13 +131,14 @@ class Safety:
             return False
         self.last_cmd_us = now_us & 0xFFFFFFFF
         self.watchdog = False
-        self._update_latch(count_cart)
+        self._update_latch(self.pressed, count_cart)
         return True
 
     def limits(self, pressed, count_cart):
         """New switch levels (LIMIT_* bits) with the cart count at that moment."""
+        before = self.pressed
         self.pressed = pressed & 3
-        self._update_latch(count_cart)
+        self._update_latch(before, count_cart)
 
     def tick(self, now_us, driver_fault=False):
         """Watchdog and driver fault update."""

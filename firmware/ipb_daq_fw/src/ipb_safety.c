@@ -30,22 +30,31 @@ int16_t ipb_voltage_to_duty(int16_t voltage_mv, uint16_t supply_mv)
     return (int16_t)(num < 0 ? -duty : duty);
 }
 
-/* Switches the requested motion points away from (never latched by a press). */
-static uint8_t away_from(const ipb_safety_t *s)
+/* Switch bits the requested motion points away from / towards. */
+static int16_t requested_duty(const ipb_safety_t *s)
 {
-    int16_t d = (s->mode == IPB_MODE_BRAKE) ? 0 : s->duty_req;
-    if (d > 0) {
-        return IPB_LIMIT_LEFT;
-    }
-    if (d < 0) {
-        return IPB_LIMIT_RIGHT;
-    }
-    return 0;
+    return (s->mode == IPB_MODE_BRAKE) ? 0 : s->duty_req;
 }
 
-static void update_latch(ipb_safety_t *s, int32_t count_cart)
+static uint8_t away_from(const ipb_safety_t *s)
 {
-    uint8_t newly = (uint8_t)(s->pressed & (uint8_t)~away_from(s) & (uint8_t)~s->latch);
+    int16_t d = requested_duty(s);
+    return d > 0 ? IPB_LIMIT_LEFT : d < 0 ? IPB_LIMIT_RIGHT : 0u;
+}
+
+static uint8_t towards(const ipb_safety_t *s)
+{
+    int16_t d = requested_duty(s);
+    return d > 0 ? IPB_LIMIT_RIGHT : d < 0 ? IPB_LIMIT_LEFT : 0u;
+}
+
+/* Latch a switch that was just pressed (unless leaving it: contact bounce),
+ * or one that is pressed while the request drives into it. */
+static void update_latch(ipb_safety_t *s, uint8_t pressed_before, int32_t count_cart)
+{
+    uint8_t edge = (uint8_t)(s->pressed & (uint8_t)~pressed_before);
+    uint8_t want = (uint8_t)((edge & (uint8_t)~away_from(s)) | (s->pressed & towards(s)));
+    uint8_t newly = (uint8_t)(want & (uint8_t)~s->latch);
     if (newly == 0) {
         return;
     }
@@ -99,15 +108,16 @@ int ipb_safety_command(ipb_safety_t *s, const ipb_command_t *c, uint32_t now_us,
     }
     s->last_cmd_us = now_us;
     s->watchdog = 0;
-    /* A cleared latch on a still-pressed switch re-latches at once. */
-    update_latch(s, count_cart);
+    /* A request into a still-pressed switch latches it again at once. */
+    update_latch(s, s->pressed, count_cart);
     return 1;
 }
 
 void ipb_safety_limits(ipb_safety_t *s, uint8_t pressed, int32_t count_cart)
 {
+    uint8_t before = s->pressed;
     s->pressed = (uint8_t)(pressed & (IPB_LIMIT_LEFT | IPB_LIMIT_RIGHT));
-    update_latch(s, count_cart);
+    update_latch(s, before, count_cart);
 }
 
 void ipb_safety_tick(ipb_safety_t *s, uint32_t now_us, uint8_t driver_fault)

@@ -9,12 +9,16 @@
  * Rules
  *  - Watchdog: no valid command for IPB_WATCHDOG_US -> brake (full), flag
  *    set; the next valid command lifts it.  The firmware starts tripped.
- *  - Limit switch: a pressed switch sets its latch unless the requested duty
- *    points away from it (so contact bounce while driving off the switch
- *    does not stop the cart again).  A set latch brakes (full) at once - the
- *    switch ISR applies the output - until CLEAR_LATCH; a switch that is
- *    still pressed re-latches at once unless the request points away.  This
- *    is the thesis's sec. 4.3.5 behaviour (brake on contact) made sticky.
+ *  - Limit switch: a switch latches when it becomes pressed, unless the
+ *    requested duty points away from it (contact bounce while driving off
+ *    must not stop the cart again), and whenever it is pressed while the
+ *    request drives into it.  A set latch brakes (full) at once - the switch
+ *    ISR applies the output - until CLEAR_LATCH.  After CLEAR_LATCH on a
+ *    still-pressed switch the cart may stand or leave; a request into the
+ *    switch latches it again.  This is the thesis's sec. 4.3.5 behaviour
+ *    (brake on contact) made sticky.  A homing routine therefore brakes at a
+ *    switch, stops requesting motion into it, sends CLEAR_LATCH and drives
+ *    away.
  *  - Homing helper: START_HOMING(duty) drives at `duty` until the switch in
  *    that direction latches; then HOMING_DONE is set and `limit_count` holds
  *    the cart count captured in the switch ISR.  The watchdog still applies
