@@ -35,7 +35,7 @@ def _stop(procs):
 
 
 def test_camera_to_tracker_estimates_with_injected_lag(ros_node, ros_env):
-    from sensor_msgs.msg import JointState
+    from sensor_msgs.msg import Image, JointState
     from std_msgs.msg import Float64
 
     from ipb_msgs import contract, qos
@@ -46,6 +46,8 @@ def test_camera_to_tracker_estimates_with_injected_lag(ros_node, ros_env):
     ros_node.create_subscription(JointState, contract.VISION_JOINT_STATES,
                                  lambda m: vision.append(joint_state_to_arrays(m)[:2]), qos.SENSOR)
     ros_node.create_subscription(Float64, "/ipb/vision/latency", lambda m: latency.append(m.data), qos.SENSOR)
+    overlays = []
+    ros_node.create_subscription(Image, "/ipb/vision/overlay", lambda m: overlays.append(m.width), qos.SENSOR)
     clock = {"t": 0.0}
 
     def tick():  # simulated time advancing 5 ms per call, as a plant would stamp it
@@ -54,9 +56,9 @@ def test_camera_to_tracker_estimates_with_injected_lag(ros_node, ros_env):
         pub.publish(make_joint_state(clock["t"], st[:2], st[2:]))
     ros_node.create_timer(0.005, tick)
     procs = [_start(ros_env, "ipb_sim.camera.camera_node", "--ros-args", "-p", f"lag:={LAG}"),
-             _start(ros_env, "ipb_vision.nodes.tracker_node")]
+             _start(ros_env, "ipb_vision.nodes.tracker_node", "--ros-args", "-p", "overlay_every:=10")]
     try:
-        ok = spin_until(ros_node, lambda: len(vision) >= 40, timeout=60.0)
+        ok = spin_until(ros_node, lambda: len(vision) >= 40 and overlays, timeout=60.0)
     finally:
         _stop(procs)
     assert ok, f"{len(vision)} estimates; stderr: {[p.stderr.read()[-500:] for p in procs]}"
@@ -69,6 +71,7 @@ def test_camera_to_tracker_estimates_with_injected_lag(ros_node, ros_env):
     assert np.degrees(np.abs(est[:, 1] - shown)).mean() < 0.3
     assert np.degrees(np.abs(est[:, 1] - stamped)).mean() > 3.0  # the lag really is in the images
     assert latency and all(v > 0 for v in latency)
+    assert overlays[0] == 1280
 
 
 def test_tracker_reports_bad_and_empty_frames(ros_node, ros_env):

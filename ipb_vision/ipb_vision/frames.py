@@ -3,6 +3,7 @@
 The ZED 2 over UVC delivers side-by-side stereo (2560x720 for 1280x720 per
 eye); :func:`ipb_vision.tracker.check_frame` takes the left half.
 """
+import array
 import struct
 import time
 
@@ -22,6 +23,23 @@ def image_to_frame(msg):
     frame = _frame_view(data, int(msg.height), int(msg.width), int(msg.step), msg.encoding)
     stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
     return frame, msg.encoding, stamp
+
+
+def frame_to_image(frame, t, frame_id="camera_left"):
+    """A ``bgr8`` sensor_msgs/Image of ``frame`` stamped ``t`` [s] (one copy of the pixels)."""
+    from sensor_msgs.msg import Image
+
+    from ipb_msgs.units import seconds_to_stamp
+
+    frame = np.ascontiguousarray(frame)
+    msg = Image(height=int(frame.shape[0]), width=int(frame.shape[1]), encoding="bgr8",
+                step=int(frame.shape[1] * 3))
+    msg.header.stamp.sec, msg.header.stamp.nanosec = seconds_to_stamp(t)
+    msg.header.frame_id = frame_id
+    data = array.array("B")
+    data.frombytes(memoryview(frame).cast("B"))
+    msg.data = data
+    return msg
 
 
 def _cdr_string(buf, pos, base):

@@ -4,7 +4,8 @@ Source ``topic`` subscribes a sensor_msgs/Image topic; any other ``source`` is
 an OpenCV VideoCapture device or file (ZED side-by-side -> left image).
 Estimates are stamped with the frame's capture time; /ipb/vision/latency is
 publish time minus capture time [s]; a lost marker or bad frame publishes no
-estimate and a diagnostic on /diagnostics.
+estimate and a diagnostic on /diagnostics.  ``overlay_every`` N > 0 publishes
+every Nth frame annotated (windows, centroids, estimate) on /ipb/vision/overlay.
 """
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
@@ -15,10 +16,12 @@ from ipb_msgs import contract, qos
 from ipb_msgs.convert import make_joint_state
 from ipb_msgs.node_main import run
 from ipb_vision.config import load_config
-from ipb_vision.frames import VideoSource, parse_image_cdr
+from ipb_vision.frames import VideoSource, frame_to_image, parse_image_cdr
+from ipb_vision.overlay import draw_overlay
 from ipb_vision.tracker import BadFrameError, MarkerTracker
 
 LATENCY_TOPIC = "/ipb/vision/latency"
+OVERLAY_TOPIC = "/ipb/vision/overlay"
 
 
 class TrackerNode(Node):
@@ -28,10 +31,12 @@ class TrackerNode(Node):
         source = self.declare_parameter("source", "topic").value
         topic = self.declare_parameter("image_topic", "/ipb/camera/image_raw").value
         fps = self.declare_parameter("fps", 60.0).value
+        self.overlay_every = self.declare_parameter("overlay_every", 0).value  # 0: no /ipb/vision/overlay
         self.tracker = MarkerTracker(load_config(config or None))
         self.pub = self.create_publisher(JointState, contract.VISION_JOINT_STATES, qos.SENSOR)
         self.pub_latency = self.create_publisher(Float64, LATENCY_TOPIC, qos.SENSOR)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_overlay = self.create_publisher(Image, OVERLAY_TOPIC, qos.SENSOR) if self.overlay_every else None
         if source == "topic":
             # raw: the pixels are used in place in the serialised message (no Python Image built).
             self.create_subscription(Image, topic, self.on_image, qos.SENSOR, raw=True)
@@ -57,6 +62,8 @@ class TrackerNode(Node):
     def track(self, frame, encoding, stamp):
         res = self.tracker.process(frame, encoding, stamp)
         self.counts["frames"] += 1
+        if self.pub_overlay is not None and self.counts["frames"] % self.overlay_every == 0 and encoding == "bgr8":
+            self.pub_overlay.publish(frame_to_image(draw_overlay(frame, res, self.tracker.cfg.roi_size), stamp))
         if not res.ok:
             level = DiagnosticStatus.ERROR if res.reason.startswith("bad frame") else DiagnosticStatus.WARN
             return self.diagnose(res.reason, level)
