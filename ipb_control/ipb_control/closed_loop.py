@@ -35,7 +35,8 @@ def initial_state(theta0_deg, x0=0.0):
 
 
 def run_closed_loop(rig, controller="lqr", params=None, theta0_deg=5.0, duration=5.0, rate=500.0,
-                    x0=0.0, state0=None, envelope_options=None, compiled=True, stop_on_trip=True):
+                    x0=0.0, state0=None, envelope_options=None, compiled=True, stop_on_trip=True,
+                    command_delay=0):
     """Simulate ``duration`` [s] of the loop from rest at ``theta0_deg``.
 
     Parameters
@@ -49,6 +50,9 @@ def run_closed_loop(rig, controller="lqr", params=None, theta0_deg=5.0, duration
         Full initial state; overrides ``theta0_deg`` and ``x0``.
     stop_on_trip : bool
         End the run at the first latched trip (the rest would be 0 V anyway).
+    command_delay : int
+        Extra samples between computing a command and the motor receiving
+        it (transport and scheduling latency of the multi-process graph).
     """
     s0 = initial_state(theta0_deg, x0) if state0 is None else np.asarray(state0, dtype=float)
     bench = SimulatedBench(rig, rate=rate, initial_state=s0, compiled=compiled)
@@ -62,6 +66,7 @@ def run_closed_loop(rig, controller="lqr", params=None, theta0_deg=5.0, duration
     reasons = []
     sample = bench._sample(0.0)
     k_end = n
+    pending = [0.0] * int(command_delay)
     for k in range(n):
         t[k], state[k], measured[k] = sample.t, bench.state[:4], sample.position
         loop.on_state(sample.t, sample.position, sample.velocity, sample.t)
@@ -72,7 +77,8 @@ def run_closed_loop(rig, controller="lqr", params=None, theta0_deg=5.0, duration
         if stop_on_trip and loop.envelope.latched is not None:
             k_end = k + 1
             break
-        bench.command(u[k], sample.t)
+        pending.append(u[k])
+        bench.command(pending.pop(0), sample.t)
         sample = bench.advance()
     return ClosedLoopRun(t[:k_end], state[:k_end], measured[:k_end], u_law[:k_end], u[:k_end],
                          reasons)
