@@ -15,7 +15,10 @@
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>ipb_sim</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

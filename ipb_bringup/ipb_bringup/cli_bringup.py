@@ -10,10 +10,11 @@ import sys
 import threading
 import time
 
+from ipb_msgs import contract
 from ipb_msgs.dds import apply_loopback_env
 from .graph import Graph, NodeSpec
 
-IMAGE_TOPIC = "/ipb/camera/image_raw"
+IMAGE_TOPIC = contract.CAMERA_IMAGE
 from .summary import summarize
 
 #: The main job: LQR holding the pendulum up on the `upgraded` rig after a 5° disturbance.

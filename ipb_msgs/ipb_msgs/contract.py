@@ -27,6 +27,11 @@ SIM_TRUE_JOINT_STATES = "/ipb/sim/true_joint_states"
 #: Camera estimate stamped with the capture time, sensor_msgs/JointState.
 VISION_JOINT_STATES = "/ipb/vision/joint_states"
 
+#: Camera frames (sensor_msgs/Image, stamped with capture time) and the tracker's outputs.
+CAMERA_IMAGE = "/ipb/camera/image_raw"
+VISION_LATENCY = "/ipb/vision/latency"
+VISION_OVERLAY = "/ipb/vision/overlay"
+
 CART = "cart"
 PENDULUM = "pendulum"
 #: Order of ``JointState.name``, ``position`` and ``velocity``.
@@ -44,6 +49,8 @@ TOPICS = (
      "simulator ground truth (unquantised), same layout as /ipb/joint_states"),
     (VISION_JOINT_STATES, "sensor_msgs/msg/JointState",
      "camera estimate, stamped with the frame's capture time"),
+    (CAMERA_IMAGE, "sensor_msgs/msg/Image", "camera frame (left image), stamped with capture time"),
+    (VISION_LATENCY, "std_msgs/msg/Float64", "tracker processing latency, capture stamp to publish [s]"),
 )
 
 THETA_HANGING = 0.0
