@@ -96,12 +96,14 @@ def recording(tmp_path):
     return path
 
 
-def test_kpis_from_bag_start_at_the_first_command(recording):
-    k = kpi.kpis_from_bag(str(recording))
+@pytest.mark.parametrize("start, settling, duration", [
+    (None, 1.0 + TAU * math.log(20), 6.0), (1.0, TAU * math.log(20), 5.0)])
+def test_kpis_from_bag(recording, start, settling, duration):
+    k = kpi.kpis_from_bag(str(recording), start=start)
     assert k["initial_deviation_deg"] == pytest.approx(5.0, abs=0.05)
-    assert k["settling_time_s"] == pytest.approx(TAU * math.log(20), abs=0.01)
+    assert k["settling_time_s"] == pytest.approx(settling, abs=0.01)
     assert k["peak_voltage_v"] == pytest.approx(3.0, abs=0.01)
-    assert k["duration_s"] == pytest.approx(5.0, abs=0.01)
+    assert k["duration_s"] == pytest.approx(duration, abs=0.01)
 
 
 def _cli(argv):
@@ -112,7 +114,7 @@ def _cli(argv):
 
 def test_cli_writes_json(recording, tmp_path, capsys):
     out = tmp_path / "k.json"
-    assert _cli([str(recording), "--json", str(out)]) == 0
+    assert _cli([str(recording), "--start", "1", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
     assert data["targets_met"] is True
     assert "settling time" in capsys.readouterr().out

@@ -35,27 +35,49 @@ def rig():
 
 
 def feed(loop, t, dev_deg=2.0, x=0.0, vel=(0.0, 0.0)):
-    loop.on_state(t, [x, math.pi + math.radians(dev_deg)], list(vel), now=t)
+    loop.on_state(t, [x, math.pi + math.radians(dev_deg)], list(vel))
 
 
 def test_output_is_zero_before_any_state(rig):
     loop = ControlLoop(rig, f"{__name__}:Constant", {}, RATE)
-    assert loop.tick(0.0, 0.0) == 0.0
+    assert loop.tick(0.0) == 0.0
     assert loop.reason == env.STALE
 
 
-def test_stale_after_three_periods(rig):
+def test_stale_after_three_periods_without_a_state(rig):
     loop = ControlLoop(rig, f"{__name__}:Constant", {}, RATE)
     feed(loop, 0.0)
-    assert loop.tick(0.0, 2.9 * DT) == 2.0
-    assert loop.tick(0.0, 3.2 * DT) == 0.0
+    assert [loop.tick(k * DT) for k in range(1, 5)] == [2.0, 2.0, 2.0, 0.0]
     assert loop.reason == env.STALE
+    feed(loop, 5 * DT)
+    assert loop.tick(6 * DT) == 2.0
+
+
+def test_stall_of_the_controller_itself_is_not_stale(rig):
+    # a late timer tick followed by the queued states: one tick without a new state, not stale
+    loop = ControlLoop(rig, f"{__name__}:Constant", {}, RATE)
+    feed(loop, 0.0)
+    assert loop.tick(0.05) == 2.0  # 25 periods late, but only one tick since the state
+    for k in range(25):
+        feed(loop, (k + 1) * DT)
+    assert loop.tick(0.052) == 2.0
+
+
+def test_answering_arrivals_does_not_count_periods(rig):
+    loop = ControlLoop(rig, f"{__name__}:Constant", {}, RATE)
+    feed(loop, 0.0)
+    for _ in range(10):
+        assert loop.tick(0.0, timer=False) == 2.0
+    assert loop.fresh()
+    for _ in range(4):
+        loop.timer_tick()
+    assert not loop.fresh()
 
 
 def test_failing_plugin_gives_zero_and_the_error(rig):
     loop = ControlLoop(rig, f"{__name__}:Broken", {}, RATE)
     feed(loop, 0.0)
-    assert loop.tick(0.0, 0.0) == 0.0
+    assert loop.tick(0.0) == 0.0
     assert loop.reason == CONTROLLER_ERROR
     assert "boom" in loop.last_error
 
@@ -64,12 +86,12 @@ def test_swap_to_pid_is_bumpless(rig):
     loop = ControlLoop(rig, "lqr", {}, RATE)
     t = 0.0
     feed(loop, t, dev_deg=1.0, vel=(0.01, 0.05))
-    u_lqr = loop.tick(t, t)
+    u_lqr = loop.tick(t)
     assert loop.reason == env.OK
     loop.swap("pid", {}, t=t)
     t += DT
     feed(loop, t, dev_deg=1.0, vel=(0.01, 0.05))
-    assert loop.tick(t, t) == pytest.approx(u_lqr, abs=0.05)
+    assert loop.tick(t) == pytest.approx(u_lqr, abs=0.05)
     assert loop.controller_name == "pid"
 
 
@@ -84,12 +106,14 @@ def test_trip_stops_the_law_and_reset_restarts_it(rig):
     loop = ControlLoop(rig, f"{__name__}:Constant", {}, RATE)
     feed(loop, 0.0)
     loop.on_limits(right=True)
-    assert loop.tick(0.0, 0.0) == 0.0
+    assert loop.tick(0.0) == 0.0
     assert loop.reason == env.LIMIT_RIGHT
     loop.on_limits(right=False)
-    assert loop.tick(DT, 0.0) == 0.0
+    feed(loop, DT)
+    assert loop.tick(DT) == 0.0
     loop.reset_safety()
-    assert loop.tick(2 * DT, 0.0) == 2.0
+    feed(loop, 2 * DT)
+    assert loop.tick(2 * DT) == 2.0
 
 
 def test_calibration_offset_and_soft_limits(rig):
@@ -97,9 +121,9 @@ def test_calibration_offset_and_soft_limits(rig):
     loop.set_calibration(-0.70, (-0.65, 0.65))
     feed(loop, 0.0, x=1.0)  # raw 1.0 m is 0.30 m from the centre
     assert loop.state[0] == pytest.approx(0.30)
-    assert loop.tick(0.0, 0.0) == 2.0
+    assert loop.tick(0.0) == 2.0
     feed(loop, DT, x=1.40)
-    assert loop.tick(DT, DT) == 0.0
+    assert loop.tick(DT) == 0.0
     assert loop.reason == env.SOFT_LIMIT
 
 

@@ -15,7 +15,7 @@ def add_arguments(parser):
     parser.add_argument("--topic", help="JointState topic (default /ipb/joint_states; "
                                         "/ipb/sim/true_joint_states for the simulator's truth)")
     parser.add_argument("--start", type=float,
-                        help="start [s after the first sample] (default: first non-zero voltage)")
+                        help="start [s after the first sample] (default 0)")
     parser.add_argument("--json", metavar="OUT", help="also write the KPIs as JSON")
 
 

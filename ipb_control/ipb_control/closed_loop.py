@@ -69,9 +69,9 @@ def run_closed_loop(rig, controller="lqr", params=None, theta0_deg=5.0, duration
     pending = [0.0] * int(command_delay)
     for k in range(n):
         t[k], state[k], measured[k] = sample.t, bench.state[:4], sample.position
-        loop.on_state(sample.t, sample.position, sample.velocity, sample.t)
+        loop.on_state(sample.t, sample.position, sample.velocity)
         loop.on_limits(sample.limit_left, sample.limit_right)
-        u[k] = loop.tick(sample.t, sample.t)
+        u[k] = loop.tick(sample.t)
         u_law[k] = loop.u_law
         reasons.append(loop.reason)
         if stop_on_trip and loop.envelope.latched is not None:

@@ -163,9 +163,9 @@ def kpis_from_bag(path, topic=None, start=None):
     topic : str, optional
         JointState topic (default ``/ipb/joint_states``, the measurement).
     start : float, optional
-        Evaluation start [s after the first JointState]; default: the first
-        non-zero voltage command (when the law takes over), or the first
-        sample when the bag has no voltage topic.
+        Evaluation start [s after the first JointState]; default 0, the
+        first sample (``ipb bringup`` holds the plant at its initial state
+        until the graph listens, so that is the start of the experiment).
 
     Windows are chosen on the bag's log times (common to every topic); the
     KPI times use the JointState stamps.
@@ -181,12 +181,7 @@ def kpis_from_bag(path, topic=None, start=None):
     volts = data.get(contract.MOTOR_VOLTAGE, [])
     log_u = np.array([m[0] for m in volts])
     u = np.array([m[1].data for m in volts], dtype=float)
-    if start is not None:
-        t_start = log_js[0] + float(start)
-    elif u.size and np.any(u != 0):
-        t_start = log_u[np.flatnonzero(u != 0)[0]]
-    else:
-        t_start = log_js[0]
+    t_start = log_js[0] + (0.0 if start is None else float(start))
     keep = log_js >= t_start
     if keep.sum() < 2:
         raise KPIError(f"{path}: fewer than two JointStates after the start")

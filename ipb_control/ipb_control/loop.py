@@ -3,7 +3,15 @@
 :class:`ControlLoop` is what ``nodes/controller_node.py`` wires to topics.
 The node feeds it JointStates (:meth:`on_state`), limit switches
 (:meth:`on_limits`) and calibration results; its timer calls :meth:`tick`,
-which returns the voltage to publish.  :meth:`swap` replaces the law at run
+which returns the voltage to publish.
+
+Staleness is counted in timer ticks, not wall-clock time: the state is
+stale once more than ``stale_periods`` ticks have passed with no new
+JointState.  After the controller process itself stalls, its executor runs
+the late timer before the JointStates queued meanwhile; a wall-clock age
+would then flag a stale input that is not (measured: hundreds of spurious
+0 V cycles per 8 s run on a loaded 2-core machine).  A real loss of input
+still gives 0 V after ``stale_periods`` periods.  :meth:`swap` replaces the law at run
 time: the new law is reset, then :meth:`Controller.start` hands it the
 current state and the last voltage (bumpless transfer).
 """
@@ -48,7 +56,7 @@ class ControlLoop:
         self.estimator = VelocityEstimator(velocity_cutoff_hz)
         self.x_offset = 0.0
         self.state = None
-        self._state_arrival = None
+        self._ticks_since_state = math.inf
         self.left = self.right = False
         self.u_last = 0.0
         #: The law's own output last cycle, before the envelope [V] (NaN if it did not run).
@@ -61,12 +69,12 @@ class ControlLoop:
         self.swap(controller, params, t=None)
 
     # --- inputs --------------------------------------------------------------
-    def on_state(self, stamp, position, velocity, now):
-        """A JointState sampled at ``stamp`` [s] arrived at monotonic time ``now`` [s]."""
+    def on_state(self, stamp, position, velocity):
+        """A JointState sampled at ``stamp`` [s] arrived."""
         s = self.estimator.update(stamp, position, velocity)
         s[0] += self.x_offset
         self.state = s
-        self._state_arrival = now
+        self._ticks_since_state = 0
 
     def on_limits(self, left=None, right=None):
         """Limit switch levels (None leaves one unchanged)."""
@@ -100,21 +108,28 @@ class ControlLoop:
         self.controller.start(t, self.state.copy(), self.u_last if driven else None)
         self._started = True
 
-    def fresh(self, now):
-        """True when the newest state is younger than the envelope's stale limit."""
-        return self._state_arrival is not None and \
-            now - self._state_arrival <= self.envelope.stale_periods * self.envelope.period
+    def timer_tick(self):
+        """Count one control period (the node's timer)."""
+        self._ticks_since_state += 1
 
-    def tick(self, t, now):
-        """Voltage [V] to publish at controller time ``t`` [s], monotonic ``now`` [s].
+    def fresh(self):
+        """True while no more than ``stale_periods`` ticks passed since the newest state."""
+        return self._ticks_since_state <= self.envelope.stale_periods
 
+    def tick(self, t, timer=True):
+        """Voltage [V] to publish at controller time ``t`` [s].
+
+        ``timer`` counts this call as a control period (:meth:`timer_tick`);
+        pass False when the call answers a JointState arrival instead.
         Sets :attr:`reason` to the envelope's reason (``ok``, ``saturated``,
         ``stale_state``, ...) or ``controller_error`` when the law raised.
         The law runs only on a fresh state with no trip latched; after a
         pause it restarts bumplessly (:meth:`Controller.start`).
         """
-        age = math.inf if self._state_arrival is None else now - self._state_arrival
-        fresh = self.fresh(now)
+        if timer:
+            self.timer_tick()
+        age = self._ticks_since_state * self.envelope.period
+        fresh = self.fresh()
         u = 0.0
         self.u_law = math.nan
         if fresh and self.envelope.check_trips(self.state, self.left, self.right) is None:

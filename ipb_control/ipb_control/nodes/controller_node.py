@@ -14,7 +14,6 @@ latency when the DAQ's sample clock is the loop's clock); the timer then
 only publishes the 0 V of a stale input.
 """
 import json
-import time
 
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
@@ -90,9 +89,9 @@ class ControllerNode(Node):
         except ContractError as exc:
             self.get_logger().warning(str(exc), throttle_duration_sec=5.0)
             return
-        self.loop.on_state(t, pos, vel, time.monotonic())
+        self.loop.on_state(t, pos, vel)
         if self.on_arrival:
-            self.publish_command()
+            self.publish_command(timer=False)
 
     def on_calibration(self, msg):
         try:
@@ -106,14 +105,16 @@ class ControllerNode(Node):
                                f"soft limits {result.soft_limits_m}")
 
     def on_timer(self):
-        if self.on_arrival and self.loop.fresh(time.monotonic()):
-            return  # commands go out as states arrive; the timer only covers a stale input
-        self.publish_command()
+        if self.on_arrival:
+            self.loop.timer_tick()
+            if self.loop.fresh():
+                return  # commands go out as states arrive; the timer only covers a stale input
+        self.publish_command(timer=not self.on_arrival)
 
-    def publish_command(self):
+    def publish_command(self, timer=True):
         if not self.calibrated:
             return
-        self.pub.publish(Float64(data=float(self.loop.tick(self.now(), time.monotonic()))))
+        self.pub.publish(Float64(data=float(self.loop.tick(self.now(), timer=timer))))
         status = (self.loop.controller_name, self.loop.reason, self.loop.envelope.latched)
         if status != self.last_status:
             self.last_status = status
