@@ -45,6 +45,7 @@ def _run_case(args):
             "concealment": max(res["fit"]["nominal"]["rms_over_noise"].values()),
             "rms_over_noise": res["fit"]["nominal"]["rms_over_noise"],
             "holdout_improvement": res["fit"]["holdout"]["improvement"],
+            "candidates": res["fit"]["candidates"],
             "seconds": time.monotonic() - t0}
 
 

@@ -66,6 +66,6 @@ def test_diagnose_writes_json_report_and_rig(tmp_path, capsys):
     assert set(res) == {"findings", "indistinguishable", "mismatch", "fit"}
     assert res["findings"][0]["effect"] == "pendulum_coulomb_friction"
     html = (tmp_path / "rep" / "index.html").read_text()
-    assert html.count("data:image/png;base64,") == 3
+    assert html.count("data:image/png;base64,") == 4
     improved = load_rig(str(tmp_path / "rep" / "improved.yaml"))
     assert improved.effects[0]["name"] == "pendulum_coulomb_friction"

@@ -29,8 +29,19 @@ def test_input_is_zero_order_held_and_positions_interpolated():
     rec = uniform_recording(t, q, t_u, u)
     assert rec.dt == pytest.approx(0.002)
     np.testing.assert_allclose(rec.q[:, 1], 2 * rec.t, atol=1e-12)
-    assert np.all(rec.u[rec.t < 1.0 - 1e-9] == 3.0)
-    assert np.all(rec.u[rec.t >= 1.0] == -1.0)
+    np.testing.assert_allclose(rec.u[rec.t < 1.0 - 1e-6], 3.0, rtol=1e-9)
+    np.testing.assert_allclose(rec.u[rec.t >= 1.0 - 1e-9], -1.0, rtol=1e-9)
+
+
+def test_input_is_the_interval_mean_when_ticks_are_offset():
+    t = np.arange(1000) * 0.002
+    t_u = np.arange(1000) * 0.002 + 0.0005  # commands a quarter sample late
+    u = np.where(np.arange(1000) >= 500, 4.0, 0.0)
+    rec = uniform_recording(t, np.zeros((1000, 2)), t_u, u)
+    k = 500
+    assert rec.u[k - 1] == pytest.approx(0.0)
+    assert rec.u[k] == pytest.approx(3.0)  # 4 V for the last three quarters of the interval
+    assert rec.u[k + 1] == pytest.approx(4.0)
 
 
 def test_unsorted_duplicate_stamps_are_cleaned_and_theta_unwrapped():
@@ -86,7 +97,7 @@ def test_bag_round_trip(tmp_path):
     rec = load_bag_recording(_bag(tmp_path / "ok.mcap"))
     assert rec.t.size == 600
     np.testing.assert_allclose(rec.q[:, 0], 0.5 * rec.t, atol=1e-9)
-    assert np.all(rec.u == 1.5)
+    np.testing.assert_allclose(rec.u, 1.5, rtol=1e-9)
 
 
 def test_bag_without_joint_states(tmp_path):

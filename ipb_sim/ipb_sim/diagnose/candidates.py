@@ -12,7 +12,8 @@ with the findings accepted so far):
 * ``heldout_t``: paired t statistic of that gain over ~1 s blocks;
 * ``fit_improvement``, ``delta_aic``, ``delta_bic``: on the fit part, with the
   sample count replaced by the effective count ``n / tau`` (``tau`` the
-  residual's integrated autocorrelation time; residuals are not white);
+  integrated autocorrelation time of the candidate's residual; residuals are
+  not white);
 * ``residual_correlation``: correlation of the reference residual with the
   change the effect makes to the prediction (its signature in this recording);
 * parameters with standard errors from the Jacobian, inflated by ``sqrt(tau)``.
@@ -233,7 +234,10 @@ class Engine:
         sig = cand.model.signals()
         rr = np.concatenate([ref.train_residual[:, s] * w[s] for s in sig])
         rc = np.concatenate([cand.train_residual[:, s] * w[s] for s in sig])
-        tau = float(np.mean([autocorrelation_time(ref.train_residual[:, s]) for s in sig]))
+        # Effective sample count from what the candidate leaves unexplained (the noise
+        # process under that model); the reference residual's own correlation is mostly
+        # the missing physics and would deflate n for exactly the right candidate.
+        tau = float(np.mean([autocorrelation_time(cand.train_residual[:, s]) for s in sig]))
         n_full = self.train.t.size * len(sig)
         n_eff = max(2.0, n_full / tau)
         k = sum(1 for key in cand.values if key.split(".")[0] in cand.effects

@@ -3,9 +3,9 @@
 A bag holds ``/ipb/joint_states`` (positions [x m, theta rad]) and, for a
 driven rig, ``/ipb/motor/voltage`` (V, or the actuator's input unit).  Stamps
 jitter, so the positions are resampled onto a uniform grid at the median
-sample interval (linear interpolation) and the input is sampled with a
-zero-order hold (the last command at or before each grid time), which is how
-the plant model applies it.
+sample interval (linear interpolation) and the input becomes the mean
+of the held commands over each grid interval (:func:`interval_mean`), which
+the plant then holds on that interval.
 """
 from dataclasses import dataclass, field
 
@@ -120,9 +120,31 @@ def uniform_recording(t, q, t_u=None, u=None, name="recording", dt=None):
         order = np.argsort(t_u, kind="stable")
         t_u, u = t_u[order], u[order]
         if t_u.size:
-            idx = np.searchsorted(t_u, grid + 1e-9, side="right") - 1
-            ug = np.where(idx >= 0, u[np.clip(idx, 0, None)], 0.0)
+            ug = interval_mean(t_u, u, grid)
     return Recording(grid, qg, ug, name)
+
+
+def interval_mean(t_u, u, grid):
+    """Mean over each grid interval ``[grid[k], grid[k+1])`` of the held commands ``u`` at ``t_u``.
+
+    The command is 0 before its first stamp.  Grid and command ticks come from
+    the same clock but the fitted grid is off by microseconds, so picking "the
+    command at grid[k]" can take the previous command at a step (a whole
+    sample of the wrong voltage); the interval mean is what the plant feels
+    and is exact for any offset.
+    """
+    knots = np.concatenate([[0.0], np.cumsum(np.diff(t_u) * u[:-1])])
+
+    def integral(s):
+        k = np.searchsorted(t_u, s, side="right") - 1
+        inside = k >= 0
+        kc = np.clip(k, 0, None)
+        return np.where(inside, knots[kc] + (s - t_u[kc]) * u[kc], 0.0)
+
+    dt = np.diff(grid)
+    ends = np.append(grid[1:], grid[-1] + (dt[-1] if dt.size else 0.0))
+    width = ends - grid
+    return (integral(ends) - integral(grid)) / np.where(width > 0, width, 1.0)
 
 
 def sample_clock(t):

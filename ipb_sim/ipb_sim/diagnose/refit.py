@@ -37,37 +37,41 @@ def stride_for(rec, max_samples=3000):
     return max(1, int(math.ceil(rec.t.size / max_samples)))
 
 
-def refit_nominal(model, rec, noise_rms, max_nfev=25, progress=None):
+def refit_nominal(model, rec, noise_rms, max_nfev=25, progress=None, max_passes=4):
     """Refit ``model``'s free parameters on ``rec``.
 
-    Two passes: the first with the residuals weighted by the encoder noise,
-    the second with weights balanced so x and theta count alike (each signal
-    scaled by its first-pass residual RMS).
+    The residuals are weighted by ``1 / sigma`` per signal, ``sigma`` the
+    larger of the signal's residual RMS and its encoder noise, so x and theta
+    count alike whatever their units.  The first pass uses a rough ``sigma``
+    (1 % of the signal's spread); each further pass re-weights by the previous
+    residual until the weights settle (change < 1.5x).
 
     Returns
     -------
     fit : ShootingFit
-        Of the second pass.
+        Of the last pass.
     weights : ndarray (2,)
-        The balanced weights, to be used for every later comparison.
+        Weights from the last pass's residual, used for every later comparison
+        (so a candidate's gain in either signal shows in the cost).
     """
     names = list(model.free)
     seg = segment_length(model)
     stride = stride_for(rec)
     rms0 = np.array([np.std(rec.q[:, 0]) * 0.01 + noise_rms[0], np.std(rec.q[:, 1]) * 0.01 + noise_rms[1]])
     weights = balanced_weights(rms0, noise_rms)
-    prob = ShootingProblem(model, rec, weights, seg, stride)
-    values = model.nominal_values()
-    first = prob.fit(values, names, max_nfev=max_nfev)
-    if progress:
-        progress(f"nominal refit pass 1: {fmt_rms(prob.rms(first.residual))}")
-    rms1 = [_rms(first.residual[:, 0]), _rms(first.residual[:, 1])]
-    weights = balanced_weights(rms1, noise_rms)
-    prob = ShootingProblem(model, rec, weights, seg, stride)
-    second = prob.fit(first.values, names, states=first.states, max_nfev=max_nfev)
-    if progress:
-        progress(f"nominal refit pass 2: {fmt_rms(prob.rms(second.residual))}")
-    return second, weights
+    values, states, fit = model.nominal_values(), None, None
+    for k in range(max_passes):
+        prob = ShootingProblem(model, rec, weights, seg, stride)
+        fit = prob.fit(values, names, states=states, max_nfev=max_nfev)
+        values, states = fit.values, fit.states
+        if progress:
+            progress(f"nominal refit pass {k + 1}: {fmt_rms(prob.rms(fit.residual))}")
+        new = balanced_weights([_rms(fit.residual[:, 0]), _rms(fit.residual[:, 1])], noise_rms)
+        change = np.max(np.abs(np.log(new / weights))[list(model.signals())])
+        weights = new
+        if change < math.log(1.5):
+            break
+    return fit, weights
 
 
 def _rms(a):

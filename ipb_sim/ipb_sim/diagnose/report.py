@@ -1,7 +1,8 @@
 """HTML report of a diagnosis, with its plots embedded as PNG (and also saved as files).
 
-Plots: measured vs nominal vs improved prediction (overlay, held-out part
-shaded), residuals before/after with the located windows, and the residual
+Plots: one open-loop simulation of the nominal and the improved model from
+the first state against the measurement (how ``ipb simulate`` drifts), the
+multiple-shooting prediction (overlay, held-out part shaded), residuals before/after with the located windows, and the residual
 autocorrelation before/after (a model that explains the data leaves white
 residuals).
 """
@@ -42,6 +43,19 @@ def figures(diag):
     pred_imp = rec.q - diag.improved.holdout_residual
     out = {}
     fig, axes = plt.subplots(len(sig), 1, figsize=(10, 3 * len(sig)), squeeze=False)
+    loop_nom = open_loop(diag.nominal, rec, diag.weights)
+    loop_imp = open_loop(diag.improved, rec, diag.weights) if diag.improved.effects else None
+    for ax, s in zip(axes[:, 0], sig):
+        ax.plot(t, rec.q[:, s] * 1e3, "k", lw=1.2, label="measured")
+        ax.plot(t, loop_nom[:, s] * 1e3, "tab:red", lw=0.8, label="nominal (refit), one simulation")
+        if loop_imp is not None:
+            ax.plot(t, loop_imp[:, s] * 1e3, "tab:blue", lw=0.8, ls="--", label="improved, one simulation")
+        ax.axvspan(t[cut], t[-1], color="0.9", zorder=0, label="held out")
+        ax.set_ylabel(LABELS[SIGNALS[s]])
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("t [s]  (open loop from the first state, as ipb simulate runs it)")
+    out["open_loop"] = _png(fig)
+    fig, axes = plt.subplots(len(sig), 1, figsize=(10, 3 * len(sig)), squeeze=False)
     for ax, s in zip(axes[:, 0], sig):
         ax.plot(t, rec.q[:, s] * 1e3, "k", lw=1.2, label="measured")
         ax.plot(t, pred_nom[:, s] * 1e3, "tab:red", lw=0.8, label="nominal (refit)")
@@ -80,6 +94,13 @@ def figures(diag):
         ax.legend(fontsize=8)
     out["autocorrelation"] = _png(fig)
     return out
+
+
+def open_loop(score, rec, weights):
+    """Measured-signal prediction of one open-loop simulation of ``score`` over all of ``rec``."""
+    from .shooting import ShootingProblem
+    prob = ShootingProblem(score.model, rec, weights, segment_s=rec.duration * 2)
+    return prob.predict(score.values, score.states[:1])
 
 
 def _table(rows, head):
@@ -149,7 +170,7 @@ def write_report(diag, folder, improved_rig_path=None):
                  f"improved {_fmt_rms(hold['improved_rms'])} (weighted squared error "
                  f"{-100 * hold['improvement']:+.1f} %). Encoder quantisation noise "
                  f"{_fmt_rms(fit['nominal']['noise_rms'])}.</p>")
-    for name in ("overlay", "residuals", "autocorrelation"):
+    for name in ("open_loop", "overlay", "residuals", "autocorrelation"):
         b64 = base64.b64encode(figs[name]).decode()
         parts.append(f'<p><img alt="{name}" src="data:image/png;base64,{b64}"></p>')
     style = ("body{font-family:sans-serif;max-width:1000px;margin:2em auto}table{border-collapse:collapse}"

@@ -177,7 +177,7 @@ class ShootingProblem:
         return s[self.bounds[:-1]].copy()
 
     # --- fitting ----------------------------------------------------------------------
-    def fit(self, values, names, states=None, fit_states=True, max_nfev=15, ftol=1e-4):
+    def fit(self, values, names, states=None, fit_states=True, max_nfev=15, ftol=1e-7):
         """Least-squares fit of the free parameters ``names`` (and the segment states).
 
         Returns a :class:`ShootingFit`.

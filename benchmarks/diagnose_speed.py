@@ -1,0 +1,45 @@
+"""Time ``ipb diagnose`` on a 40 s, 500 Hz recording with every catalogue effect applicable.
+
+Usage: ``python benchmarks/diagnose_speed.py [--effect NAME=VALUE ...]``.  The
+recording is a suite-style ``steps_swing`` case (voltage steps while the
+pendulum swings, so the cart reverses and every effect can be tried) with a
+Coulomb pivot friction hidden in it.  It prints the wall time of the whole
+diagnosis in this process, numba compiles included, and of each stage as the
+progress lines report them.
+"""
+import argparse
+import sys
+import time
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=40.0)
+    parser.add_argument("--seed", type=int, default=11)
+    args = parser.parse_args(argv)
+    t0 = time.monotonic()
+    from ipb_sim.diagnose import suite
+    from ipb_sim.diagnose.data import uniform_recording
+    from ipb_sim.diagnose.pipeline import diagnose
+    from ipb_sim.rig import load_rig
+    case = suite.Case("speed", [{"name": "pendulum_coulomb_friction", "torque": 2e-4}], "steps_swing",
+                      args.seed, duration=args.duration)
+    stamps, q, t_u, u, _ = suite.simulate_case(case)
+    rec = uniform_recording(stamps, q, t_u, u, name="speed")
+    t1 = time.monotonic()
+    print(f"recording generated in {t1 - t0:.1f} s ({rec.t.size} samples)")
+
+    def say(msg):
+        print(f"[{time.monotonic() - t1:6.1f} s] {msg}", flush=True)
+
+    diag = diagnose(rec, load_rig("thesis"), progress=say)
+    t2 = time.monotonic()
+    tried = [c["effect"] for c in diag.result["fit"]["candidates"] if "skipped" not in c]
+    print(f"diagnosis of {rec.duration:.0f} s at {1 / rec.dt:.0f} Hz: {t2 - t1:.1f} s wall "
+          f"({len(tried)} effects tried: {', '.join(tried)}); findings: "
+          f"{[f['effect'] for f in diag.result['findings']]}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
