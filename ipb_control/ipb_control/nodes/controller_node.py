@@ -115,7 +115,9 @@ class ControllerNode(Node):
         if not self.calibrated:
             return
         self.pub.publish(Float64(data=float(self.loop.tick(self.now(), timer=timer))))
-        status = (self.loop.controller_name, self.loop.reason, self.loop.envelope.latched)
+        # Saturation comes and goes every few cycles; the status reports safety states only.
+        reason = "ok" if self.loop.reason == "saturated" else self.loop.reason
+        status = (self.loop.controller_name, reason, self.loop.envelope.latched)
         if status != self.last_status:
             self.last_status = status
             self.status_pub.publish(String(data=json.dumps(
