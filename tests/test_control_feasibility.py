@@ -91,7 +91,7 @@ def _cli(argv):
 def test_cli_reports_the_thesis_conclusion(capsys):
     assert _cli(["--rig", "thesis", "--controller", "lqr", "--theta0", "5", "--duration", "2"]) == 0
     out = capsys.readouterr().out
-    assert "NOT stabilised" in out and "REQUIRED > LIMIT" in out
+    assert "NOT stabilised" in out and "asks > limit" in out
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -51,13 +51,15 @@ def format_assessment(res):
             ("torque, output shaft [N m]", "torque_nm", "torque_nm"),
             ("belt force [N]", "force_n", "force_n"), ("cart speed [m/s]", "speed_mps", "speed_mps")]
     lines = [f"rig {res['rig']}, controller {res['controller']}, theta0 {res['theta0_deg']:g} deg",
-             f"  {'quantity':28s} {'simulated':>10s} {'required':>10s} {'limit':>10s}"]
+             f"  {'quantity':28s} {'simulated':>10s} {'unlimited':>10s} {'limit':>10s}"]
     for name, key, lim_key in rows:
         # 1 % slack: plugging (reversing against the back-EMF) legitimately passes stall values.
-        flag = "  REQUIRED > LIMIT" if req[key] > lim[lim_key] * 1.01 else ""
+        flag = "  asks > limit" if req[key] > lim[lim_key] * 1.01 else ""
         lines.append(f"  {name:28s} {p[key]:10.4g} {req[key]:10.4g} {lim[lim_key]:10.4g}{flag}")
-    lines.append(f"  (simulated: with the rig's {lim['voltage_v']:g} V supply; required: the same law "
-                 f"with the supply unlimited; the law demanded up to {p['demanded_voltage_v']:.4g} V)")
+    lines.append(f"  (simulated: with the rig's {lim['voltage_v']:g} V supply, the law demanding up to "
+                 f"{p['demanded_voltage_v']:.4g} V; unlimited: the same law with no supply limit, the "
+                 f"effort the linear design asks for; above the limit the loop relies on saturation, "
+                 f"which the verdict below judges)")
     lines.append(f"  saturated {100 * p['saturated_fraction']:.1f} % of the cycles; "
                  f"stall current at the supply {lim['stall_current_a']:.2f} A")
 
