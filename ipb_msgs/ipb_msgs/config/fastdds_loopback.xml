@@ -9,6 +9,9 @@
     <transport_descriptor>
       <transport_id>ipb_shm</transport_id>
       <type>SHM</type>
+      <!-- 16 MiB: a 1280x720 RGB camera frame (2.7 MB) fits one segment; the 512 KiB
+           default pushes frames onto fragmented UDP and most are lost. -->
+      <segment_size>16777216</segment_size>
     </transport_descriptor>
   </transport_descriptors>
   <participant profile_name="ipb_loopback" is_default_profile="true">
