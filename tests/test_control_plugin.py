@@ -75,3 +75,13 @@ def test_unknown_parameter_is_rejected(rig):
 ])
 def test_deviation_from_upright_wraps(theta, expected):
     assert plugin.deviation_from_upright(theta) == pytest.approx(expected, abs=1e-12)
+
+
+def test_readme_example_balances_the_upgraded_rig():
+    from ipb_control.closed_loop import run_closed_loop
+
+    upgraded = load_rig("upgraded")
+    run = run_closed_loop(upgraded, "ipb_control.examples.balance_pd:BalancePD", {"k_angle": 400.0},
+                          5.0, 4.0)
+    assert abs(plugin.deviation_from_upright(run.state[-1, 1])) < math.radians(0.5)
+    assert plugin.law_namespace("ipb_control.examples.balance_pd:BalancePD") == "balance_pd"

@@ -1,0 +1,1 @@
+"""Example control laws for users writing their own (see the README)."""
