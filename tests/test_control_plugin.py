@@ -1,6 +1,5 @@
 """Controller plug-in resolution: built-ins, module:Class specs, the entry-point group."""
 import math
-import sys
 import textwrap
 
 import pytest

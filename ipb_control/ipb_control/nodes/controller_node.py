@@ -15,7 +15,6 @@ only publishes the 0 V of a stale input.
 """
 import json
 
-import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from std_msgs.msg import Bool, Empty, Float64, String
