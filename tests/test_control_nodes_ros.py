@@ -74,3 +74,35 @@ def test_calibration_node_homes_against_the_simulated_switches(ros_node):
     assert res.track_length_m == pytest.approx(1.48, abs=0.015)
     assert res.x_offset_m == pytest.approx(0.0, abs=0.01)
     assert "calibrated: track" in statuses[-1]["message"]
+
+
+def test_limit_switch_latches_zero_volts_until_the_reset_service(ros_node):
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Bool, Float64, String
+    from std_srvs.srv import Trigger
+    from ipb_msgs import qos
+    from ipb_msgs.convert import make_joint_state
+
+    volts, status = [], []
+    ros_node.create_subscription(Float64, "/ipb/motor/voltage", lambda m: volts.append(m.data), qos.COMMAND)
+    ros_node.create_subscription(String, "/ipb/control/status",
+                                 lambda m: status.append(json.loads(m.data)), qos.LATCHED)
+    states = ros_node.create_publisher(JointState, "/ipb/joint_states", qos.SENSOR)
+    right = ros_node.create_publisher(Bool, "/ipb/limit/right", qos.LATCHED)
+    ros_node.create_timer(0.002, lambda: states.publish(make_joint_state(0.0, [0.0, math.pi], [0.0, 0.0])))
+    control = NodeSpec("ipb_control", "controller", {"rig": "upgraded", "controller": "profile",
+                                                     "profile.kind": "step", "profile.amplitude": 3.0})
+    with Graph([control]) as graph:
+        assert spin_until(ros_node, lambda: volts and volts[-1] == 3.0, timeout=30.0), graph.failed()
+        right.publish(Bool(data=True))
+        assert spin_until(ros_node, lambda: status and status[-1]["latched"] == "limit_right", timeout=5.0)
+        right.publish(Bool(data=False))
+        n = len(volts)
+        assert spin_until(ros_node, lambda: len(volts) > n + 100, timeout=5.0)
+        assert set(volts[n:]) == {0.0}  # released, still latched
+        client = ros_node.create_client(Trigger, "/ipb/control/reset")
+        assert client.wait_for_service(timeout_sec=10.0)
+        future = client.call_async(Trigger.Request())
+        assert spin_until(ros_node, future.done, timeout=5.0)
+        assert future.result().success and "limit_right" in future.result().message
+        assert spin_until(ros_node, lambda: volts[-1] == 3.0, timeout=5.0)
