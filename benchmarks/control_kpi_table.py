@@ -21,7 +21,7 @@ from ipb_control.kpi import kpis_from_bag, meets_targets, recovery_kpis
 from ipb_sim.rig import load_rig
 
 CASES = [(rig, ctrl, theta0) for rig in ("thesis", "upgraded") for ctrl in ("lqr", "pid")
-         for theta0 in (2.0, 10.0)]
+         for theta0 in (2.0, 10.0)] + [(rig, "pid_thesis", 2.0) for rig in ("thesis", "upgraded")]
 
 
 def run_graph(rig, controller, theta0, duration, out_dir, domain_id):
