@@ -116,3 +116,17 @@ def test_bringup_vision_then_compare_finds_the_injected_lag(tmp_path, ros_env):
     result = json.loads((tmp_path / "c.json").read_text())
     assert abs(result["lag_s"]["used"] - 0.05) < 1.0 / 60.0  # within one frame at 60 fps
     assert list(report.glob("*.html")) and list(report.glob("*.png"))
+
+
+def test_bringup_hil_stabilises_the_upgraded_rig_through_the_serial_link(tmp_path, ros_env):
+    """Emulated firmware on a pty -> DAQ bridge -> LQR -> bridge -> firmware, from 5°."""
+    out = tmp_path / "hil.mcap"
+    proc = ipb_command("bringup", "hil", "--duration", "5", "--record", str(out), "--quiet",
+                       env=ros_env, timeout=180)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "emulator exit 0, bridge exit 0" in proc.stdout
+    t, pos, _ = bag.read_joint_states(out)
+    assert np.median(np.diff(t)) == pytest.approx(1e-3, abs=1e-4)  # the firmware's 1 kHz stream
+    dev = np.degrees(np.abs(np.remainder(pos[:, 1], 2 * np.pi) - np.pi))
+    assert dev[0] == pytest.approx(5.0, abs=0.05)
+    assert dev.max() < 10.0 and np.all(dev[t > t[-1] - 1.0] < 3.0)

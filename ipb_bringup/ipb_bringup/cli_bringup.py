@@ -1,8 +1,11 @@
-"""Start the simulated bench graph (plant, controller, recorder) as separate processes.
+"""Start the bench graph (plant or DAQ, controller, recorder) as separate processes.
 
-``ipb bringup sim`` runs the plant simulator, a controller and the recorder,
-prints a live status line, stops them after ``--duration`` seconds (SIGINT,
-then SIGTERM) and prints a summary of the recorded bag.
+``ipb bringup sim`` runs the plant simulator, a controller and the recorder;
+``ipb bringup hil`` runs the firmware emulator on a pseudo-terminal, the DAQ
+bridge, a controller and the recorder, so the serial link is in the loop
+(``--port /dev/ttyACM0`` drives the real bench instead of the emulator).
+Prints a live status line, stops after ``--duration`` seconds (SIGINT, then
+SIGTERM) and prints a summary of the recorded bag.
 """
 import math
 import os
@@ -22,7 +25,10 @@ DEFAULTS = {"controller": "lqr", "rig": "upgraded", "duration": 10.0, "theta0": 
 
 
 def add_arguments(parser):
-    parser.add_argument("mode", choices=["sim"], help="sim: plant simulator instead of hardware")
+    parser.add_argument("mode", choices=["sim", "hil"],
+                        help="sim: plant simulator node; hil: DAQ bridge to the emulator (or --port)")
+    parser.add_argument("--port", default=None,
+                        help="hil: serial port of the real DAQ (default: start the firmware emulator on a pty)")
     parser.add_argument("--controller", default=DEFAULTS["controller"],
                         help="control law for ipb_control's controller node (default %(default)s)")
     parser.add_argument("--rig", default=DEFAULTS["rig"], help="rig preset or YAML (default %(default)s)")
@@ -79,10 +85,28 @@ def graph_nodes(args, record):
         if node not in extra or not key:
             raise ValueError(f"--param {item!r}: use NODE:KEY=VALUE with NODE one of {', '.join(extra)}")
         extra[node][key] = _literal(value)
+    if args.mode == "hil":
+        return hil_nodes(args, plant, control, recorder)
     nodes = [NodeSpec("ipb_sim", "plant", plant), NodeSpec("ipb_control", "controller", control),
              NodeSpec("ipb_bringup", "recorder", recorder)]
     if args.vision:
         nodes += [NodeSpec("ipb_sim", "camera", camera), NodeSpec("ipb_vision", "tracker", tracker)]
+    return nodes
+
+
+def hil_nodes(args, plant, control, recorder):
+    """Emulator (unless --port) + DAQ bridge + controller + recorder."""
+    nodes = []
+    port = args.port
+    if port is None:
+        port = os.path.splitext(recorder["output"])[0] + "_daq.pty"
+        # the emulator holds the plant still until the controller's first command
+        nodes.append(NodeSpec("ipb_daq", "emulator", {
+            "link": port, "rig": args.rig, "initial_state": plant["initial_state"],
+            "hold_until_command": True}))
+    nodes += [NodeSpec("ipb_daq", "bridge", {"port": port, "rig": args.rig, "reconnect_period": 0.2}),
+              NodeSpec("ipb_control", "controller", control),
+              NodeSpec("ipb_bringup", "recorder", recorder)]
     return nodes
 
 
@@ -140,7 +164,7 @@ class _Monitor:
 
 
 def main(args):
-    record = args.record or time.strftime("out/ipb_sim_%Y%m%d_%H%M%S.mcap")
+    record = args.record or time.strftime(f"out/ipb_{args.mode}_%Y%m%d_%H%M%S.mcap")
     os.makedirs(os.path.dirname(os.path.abspath(record)), exist_ok=True)
     try:
         nodes = graph_nodes(args, record)
@@ -150,7 +174,7 @@ def main(args):
     apply_loopback_env(args.domain_id)
     log_dir = os.path.splitext(os.path.abspath(record))[0] + "_logs"
     graph = Graph(nodes, domain_id=args.domain_id, log_dir=log_dir).start()
-    print(f"ipb bringup sim: rig {args.rig}, controller {args.controller}, {args.duration:g} s, "
+    print(f"ipb bringup {args.mode}: rig {args.rig}, controller {args.controller}, {args.duration:g} s, "
           f"recording {record} (node logs in {log_dir})", flush=True)
     monitor = _Monitor()
     t_first = None
