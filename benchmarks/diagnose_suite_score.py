@@ -9,7 +9,9 @@ has no manifest).  For every case it runs the diagnosis in-process, then
 prints per case: the truth, the top finding, whether it is correct, the
 concealment measure (nominal-refit residual RMS over the encoder quantisation
 RMS, worst signal; <= 2 means concealed by the issue's first criterion) and the
-relative error of each recovered parameter; then the confusion table (true
+relative error of each recovered parameter (for encoder slip: of the slip
+that happened in the fit part, ``min(events, reversals)`` slips and their
+total offset, since slips at reversals that never happen cannot be seen); then the confusion table (true
 effect vs top finding, nulls included), the share of correct top findings,
 false findings on nulls and the parameter errors.  Nothing here is tuned per
 case: every case runs the same ``diagnose`` with default settings.
@@ -36,6 +38,8 @@ def _run_case(args):
     rec = load_bag_recording(Path(folder) / entry["bag"])
     diag = diagnose(rec, rig)
     res = diag.result
+    from ipb_sim.effects import cart_reversal_times
+    fit_reversals = int(cart_reversal_times(rec.t[:diag.cut], rec.q[:diag.cut, 0]).size)
     return {"name": entry["name"], "truth": [e["name"] for e in entry["effects"]],
             "truth_params": entry["effects"],
             "findings": [f["effect"] for f in res["findings"]],
@@ -46,7 +50,14 @@ def _run_case(args):
             "rms_over_noise": res["fit"]["nominal"]["rms_over_noise"],
             "holdout_improvement": res["fit"]["holdout"]["improvement"],
             "candidates": res["fit"]["candidates"],
+            "fit_reversals": fit_reversals,
             "seconds": time.monotonic() - t0}
+
+
+def _realised_slip(spec, n_rev):
+    """Encoder slip as it happened in the fit part: slipping reversals and total offset [rad]."""
+    events = min(int(spec["events"]), n_rev)
+    return {"events": float(events), "offset": spec["offset"] / spec["events"] * events if spec["events"] else 0.0}
 
 
 def _param_errors(row):
@@ -55,10 +66,15 @@ def _param_errors(row):
         name = spec["name"]
         if name not in row["found_params"]:
             continue
+        found = row["found_params"][name]
+        if name == "pendulum_encoder_slip":
+            # Only the reversals inside the fit part can be identified: compare what happened there.
+            spec = {"name": name, **_realised_slip(spec, row["fit_reversals"])}
+            found = _realised_slip(found, row["fit_reversals"])
         for key, true in spec.items():
             if key == "name" or true == 0:
                 continue
-            got = row["found_params"][name].get(key)
+            got = found.get(key)
             if got is not None:
                 errs[f"{name}.{key}"] = (got - true) / abs(true)
     return errs

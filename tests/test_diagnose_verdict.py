@@ -7,19 +7,25 @@ import pytest
 from ipb_sim.diagnose import verdict
 from ipb_sim.diagnose.catalogue import SPECS
 
-GOOD = {"heldout_improvement": 0.4, "heldout_t": 5.0, "delta_bic": 50.0, "parameter_z": 10.0}
+GOOD = {"heldout_improvement": 0.4, "heldout_t": 5.0, "heldout_lr": 100.0, "delta_bic": 50.0,
+        "parameter_z": 10.0}
 
 
-@pytest.mark.parametrize("key,bad", [("heldout_improvement", 0.01), ("heldout_t", 1.0),
-                                     ("delta_bic", 2.0), ("parameter_z", 1.5)])
-def test_each_criterion_can_veto_a_finding(key, bad):
+@pytest.mark.parametrize("change", [{"heldout_improvement": 0.01}, {"heldout_t": 1.0, "heldout_lr": 5.0},
+                                    {"delta_bic": 2.0}, {"parameter_z": 1.5}])
+def test_each_criterion_can_veto_a_finding(change):
     assert verdict.is_finding(GOOD)
-    assert not verdict.is_finding({**GOOD, key: bad})
+    assert not verdict.is_finding({**GOOD, **change})
+
+
+@pytest.mark.parametrize("change", [{"heldout_t": 1.0}, {"heldout_lr": 5.0}])
+def test_either_heldout_significance_test_suffices(change):
+    assert verdict.is_finding({**GOOD, **change})
 
 
 def test_rank_orders_by_heldout_gain_and_drops_non_findings():
     items = [("a", None, {**GOOD, "heldout_improvement": 0.2}), ("b", None, GOOD),
-             ("c", None, {**GOOD, "heldout_t": 0.0})]
+             ("c", None, {**GOOD, "heldout_t": 0.0, "heldout_lr": 0.0})]
     assert [i[0] for i in verdict.rank(items)] == ["b", "a"]
 
 

@@ -10,6 +10,10 @@ with the findings accepted so far):
   error on the held-out part falls (parameters fixed from the fit part; only
   the shooting segments' initial states are estimated there);
 * ``heldout_t``: paired t statistic of that gain over ~1 s blocks;
+* ``heldout_lr``: held-out log-likelihood ratio ``n_eff ln(SS_ref / SS)``
+  with the held-out residual's effective sample count (an effect that shows
+  only after a few events, e.g. voltage steps, gains in few blocks: its
+  block t is low but its likelihood ratio is not);
 * ``fit_improvement``, ``delta_aic``, ``delta_bic``: on the fit part, with the
   sample count replaced by the effective count ``n / tau`` (``tau`` the
   integrated autocorrelation time of the candidate's residual; residuals are
@@ -248,6 +252,11 @@ class Engine:
         d_ll = -n_eff * math.log(ratio)
         sig_change = rr - rc
         corr = float(np.corrcoef(rr, sig_change)[0, 1]) if np.std(sig_change) > 0 and np.std(rr) > 0 else 0.0
+        # Held-out likelihood ratio with the held-out residual's effective sample count.
+        hold_c = cand.holdout_residual[self.cut:]
+        tau_h = float(np.mean([autocorrelation_time(hold_c[:, s]) for s in sig]))
+        n_eff_h = max(2.0, hold_c.shape[0] * len(sig) / tau_h)
+        lr_h = n_eff_h * math.log(max(ref.holdout_cost, 1e-300) / max(cand.holdout_cost, 1e-300))
         d = ref.holdout_blocks - cand.holdout_blocks
         t_stat = float(np.mean(d) / (np.std(d, ddof=1) / math.sqrt(d.size))) if np.std(d) > 0 else 0.0
         tau_c = float(np.mean([autocorrelation_time(cand.train_residual[:, s]) for s in sig]))
@@ -268,6 +277,7 @@ class Engine:
         return {
             "heldout_improvement": float(1.0 - cand.holdout_cost / max(ref.holdout_cost, 1e-300)),
             "heldout_t": t_stat,
+            "heldout_lr": float(lr_h),
             "fit_improvement": float(1.0 - ratio),
             "delta_aic": float(d_ll - 2 * k),
             "delta_bic": float(d_ll - k * math.log(n_eff)),

@@ -2,8 +2,10 @@
 
 A candidate is a *finding* only if all hold (against the reference model):
 
-* the held-out weighted squared error falls by at least ``MIN_HELDOUT`` (5 %),
-* that fall is consistent across held-out blocks (paired t >= ``MIN_T``),
+* the held-out weighted squared error falls by at least ``MIN_HELDOUT`` (2 %),
+* that fall is significant: consistent across ~1 s held-out blocks (paired
+  t >= ``MIN_T``) or a held-out likelihood ratio >= ``MIN_LR`` (effective
+  samples; about p < 1e-5 for one parameter),
 * the information criterion on the fit part prefers it (``delta_bic >= MIN_BIC``,
   with the effective sample count),
 * its parameter differs from zero by ``MIN_Z`` standard errors.
@@ -19,8 +21,9 @@ import math
 
 import numpy as np
 
-MIN_HELDOUT = 0.05
+MIN_HELDOUT = 0.02
 MIN_T = 2.5
+MIN_LR = 20.0
 MIN_BIC = 10.0
 MIN_Z = 3.0
 TIE_T = 2.0
@@ -54,7 +57,8 @@ SEPARATING = {
 
 def is_finding(ev):
     """True when evidence ``ev`` meets every criterion of the module docstring."""
-    return (ev["heldout_improvement"] >= MIN_HELDOUT and ev["heldout_t"] >= MIN_T
+    return (ev["heldout_improvement"] >= MIN_HELDOUT
+            and (ev["heldout_t"] >= MIN_T or ev.get("heldout_lr", 0.0) >= MIN_LR)
             and ev["delta_bic"] >= MIN_BIC and ev["parameter_z"] >= MIN_Z)
 
 
