@@ -98,7 +98,6 @@ static void apply_output(ipb_output_t o)
 
 /* Hold the limit ISR off while the main loop touches g_safety. */
 static inline void safety_lock(void) { EIMSK &= (uint8_t)~((1u << INT0) | (1u << INT1)); }
-static inline void safety_unlock(void) { EIMSK |= (uint8_t)((1u << INT0) | (1u << INT1)); }
 
 static inline int32_t cart_count(void)
 {
@@ -161,6 +160,21 @@ static void uart_send(const uint8_t *p, uint8_t n)
 
 ISR(USART0_UDRE_vect) { uart_tx_next(); }
 ISR(USART0_RX_vect) { uart_rx_push(); }
+/* Unmask the limit ISR.  A switch edge while masked left its flag in EIFR;
+ * serve it here with interrupts off, so the brake does not wait for the ISR
+ * to be taken after the unmask (simavr does not model that at all). */
+static void safety_unlock(void)
+{
+    uint8_t sreg = SREG;
+    cli();
+    EIMSK |= (uint8_t)((1u << INT0) | (1u << INT1));
+    if (EIFR & ((1u << INTF0) | (1u << INTF1))) {
+        EIFR = (uint8_t)((1u << INTF0) | (1u << INTF1));  // write 1 to clear
+        on_limit_edge();
+    }
+    SREG = sreg;
+}
+
 ISR(INT3_vect) { ipb_quad_update(&g_pend, pend_state()); }
 ISR(INT2_vect, ISR_ALIASOF(INT3_vect));
 ISR(INT5_vect) { ipb_quad_update(&g_cart, cart_state()); }
@@ -241,16 +255,21 @@ static void send_sample(void)
         t.err_cart = g_cart.errors;
         t.err_pend = g_pend.errors;
     }
+    // The limit ISR is held off only for the update itself; a switch edge in
+    // that window sets its EIFR flag and the ISR runs at the unmask.  The
+    // switches are read last, so the window after the read is a few microseconds.
+    ipb_safety_t snap;
     safety_lock();
+    ipb_safety_tick(&g_safety, t.t_us, driver_fault());
     // Poll the switches too: an edge shorter than the ISR latency is caught here.
     ipb_safety_limits(&g_safety, limit_pins(), t.count_cart);
-    ipb_safety_tick(&g_safety, t.t_us, driver_fault());
     out = ipb_safety_output(&g_safety);
     apply_output(out);
-    t.limit_count = g_safety.limit_count;
-    t.duty = out.duty;
-    t.flags = ipb_safety_flags(&g_safety);
+    snap = g_safety;
     safety_unlock();
+    t.limit_count = snap.limit_count;
+    t.duty = out.duty;
+    t.flags = ipb_safety_flags(&snap);
     t.seq = g_seq++;
     t.rx_bad = (uint16_t)(g_rx.bad + g_rejected + g_rx_dropped);
     n = ipb_pack_telemetry(&t, wire);
