@@ -117,3 +117,20 @@ def test_homing_helper_stops_at_its_switch_and_captures_the_count(sim):
     assert last.has(P.FLAG_HOMING_DONE) and last.has(P.FLAG_LATCH_LEFT) and not last.has(P.FLAG_HOMING)
     assert last.limit_count == last.count_cart == homing[0].count_cart - 300
     assert peeks[0] + 256 * peeks[1] == 400 and not peeks[2] & (INA | INB)
+
+
+def test_limit_brakes_within_40_us_at_every_phase_of_the_loop(sim):
+    """An edge during the main loop's masked safety update must not wait for the next poll."""
+    worst = 0.0
+    for offset in range(0, 1000, 13):                 # 77 phases across the 1 ms sample loop
+        lines = [cmd_hex(P.clear_latch())]
+        for _ in range(3):
+            lines += [cmd_hex(P.set_voltage(6.0, 12.0)), "run 10000"]
+        lines += [f"run {offset}", "pin D 1 1"]
+        lines += ["run 1", "peek 88", "peek 89", "peek 102"] * 40
+        _, _, peeks = sim(lines)
+        trace = list(zip(peeks[0::3], peeks[1::3], peeks[2::3]))
+        braked = [i for i, (lo, hi, ph) in enumerate(trace) if lo + 256 * hi == 400 and not ph & (INA | INB)]
+        assert braked, f"no brake within 40 us at phase {offset} us"
+        worst = max(worst, braked[0] + 1)
+    assert worst <= 40
