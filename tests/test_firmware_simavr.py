@@ -134,3 +134,16 @@ def test_limit_brakes_within_40_us_at_every_phase_of_the_loop(sim):
         assert braked, f"no brake within 40 us at phase {offset} us"
         worst = max(worst, braked[0] + 1)
     assert worst <= 40
+
+
+def test_driver_fault_pin_brakes_and_is_reported(sim):
+    lines = [cmd_hex(P.clear_latch())]
+    for _ in range(3):
+        lines += [cmd_hex(P.set_voltage(-6.0, 12.0)), "run 5000"]
+    lines += ["pin B 6 0", cmd_hex(P.set_voltage(-6.0, 12.0)), "run 2000", "peek 88", "peek 89",
+              "peek 102"]
+    frames, _, peeks = sim(lines)
+    assert any(f.duty == -200 for f in frames)
+    last = frames[-1]
+    assert last.has(P.FLAG_DRIVER_FAULT) and last.has(P.FLAG_BRAKING) and last.duty == 0
+    assert peeks[0] + 256 * peeks[1] == 400 and not peeks[2] & (INA | INB)
