@@ -12,7 +12,8 @@ computed from.  Reported per rate:
   period; with ``trigger:=state`` the node answers each arrival;
 * unanswered samples: JointStates no voltage was ever computed from;
 * missed cycles: controller periods with no voltage arriving (from the gaps
-  between arrivals longer than 1.5 periods).
+  between arrivals longer than 1.5 periods);
+* node CPU %: the controller process's CPU time over the run (100 % = one core).
 
 Usage: ``python benchmarks/control_latency.py [--duration 10] [--rates 500 1000]``.
 """
@@ -68,7 +69,10 @@ def measure(rate, duration, domain_id, trigger="timer"):
                                                   "trigger": trigger})
     arrivals = []  # (perf_counter, seq)
     sent = {}      # seq -> publish perf_counter (latest use of that seq)
-    with Graph([spec], domain_id=domain_id):
+    with Graph([spec], domain_id=domain_id) as graph:
+        import psutil
+
+        controller = psutil.Process(graph.pids[0])
         rclpy.init()
         node = rclpy.create_node("ipb_latency_bench")
         node.create_subscription(Float64, contract.MOTOR_VOLTAGE,
@@ -87,6 +91,8 @@ def measure(rate, duration, domain_id, trigger="timer"):
             raise RuntimeError("the controller node never answered")
         time.sleep(0.5)
         arrivals.clear()
+        cpu0 = controller.cpu_times()
+        wall0 = time.perf_counter()
         period = 1.0 / rate
         n = int(duration * rate)
         publish_times = np.empty(n)
@@ -101,6 +107,9 @@ def measure(rate, duration, domain_id, trigger="timer"):
             now = time.perf_counter()
             pub.publish(msg)
             publish_times[k] = now
+        cpu1 = controller.cpu_times()
+        cpu_percent = 100.0 * ((cpu1.user + cpu1.system) - (cpu0.user + cpu0.system)) \
+            / (time.perf_counter() - wall0)
         time.sleep(0.2)
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
@@ -125,7 +134,8 @@ def measure(rate, duration, domain_id, trigger="timer"):
     return {"rate": rate, "trigger": trigger, "samples": n, "commands": len(arrivals),
             "p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
             "max_ms": float(lat.max()), "unanswered": unanswered, "missed_cycles": missed,
-            "longest_gap_ms": float(gaps.max() * 1e3) if gaps.size else math.nan}
+            "longest_gap_ms": float(gaps.max() * 1e3) if gaps.size else math.nan,
+            "controller_cpu_percent": cpu_percent}
 
 
 def main(argv=None):
@@ -143,13 +153,14 @@ def main(argv=None):
     except (ImportError, OSError):
         pass
     print(f"{'trigger':>7} {'rate Hz':>8} {'samples':>8} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8} "
-          f"{'unanswered':>10} {'missed':>7} {'longest gap ms':>15}")
+          f"{'unanswered':>10} {'missed':>7} {'longest gap ms':>15} {'node CPU %':>10}")
     for trigger in args.triggers:
         for rate in args.rates:
             r = measure(rate, args.duration, args.domain_id, trigger)
             print(f"{trigger:>7} {r['rate']:8g} {r['samples']:8d} {r['p50_ms']:8.3f} {r['p99_ms']:8.3f} "
                   f"{r['max_ms']:8.2f} "
-                  f"{r['unanswered']:10d} {r['missed_cycles']:7d} {r['longest_gap_ms']:15.2f}", flush=True)
+                  f"{r['unanswered']:10d} {r['missed_cycles']:7d} {r['longest_gap_ms']:15.2f} "
+                  f"{r['controller_cpu_percent']:10.1f}", flush=True)
     return 0
 
 

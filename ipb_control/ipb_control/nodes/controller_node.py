@@ -16,6 +16,7 @@ only publishes the 0 V of a stale input.
 import json
 
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from std_msgs.msg import Bool, Empty, Float64, String
 from std_srvs.srv import Trigger
@@ -53,13 +54,19 @@ class ControllerNode(Node):
         self.loop = ControlLoop(rig, p["controller"], self.law_params(p["controller"]), p["rate"], options,
                                 p["velocity_cutoff_hz"])
         self.calibrated = not p["wait_for_calibration"]
-        self.pub = self.create_publisher(Float64, contract.MOTOR_VOLTAGE, qos.COMMAND)
-        self.status_pub = self.create_publisher(String, STATUS_TOPIC, qos.LATCHED)
-        self.create_subscription(JointState, contract.JOINT_STATES, self.on_state, qos.SENSOR)
-        self.create_subscription(Bool, contract.LIMIT_LEFT, lambda m: self.loop.on_limits(left=m.data), qos.LATCHED)
-        self.create_subscription(Bool, contract.LIMIT_RIGHT, lambda m: self.loop.on_limits(right=m.data), qos.LATCHED)
-        self.create_subscription(String, RESULT_TOPIC, self.on_calibration, qos.LATCHED)
-        self.create_subscription(Empty, RESET_TOPIC, lambda _m: self.reset(), 10)
+        # No QoS event handlers: each one is rebuilt into the wait set on every executor
+        # iteration, which at 500-1000 Hz is most of this node's CPU time.
+        quiet_pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
+        quiet_sub = {"event_callbacks": SubscriptionEventCallbacks(use_default_callbacks=False)}
+        self.pub = self.create_publisher(Float64, contract.MOTOR_VOLTAGE, qos.COMMAND, **quiet_pub)
+        self.status_pub = self.create_publisher(String, STATUS_TOPIC, qos.LATCHED, **quiet_pub)
+        self.create_subscription(JointState, contract.JOINT_STATES, self.on_state, qos.SENSOR, **quiet_sub)
+        self.create_subscription(Bool, contract.LIMIT_LEFT, lambda m: self.loop.on_limits(left=m.data),
+                                 qos.LATCHED, **quiet_sub)
+        self.create_subscription(Bool, contract.LIMIT_RIGHT, lambda m: self.loop.on_limits(right=m.data),
+                                 qos.LATCHED, **quiet_sub)
+        self.create_subscription(String, RESULT_TOPIC, self.on_calibration, qos.LATCHED, **quiet_sub)
+        self.create_subscription(Empty, RESET_TOPIC, lambda _m: self.reset(), 10, **quiet_sub)
         self.create_service(Trigger, RESET_TOPIC, self.on_reset_service)
         self.add_on_set_parameters_callback(self.on_parameters)
         self.last_status = None
