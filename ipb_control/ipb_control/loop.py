@@ -3,17 +3,18 @@
 :class:`ControlLoop` is what ``nodes/controller_node.py`` wires to topics.
 The node feeds it JointStates (:meth:`on_state`), limit switches
 (:meth:`on_limits`) and calibration results; its timer calls :meth:`tick`,
-which returns the voltage to publish.
+which returns the voltage to publish.  :meth:`swap` replaces the law at
+run time: the new law is reset, then :meth:`Controller.start` hands it the
+current state and the last voltage (bumpless transfer).
 
 Staleness is counted in timer ticks, not wall-clock time: the state is
 stale once more than ``stale_periods`` ticks have passed with no new
 JointState.  After the controller process itself stalls, its executor runs
 the late timer before the JointStates queued meanwhile; a wall-clock age
-would then flag a stale input that is not (measured: hundreds of spurious
-0 V cycles per 8 s run on a loaded 2-core machine).  A real loss of input
-still gives 0 V after ``stale_periods`` periods.  :meth:`swap` replaces the law at run
-time: the new law is reset, then :meth:`Controller.start` hands it the
-current state and the last voltage (bumpless transfer).
+would then flag a stale input that is not (on a loaded 2-core machine an
+8 s LQR run had 320 zero-volt cycles with a wall-clock age; the next run,
+counting ticks, had 37, each a real gap in the plant's output).  A real
+loss of input still gives 0 V after ``stale_periods`` periods.
 """
 import math
 
