@@ -13,8 +13,8 @@ JointState.  After the controller process itself stalls, its executor runs
 the late timer before the JointStates queued meanwhile; a wall-clock age
 would then flag a stale input that is not (on a loaded 2-core machine an
 8 s LQR run had 320 zero-volt cycles with a wall-clock age; the next run,
-counting ticks, had 37).  A real
-loss of input still gives 0 V after ``stale_periods`` periods.
+counting ticks, had 37).  A real loss of input still gives 0 V after
+``stale_periods`` periods.
 """
 import math
 
