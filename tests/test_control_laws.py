@@ -257,3 +257,9 @@ def test_swingup_reaches_upright_and_stays_on_the_track(upgraded):
     dev = np.degrees(np.remainder(run.state[:, 1], 2 * math.pi) - math.pi)
     assert np.max(np.abs(dev[-1000:])) < 1.0  # balanced for the last 2 s
     assert np.max(np.abs(run.state[:, 0])) < upgraded.track["length"] / 2
+
+
+def test_lqr_describe_reports_the_gain(upgraded):
+    ctrl = make_controller("lqr", upgraded, {"K": [-1.0, 2.0, -3.0, 4.0]})
+    assert "K = [-1, 2, -3, 4] V per SI unit" in ctrl.describe()
+    assert make_controller("pid", upgraded, {"kp": 5.0}).describe().startswith("pid ")

@@ -51,6 +51,7 @@ def format_assessment(res):
             ("torque, output shaft [N m]", "torque_nm", "torque_nm"),
             ("belt force [N]", "force_n", "force_n"), ("cart speed [m/s]", "speed_mps", "speed_mps")]
     lines = [f"rig {res['rig']}, controller {res['controller']}, theta0 {res['theta0_deg']:g} deg",
+             f"  law: {res['law']}",
              f"  {'quantity':28s} {'simulated':>10s} {'unlimited':>10s} {'limit':>10s}"]
     for name, key, lim_key in rows:
         # 1 % slack: plugging (reversing against the back-EMF) legitimately passes stall values.

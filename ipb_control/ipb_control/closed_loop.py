@@ -27,6 +27,7 @@ class ClosedLoopRun:
     u_law: np.ndarray        #: the law's demand before the envelope [V] (NaN when it did not run)
     u: np.ndarray            #: voltage commanded to the motor [V]
     reasons: list            #: envelope reason per sample
+    law: str = ""            #: the law's :meth:`~ipb_control.plugin.Controller.describe`
 
 
 def initial_state(theta0_deg, x0=0.0):
@@ -81,4 +82,4 @@ def run_closed_loop(rig, controller="lqr", params=None, theta0_deg=5.0, duration
         bench.command(pending.pop(0), sample.t)
         sample = bench.advance()
     return ClosedLoopRun(t[:k_end], state[:k_end], measured[:k_end], u_law[:k_end], u[:k_end],
-                         reasons)
+                         reasons, loop.controller.describe())

@@ -123,7 +123,7 @@ def assess(rig, controller="lqr", params=None, theta0_deg=5.0, duration=6.0, rat
         ok, reasons = False, reasons + [f"safety trip {trip}"]
     if peaks["current_a"] > limits["current_a"]:
         ok, reasons = False, reasons + [f"current {peaks['current_a']:.1f} A > {limits['current_a']:g} A"]
-    return {"rig": rig.name, "controller": controller, "theta0_deg": theta0_deg,
+    return {"rig": rig.name, "controller": controller, "theta0_deg": theta0_deg, "law": run.law,
             "peaks": peaks, "required": required, "limits": limits, "kpis": kpis,
             "stabilised": bool(stabilised), "trip": trip,
             "targets_met": bool(ok and stabilised), "reasons": reasons}

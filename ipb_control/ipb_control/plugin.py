@@ -93,6 +93,11 @@ class Controller:
         """Armature voltage [V] for ``state`` = [x, theta, x_dot, theta_dot] at ``t`` [s]."""
         raise NotImplementedError
 
+    def describe(self):
+        """One line for logs: the law's name and parameters (laws add what they derived)."""
+        params = getattr(self, "params", {})
+        return f"{self.name} " + ", ".join(f"{k}={v}" for k, v in sorted(params.items()))
+
 
 def merge_params(name, defaults, params):
     """``defaults`` updated by ``params``; unknown keys raise :class:`ControllerError`."""

@@ -176,6 +176,14 @@ class LQRController(Controller):
         self.K = K
         self.x_ref = float(p["x_ref"])
 
+    def describe(self):
+        """The gain (what ``ipb feasibility`` and the node's log report)."""
+        design = "K given" if self.params["K"] else f"design {self.params['design']}"
+        return (f"lqr ({design}): u = -K [x - x_ref, theta - pi, x_dot, theta_dot], "
+                f"K = [{', '.join(f'{k:.4g}' for k in self.K)}]"
+                + (" N per SI unit, then the motor map to volts" if self.force_design
+                   else " V per SI unit"))
+
     def update(self, t, state):
         e = upright_error_state(state)
         e[0] -= self.x_ref

@@ -71,7 +71,8 @@ class ControllerNode(Node):
         self.add_on_set_parameters_callback(self.on_parameters)
         self.last_status = None
         self.create_timer(1.0 / p["rate"], self.on_timer)
-        self.get_logger().info(f"controller {p['controller']} on rig {rig.name} at {p['rate']:g} Hz")
+        self.get_logger().info(f"controller {p['controller']} on rig {rig.name} at {p['rate']:g} Hz: "
+                               f"{self.loop.controller.describe()}")
 
     def _declare(self, name, default):
         if not self.has_parameter(name):
@@ -150,7 +151,7 @@ class ControllerNode(Node):
                 n.startswith(law_namespace(name) + ".") for n in new)
             if law_changed:
                 self.loop.swap(name, self.law_params(name, params), t=self.now())
-                self.get_logger().info(f"controller {name} (re)started with {self.loop.params}")
+                self.get_logger().info(f"controller {name} (re)started: {self.loop.controller.describe()}")
         except ControllerError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
