@@ -5,19 +5,25 @@ Each case runs the real multi-process graph, ``ipb bringup sim --controller C
 recorder as separate processes over loopback DDS), then evaluates the bag
 with :func:`ipb_control.kpi.kpis_from_bag` (the measured
 ``/ipb/joint_states``).  The same case is also simulated in one process
-(:func:`ipb_control.closed_loop.run_closed_loop`) for comparison.  Prints a
-Markdown table.
+(:func:`ipb_control.closed_loop.run_closed_loop`) for comparison, and the
+run's timing health is reported: how often the controller saw a stale
+input (its status topic) and the longest gap between recorded JointStates.
+Prints a Markdown table.
 
 Usage: ``python benchmarks/control_kpi_table.py [--out DIR] [--duration 8]``.
 """
 import argparse
+import json
 import os
 import subprocess
 import sys
 import tempfile
 
+import numpy as np
+
 from ipb_control.closed_loop import run_closed_loop
 from ipb_control.kpi import kpis_from_bag, meets_targets, recovery_kpis
+from ipb_msgs import bag as bags
 from ipb_sim.rig import load_rig
 
 CASES = [(rig, ctrl, theta0) for rig in ("thesis", "upgraded") for ctrl in ("lqr", "pid")
@@ -33,6 +39,14 @@ def run_graph(rig, controller, theta0, duration, out_dir, domain_id):
     if proc.returncode != 0 or not os.path.exists(bag):
         raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr[-2000:]}")
     return bag
+
+
+def timing(bag):
+    """``(stale-state events, longest gap [ms] between recorded JointStates)`` of a run."""
+    data = bags.read_bag(bag, ["/ipb/control/status", "/ipb/joint_states"])
+    stale = sum(json.loads(m.data)["reason"] == "stale_state" for _, m in data.get("/ipb/control/status", []))
+    log = np.array([t for t, _ in data["/ipb/joint_states"]])
+    return stale, 1e3 * float(np.max(np.diff(log)))
 
 
 def fmt(value, spec):
@@ -57,8 +71,8 @@ def main(argv=None):
     load = os.getloadavg()
     print(f"bags in {out_dir}; load average at start {load[0]:.2f}")
     print("| rig | law | θ0 | rise 10–90 % [s] | settling 5 % [s] | overshoot [°] | cart peak [m] "
-          "| peak V | targets | in-process sim: settling [s] / cart [m] |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "| peak V | targets | in-process sim: settling [s] / cart [m] | stale events / longest input gap [ms] |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for rig_name, controller, theta0 in CASES:
         bag = run_graph(rig_name, controller, theta0, args.duration, out_dir, args.domain_id)
         k = kpis_from_bag(bag)
@@ -68,8 +82,9 @@ def main(argv=None):
         sim = "fell" if ks["fallen"] else (f"{fmt(ks['settling_time_s'], '.2f')} / "
                                            f"{ks['peak_cart_excursion_m']:.3f}")
         verdict = "met" if ok else "; ".join(reasons)
+        stale, gap = timing(bag)
         print(f"| {rig_name} | {controller} | {theta0:g}° | " + " | ".join(row(k))
-              + f" | {verdict} | {sim} |", flush=True)
+              + f" | {verdict} | {sim} | {stale} / {gap:.0f} |", flush=True)
     return 0
 
 
