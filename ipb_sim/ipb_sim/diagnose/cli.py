@@ -81,7 +81,7 @@ def summary_lines(diag, rig_out=None, html_path=None):
                  f"(encoder quantisation {fmt_rms(fit['nominal']['noise_rms'])})")
     lines.append("WHAT is missing:")
     if not res["findings"]:
-        lines.append(f"  nothing: {fit['verdict']}")
+        lines.append(f"  nothing found: {fit['verdict']}")
     for k, f in enumerate(res["findings"], 1):
         lines.append(f"  {k}. {f['effect']}: {f['summary']}")
     for tie in fit["separating_experiments"]:

@@ -215,10 +215,15 @@ def _result(rec, rig, engine, nominal, improved, findings, ties, scored, skipped
         candidates.append({"effect": name, "finding": False, "skipped": why})
     hold_nom = _rms_dict(nominal.holdout_residual, signals, slice(cut, None))
     hold_imp = _rms_dict(improved.holdout_residual, signals, slice(cut, None))
+    hold_ratio = max(hold_nom[k] / noise_d[k] for k in hold_nom)
+    train_ratio = max(nom_rms[k] / noise_d[k] for k in nom_rms)
     if out_findings:
         text = "; ".join(f["summary"] for f in out_findings)
-    else:
+    elif max(hold_ratio, train_ratio) <= verdict.NOISE_FACTOR:
         text = verdict.NULL_VERDICT
+    else:
+        where = f", most {reg[0]['region']}" if reg else ""
+        text = verdict.unexplained(max(hold_ratio, train_ratio), where)
     tie_words = [{"effects": pair, "experiment": verdict.separating_experiment(pair[0], pair[1], specs)}
                  for pair in ties]
     refit_values = {k: float(v) for k, v in nominal.values.items()

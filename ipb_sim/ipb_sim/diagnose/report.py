@@ -43,10 +43,14 @@ def figures(diag):
     pred_imp = rec.q - diag.improved.holdout_residual
     out = {}
     fig, axes = plt.subplots(len(sig), 1, figsize=(10, 3 * len(sig)), squeeze=False)
+    rig_values = {**diag.nominal.values, **diag.nominal.model.nominal_values()}
+    rig_values = {k: v for k, v in rig_values.items() if k in diag.nominal.values}
+    loop_rig = open_loop(diag.nominal, rec, diag.weights, values=rig_values)
     loop_nom = open_loop(diag.nominal, rec, diag.weights)
     loop_imp = open_loop(diag.improved, rec, diag.weights) if diag.improved.effects else None
     for ax, s in zip(axes[:, 0], sig):
         ax.plot(t, rec.q[:, s] * 1e3, "k", lw=1.2, label="measured")
+        ax.plot(t, loop_rig[:, s] * 1e3, "tab:orange", lw=0.8, label="rig file values, one simulation")
         ax.plot(t, loop_nom[:, s] * 1e3, "tab:red", lw=0.8, label="nominal (refit), one simulation")
         if loop_imp is not None:
             ax.plot(t, loop_imp[:, s] * 1e3, "tab:blue", lw=0.8, ls="--", label="improved, one simulation")
@@ -96,11 +100,14 @@ def figures(diag):
     return out
 
 
-def open_loop(score, rec, weights):
-    """Measured-signal prediction of one open-loop simulation of ``score`` over all of ``rec``."""
+def open_loop(score, rec, weights, values=None):
+    """Measured-signal prediction of one open-loop simulation of ``score`` over all of ``rec``.
+
+    Starts from the fit's first segment state; ``values`` replace the fitted parameters.
+    """
     from .shooting import ShootingProblem
     prob = ShootingProblem(score.model, rec, weights, segment_s=rec.duration * 2)
-    return prob.predict(score.values, score.states[:1])
+    return prob.predict(score.values if values is None else values, score.states[:1])
 
 
 def _table(rows, head):

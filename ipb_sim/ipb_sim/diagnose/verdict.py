@@ -15,7 +15,9 @@ Findings are ranked by the held-out gain.  Two findings are
 (paired block t below ``TIE_T``) and the weaker explains at least
 ``TIE_SHARE`` of the stronger's gain; the report then names an experiment
 that would separate them.  No finding means "the nominal model explains the
-recording to the noise level".
+recording to the noise level" when the refit residual is within
+``NOISE_FACTOR`` of the encoder noise, and "no catalogue effect explains the
+remaining mismatch" otherwise.
 """
 import math
 
@@ -30,6 +32,15 @@ TIE_T = 2.0
 TIE_SHARE = 0.7
 
 NULL_VERDICT = "the nominal model explains the recording to the noise level"
+#: The null verdict is only said when the refit residual is within this factor of the noise.
+NOISE_FACTOR = 2.0
+
+
+def unexplained(ratio, where=""):
+    """Verdict when no effect is a finding but the residual is well above the noise."""
+    return (f"no catalogue effect explains the remaining mismatch: the refit nominal model leaves "
+            f"{ratio:.0f}x the encoder noise (RMS){where}; the missing physics is outside the "
+            f"catalogue or needs more than one effect at once")
 
 #: Experiments that separate pairs (unordered) of effects.
 SEPARATING = {
