@@ -24,6 +24,7 @@ COMMANDS = {
     "track": "ipb_vision.cli_track",
     "compare": "ipb_vision.cli_compare",
     "vision-calibrate": "ipb_vision.cli_calibrate",
+    "daq-monitor": "ipb_daq.cli_daq_monitor",
 }
 
 
