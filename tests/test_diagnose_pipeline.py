@@ -53,8 +53,14 @@ def test_effect_family_is_found_and_fitted(rig, effect, params, excitation, trie
     res = diag.to_json()
     _check_contract(res)
     assert res["findings"] and res["findings"][0]["effect"] == effect
+    found = res["findings"][0]["parameters"]
+    if effect == "pendulum_encoder_slip":
+        # Only slips at reversals inside the fit part can be seen: compare the per-event slip.
+        assert found["events"] <= params["events"]
+        params = {"per_event": params["offset"] / params["events"]}
+        found = {"per_event": found["offset"] / found["events"]}
     for key, true in params.items():
-        assert res["findings"][0]["parameters"][key] == pytest.approx(true, rel=0.25)
+        assert found[key] == pytest.approx(true, rel=0.25)
     assert res["fit"]["holdout"]["improvement"] > 0.1
     improved = diag.improved_rig
     assert [e["name"] for e in improved.effects] == [effect]
