@@ -43,6 +43,7 @@ def test_equal_heldout_errors_are_a_tie_and_clear_differences_are_not():
     assert verdict.tie(best, same)
     assert not verdict.tie(best, worse)
     assert not verdict.tie(best, weak)
+    assert not verdict.tie(best, same, correlation=0.1)  # they explain different residual parts
 
 
 def test_separating_experiment_known_pair_and_fallback():

@@ -128,9 +128,13 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
         best = ranked[0]
         findings.append(best)
         base = best[1]
-        tied = [r for r in ranked[1:] if verdict.tie(best, r)]
+        tied = [r for r in ranked[1:]
+                if verdict.tie(best, r, signature_correlation(nominal, best[1], r[1], engine.weights))]
         ties = [[best[0], r[0]] for r in tied]
-        rest = [r for r in ranked[1:] if r not in tied]
+        # Step 2 tries every other effect with some support on the fit part: one effect can
+        # hide another until it is modelled.
+        rest = [r for r in scored if r[0] != best[0] and r not in tied
+                and r[2]["fit_improvement"] >= verdict.MIN_FIT_FOR_SECOND_ROUND]
         # Step 2: greedy forward selection on top of the findings so far.
         while rest and len(findings) < max_findings:
             trials = []
@@ -146,12 +150,28 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
             findings.append(good[0])
             base = good[0][1]
             rest = [r for r in rest if r[0] != good[0][0] and any(g[0] == r[0] for g in good[1:])]
+            if len(findings) >= max_findings:
+                break
     improved = base
     improved_rig = model_rig(improved, everything)
     result = _result(rec, rig, engine, nominal, improved, findings, ties, scored, skipped, everything,
                      win, reg, signals, noise)
     result["fit"]["seconds"] = float(time.monotonic() - t_start)
     return Diagnosis(result, rec, engine.cut, nominal, improved, improved_rig, engine.weights, signals)
+
+
+def signature_correlation(ref, a, b, weights):
+    """Correlation of the changes two candidates make to the reference prediction (fit part).
+
+    Near 1: they explain the same part of the residual (alternatives); near 0:
+    different parts (both may be present).
+    """
+    sig = ref.model.signals()
+    da = np.concatenate([(ref.train_residual[:, s] - a.train_residual[:, s]) * weights[s] for s in sig])
+    db = np.concatenate([(ref.train_residual[:, s] - b.train_residual[:, s]) * weights[s] for s in sig])
+    if np.std(da) == 0 or np.std(db) == 0:
+        return 0.0
+    return float(np.corrcoef(da, db)[0, 1])
 
 
 def model_rig(score, specs):

@@ -8,12 +8,14 @@ A candidate is a *finding* only if all hold (against the reference model):
   samples; about p < 1e-5 for one parameter),
 * the information criterion on the fit part prefers it (``delta_bic >= MIN_BIC``,
   with the effective sample count),
-* its parameter differs from zero by ``MIN_Z`` standard errors.
+* its parameter differs from zero by ``MIN_Z`` standard errors (inflated for
+  residual correlation; 2 = a 95 % interval that excludes zero).
 
 Findings are ranked by the held-out gain.  Two findings are
-*indistinguishable* when their held-out errors do not differ significantly
-(paired block t below ``TIE_T``) and the weaker explains at least
-``TIE_SHARE`` of the stronger's gain; the report then names an experiment
+*indistinguishable* when they change the prediction alike (correlation of
+their changes >= ``TIE_CORRELATION``), their held-out errors do not differ
+significantly (paired block t below ``TIE_T``) and the weaker explains at
+least ``TIE_SHARE`` of the stronger's gain; the report then names an experiment
 that would separate them.  No finding means "the nominal model explains the
 recording to the noise level" when the refit residual is within
 ``NOISE_FACTOR`` of the encoder noise, and "no catalogue effect explains the
@@ -27,9 +29,13 @@ MIN_HELDOUT = 0.02
 MIN_T = 2.5
 MIN_LR = 20.0
 MIN_BIC = 10.0
-MIN_Z = 3.0
+MIN_Z = 2.0
 TIE_T = 2.0
 TIE_SHARE = 0.7
+TIE_CORRELATION = 0.7
+#: Step 2 of the search (effects added on top of the first finding) tries effects that
+#: alone lowered the fit-part error by at least this fraction.
+MIN_FIT_FOR_SECOND_ROUND = 0.01
 
 NULL_VERDICT = "the nominal model explains the recording to the noise level"
 #: The null verdict is only said when the refit residual is within this factor of the noise.
@@ -79,8 +85,16 @@ def rank(scored):
     return sorted(good, key=lambda item: -item[2]["heldout_improvement"])
 
 
-def tie(best, other):
-    """True when ``other`` explains the held-out data as well as ``best`` (module docstring)."""
+def tie(best, other, correlation=1.0):
+    """True when ``other`` explains the held-out data as well as ``best`` (module docstring).
+
+    ``correlation`` is that of the two candidates' changes to the prediction
+    (:func:`ipb_sim.diagnose.pipeline.signature_correlation`); below
+    ``TIE_CORRELATION`` they explain different parts of the residual and are
+    not alternatives.
+    """
+    if correlation < TIE_CORRELATION:
+        return False
     eb, eo = best[2], other[2]
     if eo["heldout_improvement"] < TIE_SHARE * eb["heldout_improvement"]:
         return False
