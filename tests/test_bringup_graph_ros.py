@@ -130,3 +130,25 @@ def test_bringup_hil_stabilises_the_upgraded_rig_through_the_serial_link(tmp_pat
     dev = np.degrees(np.abs(np.remainder(pos[:, 1], 2 * np.pi) - np.pi))
     assert dev[0] == pytest.approx(5.0, abs=0.05)
     assert dev.max() < 10.0 and np.all(dev[t > t[-1] - 1.0] < 3.0)
+
+
+@pytest.mark.slow  # ~35 s: two slow seeks across the track
+def test_calibration_homes_through_the_daq_latch(tmp_path, ros_env, ros_node):
+    """Emulated firmware latches and brakes at each switch; homing clears the latch and goes on."""
+    import json
+
+    from std_msgs.msg import String
+    from ipb_msgs import qos
+
+    results = []
+    ros_node.create_subscription(String, "/ipb/calibration/result",
+                                 lambda m: results.append(json.loads(m.data)), qos.LATCHED)
+    link = str(tmp_path / "daq")
+    nodes = [NodeSpec("ipb_daq", "emulator", {"link": link, "rig": "upgraded",
+                                              "initial_state": [0.3, 0.0, 0.0, 0.0]}),
+             NodeSpec("ipb_daq", "bridge", {"port": link, "rig": "upgraded", "reconnect_period": 0.2}),
+             NodeSpec("ipb_control", "calibration", {"rig": "upgraded"})]
+    with Graph(nodes, log_dir=str(tmp_path / "logs")):
+        assert spin_until(ros_node, lambda: results, timeout=90.0), \
+            (tmp_path / "logs" / "calibration.log").read_text()
+    assert results[0]["track_length_m"] == pytest.approx(1.48, abs=0.005)

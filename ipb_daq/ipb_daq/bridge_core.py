@@ -11,6 +11,8 @@ watchdog brakes the cart if the bridge itself dies.
 import math
 from dataclasses import dataclass
 
+from ipb_msgs import contract
+
 from . import protocol as P
 from .clock import ClockMapper
 from .conversions import WrapCounter
@@ -18,7 +20,7 @@ from .velocity import FilteredDifference
 
 
 DIAGNOSTICS_TOPIC = "/ipb/daq/diagnostics"   #: diagnostic_msgs/DiagnosticArray, 1 Hz
-CLEAR_LATCH_SERVICE = "/ipb/daq/clear_latch"  #: std_srvs/Trigger: send CLEAR_LATCH
+CLEAR_LATCH_SERVICE = contract.DAQ_CLEAR_LATCH  #: std_srvs/Trigger: send CLEAR_LATCH
 
 #: Counters whose increase between two diagnostics reports means trouble on the link.
 TROUBLE_COUNTERS = ("parser_truncated", "parser_bad_crc", "parser_bad_type", "parser_bad_length",

@@ -32,6 +32,9 @@ CAMERA_IMAGE = "/ipb/camera/image_raw"
 VISION_LATENCY = "/ipb/vision/latency"
 VISION_OVERLAY = "/ipb/vision/overlay"
 
+#: std_srvs/Trigger of the DAQ bridge: release the firmware's limit-switch latch.
+DAQ_CLEAR_LATCH = "/ipb/daq/clear_latch"
+
 CART = "cart"
 PENDULUM = "pendulum"
 #: Order of ``JointState.name``, ``position`` and ``velocity``.

@@ -14,13 +14,14 @@ import time
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64, String
+from std_srvs.srv import Trigger
 
 from ipb_msgs import contract, qos
 from ipb_msgs.convert import ContractError, joint_state_to_arrays
 from ipb_msgs.node_main import run
 from ipb_sim.rig import load_rig
 
-from ..calibration import Homing, config_for_rig
+from ..calibration import PAUSE_LEFT, PAUSE_RIGHT, Homing, config_for_rig
 from ..calibration_result import RESULT_TOPIC, STATUS_TOPIC
 
 
@@ -41,6 +42,9 @@ class CalibrationNode(Node):
         self.create_subscription(JointState, contract.JOINT_STATES, self.on_state, qos.SENSOR)
         self.create_subscription(Bool, contract.LIMIT_LEFT, lambda m: setattr(self, "left", m.data), qos.LATCHED)
         self.create_subscription(Bool, contract.LIMIT_RIGHT, lambda m: setattr(self, "right", m.data), qos.LATCHED)
+        # The real DAQ (and its emulator) brake and latch at a switch until told otherwise.
+        self.clear_latch = self.create_client(Trigger, contract.DAQ_CLEAR_LATCH)
+        self.last_phase = None
         self.last_message = None
         self.t_start = time.monotonic()
         self.timer = self.create_timer(1.0 / rate, self.on_timer)
@@ -60,6 +64,12 @@ class CalibrationNode(Node):
         age = now - (self.t_start if self.x_time is None else self.x_time)
         volts = self.homing.update(now, self.x, self.left, self.right, age)
         self.pub.publish(Float64(data=float(volts)))
+        if self.homing.phase != self.last_phase:
+            self.last_phase = self.homing.phase
+            # braking at a switch (0 V): release the DAQ's latch so the next phase can drive away
+            if self.homing.phase in (PAUSE_LEFT, PAUSE_RIGHT) and self.clear_latch.service_is_ready():
+                self.clear_latch.call_async(Trigger.Request())
+                self.get_logger().info("at the switch: clearing the DAQ latch")
         if self.homing.message != self.last_message:
             self.last_message = self.homing.message
             log = self.get_logger().error if self.homing.phase == "aborted" else self.get_logger().info
