@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from ipb_daq.velocity import FilteredDifference, VelocityError
+from ipb_msgs.velocity import FilteredDifference, VelocityError
 
 
 @pytest.mark.parametrize("dt", [1e-3, 0.7e-3])

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from ipb_sim.bench import SimulatedBench, VelocityEstimator
+from ipb_sim.bench import SimulatedBench
 
 
 def test_command_held_50ms_then_zero():
@@ -22,11 +22,12 @@ def test_command_saturated():
     assert bench.advance().voltage == 12.0
 
 
-def test_velocity_estimate_tracks_a_ramp():
-    est = VelocityEstimator(0.002, cutoff_hz=50.0)
-    for k in range(200):
-        v = est.update([0.1 * k * 0.002, -2.0 * k * 0.002])
-    np.testing.assert_allclose(v, [0.1, -2.0], rtol=1e-6)
+def test_velocity_is_the_filtered_difference_of_the_encoders():
+    bench = SimulatedBench("thesis", initial_state=[0.0, 0.3, 0.0, 0.0])
+    samples = [bench.advance() for _ in range(500)]
+    # after the filter settles it follows the true rate to within a few counts per sample
+    errs = [abs(s.velocity[1] - s.true_velocity[1]) for s in samples[100:]]
+    assert max(errs) < 0.2
 
 
 def test_sample_fields_follow_the_contract():

@@ -7,9 +7,9 @@ low-pass of cut-off ``cutoff_hz`` (quantised encoder differences are noisy:
 one count over 2 ms is 9.4 mm/s of cart speed on the thesis rig).
 Velocities present in the message are used as they are.
 """
-import math
-
 import numpy as np
+
+from ipb_msgs.velocity import FilteredDifference
 
 
 class VelocityEstimator:
@@ -29,23 +29,16 @@ class VelocityEstimator:
 
     def reset(self):
         """Forget the previous sample."""
+        self._diff = FilteredDifference(self.cutoff_hz, n=2)
         self._t = None
-        self._q = None
-        self._v = np.zeros(2)
 
     def update(self, t, position, velocity):
         """State ``[x, theta, x_dot, theta_dot]`` for the sample at stamp ``t`` [s]."""
         q = np.asarray(position, dtype=float)
         v_meas = np.asarray(velocity, dtype=float)
-        have = np.isfinite(v_meas)
-        v = self._v.copy()
-        if self._t is not None and t > self._t:
-            dt = t - self._t
-            raw = (q - self._q) / dt
-            alpha = 1.0 if math.isinf(self.cutoff_hz) else 1.0 - math.exp(-2 * math.pi * self.cutoff_hz * dt)
-            v = v + alpha * (raw - v)
-        elif self._t is not None and t < self._t:
-            v = np.zeros(2)  # time went backwards (sim restart): start over
-        v = np.where(have, v_meas, v)
-        self._t, self._q, self._v = t, q, v
+        if self._t is not None and t < self._t:
+            self.reset()  # time went backwards (sim restart): start over
+        self._t = t
+        v = self._diff.update(t, q)
+        v = np.where(np.isfinite(v_meas), v_meas, v)
         return np.array([q[0], q[1], v[0], v[1]])

@@ -16,7 +16,7 @@ from ipb_msgs import contract
 from . import protocol as P
 from .clock import ClockMapper
 from .conversions import WrapCounter
-from .velocity import FilteredDifference
+from ipb_msgs.velocity import FilteredDifference
 
 
 DIAGNOSTICS_TOPIC = "/ipb/daq/diagnostics"   #: diagnostic_msgs/DiagnosticArray, 1 Hz

@@ -1,5 +1,9 @@
 """Velocity from quantised positions: a finite difference, low-pass filtered.
 
+One implementation for every place that differentiates encoder positions: the
+DAQ bridge, the simulated bench (which reports what the DAQ would) and the
+controller (for JointStates without velocities).
+
 ``v_k = v_{k-1} + alpha_k (dq_k / dt_k - v_{k-1})`` with
 ``alpha_k = 1 - exp(-2 pi f_c dt_k)``: a first-order low-pass of cut-off
 ``f_c`` on the raw difference, exact for uneven sample spacing (``dt`` is the

@@ -10,38 +10,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ipb_msgs.velocity import FilteredDifference
+
 from .plant import Plant
 from .sensors import Encoders, LimitSwitches
-
-
-class VelocityEstimator:
-    """Velocity [unit/s] by a first-order low-pass filtered difference.
-
-    Parameters
-    ----------
-    dt : float
-        Sample period [s].
-    cutoff_hz : float
-        Filter corner [Hz]; the difference of quantised positions is noisy
-        (one pivot count over 2 ms is 0.31 rad/s), the filter trades that for
-        a lag of about ``1 / (2 pi cutoff)`` seconds.
-    """
-
-    def __init__(self, dt, cutoff_hz=50.0, width=2):
-        self.dt = float(dt)
-        tau = 1.0 / (2 * np.pi * cutoff_hz)
-        self.alpha = self.dt / (tau + self.dt)
-        self._last = None
-        self._vel = np.zeros(width)
-
-    def update(self, position, dt=None):
-        """Feed the newest position sample; returns the velocity estimate."""
-        position = np.asarray(position, dtype=float)
-        if self._last is not None:
-            raw = (position - self._last) / (self.dt if dt is None else dt)
-            self._vel = self._vel + self.alpha * (raw - self._vel)
-        self._last = position
-        return self._vel.copy()
 
 
 @dataclass
@@ -87,7 +59,8 @@ class SimulatedBench:
         self.plant._state(self.state)  # validates
         self.encoders = Encoders(self.plant.rig)
         self.switches = LimitSwitches(self.plant.rig)
-        self.velocity = VelocityEstimator(self.dt)
+        # one pivot count over 2 ms is 0.31 rad/s: filtered like the DAQ bridge (50 Hz)
+        self.velocity = FilteredDifference(cutoff_hz=50.0, n=2)
         self.command_timeout = float(command_timeout)
         self.t = 0.0
         self._u = 0.0
@@ -116,7 +89,7 @@ class SimulatedBench:
         q = self.plant.measure(np.array([self.t]), self.state[None, :])[0]
         measured = self.encoders.quantize(q)
         left, right = self.switches.pressed(self.state[0])
-        return Sample(t=self.t, position=measured, velocity=self.velocity.update(measured),
+        return Sample(t=self.t, position=measured, velocity=self.velocity.update(self.t, measured),
                       true_position=self.state[:2].copy(), true_velocity=self.state[2:].copy(),
                       limit_left=left, limit_right=right,
                       voltage=u)
