@@ -1,6 +1,6 @@
 """Time ``ipb diagnose`` on a 40 s, 500 Hz recording with every catalogue effect applicable.
 
-Usage: ``python benchmarks/diagnose_speed.py [--effect NAME=VALUE ...]``.  The
+Usage: ``python benchmarks/diagnose_speed.py [--effects JSON] [--duration 40]``.  The
 recording is a suite-style ``steps_swing`` case (voltage steps while the
 pendulum swings, so the cart reverses and every effect can be tried) with a
 Coulomb pivot friction hidden in it.  It prints the wall time of the whole
@@ -8,6 +8,7 @@ diagnosis in this process, numba compiles included, and of each stage as the
 progress lines report them.
 """
 import argparse
+import json
 import sys
 import time
 
@@ -16,14 +17,15 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=40.0)
     parser.add_argument("--seed", type=int, default=11)
+    parser.add_argument("--effects", default='[{"name": "pendulum_coulomb_friction", "torque": 2e-4}]',
+                        help="hidden effects as a JSON list of rig effects entries")
     args = parser.parse_args(argv)
     t0 = time.monotonic()
     from ipb_sim.diagnose import suite
     from ipb_sim.diagnose.data import uniform_recording
     from ipb_sim.diagnose.pipeline import diagnose
     from ipb_sim.rig import load_rig
-    case = suite.Case("speed", [{"name": "pendulum_coulomb_friction", "torque": 2e-4}], "steps_swing",
-                      args.seed, duration=args.duration)
+    case = suite.Case("speed", json.loads(args.effects), "steps_swing", args.seed, duration=args.duration)
     stamps, q, t_u, u, _ = suite.simulate_case(case)
     rec = uniform_recording(stamps, q, t_u, u, name="speed")
     t1 = time.monotonic()

@@ -263,6 +263,8 @@ def _result(rec, rig, engine, nominal, improved, findings, ties, scored, skipped
                          "parameters": {k: float(v) for k, v in improved.values.items()
                                         if k.split(".")[0] in ("actuator", "cart", "pendulum")
                                         or k.split(".")[0] in improved.effects},
+                         "rig_values": {k: float(p.nominal) for k, p in improved.model.free.items()
+                                        if k.split(".")[0] in ("actuator", "cart", "pendulum")},
                          "rms": _rms_dict(improved.train_residual, signals)},
             "holdout": {"start": float(rec.t[cut]), "end": float(rec.t[-1]),
                         "nominal_rms": hold_nom, "improved_rms": hold_imp,

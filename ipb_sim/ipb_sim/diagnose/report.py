@@ -168,7 +168,8 @@ def write_report(diag, folder, improved_rig_path=None):
     if improved_rig_path:
         parts.append(f"<p>Written to <code>{html.escape(str(improved_rig_path))}</code>; "
                      f"<code>ipb simulate --rig {html.escape(str(improved_rig_path))}</code> uses it.</p>")
-    parts.append(_table([(k, f"{fit['nominal']['rig_values'].get(k, float('nan')):.6g}", f"{v:.6g}")
+    rig_vals = fit["improved"].get("rig_values", fit["nominal"]["rig_values"])
+    parts.append(_table([(k, f"{rig_vals.get(k, float('nan')):.6g}", f"{v:.6g}")
                          for k, v in fit["improved"]["parameters"].items()],
                         ["parameter", "rig file", "fitted"]))
     parts.append("<h2>4. The fit improving (held-out data)</h2>")
