@@ -51,8 +51,9 @@ def refit_nominal(model, rec, noise_rms, max_nfev=25, progress=None, max_passes=
     fit : ShootingFit
         Of the last pass.
     weights : ndarray (2,)
-        Weights from the last pass's residual, used for every later comparison
-        (so a candidate's gain in either signal shows in the cost).
+        The weights of the last pass (balanced to within 1.5x of its
+        residual), used for every later comparison so that costs compare and
+        a candidate's gain in either signal shows.
     """
     names = list(model.free)
     seg = segment_length(model)
@@ -68,9 +69,10 @@ def refit_nominal(model, rec, noise_rms, max_nfev=25, progress=None, max_passes=
             progress(f"nominal refit pass {k + 1}: {fmt_rms(prob.rms(fit.residual))}")
         new = balanced_weights([_rms(fit.residual[:, 0]), _rms(fit.residual[:, 1])], noise_rms)
         change = np.max(np.abs(np.log(new / weights))[list(model.signals())])
-        weights = new
-        if change < math.log(1.5):
+        if change < math.log(1.5) or k == max_passes - 1:
             break
+        weights = new
+    # The weights the last pass used: its cost is then comparable with every later fit's.
     return fit, weights
 
 
