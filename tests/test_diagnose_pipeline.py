@@ -111,7 +111,7 @@ def test_moving_cart_on_fixed_cart_rig_is_rejected(rig):
     ("belt_compliance", {"stiffness": 8000.0, "damping": 20.0}, "steps"),
     ("cart_coulomb_friction", {"force": 0.1}, "steps"),
     ("voltage_deadzone", {"threshold": 0.05}, "chirp"),
-    ("track_tilt", {"angle": 0.005}, "steps"),
+    ("track_tilt", {"angle": 0.003}, "steps"),
 ])
 def test_full_catalogue_finds_cart_side_effects(rig, effect, params, excitation):
     diag = _run(rig, [{"name": effect, **params}], excitation, None, duration=20.0)
