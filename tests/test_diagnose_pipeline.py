@@ -117,3 +117,31 @@ def test_full_catalogue_finds_cart_side_effects(rig, effect, params, excitation)
     diag = _run(rig, [{"name": effect, **params}], excitation, None, duration=20.0)
     res = diag.to_json()
     assert res["findings"][0]["effect"] == effect or any(effect in p for p in res["indistinguishable"])
+
+
+def _cart_only_force_rig():
+    from ipb_sim.rig import rig_from_dict
+    return rig_from_dict({"name": "cart_force", "gravity": 9.81,
+                          "cart": {"mass": 2.0, "viscous_friction": 4.0},
+                          "actuator": {"type": "force", "gain": 5.0, "input_limit": 10.0},
+                          "encoders": {"counts_per_rev": 10000, "cart_pulley_radius": 0.006},
+                          "track": {"length": 2.0}})
+
+
+def test_cart_only_force_input_rig():
+    from ipb_sim.sensors import Encoders
+    rig = _cart_only_force_rig()
+    true = rig.with_overrides({"effects": [{"name": "cart_coulomb_friction", "force": 0.1}]})
+    t = np.arange(0, 14, 0.002)
+    u, _ = suite.excitation("chirp", t, np.random.default_rng(2), 10.0)
+    u *= 0.05  # +-0.25 N drive: the cart stays well inside the track
+    s = Plant(true).simulate([0.0, 0.0, 0.0, 0.0], t, u)
+    q = Encoders(rig).quantize(s[:, :2])
+    diag = diagnose(uniform_recording(t, q, t, u, name="cart"), rig,
+                    effects=["cart_coulomb_friction", "pendulum_air_drag"])
+    res = diag.to_json()
+    assert res["findings"][0]["effect"] == "cart_coulomb_friction"
+    assert res["findings"][0]["parameters"]["force"] == pytest.approx(0.1, rel=0.25)
+    assert "theta" not in res["fit"]["nominal"]["rms"]
+    skipped = {c["effect"]: c.get("skipped") for c in res["fit"]["candidates"]}
+    assert "no pendulum" in skipped["pendulum_air_drag"]

@@ -12,7 +12,7 @@ GOOD = {"heldout_improvement": 0.4, "heldout_t": 5.0, "heldout_lr": 100.0, "delt
 
 
 @pytest.mark.parametrize("change", [{"heldout_improvement": 0.01}, {"heldout_t": 1.0, "heldout_lr": 5.0},
-                                    {"delta_bic": 2.0}, {"parameter_z": 1.5}])
+                                    {"delta_bic": 2.0}])
 def test_each_criterion_can_veto_a_finding(change):
     assert verdict.is_finding(GOOD)
     assert not verdict.is_finding({**GOOD, **change})

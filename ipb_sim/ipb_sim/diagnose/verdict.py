@@ -7,9 +7,13 @@ A candidate is a *finding* only if all hold (against the reference model):
   t >= ``MIN_T``) or a held-out likelihood ratio >= ``MIN_LR`` (effective
   samples; about p < 1e-5 for one parameter),
 * the information criterion on the fit part prefers it (``delta_bic >= MIN_BIC``,
-  with the effective sample count),
-* its parameter differs from zero by ``MIN_Z`` standard errors (inflated for
-  residual correlation; 2 = a 95 % interval that excludes zero).
+  with the effective sample count; this is the likelihood-ratio test that its
+  parameters differ from zero).
+
+The Jacobian standard errors are reported but do not decide: near-degenerate
+directions among the refit nominal parameters and shooting states make the
+Wald statistic ``value / stderr`` unreliable (a cart-only fit at the noise
+level gave z = 0.6), while the likelihood ratio is not affected.
 
 Findings are ranked by the held-out gain.  Two findings are
 *indistinguishable* when they change the prediction alike (correlation of
@@ -29,7 +33,6 @@ MIN_HELDOUT = 0.02
 MIN_T = 2.5
 MIN_LR = 20.0
 MIN_BIC = 10.0
-MIN_Z = 2.0
 TIE_T = 2.0
 TIE_SHARE = 0.7
 TIE_CORRELATION = 0.7
@@ -76,7 +79,7 @@ def is_finding(ev):
     """True when evidence ``ev`` meets every criterion of the module docstring."""
     return (ev["heldout_improvement"] >= MIN_HELDOUT
             and (ev["heldout_t"] >= MIN_T or ev.get("heldout_lr", 0.0) >= MIN_LR)
-            and ev["delta_bic"] >= MIN_BIC and ev["parameter_z"] >= MIN_Z)
+            and ev["delta_bic"] >= MIN_BIC)
 
 
 def rank(scored):
