@@ -152,3 +152,12 @@ def test_calibration_homes_through_the_daq_latch(tmp_path, ros_env, ros_node):
         assert spin_until(ros_node, lambda: results, timeout=90.0), \
             (tmp_path / "logs" / "calibration.log").read_text()
     assert results[0]["track_length_m"] == pytest.approx(1.48, abs=0.005)
+
+
+def test_sigint_stops_a_node_that_has_no_timer():
+    """The tracker (topic source) only waits on a subscription: SIGINT must still end it cleanly."""
+    graph = Graph([NodeSpec("ipb_vision", "tracker", {"source": "topic"})]).start()
+    time.sleep(4.0)  # let it get into spin
+    assert graph.failed() == []
+    codes = graph.stop(grace=5.0)
+    assert codes == {"tracker": 0}

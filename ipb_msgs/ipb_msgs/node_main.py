@@ -11,26 +11,22 @@ from .dds import apply_loopback_env
 def spin_node(node_class, args=None):
     """Create ``node_class()`` and spin it until interrupted; returns the exit code."""
     apply_loopback_env()
-    import signal
-
     import rclpy
     from rclpy.executors import ExternalShutdownException
-    from rclpy.signals import SignalHandlerOptions
 
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    # Our own handlers: rclpy's would invalidate the context while a timer callback is
-    # publishing ("publisher's context is invalid"); KeyboardInterrupt unwinds spin cleanly.
-    signal.signal(signal.SIGTERM, interrupt)
     node = None
     # Jazzy's rclpy.init() is not yet a context manager (that came in Kilted).
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=args)
     try:
         node = node_class()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # SIGINT/SIGTERM shut the context down while a callback was publishing
+        # ("publisher's context is invalid"): that is a clean stop, anything else is not.
+        if rclpy.ok():
+            raise
     finally:
         # Nodes that hold files (the recorder) finish them here, also on SIGINT/SIGTERM.
         if node is not None:
