@@ -154,8 +154,8 @@ def test_calibration_homes_through_the_daq_latch(tmp_path, ros_env, ros_node):
     assert results[0]["track_length_m"] == pytest.approx(1.48, abs=0.005)
 
 
-def test_sigint_stops_a_node_that_has_no_timer():
-    """The tracker (topic source) only waits on a subscription: SIGINT must still end it cleanly."""
+def test_sigint_ends_a_node_cleanly():
+    """SIGINT (what Graph.stop sends first) ends a node with exit code 0, not by escalation."""
     graph = Graph([NodeSpec("ipb_vision", "tracker", {"source": "topic"})]).start()
     time.sleep(4.0)  # let it get into spin
     assert graph.failed() == []
