@@ -40,10 +40,13 @@ def test_play_republishes_every_message(tmp_path, ros_env, ros_node):
     out, err = proc.communicate()
     assert proc.returncode == 0, err
     assert "played 330/330" in out
-    assert len(got_js) == 300 and got_v == [float(k) for k in range(0, 300, 10)]
-    # the recorded stamps are kept, in order
-    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in got_js]
-    assert stamps[0] == pytest.approx(50.0) and stamps == sorted(stamps)
+    # voltages are reliable: all of them; JointStates are best effort (sensor QoS, as
+    # recorded), so a busy subscriber may miss one - but nothing is invented or reordered
+    assert got_v == [float(k) for k in range(0, 300, 10)]
+    assert len(got_js) >= 290
+    stamps = [round((m.header.stamp.sec - 50) * 1000 + m.header.stamp.nanosec * 1e-6) for m in got_js]
+    assert stamps == sorted(stamps) and set(stamps) <= set(range(0, 600, 2))
+    assert all(m.position[0] == pytest.approx(s / 2 * 1e-3) for m, s in zip(got_js, stamps))
 
 
 def test_play_errors(tmp_path, ros_env):
