@@ -11,19 +11,12 @@ import fwlib  # noqa: E402
 
 from ipb_daq import protocol as P  # noqa: E402
 
-_LIB = None
-
-
 def lib():
-    """Module-wide build (hypothesis tests cannot take function-scoped fixtures)."""
-    global _LIB
-    if _LIB is None:
-        import tempfile
-        try:
-            _LIB = fwlib.build(tempfile.mkdtemp(prefix="ipbfw"))
-        except fwlib.BuildError as exc:
-            pytest.skip(f"host C compiler unavailable: {exc}")
-    return _LIB
+    """The compiled firmware C, built once per process (hypothesis tests cannot take fixtures)."""
+    try:
+        return fwlib.shared_build()
+    except fwlib.BuildError as exc:
+        pytest.skip(f"host C compiler unavailable: {exc}")
 
 
 def test_crc_check_value():

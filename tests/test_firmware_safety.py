@@ -1,6 +1,5 @@
 """Watchdog, limit latch, homing and duty mapping: the C rules and the emulator's Python model."""
 import sys
-import tempfile
 from pathlib import Path
 
 import pytest
@@ -12,18 +11,15 @@ import fwlib  # noqa: E402
 from ipb_daq import firmware_model as fm  # noqa: E402
 from ipb_daq import protocol as P  # noqa: E402
 
-_LIB = None
 LEFT, RIGHT = fm.LIMIT_LEFT, fm.LIMIT_RIGHT
 
 
 def lib():
-    global _LIB
-    if _LIB is None:
-        try:
-            _LIB = fwlib.build(tempfile.mkdtemp(prefix="ipbfw"))
-        except fwlib.BuildError as exc:
-            pytest.skip(f"host C compiler unavailable: {exc}")
-    return _LIB
+    """The compiled firmware C, built once per process (hypothesis tests cannot take fixtures)."""
+    try:
+        return fwlib.shared_build()
+    except fwlib.BuildError as exc:
+        pytest.skip(f"host C compiler unavailable: {exc}")
 
 
 class Twin:

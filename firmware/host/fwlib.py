@@ -8,6 +8,7 @@ the Mega 2560 is the code under test.
 import ctypes as C
 import shutil
 import subprocess
+import tempfile
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "ipb_daq_fw" / "src"
@@ -121,3 +122,15 @@ def build(outdir, cc=None):
     if res.returncode != 0:
         raise BuildError(f"{' '.join(cmd)} failed:\n{res.stderr}")
     return FirmwareLib(out)
+
+
+_SHARED = None
+
+
+def shared_build():
+    """One build per process in a temporary folder, for tests that cannot take fixtures
+    (hypothesis); raises :class:`BuildError` like :func:`build`."""
+    global _SHARED
+    if _SHARED is None:
+        _SHARED = build(tempfile.mkdtemp(prefix="ipbfw"))
+    return _SHARED
