@@ -204,38 +204,12 @@ class BagWriter:
         self.close()
 
 
-def _iter_decoded(path, topics=None, lenient=False):
-    from mcap.stream_reader import StreamReader
-    from mcap.records import Channel, Message, Schema
-    from mcap_ros2.decoder import DecoderFactory
+def _messages(path, lenient=False):
+    """Yield ``(channel, schema, message)`` records of a bag in file order.
 
-    factory = DecoderFactory()
-    schemas, channels, decoders = {}, {}, {}
-    try:
-        with open(path, "rb") as f:
-            reader = StreamReader(f, skip_magic=False)
-            for record in reader.records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, Channel):
-                    channels[record.id] = record
-                elif isinstance(record, Message):
-                    ch = channels.get(record.channel_id)
-                    if ch is None or (topics is not None and ch.topic not in topics):
-                        continue
-                    if ch.id not in decoders:
-                        decoders[ch.id] = factory.decoder_for(ch.message_encoding,
-                                                              schemas.get(ch.schema_id))
-                    yield ch.topic, record.log_time, decoders[ch.id](record.data)
-    except OSError as exc:
-        raise BagError(f"{path}: cannot read ({exc.strerror})") from None
-    except Exception as exc:  # mcap raises many types for corrupt input
-        if not lenient:
-            raise BagError(f"{path}: not a readable MCAP bag ({type(exc).__name__}: {exc})") from None
-
-
-def iter_raw(path):
-    """Yield ``(topic, msg_type, log_time_ns, cdr_bytes)`` in file order (no decoding, streaming)."""
+    Unreadable input raises :class:`BagError`; with ``lenient`` a damaged tail
+    (a killed writer's last chunk) just ends the iteration.
+    """
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
 
@@ -244,16 +218,35 @@ def iter_raw(path):
         with open(path, "rb") as f:
             for record in StreamReader(f, skip_magic=False).records:
                 if isinstance(record, Schema):
-                    schemas[record.id] = record.name
+                    schemas[record.id] = record
                 elif isinstance(record, Channel):
-                    channels[record.id] = (record.topic, schemas.get(record.schema_id, ""))
+                    channels[record.id] = record
                 elif isinstance(record, Message) and record.channel_id in channels:
-                    topic, mtype = channels[record.channel_id]
-                    yield topic, mtype, record.log_time, record.data
+                    ch = channels[record.channel_id]
+                    yield ch, schemas.get(ch.schema_id), record
     except OSError as exc:
         raise BagError(f"{path}: cannot read ({exc.strerror})") from None
     except Exception as exc:  # mcap raises many types for corrupt input
-        raise BagError(f"{path}: not a readable MCAP bag ({type(exc).__name__}: {exc})") from None
+        if not lenient:
+            raise BagError(f"{path}: not a readable MCAP bag ({type(exc).__name__}: {exc})") from None
+
+
+def _iter_decoded(path, topics=None):
+    from mcap_ros2.decoder import DecoderFactory
+
+    factory, decoders = DecoderFactory(), {}
+    for ch, schema, record in _messages(path):
+        if topics is not None and ch.topic not in topics:
+            continue
+        if ch.id not in decoders:
+            decoders[ch.id] = factory.decoder_for(ch.message_encoding, schema)
+        yield ch.topic, record.log_time, decoders[ch.id](record.data)
+
+
+def iter_raw(path):
+    """Yield ``(topic, msg_type, log_time_ns, cdr_bytes)`` in file order (no decoding, streaming)."""
+    for ch, schema, record in _messages(path):
+        yield ch.topic, schema.name if schema else "", record.log_time, record.data
 
 
 def topic_types(path):
@@ -333,33 +326,16 @@ def recover(broken, fixed):
     Returns the number of messages recovered.  Reading stops at the first
     damaged record (a killed writer leaves its last chunk incomplete).
     """
-    from mcap.records import Channel, Message, Schema
-    from mcap.stream_reader import StreamReader
-
-    schemas, channels, n = {}, {}, 0
-    out = BagWriter(fixed)
-    try:
+    n = 0
+    with BagWriter(fixed) as out:
+        for ch, schema, record in _messages(broken, lenient=True):
+            out.write_raw(ch.topic, schema.name, record.data, record.log_time,
+                          record.publish_time, schema_text=schema.data.decode())
+            n += 1
+    if n == 0:
         with open(broken, "rb") as f:
-            try:
-                for record in StreamReader(f, skip_magic=False).records:
-                    if isinstance(record, Schema):
-                        schemas[record.id] = record
-                    elif isinstance(record, Channel):
-                        channels[record.id] = record
-                    elif isinstance(record, Message) and record.channel_id in channels:
-                        ch = channels[record.channel_id]
-                        schema = schemas[ch.schema_id]
-                        out.write_raw(ch.topic, schema.name, record.data, record.log_time,
-                                      record.publish_time, schema_text=schema.data.decode())
-                        n += 1
-            except Exception:  # the truncated tail: everything before it is kept
-                pass
-    except OSError as exc:
-        out.close()
-        raise BagError(f"{broken}: cannot read ({exc.strerror})") from None
-    out.close()
-    if n == 0 and not channels:
-        raise BagError(f"{broken}: nothing recoverable (not an MCAP bag?)")
+            if f.read(8) != b"\x89MCAP0\r\n":  # an MCAP with no message yet is fine
+                raise BagError(f"{broken}: nothing recoverable (not an MCAP bag?)")
     return n
 
 
