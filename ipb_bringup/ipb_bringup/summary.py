@@ -9,14 +9,17 @@ from ipb_msgs import bag
 
 def summarize(path):
     """Return ``(text, facts)`` describing the bag at ``path``."""
-    counts = bag.topics(path)
+    data = bag.read_bag(path)  # one pass over the file for every figure below
+    counts = {topic: len(msgs) for topic, msgs in data.items()}
     facts = {"messages": counts}
     parts = [f"Recorded {sum(counts.values())} messages on {len(counts)} topics to {path}."]
     if counts.get(contract.JOINT_STATES):
-        t, pos, _ = bag.read_joint_states(path)
+        t, pos, _ = bag.joint_state_arrays(data[contract.JOINT_STATES])
+        order = np.argsort(t, kind="stable")
+        t, pos = t[order], pos[order]
         dur = float(t[-1] - t[0]) if len(t) > 1 else 0.0
         rate = (len(t) - 1) / dur if dur > 0 else float("nan")
-        err = np.degrees(np.remainder(pos[:, 1] - math.pi + math.pi, 2 * math.pi) - math.pi)
+        err = np.degrees(np.remainder(pos[:, 1], 2 * math.pi) - math.pi)  # from upright
         facts.update(duration=dur, rate=rate, x_min=float(pos[:, 0].min()),
                      x_max=float(pos[:, 0].max()), final_from_upright_deg=float(err[-1]),
                      max_abs_from_upright_deg=float(np.abs(err).max()))
@@ -25,13 +28,12 @@ def summarize(path):
                      f"upright {err[0]:+.2f}° at the start, {err[-1]:+.2f}° at the end "
                      f"(largest |deviation| {np.abs(err).max():.2f}°).")
     if counts.get(contract.MOTOR_VOLTAGE):
-        _, v = bag.read_float64(path)
+        v = np.array([m.data for _, m in data[contract.MOTOR_VOLTAGE]], dtype=float)
         facts.update(peak_voltage=float(np.abs(v).max()), rms_voltage=float(np.sqrt(np.mean(v ** 2))))
         parts.append(f"Motor commands: {len(v)}, peak |V| {np.abs(v).max():.2f} V, "
                      f"RMS {np.sqrt(np.mean(v ** 2)):.2f} V.")
     for topic, name in ((contract.LIMIT_LEFT, "left"), (contract.LIMIT_RIGHT, "right")):
         if counts.get(topic):
-            _, pressed = bag.read_bool(path, topic)
-            if pressed.any():
+            if any(m.data for _, m in data[topic]):
                 parts.append(f"The {name} limit switch was pressed.")
     return " ".join(parts), facts
