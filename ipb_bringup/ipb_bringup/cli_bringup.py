@@ -196,7 +196,7 @@ def main(args):
             t, x, th = monitor.state
             t_first = t if t_first is None else t_first
             if not args.quiet:
-                dev = math.degrees(math.remainder(th - math.pi, 2 * math.pi))
+                dev = math.degrees(contract.wrap_upright_error(th))
                 print(f"  t={t - t_first:6.2f} s  x={x:+.4f} m  theta={math.degrees(th):+8.2f}° "
                       f"(from upright {dev:+7.2f}°)  V={monitor.volts:+6.2f}", flush=True)
             time.sleep(min(0.5, max(0.0, args.duration - (time.monotonic() - start))))

@@ -28,10 +28,11 @@ A law is named by
 * ``my_pkg.my_module:MyController`` directly.
 """
 import importlib
-import math
 from importlib import metadata
 
 import numpy as np
+
+from ipb_msgs.contract import wrap_upright_error
 
 #: Entry-point group through which installed packages add controller names.
 ENTRY_POINT_GROUP = "ipb.controllers"
@@ -161,9 +162,8 @@ def make_controller(name, rig, params=None):
     return ctrl
 
 
-def deviation_from_upright(theta):
-    """Angle from upright in (-pi, pi] [rad], CCW positive (0 when upright)."""
-    return math.remainder(theta - math.pi, 2.0 * math.pi)
+#: Angle from upright in (-pi, pi] [rad], CCW positive (0 when upright): the contract's helper.
+deviation_from_upright = wrap_upright_error
 
 
 def upright_error_state(state):

@@ -12,6 +12,7 @@ Conventions
   seen from the camera.  The bob is at ``(x + l sin(theta), -l cos(theta))``.
 * Voltage [V]: commanded armature voltage, positive drives the cart to +x.
 """
+import math
 
 NAMESPACE = "/ipb"
 
@@ -61,6 +62,5 @@ THETA_UPRIGHT = 3.141592653589793
 
 
 def wrap_upright_error(theta):
-    """Angle from upright in (-pi, pi] [rad]; 0 when ``theta`` is upright."""
-    import math
+    """Angle from upright in (-pi, pi] [rad], CCW positive; 0 when ``theta`` is upright."""
     return math.remainder(theta - THETA_UPRIGHT, 2.0 * math.pi)
