@@ -161,3 +161,16 @@ def test_sigint_ends_a_node_cleanly():
     assert graph.failed() == []
     codes = graph.stop(grace=5.0)
     assert codes == {"tracker": 0}
+
+
+def test_plant_publishes_sim_clock(ros_node):
+    from rosgraph_msgs.msg import Clock
+
+    ticks = []
+    ros_node.create_subscription(Clock, "/clock",
+                                 lambda m: ticks.append(m.clock.sec + m.clock.nanosec * 1e-9), 10)
+    with Graph([NodeSpec("ipb_sim", "plant", {"publish_clock": True})]):
+        assert spin_until(ros_node, lambda: len(ticks) >= 50, timeout=30.0)
+    # simulated time from 0 in whole 2 ms samples
+    steps = np.round(np.array(ticks) / 0.002, 6)
+    assert ticks[0] < 60.0 and np.all(steps == np.round(steps)) and np.all(np.diff(ticks) > 0)

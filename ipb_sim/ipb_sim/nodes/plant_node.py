@@ -16,6 +16,7 @@ from std_msgs.msg import Bool, Float64
 from ipb_msgs import contract, qos
 from ipb_msgs.convert import make_joint_state
 from ipb_msgs.node_main import run
+from ipb_msgs.units import seconds_to_stamp
 from ipb_sim.bench import SimulatedBench
 
 
@@ -81,7 +82,7 @@ class PlantNode(Node):
             self.pub_true.publish(make_joint_state(stamp, s.true_position, s.true_velocity))
             if self.pub_clock is not None:
                 clock = Clock()
-                clock.clock = make_joint_state(stamp, [0, 0]).header.stamp
+                clock.clock.sec, clock.clock.nanosec = seconds_to_stamp(stamp)
                 self.pub_clock.publish(clock)
             if (s.limit_left, s.limit_right) != self.limits:
                 self.limits = (s.limit_left, s.limit_right)
