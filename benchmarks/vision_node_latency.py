@@ -14,7 +14,16 @@ Latency then also includes rendering (~2-5 ms) and the state stream; with
 ``--lag`` the camera shows the state ``lag`` seconds old, and the error is
 taken against the truth at ``stamp - lag``.
 
-Both run on a private ROS domain with loopback DDS and stop after
+``--mode video``: the in-process path (a camera or file read by the tracker
+node itself, no image over DDS).  A 1 s clip of a 377 deg/s swing is
+rendered to an MJPG AVI (decoding costs about what a UVC driver's YUYV/MJPG
+conversion does) and the tracker node plays it in real time on a loop
+(``source:=clip.avi loop:=true``); each frame is stamped with the time it is
+due, so latency is waiting for the capture thread + decoding + tracking +
+publishing.  The clip's phase is unknown here, so the error is taken at the
+clip offset that fits best.
+
+All run on a private ROS domain with loopback DDS and stop after
 ``--seconds``.  Reports estimates/s, latency p50/p99/max, angle/cart error.
 A 1280x720 bgr8 frame is 2.7 MB: larger than Fast DDS's default 512 KB
 shared-memory segment, so it travels as UDP fragments unless the profile
@@ -30,6 +39,7 @@ import os
 import random
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -49,7 +59,7 @@ def truth(t):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--mode", choices=("camera", "sim"), default="camera")
+    ap.add_argument("--mode", choices=("camera", "sim", "video"), default="camera")
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--json", help="write the numbers here")
     ap.add_argument("--lag", type=float, default=0.0, help="sim mode: the camera node's injected lag [s]")
@@ -58,6 +68,11 @@ def main():
     env = loopback_env(domain_id=domain)
     env["PYTHONUNBUFFERED"] = "1"
     cmds = [["ipb_vision.nodes.tracker_node"]]
+    tmp = tempfile.TemporaryDirectory()
+    if args.mode == "video":
+        clip = os.path.join(tmp.name, "clip.avi")
+        _write_clip(clip)
+        cmds = [["ipb_vision.nodes.tracker_node", "--ros-args", "-p", f"source:={clip}", "-p", "loop:=true"]]
     if args.mode == "sim":
         cmds.append(["ipb_sim.camera.camera_node", "--ros-args", "-p", f"lag:={args.lag}"])
     procs = [subprocess.Popen([sys.executable, "-m", *cmd], env=env) for cmd in cmds]
@@ -71,11 +86,39 @@ def main():
                 p.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 p.kill()
+        tmp.cleanup()
     result.update(mode=args.mode, cpu_count=os.cpu_count(), load_average_1min=os.getloadavg()[0])
     print(json.dumps(result, indent=2))
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(result, fh, indent=2)
+
+
+def clip_truth(t):
+    """The looped clip's motion (period 1 s): ``[x, theta, x_dot, theta_dot]`` at ``t`` [s]."""
+    w = 2.0 * math.pi
+    return [0.2 * math.sin(w * t), AMPLITUDE * math.sin(w * t),
+            0.2 * w * math.cos(w * t), AMPLITUDE * w * math.cos(w * t)]
+
+
+def _write_clip(path):
+    """One period of :func:`clip_truth` at 60 fps as an MJPG AVI (quality 95)."""
+    import cv2
+
+    from ipb_sim.camera import model, render
+
+    cam = render.BenchRenderer(model.load_setup(), seed=5)
+    writer = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"MJPG"), FPS, (1280, 720))
+    writer.set(cv2.VIDEOWRITER_PROP_QUALITY, 95)
+    for k in range(int(FPS)):
+        writer.write(cam.render(clip_truth(k / FPS), t=k / FPS)[0])
+    writer.release()
+
+
+def _best_phase_truth(t):
+    """Truth of the looped clip at stamps ``t`` [s], at the clip offset (frame) that fits best."""
+    k = np.round((t - t[0]) * FPS).astype(int)
+    return lambda j: np.array([clip_truth(((ki + j) % int(FPS)) / FPS)[:2] for ki in k])
 
 
 def _prerender(n):
@@ -120,7 +163,7 @@ def _measure(domain, seconds, mode, lag):
             pub.publish(msg)
             count[0] += 1
         node.create_timer(1.0 / FPS, publish_frame)
-    else:
+    elif mode == "sim":
         pub = node.create_publisher(JointState, contract.SIM_TRUE_JOINT_STATES, qos.SENSOR)
 
         def publish_state():
@@ -145,6 +188,9 @@ def _measure(domain, seconds, mode, lag):
     est = np.array([v[1] for v in vision])
     if mode == "camera":
         true = np.array([shown.get(round(ti, 9), [np.nan] * 4)[:2] for ti in t])
+    elif mode == "video":
+        at = _best_phase_truth(t)
+        true = min((at(j) for j in range(int(FPS))), key=lambda tr: np.abs(est[:, 1] - tr[:, 1]).mean())
     else:
         true = np.array([truth(ti - t0 - lag)[:2] for ti in t])
     err_deg = np.degrees(np.abs(est[:, 1] - true[:, 1]))

@@ -1,6 +1,8 @@
 """The loopback Fast DDS profile and the environment ipb starts ROS processes with."""
 import xml.etree.ElementTree as ET
 
+import pytest
+
 from ipb_msgs import dds
 
 NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
@@ -35,3 +37,47 @@ def test_profile_can_be_switched_off_or_replaced():
     assert "FASTRTPS_DEFAULT_PROFILES_FILE" not in off
     other = dds.loopback_env({"IPB_DDS_PROFILE": "/etc/my.xml"})
     assert other["FASTRTPS_DEFAULT_PROFILES_FILE"] == "/etc/my.xml"
+
+
+_PARTICIPANT = """
+import os, sys, time
+from ipb_msgs.dds import apply_loopback_env
+apply_loopback_env()
+import rclpy
+rclpy.init()
+prefix, n, stop = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+node = rclpy.create_node(f"{prefix}_{sys.argv[4]}")
+end, said = time.monotonic() + 40.0, False
+while time.monotonic() < end and not os.path.exists(stop):
+    rclpy.spin_once(node, timeout_sec=0.1)
+    seen = sorted(x for x in node.get_node_names() if x.startswith(prefix))
+    if not said and (len(seen) == n or time.monotonic() > end - 15.0):
+        print(len(seen), flush=True)
+        said = True
+"""
+
+
+@pytest.mark.ros
+def test_seven_participants_all_discover_each_other(tmp_path):
+    """No multicast on loopback: unicast discovery must reach participant IDs beyond Fast DDS's
+    default 4 (the 5th and 6th process of a graph never matched each other before)."""
+    import os
+    import subprocess
+    import sys
+
+    n = 7
+    prefix = f"disc{os.getpid()}"
+    env = dds.loopback_env(domain_id=101 + (os.getpid() + 57) % 115)
+    stop = tmp_path / "stop"
+    procs = [subprocess.Popen([sys.executable, "-c", _PARTICIPANT, prefix, str(n), str(stop), str(k)],
+                              env=env, stdout=subprocess.PIPE, text=True) for k in range(n)]
+    try:
+        counts = [int(p.stdout.readline() or 0) for p in procs]
+    finally:
+        stop.touch()
+        for p in procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+    assert counts == [n] * n

@@ -1,4 +1,6 @@
 """Tests of ipb_vision.frames (Image messages, video files) and ipb_sim.camera.image_msg."""
+import time
+
 import cv2
 import numpy as np
 import pytest
@@ -51,6 +53,41 @@ def test_video_file_source(tmp_path):
     src.close()
     assert means == [0.0, 40.0, 80.0, None]
     assert stamps[2] - stamps[1] == pytest.approx(0.02, abs=1e-3)
+
+
+def _gray_clip(path, fps, n=3):
+    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"FFV1"), fps, (64, 32))
+    for k in range(n):
+        w.write(np.full((32, 64, 3), 40 * k, np.uint8))
+    w.release()
+
+
+def test_realtime_file_plays_at_its_frame_rate(tmp_path):
+    path = tmp_path / "v.mkv"
+    _gray_clip(path, 20.0)
+    src = frames.VideoSource(str(path), realtime=True)
+    stamps, read_at = [], []
+    for _ in range(3):
+        _, stamp = src.read()
+        stamps.append(stamp - src.t0)
+        read_at.append(time.time() - src.t0)
+    src.close()
+    np.testing.assert_allclose(stamps, [0.0, 0.05, 0.1], atol=1e-3)
+    assert all(r >= s - 1e-3 for r, s in zip(read_at, stamps))  # no frame before its time
+
+
+def test_looped_file_starts_over_with_increasing_stamps(tmp_path):
+    path = tmp_path / "v.mkv"
+    _gray_clip(path, 50.0)
+    src = frames.VideoSource(str(path), loop=True)
+    means, stamps = [], []
+    for _ in range(7):
+        frame, stamp = src.read()
+        means.append(float(frame.mean()))
+        stamps.append(stamp - src.t0)
+    src.close()
+    assert means == [0.0, 40.0, 80.0] * 2 + [0.0]
+    np.testing.assert_allclose(stamps, 0.02 * np.arange(7), atol=1e-3)
 
 
 def test_missing_source_raises(tmp_path):

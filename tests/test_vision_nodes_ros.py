@@ -105,3 +105,39 @@ def test_tracker_reports_bad_and_empty_frames(ros_node, ros_env):
     levels = {m.split(":")[0]: lvl for lvl, m in diags}
     assert levels["bad frame"] == b"\x02" and levels["marker lost"] == b"\x01"
     assert vision == []
+
+
+def test_tracker_tracks_a_video_file_in_process(tmp_path, ros_node, ros_env):
+    """source:=<file>: the node's capture thread plays the file at its frame rate (looped) and
+    publishes estimates stamped with each frame's time; no image goes over DDS."""
+    import cv2
+    from sensor_msgs.msg import JointState
+
+    from ipb_msgs import contract, qos
+    from ipb_msgs.convert import joint_state_to_arrays
+    from ipb_sim.camera import model, render
+
+    angles = 0.3 + 0.1 * np.arange(12)  # one distinct angle per frame identifies the frame
+    cam = render.BenchRenderer(model.load_setup(), seed=3)
+    clip = str(tmp_path / "clip.avi")
+    writer = cv2.VideoWriter(clip, cv2.VideoWriter_fourcc(*"MJPG"), 60.0, (1280, 720))
+    writer.set(cv2.VIDEOWRITER_PROP_QUALITY, 95)
+    for a in angles:
+        writer.write(cam.render([0.1, a, 0.0, 0.0], t=0.0)[0])
+    writer.release()
+    vision = []
+    ros_node.create_subscription(JointState, contract.VISION_JOINT_STATES,
+                                 lambda m: vision.append(joint_state_to_arrays(m)[:2]), qos.SENSOR)
+    proc = _start(ros_env, "ipb_vision.nodes.tracker_node", "--ros-args", "-p", f"source:={clip}",
+                  "-p", "loop:=true")
+    try:
+        ok = spin_until(ros_node, lambda: len(vision) >= 30, timeout=60.0)
+    finally:
+        _stop([proc])
+    assert ok, f"{len(vision)} estimates; stderr: {proc.stderr.read()[-500:]}"
+    t = np.array([v[0] for v in vision])
+    theta = np.array([v[1][1] for v in vision])
+    err = np.abs(theta[:, None] - angles[None, :]).min(axis=1)
+    assert np.degrees(err).max() < 0.5
+    assert np.all(np.abs(np.diff(t) * 60.0 - np.round(np.diff(t) * 60.0)) < 0.06)  # on the 60 fps grid
+    assert np.all(np.diff(t) > 0)

@@ -96,9 +96,15 @@ class VideoSource:
         when ``stereo`` is True).
     fps : float
         Requested device frame rate [1/s].
+    realtime : bool
+        A file is played at its own frame rate, as a camera would deliver it:
+        :meth:`read` waits until the frame's time (source start + its position
+        in the file) before decoding it.  Default False: as fast as read.
+    loop : bool
+        A file starts over at its end (stamps keep increasing).
     """
 
-    def __init__(self, spec, width=1280, height=720, fps=60.0, stereo=True):
+    def __init__(self, spec, width=1280, height=720, fps=60.0, stereo=True, realtime=False, loop=False):
         self.is_device = spec.isdigit() or spec.startswith("/dev/")
         self.cap = cv2.VideoCapture(int(spec) if spec.isdigit() else spec)
         if not self.cap.isOpened():
@@ -107,7 +113,13 @@ class VideoSource:
             self.cap.set(cv2.CAP_PROP_FRAME_WIDTH, 2 * width if stereo else width)
             self.cap.set(cv2.CAP_PROP_FRAME_HEIGHT, height)
             self.cap.set(cv2.CAP_PROP_FPS, fps)
+        file_fps = self.cap.get(cv2.CAP_PROP_FPS)
+        self.period = 1.0 / (file_fps if file_fps and file_fps > 0 else fps)
+        self.realtime = realtime and not self.is_device
+        self.loop = loop and not self.is_device
         self.t0 = time.time()
+        self._offset = 0.0  # [s] added to file positions: durations of the loops played so far
+        self._next = 0.0  # [s] file position of the next frame
         self._frame = None
 
     def read(self):
@@ -119,9 +131,22 @@ class VideoSource:
         timestamp is not exposed over UVC); a file frame at the source start
         time plus its position in the file.
         """
+        if self.realtime:
+            wait = self.t0 + self._offset + self._next - time.time()
+            if wait > 0:
+                time.sleep(wait)
         if not self.cap.grab():
-            return None, None
-        stamp = time.time() if self.is_device else self.t0 + self.cap.get(cv2.CAP_PROP_POS_MSEC) * 1e-3
+            if not (self.loop and self._next > 0 and self.cap.set(cv2.CAP_PROP_POS_FRAMES, 0)):
+                return None, None
+            self._offset += self._next
+            self._next = 0.0
+            return self.read()
+        if self.is_device:
+            stamp = time.time()
+        else:
+            pos = self.cap.get(cv2.CAP_PROP_POS_MSEC) * 1e-3
+            stamp = self.t0 + self._offset + pos
+            self._next = pos + self.period
         ok, self._frame = self.cap.retrieve(self._frame)
         return (self._frame, stamp) if ok else (None, None)
 

@@ -5,6 +5,10 @@
       <transport_id>ipb_udp_loopback</transport_id>
       <type>UDPv4</type>
       <interfaceWhiteList><address>127.0.0.1</address></interfaceWhiteList>
+      <!-- Without multicast (none on lo) discovery is unicast to the initial peer 127.0.0.1 at the
+           ports of participant IDs 0..maxInitialPeersRange-1 (Fast DDS default 4): two participants
+           both with ID >= 4 (the 5th and 6th process of a graph) never found each other. -->
+      <maxInitialPeersRange>32</maxInitialPeersRange>
     </transport_descriptor>
     <transport_descriptor>
       <transport_id>ipb_shm</transport_id>

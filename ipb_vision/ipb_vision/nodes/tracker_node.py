@@ -1,12 +1,18 @@
 """``ros2 run ipb_vision tracker``: camera frames -> /ipb/vision/joint_states.
 
 Source ``topic`` subscribes a sensor_msgs/Image topic; any other ``source`` is
-an OpenCV VideoCapture device or file (ZED side-by-side -> left image).
+an OpenCV VideoCapture device or file (ZED side-by-side -> left image), read
+in a capture thread of this process that grabs, tracks and publishes each
+frame itself: no image crosses DDS and the executor is not in the path, so
+capture -> publish is grab + track + publish.  A file plays at its own frame
+rate (``loop`` true: over and over).
 Estimates are stamped with the frame's capture time; /ipb/vision/latency is
 publish time minus capture time [s]; a lost marker or bad frame publishes no
 estimate and a diagnostic on /diagnostics.  ``overlay_every`` N > 0 publishes
 every Nth frame annotated (windows, centroids, estimate) on /ipb/vision/overlay.
 """
+import threading
+
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from sensor_msgs.msg import Image, JointState
@@ -31,6 +37,7 @@ class TrackerNode(Node):
         source = self.declare_parameter("source", "topic").value
         topic = self.declare_parameter("image_topic", "/ipb/camera/image_raw").value
         fps = self.declare_parameter("fps", 60.0).value
+        loop = self.declare_parameter("loop", False).value  # a video file starts over at its end
         self.overlay_every = self.declare_parameter("overlay_every", 0).value  # 0: no /ipb/vision/overlay
         self.tracker = MarkerTracker(load_config(config or None))
         self.pub = self.create_publisher(JointState, contract.VISION_JOINT_STATES, qos.SENSOR)
@@ -41,8 +48,11 @@ class TrackerNode(Node):
             # raw: the pixels are used in place in the serialised message (no Python Image built).
             self.create_subscription(Image, topic, self.on_image, qos.SENSOR, raw=True)
         else:
-            self.video = VideoSource(source, self.tracker.cfg.width, self.tracker.cfg.height, fps)
-            self.create_timer(0.5 / fps, self.on_timer)
+            self.video = VideoSource(source, self.tracker.cfg.width, self.tracker.cfg.height, fps,
+                                     realtime=True, loop=loop)
+            self.stopping = threading.Event()
+            self.capture = threading.Thread(target=self.capture_loop, name="capture", daemon=True)
+            self.capture.start()
         self.counts = {"frames": 0, "estimates": 0}
         self.create_timer(10.0, lambda: self.get_logger().info(f"tracker: {self.counts}"))
         self.get_logger().info(f"tracker: source {topic if source == 'topic' else source}")
@@ -54,10 +64,23 @@ class TrackerNode(Node):
             return self.diagnose(f"bad frame: {exc}", DiagnosticStatus.ERROR)
         self.track(frame, encoding, stamp)
 
-    def on_timer(self):
-        frame, stamp = self.video.read()
-        if frame is not None:
-            self.track(frame, "bgr8", stamp)
+    def capture_loop(self):
+        try:
+            while not self.stopping.is_set():
+                frame, stamp = self.video.read()
+                if frame is None:
+                    return self.get_logger().info(f"tracker: end of video; {self.counts}")
+                self.track(frame, "bgr8", stamp)
+        except Exception:
+            if self.context.ok():  # else: shutdown raced a publish, a clean stop
+                raise
+
+    def close(self):
+        """Stop the capture thread (called by ipb_msgs.node_main before the node is destroyed)."""
+        if hasattr(self, "capture"):
+            self.stopping.set()
+            self.capture.join(timeout=2.0)
+            self.video.close()
 
     def track(self, frame, encoding, stamp):
         res = self.tracker.process(frame, encoding, stamp)
