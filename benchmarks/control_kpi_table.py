@@ -10,7 +10,12 @@ run's timing health is reported: how often the controller saw a stale
 input (its status topic) and the longest gap between recorded JointStates.
 Prints a Markdown table.
 
-Usage: ``python benchmarks/control_kpi_table.py [--out DIR] [--duration 8]``.
+By default the graph runs ``--lockstep`` (each plant sample waits for the
+command answering it, all nodes on the plant's sim time), so the table does
+not depend on how loaded the machine is; ``--realtime`` runs it paced to the
+wall clock instead, where a stalled process shows up as stale inputs.
+
+Usage: ``python benchmarks/control_kpi_table.py [--out DIR] [--duration 8] [--realtime]``.
 """
 import argparse
 import json
@@ -30,12 +35,12 @@ CASES = [(rig, ctrl, theta0) for rig in ("thesis", "upgraded") for ctrl in ("lqr
          for theta0 in (2.0, 10.0)] + [(rig, "pid_thesis", 2.0) for rig in ("thesis", "upgraded")]
 
 
-def run_graph(rig, controller, theta0, duration, out_dir, domain_id):
+def run_graph(rig, controller, theta0, duration, out_dir, domain_id, lockstep=True):
     bag = os.path.join(out_dir, f"{rig}_{controller}_{theta0:g}deg.mcap")
     cmd = [sys.executable, "-m", "ipb_bringup.cli", "bringup", "sim", "--controller", controller,
            "--rig", rig, "--theta0", str(theta0), "--duration", str(duration), "--record", bag,
-           "--quiet", "--domain-id", str(domain_id)]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=duration + 120)
+           "--quiet", "--domain-id", str(domain_id)] + (["--lockstep"] if lockstep else [])
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=20 * duration + 120)
     if proc.returncode != 0 or not os.path.exists(bag):
         raise RuntimeError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr[-2000:]}")
     return bag
@@ -64,17 +69,21 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default=None, help="directory for the bags (default: a temp dir)")
     parser.add_argument("--duration", type=float, default=8.0, help="seconds per run (default 8)")
+    parser.add_argument("--realtime", action="store_true",
+                        help="pace the graph to the wall clock instead of --lockstep")
     parser.add_argument("--domain-id", type=int, default=100 + os.getpid() % 100)
     args = parser.parse_args(argv)
     out_dir = args.out or tempfile.mkdtemp(prefix="ipb_kpi_")
     os.makedirs(out_dir, exist_ok=True)
     load = os.getloadavg()
-    print(f"bags in {out_dir}; load average at start {load[0]:.2f}")
+    mode = "real time" if args.realtime else "lockstep"
+    print(f"bags in {out_dir}; {mode}; load average at start {load[0]:.2f}")
     print("| rig | law | θ0 | rise 10–90 % [s] | settling 5 % [s] | overshoot [°] | cart peak [m] "
           "| peak V | targets | in-process sim: settling [s] / cart [m] | stale events / longest input gap [ms] |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for rig_name, controller, theta0 in CASES:
-        bag = run_graph(rig_name, controller, theta0, args.duration, out_dir, args.domain_id)
+        bag = run_graph(rig_name, controller, theta0, args.duration, out_dir, args.domain_id,
+                        lockstep=not args.realtime)
         k = kpis_from_bag(bag)
         ok, reasons = meets_targets(k)
         run = run_closed_loop(load_rig(rig_name), controller, {}, theta0, args.duration)

@@ -81,6 +81,9 @@ def measure(rate, duration, domain_id, trigger="timer"):
         pub = node.create_publisher(JointState, contract.JOINT_STATES, qos.SENSOR)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        import gc
+        gc.collect()
+        gc.freeze()  # the same as the nodes do (ipb_msgs.node_main): no full-collection stalls
         spin = threading.Thread(target=executor.spin, daemon=True)
         spin.start()
         deadline = time.monotonic() + 30.0

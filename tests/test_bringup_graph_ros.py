@@ -174,3 +174,23 @@ def test_plant_publishes_sim_clock(ros_node):
     # simulated time from 0 in whole 2 ms samples
     steps = np.round(np.array(ticks) / 0.002, 6)
     assert ticks[0] < 60.0 and np.all(steps == np.round(steps)) and np.all(np.diff(ticks) > 0)
+
+
+def _lockstep_run(tmp_path, name, ros_env):
+    out = tmp_path / f"{name}.mcap"
+    proc = ipb_command("bringup", "sim", "--lockstep", "--theta0", "8", "--duration", "1.5",
+                       "--record", str(out), "--quiet", env=ros_env, timeout=180)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return bag.read_joint_states(out), bag.read_float64(out, "/ipb/motor/voltage")
+
+
+def test_lockstep_runs_answer_every_sample_and_repeat_exactly(tmp_path, ros_env):
+    """--lockstep: one command per sample on sim time, so two runs record the same trajectory."""
+    (t1, pos1, _), (tu1, u1) = _lockstep_run(tmp_path, "a", ros_env)
+    (t2, pos2, _), (tu2, u2) = _lockstep_run(tmp_path, "b", ros_env)
+    assert t1[0] < 0.01 and t1[-1] >= 1.5 - 0.01  # sim time from 0, --duration of it
+    np.testing.assert_allclose(np.diff(t1), 0.002, atol=1e-9)  # no sample skipped
+    assert abs(len(u1) - len(t1)) <= 2  # one command per sample (the first and last may be cut)
+    n = min(len(t1), len(t2))
+    np.testing.assert_array_equal(pos1[:n], pos2[:n])
+    np.testing.assert_array_equal(u1[:n - 2], u2[:n - 2])

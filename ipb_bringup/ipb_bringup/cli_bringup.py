@@ -48,6 +48,9 @@ def add_arguments(parser):
                         help="with --vision: extra camera latency to inject [s] (default 0)")
     parser.add_argument("--record-images", action="store_true",
                         help="with --vision: record the camera images too (~165 MB/s)")
+    parser.add_argument("--lockstep", action="store_true",
+                        help="sim: the plant waits for the command answering each sample and runs on "
+                             "sim time (repeatable runs on a loaded machine; --duration is sim time)")
     parser.add_argument("--param", action="append", default=[], metavar="NODE:KEY=VALUE",
                         help="extra node parameter, e.g. controller:q_theta=100 (repeatable)")
     parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: inherited or 0)")
@@ -71,6 +74,12 @@ def graph_nodes(args, record):
              "wait_for_subscribers": 3, "wait_for_command": True, "wait_timeout": 60.0}
     control = {"rig": args.rig, "controller": args.controller, "rate": args.controller_rate}
     recorder = {"output": os.path.abspath(record)}
+    if args.lockstep:  # each sample answered once, everything on the plant's /clock
+        if args.mode != "sim":
+            raise ValueError("--lockstep needs the plant simulator (mode sim)")
+        plant.update(lockstep=True, wait_for_command=False)
+        control.update(trigger="state", use_sim_time=True)
+        control["rate"] = args.rate  # the timer only covers a stale input, in sim time
     if args.vision:  # the camera renders from the ground truth: start once it listens
         plant["wait_for_truth_subscribers"] = 2
     if args.vision and not args.record_images:
@@ -185,7 +194,10 @@ def main(args):
         while monitor.state is None and time.monotonic() < deadline and not graph.failed():
             time.sleep(0.05)
         start = time.monotonic()
-        while time.monotonic() - start < args.duration:
+        # lockstep: --duration is sim time; the wall-clock cap only stops a stuck graph
+        wall_limit = 20.0 * args.duration + 60.0 if args.lockstep else args.duration
+        next_print = start
+        while time.monotonic() - start < wall_limit:
             early = graph.failed()
             if early or monitor.state is None:
                 what = (f"node {early[0][0].executable} exited early (code {early[0][1]})" if early
@@ -195,11 +207,14 @@ def main(args):
                 break
             t, x, th = monitor.state
             t_first = t if t_first is None else t_first
-            if not args.quiet:
+            if args.lockstep and t - t_first >= args.duration:
+                break
+            if not args.quiet and time.monotonic() >= next_print:
+                next_print += 0.5
                 dev = math.degrees(contract.wrap_upright_error(th))
                 print(f"  t={t - t_first:6.2f} s  x={x:+.4f} m  theta={math.degrees(th):+8.2f}° "
                       f"(from upright {dev:+7.2f}°)  V={monitor.volts:+6.2f}", flush=True)
-            time.sleep(min(0.5, max(0.0, args.duration - (time.monotonic() - start))))
+            time.sleep(min(0.05, max(0.0, wall_limit - (time.monotonic() - start))))
     finally:
         try:
             monitor.close()

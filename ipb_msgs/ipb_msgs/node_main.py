@@ -2,7 +2,9 @@
 
 It puts DDS on loopback before rclpy starts (see :mod:`ipb_msgs.dds`), builds
 the node, spins it and shuts down quietly on Ctrl-C or external shutdown.
+
 """
+import gc
 import sys
 
 from .dds import apply_loopback_env
@@ -19,6 +21,11 @@ def spin_node(node_class, args=None):
     rclpy.init(args=args)
     try:
         node = node_class()
+        # Everything imported and built so far (numpy, scipy, numba, the rig) lives for the
+        # whole run: move it out of the collector's reach, so a full collection is not a
+        # 100 ms stall in the middle of a 1 kHz loop.
+        gc.collect()
+        gc.freeze()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

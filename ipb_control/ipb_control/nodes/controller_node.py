@@ -11,7 +11,8 @@ are accepted for this).  Setting ``controller`` or a ``<law>.<key>`` at run
 time swaps (or re-tunes) the law bumplessly.  ``trigger:=state`` computes
 and publishes on each JointState arrival instead of on the timer (lower
 latency when the DAQ's sample clock is the loop's clock); the timer then
-only publishes the 0 V of a stale input.
+only publishes the 0 V of a stale input, and the law's time is the state's
+stamp (the sample clock), so a PID's dt is the sampling interval.
 """
 import json
 
@@ -54,6 +55,7 @@ class ControllerNode(Node):
         self.loop = ControlLoop(rig, p["controller"], self.law_params(p["controller"]), p["rate"], options,
                                 p["velocity_cutoff_hz"])
         self.calibrated = not p["wait_for_calibration"]
+        self.t_state = None
         # No QoS event handlers: each one is rebuilt into the wait set on every executor
         # iteration, which at 500-1000 Hz is most of this node's CPU time.
         quiet_pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
@@ -88,6 +90,9 @@ class ControllerNode(Node):
         return out
 
     def now(self):
+        """The law's time [s]: the newest state's stamp with ``trigger:=state``, else the node clock."""
+        if self.on_arrival and self.t_state is not None:
+            return self.t_state
         return self.get_clock().now().nanoseconds * 1e-9
 
     def on_state(self, msg):
@@ -97,6 +102,7 @@ class ControllerNode(Node):
             self.get_logger().warning(str(exc), throttle_duration_sec=5.0)
             return
         self.loop.on_state(t, pos, vel)
+        self.t_state = t
         if self.on_arrival:
             self.publish_command(timer=False)
 
@@ -114,8 +120,10 @@ class ControllerNode(Node):
     def on_timer(self):
         if self.on_arrival:
             self.loop.timer_tick()
-            if self.loop.fresh():
-                return  # commands go out as states arrive; the timer only covers a stale input
+            if self.loop.fresh() or self.t_state is None:
+                # Commands go out as states arrive; the timer only covers an input that went
+                # stale (before the first state a 0 V would only be taken as an answer to it).
+                return
         self.publish_command(timer=not self.on_arrival)
 
     def publish_command(self, timer=True):
