@@ -13,7 +13,9 @@ computed from.  Reported per rate:
 * unanswered samples: JointStates no voltage was ever computed from;
 * missed cycles: controller periods with no voltage arriving (from the gaps
   between arrivals longer than 1.5 periods);
-* node CPU %: the controller process's CPU time over the run (100 % = one core).
+* node CPU %: the controller process's CPU time over the run (100 % = one core);
+* late publishes: samples this process itself published more than one period
+  after their due time (its own stalls; they also show up as missed cycles).
 
 Usage: ``python benchmarks/control_latency.py [--duration 10] [--rates 500 1000]``.
 """
@@ -99,6 +101,7 @@ def measure(rate, duration, domain_id, trigger="timer"):
         period = 1.0 / rate
         n = int(duration * rate)
         publish_times = np.empty(n)
+        due_times = np.empty(n)
         t0 = time.perf_counter() + 0.1
         for k in range(n):
             target = t0 + k * period
@@ -110,6 +113,7 @@ def measure(rate, duration, domain_id, trigger="timer"):
             now = time.perf_counter()
             pub.publish(msg)
             publish_times[k] = now
+            due_times[k] = target
         cpu1 = controller.cpu_times()
         cpu_percent = 100.0 * ((cpu1.user + cpu1.system) - (cpu0.user + cpu0.system)) \
             / (time.perf_counter() - wall0)
@@ -138,7 +142,9 @@ def measure(rate, duration, domain_id, trigger="timer"):
             "p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
             "max_ms": float(lat.max()), "unanswered": unanswered, "missed_cycles": missed,
             "longest_gap_ms": float(gaps.max() * 1e3) if gaps.size else math.nan,
-            "controller_cpu_percent": cpu_percent}
+            "controller_cpu_percent": cpu_percent,
+            "late_publishes": int(np.sum(publish_times - due_times > period)),
+            "max_publish_lateness_ms": float(np.max(publish_times - due_times) * 1e3)}
 
 
 def main(argv=None):
@@ -156,14 +162,16 @@ def main(argv=None):
     except (ImportError, OSError):
         pass
     print(f"{'trigger':>7} {'rate Hz':>8} {'samples':>8} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8} "
-          f"{'unanswered':>10} {'missed':>7} {'longest gap ms':>15} {'node CPU %':>10}")
+          f"{'unanswered':>10} {'missed':>7} {'longest gap ms':>15} {'node CPU %':>10} "
+          f"{'late publishes':>14} {'max lateness ms':>15}")
     for trigger in args.triggers:
         for rate in args.rates:
             r = measure(rate, args.duration, args.domain_id, trigger)
             print(f"{trigger:>7} {r['rate']:8g} {r['samples']:8d} {r['p50_ms']:8.3f} {r['p99_ms']:8.3f} "
                   f"{r['max_ms']:8.2f} "
                   f"{r['unanswered']:10d} {r['missed_cycles']:7d} {r['longest_gap_ms']:15.2f} "
-                  f"{r['controller_cpu_percent']:10.1f}", flush=True)
+                  f"{r['controller_cpu_percent']:10.1f} {r['late_publishes']:14d} "
+                  f"{r['max_publish_lateness_ms']:15.2f}", flush=True)
     return 0
 
 
