@@ -6,9 +6,12 @@ Usage::
 
 ``SUITE_DIR`` is written by ``ipb bench-suite SUITE_DIR`` (generated here if it
 has no manifest).  For every case it runs the diagnosis in-process, then
-prints per case: the truth, the top finding, whether it is correct, the
-concealment measure (nominal-refit residual RMS over the encoder quantisation
-RMS, worst signal; <= 2 means concealed by the issue's first criterion) and the
+prints per case: the truth, the top finding, whether it is correct, both
+concealment measures of :mod:`ipb_sim.diagnose.concealment` (1: nominal-refit
+residual RMS over the encoder quantisation RMS, worst signal, concealed when
+<= 2; 2: the effect's aggregates from the data and from an open-loop run of the
+refit nominal model, as |difference| / its standard error, concealed when every
+one is <= 2), which criterion conceals the case, and the
 relative error of each recovered parameter (for encoder slip: of the slip
 that happened in the fit part, ``min(events, reversals)`` slips and their
 total offset, since slips at reversals that never happen cannot be seen); then the confusion table (true
@@ -38,15 +41,19 @@ def _run_case(args):
     rec = load_bag_recording(Path(folder) / entry["bag"])
     diag = diagnose(rec, rig)
     res = diag.result
+    from ipb_sim.diagnose.concealment import concealment
     from ipb_sim.effects import cart_reversal_times
     fit_reversals = int(cart_reversal_times(rec.t[:diag.cut], rec.q[:diag.cut, 0]).size)
+    conceal = concealment([e["name"] for e in entry["effects"]], rec.slice(0, diag.cut), diag.nominal,
+                          res["fit"]["nominal"]["rms_over_noise"])
     return {"name": entry["name"], "truth": [e["name"] for e in entry["effects"]],
             "truth_params": entry["effects"],
             "findings": [f["effect"] for f in res["findings"]],
             "found_params": {f["effect"]: f["parameters"] for f in res["findings"]},
             "found_stderr": {f["effect"]: f["stderr"] for f in res["findings"]},
             "indistinguishable": res["indistinguishable"],
-            "concealment": max(res["fit"]["nominal"]["rms_over_noise"].values()),
+            "concealment": conceal["residual_ratio"],
+            "concealment_detail": conceal,
             "rms_over_noise": res["fit"]["nominal"]["rms_over_noise"],
             "holdout_improvement": res["fit"]["holdout"]["improvement"],
             "candidates": res["fit"]["candidates"],
@@ -106,6 +113,34 @@ def _score(rows):
     return confusion, correct, tie_ok, null_false, null_n, all_errs
 
 
+def _print_concealment(rows, n_eff, concealed):
+    eff = [r for r in rows if r["truth"]]
+    by_agg = [r for r in eff if r["concealment_detail"]["aggregate_concealed"]]
+    either = [r for r in eff if r["concealment_detail"]["concealed_by"]]
+    ratios = [r["concealment"] for r in eff]
+    print(f"concealment: by the residual criterion (refit RMS <= 2x quantisation) {concealed}/{n_eff}; "
+          f"by the aggregate criterion {len(by_agg)}/{n_eff}; by at least one {len(either)}/{n_eff}")
+    if eff:
+        print(f"  residual ratio over effect cases {min(ratios):.2f} .. {max(ratios):.2f} "
+              f"(median {float(np.median(ratios)):.2f})")
+    per = defaultdict(list)
+    for r in eff:
+        for a in r["concealment_detail"]["aggregates"]:
+            per[a["aggregate"]].append((a["z"], a["relative"]))
+    for name, vals in sorted(per.items()):
+        z = [v[0] for v in vals]
+        rel = [abs(v[1]) for v in vals]
+        print(f"  {name}: z {min(z):.2f} .. {max(z):.2f} over {len(z)} effect cases, "
+              f"|model - data| / data {100 * min(rel):.2f} .. {100 * max(rel):.2f} %")
+    nulls = [a for r in rows if not r["truth"] for a in r["concealment_detail"]["aggregates"]]
+    if nulls:
+        print(f"  check on null cases (true model family): {sum(a['matched'] for a in nulls)}/{len(nulls)} "
+              f"aggregates matched, z {min(a['z'] for a in nulls):.2f} .. {max(a['z'] for a in nulls):.2f}")
+    missed = [r["name"] for r in eff if not r["concealment_detail"]["concealed_by"]]
+    if missed:
+        print(f"  NOT concealed by either criterion: {', '.join(missed)}")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("suite_dir")
@@ -134,11 +169,22 @@ def main(argv=None):
             print(f"  {rows[-1]['name']}: {rows[-1]['findings'] or 'none'} ({rows[-1]['seconds']:.0f} s)",
                   file=sys.stderr)
     confusion, correct, tie_ok, null_false, null_n, errs = _score(rows)
-    print(f"{'case':52s} {'conceal':>7s} {'top finding':28s} ok  parameter errors")
+    print(f"{'case':52s} {'resid':>5s} {'aggr z':>6s} {'by':9s} {'top finding':26s} ok  parameter errors")
     for row in rows:
         top = row["findings"][0] if row["findings"] else "(none)"
         perr = ", ".join(f"{k.split('.')[-1]} {100 * v:+.0f} %" for k, v in row["param_errors"].items())
-        print(f"{row['name']:52s} {row['concealment']:7.2f} {top:28s} {'Y' if row['correct'] else 'n'}   {perr}")
+        c = row["concealment_detail"]
+        zmax = max((a["z"] for a in c["aggregates"]), default=math.nan)
+        by = "+".join(b[:5] for b in c["concealed_by"]) or ("-" if row["truth"] else "(null)")
+        print(f"{row['name']:52s} {c['residual_ratio']:5.2f} {zmax:6.2f} {by:9s} {top:26s} "
+              f"{'Y' if row['correct'] else 'n'}   {perr}")
+    print("\naggregates per case (data, refit nominal model open loop, |difference| / sigma; "
+          "decay-time differences are of decay rates)")
+    for row in rows:
+        for a in row["concealment_detail"]["aggregates"]:
+            print(f"  {row['name']:50s} {a['aggregate']:15s} data {a['data']:+.5g} model {a['model']:+.5g} "
+                  f"{a['unit']}  ({100 * a['relative']:+.2f} %)  z {a['z']:.2f}  "
+                  f"(sigma data {a['sigma_data']:.2g}, refit {a['sigma_refit']:.2g})")
     labels = sorted(confusion)
     cols = sorted({c for r in confusion.values() for c in r})
     print("\nconfusion (rows: truth, columns: top finding)")
@@ -158,8 +204,7 @@ def main(argv=None):
     if errs:
         print(f"parameter recovery: {within}/{len(errs)} within +-25 %, median |error| "
               f"{100 * float(np.median(np.abs(errs))):.1f} %")
-    print(f"concealed by the 2x-noise criterion: {concealed}/{n_eff} effect cases; "
-          f"median concealment {float(np.median([r['concealment'] for r in rows if r['truth']] or [math.nan])):.2f}")
+    _print_concealment(rows, n_eff, concealed)
     print(f"diagnosis time per case: median {float(np.median([r['seconds'] for r in rows])):.1f} s "
           f"(total {time.monotonic() - t0:.0f} s, {args.jobs} job(s))")
     if args.out:

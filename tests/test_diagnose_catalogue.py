@@ -51,3 +51,39 @@ def test_not_applicable_reasons(rig_change, effect, reason):
     t = np.arange(0, 2, 0.002)
     rec = Recording(t, np.zeros((t.size, 2)), np.zeros(t.size))
     assert reason in not_applicable(SPECS[effect], FitModel(rig), rec)
+
+
+def test_belt_starts_are_grouped_by_damping_ratio():
+    from types import SimpleNamespace
+    from ipb_sim.diagnose.catalogue import SPECS
+    from ipb_sim.diagnose.model import FitModel
+    from ipb_sim.terms import term_class
+    rig = load_rig("thesis")
+    model = FitModel(rig, [term_class("belt_compliance")(stiffness=1e4, damping=10.0)])
+    ctx = SimpleNamespace(model=model, rec=None, residual=None, weights=None)
+    spec = SPECS["belt_compliance"]
+    labels = [spec.start_groups(p) for p in spec.grid(ctx)]
+    assert len(set(labels)) == 3 and all(labels.count(lab) == 5 for lab in set(labels))
+
+
+def test_discrete_parameter_walks_to_the_lowest_cost_neighbour():
+    from types import SimpleNamespace
+    from ipb_sim.diagnose.candidates import Engine
+    from ipb_sim.diagnose.catalogue import SPECS
+    engine = Engine.__new__(Engine)
+    engine.specs = {"pendulum_encoder_slip": SPECS["pendulum_encoder_slip"]}
+    key = "pendulum_encoder_slip.events"
+
+    class Prob:
+        calls = []
+
+        def fit(self, values, names, states=None, max_nfev=None):
+            self.calls.append(values[key])
+            return SimpleNamespace(cost=(values[key] - 2.0) ** 2 + 1.0, states=states, values={})
+
+    grid = [{"events": float(e), "offset": 0.0} for e in range(1, 8)]
+    start = SimpleNamespace(cost=(5.0 - 2.0) ** 2 + 1.0, states=None, values={})
+    prob = Prob()
+    values, fit = engine._profile_fixed(prob, "pendulum_encoder_slip", {key: 5.0}, start, [], grid, 5)
+    assert values[key] == 2.0 and fit.cost == 1.0
+    assert prob.calls == [4.0, 3.0, 2.0, 1.0]  # down while it improves; 3 is known to be worse

@@ -145,3 +145,49 @@ def test_cart_only_force_input_rig():
     assert "theta" not in res["fit"]["nominal"]["rms"]
     skipped = {c["effect"]: c.get("skipped") for c in res["fit"]["candidates"]}
     assert "no pendulum" in skipped["pendulum_air_drag"]
+
+
+class _ScriptedEngine:
+    """Engine stand-in for :func:`try_pairs`: fits are labels, evidence is looked up."""
+
+    def __init__(self, evidence):
+        self.table = evidence
+        self.fits = []
+
+    def fit(self, effects, start, grid_effect=None):
+        self.fits.append(tuple(effects))
+        return tuple(sorted(effects))
+
+    def evidence(self, cand, ref):
+        return self.table.get((cand, ref), _BAD)
+
+
+_GOOD = {"heldout_improvement": 0.3, "heldout_t": 5.0, "heldout_lr": 50.0, "delta_bic": 30.0,
+         "fit_improvement": 0.2}
+_BAD = {"heldout_improvement": -0.01, "heldout_t": -1.0, "heldout_lr": -1.0, "delta_bic": -5.0,
+        "fit_improvement": 0.0}
+
+
+def test_pairs_are_tried_among_the_likeliest_and_need_both_members():
+    from ipb_sim.diagnose.pipeline import PAIR_POOL, try_pairs
+    scored = [(n, (n,), {**_BAD, "fit_improvement": f}) for n, f in
+              (("a", 0.05), ("b", 0.04), ("c", 0.03), ("d", 0.02), ("e", 0.01))]
+    nominal = "nominal"
+    ab, ac = ("a", "b"), ("a", "c")
+    table = {(ab, nominal): {**_GOOD, "heldout_improvement": 0.5},
+             (ab, ("a",)): {**_GOOD, "heldout_improvement": 0.2},   # b on top of a
+             (ab, ("b",)): {**_GOOD, "heldout_improvement": 0.4},   # a on top of b
+             (ac, nominal): {**_GOOD, "heldout_improvement": 0.6},  # better pair, but ...
+             (ac, ("a",)): _BAD}                                    # ... c rides on a
+    engine = _ScriptedEngine(table)
+    findings, trials = try_pairs(engine, nominal, scored, lambda msg: None)
+    assert len(trials) == PAIR_POOL * (PAIR_POOL - 1) // 2 and all("e" not in f for f in engine.fits)
+    assert [name for name, _, _ in findings] == ["a", "b"]  # a adds more on top of b
+    assert [t["finding"] for t in trials if t["effects"] == ["a", "c"]] == [False]
+
+
+def test_no_pair_passing_gives_no_findings():
+    from ipb_sim.diagnose.pipeline import try_pairs
+    scored = [(n, (n,), _BAD) for n in ("a", "b")]
+    findings, trials = try_pairs(_ScriptedEngine({}), "nominal", scored, lambda msg: None)
+    assert findings == [] and len(trials) == 1 and not trials[0]["finding"]

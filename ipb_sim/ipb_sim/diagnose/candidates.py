@@ -49,6 +49,8 @@ class Score:
     states: np.ndarray
     model: object = None
     evidence: dict = field(default_factory=dict)
+    cov: np.ndarray = None   # covariance of the fitted parameters ``cov_names`` (Jacobian, not inflated)
+    cov_names: tuple = ()
 
 
 def autocorrelation_time(r, max_lag=None):
@@ -182,29 +184,73 @@ class Engine:
         values = self.translate(start.values, start.model, model)
         states = self._states_for(start.states, model)
         prob = self.problem(model)
-        if grid_effect is not None:
-            spec = self.specs[grid_effect]
-            ctx = Context(model, self.train, start.train_residual, self.weights)
-            best, best_cost = None, math.inf
-            for point in spec.grid(ctx):
-                trial = dict(values)
-                trial.update({f"{grid_effect}.{k}": v for k, v in point.items()})
-                r = prob._residual_vector(trial, states)
-                cost = float(r @ r)
-                if np.isfinite(cost) and cost < best_cost:
-                    best, best_cost = point, cost
-            if best is None:
-                best = spec.grid(ctx)[0]
-            values.update({f"{grid_effect}.{k}": v for k, v in best.items()})
-            for key, (scale, lo, hi) in spec.scale(ctx, best).items():
-                p = model.free[f"{grid_effect}.{key}"]
-                p.scale, p.lower, p.upper = scale, lo, hi
         names = self.nominal_names(model)
         for e in effects:
             spec = self.specs[e]
             names += [f"{e}.{k}" for k in model.terms[model.term_index(e)].param_names if k not in spec.fixed]
-        fit = prob.fit(values, names, states=states, max_nfev=max_iter)
-        return self._finish(tuple(effects), model, {**values, **fit.values}, fit)
+        if grid_effect is None:
+            fit = prob.fit(values, names, states=states, max_nfev=max_iter)
+            return self._finish(tuple(effects), model, {**values, **fit.values}, fit)
+        spec = self.specs[grid_effect]
+        ctx = Context(model, self.train, start.train_residual, self.weights)
+        grid = spec.grid(ctx)
+        # Start cost of every grid point; the best one (or the best of each start group).
+        best = {}
+        for point in grid:
+            trial = dict(values)
+            trial.update({f"{grid_effect}.{k}": v for k, v in point.items()})
+            r = prob._residual_vector(trial, states)
+            cost = float(r @ r)
+            label = spec.start_groups(point) if spec.start_groups else None
+            if np.isfinite(cost) and (label not in best or cost < best[label][1]):
+                best[label] = (point, cost)
+        starts = [p for p, _ in best.values()] or [grid[0]]
+        result = None
+        for point in starts:
+            trial = dict(values)
+            trial.update({f"{grid_effect}.{k}": v for k, v in point.items()})
+            for key, (scale, lo, hi) in spec.scale(ctx, point).items():
+                p = model.free[f"{grid_effect}.{key}"]
+                p.scale, p.lower, p.upper = scale, lo, hi
+            fit = prob.fit(trial, names, states=states, max_nfev=max_iter)
+            trial = {**trial, **fit.values}
+            if spec.fixed:
+                trial, fit = self._profile_fixed(prob, grid_effect, trial, fit, names, grid, max_iter)
+            if result is None or fit.cost < result[1].cost:
+                result = (trial, fit, point)
+        values, fit, point = result
+        # The parameters' scales and bounds of the kept start (the stderr used them).
+        for key, (scale, lo, hi) in spec.scale(ctx, point).items():
+            p = model.free[f"{grid_effect}.{key}"]
+            p.scale, p.lower, p.upper = scale, lo, hi
+        return self._finish(tuple(effects), model, values, fit)
+
+    def _profile_fixed(self, prob, effect, values, fit, names, grid, max_iter):
+        """Step the effect's discrete parameters (held fixed in the fit) to neighbouring grid values.
+
+        The grid picks a count (e.g. slipping reversals) at the reference
+        model's states, which have partly absorbed the effect; after the
+        continuous parameters are fitted, the neighbouring counts are refit
+        and the one with the lowest fit-part cost is kept (walking on while
+        the cost falls).
+        """
+        for key in self.specs[effect].fixed:
+            full = f"{effect}.{key}"
+            allowed = sorted({float(p[key]) for p in grid})
+            tried = {float(values[full])}
+            for direction in (-1, 1):
+                while float(values[full]) in allowed:
+                    j = allowed.index(float(values[full])) + direction
+                    if not 0 <= j < len(allowed) or allowed[j] in tried:
+                        break
+                    tried.add(allowed[j])
+                    trial = dict(values)
+                    trial[full] = allowed[j]
+                    other = prob.fit(trial, names, states=fit.states, max_nfev=max_iter)
+                    if not other.cost < fit.cost:
+                        break
+                    values, fit = {**trial, **other.values}, other
+        return values, fit
 
     def _finish(self, effects, model, values, fit):
         hold = self.holdout(model, values, fit.states)
@@ -215,7 +261,7 @@ class Engine:
         blocks = np.array([b.sum() for b in np.array_split(ss, nblocks)])
         stderr = dict(fit.stderr)
         return Score(effects, values, stderr, fit.cost, fit.n_res, fit.residual, hold, float(ss.sum()),
-                     blocks, fit.states, model)
+                     blocks, fit.states, model, cov=fit.cov, cov_names=fit.cov_names)
 
     def holdout(self, model, values, train_states, max_iter=8):
         """Residual on the whole recording with parameters fixed and segment states estimated.

@@ -39,6 +39,9 @@ class EffectSpec:
     fixed: tuple = ()            # parameters held at the grid value (discrete)
     neutral: dict = field(default_factory=dict)
     structural: bool = False     # changes the state vector (own compiled model)
+    #: Optional ``point -> label``: the best grid point of *each* label is fitted and the
+    #: fit with the lowest fit-part cost kept (for effects whose cost has separate basins).
+    start_groups: object = None
 
 
 def _mgl(ctx):
@@ -124,6 +127,17 @@ def _grid_belt(ctx):
     return out
 
 
+def _belt_damping_ratio(point):
+    """Grid label of a belt start: its damping ratio, rounded (0.05, 0.2, 0.7 on the grid).
+
+    A lightly damped belt rings at its resonance; a heavily damped one acts as a
+    first-order lag.  The two are separate basins of the fit's cost, so one
+    start of each is fitted.
+    """
+    k, c = point["stiffness"], point["damping"]
+    return round(c / (2 * math.sqrt(k)), 6)  # proportional to zeta (same cart mass for all)
+
+
 def _scale_belt(ctx, start):
     return {"stiffness": (0.3 * start["stiffness"], 1e-3 * start["stiffness"], math.inf),
             "damping": (0.3 * start["damping"] + 1e-3, 0.0, math.inf)}
@@ -158,7 +172,7 @@ SPECS = {
     "belt_compliance": EffectSpec(
         "belt_compliance", "an elastic drive belt between motor pulley and cart",
         "oscillation of the cart after voltage steps", ("cart", "input", "motor"),
-        _grid_belt, _scale_belt, structural=True),
+        _grid_belt, _scale_belt, structural=True, start_groups=_belt_damping_ratio),
     "track_tilt": EffectSpec(
         "track_tilt", "a track that is not level",
         "cart drift at zero input; shifted pendulum rest angle", ("cart",),

@@ -122,8 +122,15 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
     for name, why in skipped.items():
         say(f"skipped {name}: {why}")
     ranked = verdict.rank(scored)
-    findings, ties = [], []
+    findings, ties, pairs = [], [], []
     base = nominal
+    if not ranked and len(scored) >= 2:
+        # No effect alone is a finding: two effects may only show together (e.g. one
+        # hides the other's signature), so pairs are tried before giving up.
+        pair, pairs = try_pairs(engine, nominal, scored, say)
+        if pair:
+            findings = pair
+            base = pair[0][1]
     if ranked:
         best = ranked[0]
         findings.append(best)
@@ -155,9 +162,58 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
     improved = base
     improved_rig = model_rig(improved, everything)
     result = _result(rec, rig, engine, nominal, improved, findings, ties, scored, skipped, everything,
-                     win, reg, signals, noise)
+                     win, reg, signals, noise, len(pairs))
+    result["fit"]["pairs"] = pairs
     result["fit"]["seconds"] = float(time.monotonic() - t_start)
     return Diagnosis(result, rec, engine.cut, nominal, improved, improved_rig, engine.weights, signals)
+
+
+#: When no effect alone is a finding, pairs among this many effects are tried (those that
+#: alone lowered the fit-part error most): at most 6 pair fits.
+PAIR_POOL = 4
+
+
+def try_pairs(engine, nominal, scored, say):
+    """Fit pairs of effects when none alone is a finding.
+
+    Pairs are formed from the ``PAIR_POOL`` effects whose single fits lowered
+    the fit-part error most.  A pair is accepted when, against the nominal
+    refit, it meets every finding criterion (:func:`verdict.is_finding`)
+    *and* each of its effects meets them on top of the other one alone (so
+    neither rides on its partner).  The pair with the larger held-out gain
+    wins.
+
+    Returns
+    -------
+    findings : list of (name, Score, evidence)
+        The accepted pair's two effects (stronger first; each with its
+        evidence on top of the other, both with the pair's fitted model as
+        ``Score``), or ``[]``.
+    trials : list of dict
+        Every pair tried: effects, whether accepted, held-out gain and ΔBIC
+        against the nominal refit, and each member's held-out gain on top of
+        the other.
+    """
+    pool = sorted(scored, key=lambda r: -r[2]["fit_improvement"])[:PAIR_POOL]
+    alone = {name: cand for name, cand, _ in pool}
+    trials, best = [], None
+    for i, (a, cand_a, _) in enumerate(pool):
+        for b, _, _ in pool[i + 1:]:
+            pair = engine.fit((a, b), cand_a, grid_effect=b)
+            ev = engine.evidence(pair, nominal)
+            members = {a: engine.evidence(pair, alone[b]), b: engine.evidence(pair, alone[a])}
+            ok = verdict.is_finding(ev) and all(verdict.is_finding(m) for m in members.values())
+            trials.append({"effects": [a, b], "finding": bool(ok),
+                           "heldout_improvement": float(ev["heldout_improvement"]),
+                           "delta_bic": float(ev["delta_bic"]),
+                           "member_heldout_improvement": {k: float(m["heldout_improvement"])
+                                                          for k, m in members.items()}})
+            say(f"  pair {a} + {b}: held-out error {-100 * ev['heldout_improvement']:+.1f} %, "
+                f"dBIC {ev['delta_bic']:.0f}{' (finding)' if ok else ''}")
+            if ok and (best is None or ev["heldout_improvement"] > best[1]["heldout_improvement"]):
+                order = sorted(members, key=lambda k: -members[k]["heldout_improvement"])
+                best = ([(k, pair, members[k]) for k in order], ev)
+    return (best[0] if best else []), trials
 
 
 def signature_correlation(ref, a, b, weights):
@@ -220,7 +276,7 @@ def _finding_json(name, cand, ev, final, specs, engine):
 
 
 def _result(rec, rig, engine, nominal, improved, findings, ties, scored, skipped, specs, win, reg,
-            signals, noise):
+            signals, noise, pairs_tried=0):
     cut = engine.cut
     noise_d = {SIGNALS[s]: float(noise[s]) for s in signals}
     nom_rms = _rms_dict(nominal.train_residual, signals)
@@ -243,7 +299,7 @@ def _result(rec, rig, engine, nominal, improved, findings, ties, scored, skipped
         text = verdict.NULL_VERDICT
     else:
         where = f", most {reg[0]['region']}" if reg else ""
-        text = verdict.unexplained(max(hold_ratio, train_ratio), where)
+        text = verdict.unexplained(max(hold_ratio, train_ratio), where, pairs_tried)
     tie_words = [{"effects": pair, "experiment": verdict.separating_experiment(pair[0], pair[1], specs)}
                  for pair in ties]
     refit_values = {k: float(v) for k, v in nominal.values.items()

@@ -35,6 +35,8 @@ class ShootingFit:
     stderr: dict          # 1-sigma of the free parameters, from the Jacobian
     nfev: int
     jac: np.ndarray = None  # weighted Jacobian at the solution (scaled units)
+    cov: np.ndarray = None  # covariance of the free parameters (order of ``values``' fitted names)
+    cov_names: tuple = ()
 
 
 #: Which measured signal (0 = x, 1 = theta) each state component belongs to, and
@@ -255,8 +257,8 @@ class ShootingProblem:
         r = self._residual_vector(v, s)
         nsamp = sum(len(i) for i in self.sample_idx) * len(self.signals)
         cost = float(np.sum(r[:nsamp] ** 2))
-        stderr = self._stderr(res, names, cost, nsamp)
-        return ShootingFit(v, s, resid, cost, nsamp, stderr, res.nfev, res.jac)
+        stderr, cov = self._stderr(res, names, cost, nsamp)
+        return ShootingFit(v, s, resid, cost, nsamp, stderr, res.nfev, res.jac, cov, tuple(names))
 
     def _gap_weight(self, d):
         return self.weights[STATE_SIGNAL[d]] * (self.tscale if STATE_IS_RATE[d] else 1.0) * self.cw
@@ -266,20 +268,22 @@ class ShootingProblem:
         return np.concatenate([per for _ in self.signals])
 
     def _stderr(self, res, names, cost, nsamp):
+        """Standard errors ``{name: sigma}`` and the covariance (ng, ng) of the free parameters."""
         ng = len(names)
         if ng == 0:
-            return {}
+            return {}, np.zeros((0, 0))
         J = res.jac
         dof = max(1, nsamp - J.shape[1])
         s2 = cost / dof
         try:
             cov = np.linalg.pinv(J.T @ J) * s2
         except np.linalg.LinAlgError:
-            return {k: math.inf for k in names}
+            return {k: math.inf for k in names}, np.full((ng, ng), np.inf)
+        scale = np.array([self.model.free[k].scale for k in names])
         out = {}
         for i, k in enumerate(names):
-            out[k] = float(math.sqrt(max(cov[i, i], 0.0)) * self.model.free[k].scale)
-        return out
+            out[k] = float(math.sqrt(max(cov[i, i], 0.0)) * scale[i])
+        return out, cov[:ng, :ng] * np.outer(scale, scale)
 
     def rms(self, residual, region=None):
         """Per-signal RMS ``{"x": m, "theta": rad}`` of a residual (n, 2)."""

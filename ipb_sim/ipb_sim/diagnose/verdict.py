@@ -45,11 +45,13 @@ NULL_VERDICT = "the nominal model explains the recording to the noise level"
 NOISE_FACTOR = 2.0
 
 
-def unexplained(ratio, where=""):
+def unexplained(ratio, where="", pairs_tried=0):
     """Verdict when no effect is a finding but the residual is well above the noise."""
+    tail = (f"neither one effect nor any of the {pairs_tried} pair(s) of the likeliest effects "
+            f"explains it; the missing physics is outside the catalogue") if pairs_tried else \
+        "the missing physics is outside the catalogue or needs more than one effect at once"
     return (f"no catalogue effect explains the remaining mismatch: the refit nominal model leaves "
-            f"{ratio:.0f}x the encoder noise (RMS){where}; the missing physics is outside the "
-            f"catalogue or needs more than one effect at once")
+            f"{ratio:.0f}x the encoder noise (RMS){where}; {tail}")
 
 #: Experiments that separate pairs (unordered) of effects.
 SEPARATING = {
