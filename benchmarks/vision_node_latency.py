@@ -40,6 +40,7 @@ import random
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 import numpy as np
@@ -121,6 +122,33 @@ def _best_phase_truth(t):
     return lambda j: np.array([clip_truth(((ki + j) % int(FPS)) / FPS)[:2] for ki in k])
 
 
+class _SchedulingFloor(threading.Thread):
+    """How late a thread that does nothing wakes on a 60 fps grid, during the measurement.
+
+    The latency of any pipeline on this machine includes such waits; their
+    percentiles are the floor under the tracker's numbers (on a loaded VM,
+    vCPU stalls of tens of ms dominate the tail).
+    """
+
+    def __init__(self, seconds):
+        super().__init__(daemon=True)
+        self.seconds, self.late = seconds, []
+        self.start()
+
+    def run(self):
+        t0 = time.time()
+        for k in range(1, int(self.seconds * FPS)):
+            wait = t0 + k / FPS - time.time()
+            if wait > 0:
+                time.sleep(wait)
+            self.late.append(time.time() - (t0 + k / FPS))
+
+    def summary(self):
+        late = np.array(self.late) * 1e3
+        return {"p50": float(np.percentile(late, 50)), "p99": float(np.percentile(late, 99)),
+                "max": float(late.max())}
+
+
 def _prerender(n):
     """``n`` frames of the swing at 60 fps and their states."""
     from ipb_sim.camera import model, render
@@ -175,9 +203,11 @@ def _measure(domain, seconds, mode, lag):
     while not latency and time.time() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
     vision.clear(), latency.clear()
+    floor = _SchedulingFloor(seconds)
     start = time.time()
     while time.time() - start < seconds:
         rclpy.spin_once(node, timeout_sec=0.05)
+    floor.join()
     published = count[0] if mode == "camera" else None
     node.destroy_node()
     rclpy.shutdown()
@@ -200,6 +230,7 @@ def _measure(domain, seconds, mode, lag):
                        "max": float(lat.max())},
         "angle_error_deg": {"mean": float(np.nanmean(err_deg)), "p95": float(np.nanpercentile(err_deg, 95))},
         "cart_error_mm": {"mean": float(1e3 * np.nanmean(np.abs(est[:, 0] - true[:, 0])))},
+        "scheduling_floor_ms": floor.summary(),
     }
     if published is not None:
         out["frames_published_total"] = published

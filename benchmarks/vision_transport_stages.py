@@ -26,6 +26,7 @@ import argparse
 import json
 import os
 import random
+import struct
 import subprocess
 import sys
 import tempfile
@@ -36,10 +37,12 @@ import numpy as np
 from ipb_msgs.dds import apply_loopback_env, loopback_env
 
 FPS = 60.0
+NAN = float("nan")
 
 
 def _percentiles(values_s):
     v = np.asarray(values_s, float) * 1e3
+    v = v[np.isfinite(v)]
     if v.size == 0:
         return None
     return {"p50": round(float(np.percentile(v, 50)), 3), "p99": round(float(np.percentile(v, 99)), 3),
@@ -64,7 +67,7 @@ def run_subscriber(seconds, out_path, raw, executor_kind):
     pub = node.create_publisher(JointState, contract.VISION_JOINT_STATES, qos.SENSOR)
     rows = []
 
-    def on_image(msg, info):
+    def on_image(msg, info=None):
         t_cb = time.time()
         frame, encoding, stamp = parse_image_cdr(msg) if raw else image_to_frame(msg)
         res = tracker.process(frame, encoding, stamp)
@@ -72,10 +75,12 @@ def run_subscriber(seconds, out_path, raw, executor_kind):
         if res.ok:
             pub.publish(make_joint_state(stamp, [res.x, res.theta]))
         t_pub = time.time()
-        rows.append((stamp, info["source_timestamp"] * 1e-9, info["received_timestamp"] * 1e-9,
-                     t_cb, t_tracked, t_pub, bool(res.ok)))
+        src, rcv = (info["source_timestamp"] * 1e-9, info["received_timestamp"] * 1e-9) if info else (NAN, NAN)
+        rows.append((stamp, src, rcv, t_cb, t_tracked, t_pub, bool(res.ok)))
 
-    node.create_subscription(Image, "/ipb/camera/image_raw", on_image, qos.SENSOR, raw=raw)
+    # The events executor (Jazzy) fails on callbacks taking message info: no dds/executor split there.
+    callback = (lambda msg: on_image(msg)) if executor_kind == "events" else (lambda msg, info: on_image(msg, info))
+    node.create_subscription(Image, "/ipb/camera/image_raw", callback, qos.SENSOR, raw=raw)
     if executor_kind == "events":
         from rclpy.experimental import EventsExecutor
         executor = EventsExecutor()
@@ -92,7 +97,7 @@ def run_subscriber(seconds, out_path, raw, executor_kind):
         json.dump(rows, fh)
 
 
-def run_publisher(seconds, warmup):
+def run_publisher(seconds, warmup, raw_publish):
     """Publish frames at 60 fps for ``warmup + seconds``; returns stamps and publish() durations."""
     import rclpy
     from sensor_msgs.msg import Image
@@ -104,6 +109,9 @@ def run_publisher(seconds, warmup):
 
     cam = render.BenchRenderer(model.load_setup(), seed=5)
     msgs = [frame_to_image(cam.render([0.1, 0.5 + 0.02 * k, 0.0, 0.0], t=k / FPS)[0], 0.0) for k in range(8)]
+    if raw_publish:  # serialised once; only the stamp (CDR bytes 4..12) changes per frame
+        from rclpy.serialization import serialize_message
+        msgs = [bytearray(serialize_message(m)) for m in msgs]
     rclpy.init()
     node = rclpy.create_node("stage_probe_pub")
     pub = node.create_publisher(Image, "/ipb/camera/image_raw", qos.SENSOR)
@@ -117,8 +125,12 @@ def run_publisher(seconds, warmup):
             continue
         msg = msgs[k % len(msgs)]
         stamp = time.time()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = seconds_to_stamp(stamp)
-        pub.publish(msg)
+        if raw_publish:
+            struct.pack_into("<iI", msg, 4, *seconds_to_stamp(stamp))
+            pub.publish(bytes(msg))
+        else:
+            msg.header.stamp.sec, msg.header.stamp.nanosec = seconds_to_stamp(stamp)
+            pub.publish(msg)
         if stamp - t_start > warmup:
             sent.append((stamp, time.time() - stamp))
         k += 1
@@ -136,6 +148,8 @@ def main():
     ap.add_argument("--no-raw", action="store_true", help="subscriber builds the Python Image message")
     ap.add_argument("--executor", choices=("single", "events"), default="single",
                     help="subscriber's executor: rclpy SingleThreadedExecutor or rclpy.experimental.EventsExecutor")
+    ap.add_argument("--raw-publish", action="store_true",
+                    help="publish pre-serialised CDR bytes (stamp patched in) instead of an Image object")
     ap.add_argument("--out", help=argparse.SUPPRESS)
     ap.add_argument("--json", help="write the numbers here")
     args = ap.parse_args()
@@ -154,7 +168,7 @@ def main():
         sub = subprocess.Popen(cmd, env=env)
         try:
             time.sleep(1.0)  # let the subscriber import and create its reader
-            sent = run_publisher(args.seconds, args.warmup)
+            sent = run_publisher(args.seconds, args.warmup, args.raw_publish)
             sub.wait(timeout=args.seconds + 60)
         finally:
             if sub.poll() is None:
@@ -164,7 +178,7 @@ def main():
     rows = [r for r in rows if round(r[0], 6) in stamps]
     r = np.array(rows, float).reshape(-1, 7)
     result = {
-        "profile": args.profile or "shipped loopback", "raw": not args.no_raw, "executor": args.executor,
+        "profile": args.profile or "shipped loopback", "raw": not args.no_raw, "executor": args.executor, "raw_publish": args.raw_publish,
         "publication_mode": os.environ.get("RMW_FASTRTPS_PUBLICATION_MODE", "rmw default"),
         "frames_sent": len(sent), "frames_received": len(rows),
         "stage_ms": {

@@ -5,7 +5,7 @@ import cv2
 import numpy as np
 import pytest
 
-from ipb_sim.camera.image_msg import frame_to_image
+from ipb_sim.camera.image_msg import YUYV, bgr_to_yuyv, frame_to_image
 from ipb_vision import frames
 from ipb_vision.tracker import BadFrameError
 
@@ -119,3 +119,33 @@ def test_raw_cdr_rejects_garbage_and_bad_encoding():
     msg.encoding, msg.step = "bgr8", 99
     with pytest.raises(BadFrameError, match="height\\*step"):
         frames.parse_image_cdr(serialize_message(msg))
+
+
+@pytest.mark.parametrize("bgr", [(200, 50, 30), (0, 0, 0), (255, 255, 255), (90, 160, 20)])
+def test_yuyv_of_a_flat_colour_converts_back_within_one_level(bgr):
+    flat = np.full((4, 6, 3), bgr, np.uint8)
+    back = cv2.cvtColor(bgr_to_yuyv(flat), cv2.COLOR_YUV2BGR_YUYV)
+    assert np.abs(back.astype(int) - flat).max() <= 1
+
+
+def test_yuyv_pair_shares_the_mean_chroma():
+    img = np.zeros((2, 2, 3), np.uint8)
+    img[:, 0, 2], img[:, 1, 2] = 250, 50  # red 250 and red 50 side by side
+    yuyv = bgr_to_yuyv(img)
+    # BT.601 studio swing: U = 128 - 0.148 R, V = 128 + 0.439 R (G = B = 0), mean of the pair
+    assert yuyv[0, 0, 1] == round(128 - 0.148 * 150) and yuyv[0, 1, 1] == round(128 + 0.439 * 150)
+    assert yuyv[0, 0, 0] == round(16 + 0.257 * 250) and yuyv[0, 1, 0] == round(16 + 0.257 * 50)
+
+
+def test_yuyv_needs_an_even_width():
+    with pytest.raises(ValueError, match="even"):
+        bgr_to_yuyv(np.zeros((2, 3, 3), np.uint8))
+
+
+def test_yuyv_image_parses_as_two_bytes_per_pixel():
+    from rclpy.serialization import serialize_message
+
+    yuyv = np.random.default_rng(2).integers(0, 255, (4, 6, 2), dtype=np.uint8)
+    frame, enc, _ = frames.parse_image_cdr(serialize_message(frame_to_image(yuyv, 1.0, encoding=YUYV)))
+    assert enc == YUYV and frame.shape == (4, 6, 2)
+    np.testing.assert_array_equal(frame, yuyv)

@@ -34,7 +34,8 @@ def _stop(procs):
             p.wait(timeout=5)
 
 
-def test_camera_to_tracker_estimates_with_injected_lag(ros_node, ros_env):
+@pytest.mark.parametrize("encoding", ["bgr8", "yuv422_yuy2"])
+def test_camera_to_tracker_estimates_with_injected_lag(ros_node, ros_env, encoding):
     from sensor_msgs.msg import Image, JointState
     from std_msgs.msg import Float64
 
@@ -55,7 +56,8 @@ def test_camera_to_tracker_estimates_with_injected_lag(ros_node, ros_env):
         st = truth(clock["t"])
         pub.publish(make_joint_state(clock["t"], st[:2], st[2:]))
     ros_node.create_timer(0.005, tick)
-    procs = [_start(ros_env, "ipb_sim.camera.camera_node", "--ros-args", "-p", f"lag:={LAG}"),
+    procs = [_start(ros_env, "ipb_sim.camera.camera_node", "--ros-args", "-p", f"lag:={LAG}",
+                    "-p", f"encoding:={encoding}"),
              _start(ros_env, "ipb_vision.nodes.tracker_node", "--ros-args", "-p", "overlay_every:=10")]
     try:
         ok = spin_until(ros_node, lambda: len(vision) >= 40 and overlays, timeout=60.0)

@@ -1,9 +1,11 @@
 """Tests of ipb_vision.overlay and ipb_vision.frames.frame_to_image."""
+import cv2
 import numpy as np
+import pytest
 
 from ipb_sim.camera import model, render
 from ipb_vision import config, frames, tracker
-from ipb_vision.overlay import draw_overlay
+from ipb_vision.overlay import as_bgr, draw_overlay
 
 
 def test_overlay_marks_the_windows_and_keeps_the_frame():
@@ -30,3 +32,17 @@ def test_frame_to_image_round_trip():
     frame, encoding, stamp = frames.image_to_frame(frames.frame_to_image(img, 3.5))
     np.testing.assert_array_equal(frame, img)
     assert (encoding, stamp) == ("bgr8", 3.5)
+
+
+@pytest.mark.parametrize("encoding,code", [("rgb8", cv2.COLOR_BGR2RGB), ("bgr8", None)])
+def test_as_bgr_converts_to_what_the_overlay_draws_on(encoding, code):
+    bgr = np.random.default_rng(4).integers(0, 255, (4, 6, 3), dtype=np.uint8)
+    frame = bgr if code is None else cv2.cvtColor(bgr, code)
+    np.testing.assert_array_equal(as_bgr(frame, encoding), bgr)
+
+
+def test_as_bgr_of_yuyv_is_the_colour_image():
+    from ipb_sim.camera.image_msg import bgr_to_yuyv
+
+    flat = np.full((4, 6, 3), (200, 50, 30), np.uint8)
+    assert np.abs(as_bgr(bgr_to_yuyv(flat), "yuv422_yuy2").astype(int) - flat).max() <= 1

@@ -1,4 +1,5 @@
 """Tests of ipb_vision.tracker on frames of the synthetic camera (distortion on)."""
+import dataclasses
 import math
 import tracemalloc
 
@@ -7,6 +8,7 @@ import numpy as np
 import pytest
 
 from ipb_sim.camera import model, render
+from ipb_sim.camera.image_msg import bgr_to_yuyv
 from ipb_vision import config, tracker
 
 
@@ -163,3 +165,38 @@ def test_rolling_shutter_is_compensated(cfg, readout):
         assert steady.max() < 0.3  # compensated once the velocity is known
     else:
         assert steady.max() > 1.5  # a 15 ms readout skews a 600 deg/s bob hanging below the pivot by ~2 deg
+
+
+@pytest.mark.parametrize("x,theta", [(-0.6, 0.3), (0.0, 2.5), (0.6, -1.2)])
+def test_yuyv_frames_track_as_accurately_as_bgr(cfg, camera, x, theta):
+    """YUYV (what the ZED 2 sends over UVC) is converted to colour only in the windows."""
+    trk_bgr, trk_yuyv = tracker.MarkerTracker(cfg), tracker.MarkerTracker(cfg)
+    for dt in (0.0, 0.02):  # a full search, then a tracked frame
+        frame, truth = camera.render([x, theta + dt, 0.0, 0.0])
+        res = trk_yuyv.process(bgr_to_yuyv(frame), tracker.YUYV)
+        ref = trk_bgr.process(frame)
+        assert res.ok, res.reason
+        assert res.search == ref.search
+        np.testing.assert_allclose(res.bob_px, truth.bob_px, atol=0.3)
+        np.testing.assert_allclose(res.coupler_px, truth.coupler_px, atol=0.3)
+        assert math.degrees(abs(res.theta - truth.theta)) < 0.3
+
+
+def test_yuyv_tracking_allocates_no_full_size_images(cfg, camera):
+    frames = [bgr_to_yuyv(camera.render([0.0, 0.5 + 0.05 * k])[0]) for k in range(6)]
+    trk = tracker.MarkerTracker(cfg)
+    trk.process(frames[0], tracker.YUYV)
+    tracemalloc.start()
+    for f in frames[1:]:
+        assert trk.process(f, tracker.YUYV).search == ("roi", "roi")
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert peak < frames[0].nbytes // 10
+
+
+def test_yuyv_side_by_side_and_odd_window(cfg, camera):
+    left = bgr_to_yuyv(camera.render([0.2, -0.7])[0])
+    res = tracker.MarkerTracker(cfg).process(np.concatenate([left, np.zeros_like(left)], axis=1), tracker.YUYV)
+    assert res.ok and res.theta == pytest.approx(-0.7, abs=0.01)
+    res = tracker.MarkerTracker(dataclasses.replace(cfg, roi_size=101)).process(left, tracker.YUYV)
+    assert not res.ok and "even" in res.reason

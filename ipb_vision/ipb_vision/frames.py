@@ -79,9 +79,10 @@ def _frame_view(data, h, w, step, encoding):
         raise BadFrameError(f"unsupported encoding {encoding!r} (want one of {sorted(ENCODINGS)})")
     if h == 0 or w == 0 or data.size == 0:
         raise BadFrameError("empty frame")
-    if step < 3 * w or data.size != h * step:
+    c = ENCODINGS[encoding]
+    if step < c * w or data.size != h * step:
         raise BadFrameError(f"image data is {data.size} bytes, expected height*step = {h}*{step}")
-    return data.reshape(h, step)[:, :3 * w].reshape(h, w, 3)
+    return data.reshape(h, step)[:, :c * w].reshape(h, w, c)
 
 
 class VideoSource:

@@ -12,6 +12,16 @@ import numpy as np
 _GREEN, _RED, _YELLOW = (60, 220, 60), (40, 40, 230), (0, 220, 230)
 
 
+#: Conversion of each tracker encoding to the BGR an overlay is drawn on (None: already BGR).
+_TO_BGR = {"bgr8": None, "rgb8": cv2.COLOR_RGB2BGR, "yuv422_yuy2": cv2.COLOR_YUV2BGR_YUYV}
+
+
+def as_bgr(frame, encoding):
+    """``frame`` as a BGR image (H, W, 3): itself for ``bgr8``, else a converted copy."""
+    code = _TO_BGR[encoding]
+    return frame if code is None else cv2.cvtColor(frame, code)
+
+
 def draw_overlay(frame, result, roi_size=100, out=None):
     """Return ``out`` (or a new array): ``frame`` with the tracking result drawn on it.
 

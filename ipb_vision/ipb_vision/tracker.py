@@ -23,6 +23,12 @@ Method (thesis section 6.2, made sub-pixel and cheap):
 
 A missing marker yields ``ok=False`` and a reason, never a guessed angle.
 All image buffers (window and half-resolution HSV, mask, labels) are allocated once.
+
+Frames are ``bgr8``, ``rgb8`` or ``yuv422_yuy2`` (YUYV, what a UVC camera such
+as the ZED 2 delivers natively, 2 bytes/pixel): YUYV is converted to colour
+only inside the windows, so a tracked frame never gets a full-size colour
+conversion (only a full-frame search converts the whole image, into a buffer
+allocated once).
 """
 import math
 from dataclasses import dataclass
@@ -32,8 +38,11 @@ import numpy as np
 
 from .calibration import apply_homography, undistort_pixels
 
-#: ROS sensor_msgs/Image encodings the tracker reads, and the HSV conversion for each.
-ENCODINGS = {"bgr8": cv2.COLOR_BGR2HSV, "rgb8": cv2.COLOR_RGB2HSV}
+#: sensor_msgs/Image encoding of YUYV 4:2:2 (Y0 U Y1 V per pixel pair).
+YUYV = "yuv422_yuy2"
+#: ROS sensor_msgs/Image encodings the tracker reads, and bytes per pixel of each.
+ENCODINGS = {"bgr8": 3, "rgb8": 3, YUYV: 2}
+_TO_HSV = {"bgr8": cv2.COLOR_BGR2HSV, "rgb8": cv2.COLOR_RGB2HSV, YUYV: cv2.COLOR_BGR2HSV}
 COUPLER, BOB = 0, 1
 #: Most blobs a full-frame search measures (largest first); bounds its cost in a blue-cluttered scene.
 MAX_SEEDS = 12
@@ -71,8 +80,9 @@ def check_frame(frame, encoding, width, height):
         raise BadFrameError(f"unsupported encoding {encoding!r} (want one of {sorted(ENCODINGS)})")
     if not isinstance(frame, np.ndarray) or frame.size == 0:
         raise BadFrameError("empty frame")
-    if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
-        raise BadFrameError(f"frame must be HxWx3 uint8, got shape {frame.shape} dtype {frame.dtype}")
+    c = ENCODINGS[encoding]
+    if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != c:
+        raise BadFrameError(f"{encoding} frame must be HxWx{c} uint8, got shape {frame.shape} dtype {frame.dtype}")
     h, w = frame.shape[:2]
     if (h, w) == (height, 2 * width):
         return frame[:, :width]  # ZED side-by-side stereo: left image, a view (no copy)
@@ -118,6 +128,8 @@ class MarkerTracker:
         self._low = np.array(cfg.hsv_low, np.uint8)
         self._high = np.array(cfg.hsv_high, np.uint8)
         self._hsv_roi = np.empty((s, s, 3), np.uint8)
+        self._bgr_roi = np.empty((s, s, 3), np.uint8)  # a YUYV window in colour
+        self._bgr_full = None  # a YUYV frame in colour, for a full-frame search (allocated once)
         self._mask_roi = np.empty((s, s), np.uint8)
         self._labels_roi = np.empty((s, s), np.int32)
         self._small_size = (cfg.width // 2, cfg.height // 2)
@@ -140,8 +152,10 @@ class MarkerTracker:
         self._theta = None
 
     # -- blob search ----------------------------------------------------------------------------
-    def _components(self, image, code, hsv, mask, labels):
-        cv2.cvtColor(image, code, dst=hsv)
+    def _components(self, image, enc, hsv, mask, labels):
+        if enc == YUYV:
+            image = cv2.cvtColor(image, cv2.COLOR_YUV2BGR_YUYV, dst=self._bgr_roi)
+        cv2.cvtColor(image, _TO_HSV[enc], dst=hsv)
         cv2.inRange(hsv, self._low, self._high, dst=mask)
         n, _, stats, cents = cv2.connectedComponentsWithStats(mask, labels=labels, connectivity=8,
                                                               ltype=cv2.CV_32S)
@@ -149,13 +163,15 @@ class MarkerTracker:
         keep = (area >= self.cfg.min_area_px) & (area <= self.cfg.max_area_px)
         return stats[1:n][keep], cents[1:n][keep]
 
-    def _search_window(self, image, code, center, recentred=False):
+    def _search_window(self, image, enc, center, recentred=False):
         """``(centroid [px], area [px])`` of the blob nearest ``center`` in the window around it, or None."""
         s = self.cfg.roi_size
         h, w = image.shape[:2]
         x0 = int(min(max(round(center[0]) - s // 2, 0), w - s))
+        if enc == YUYV:
+            x0 -= x0 % 2  # a YUYV window starts on a pixel pair
         y0 = int(min(max(round(center[1]) - s // 2, 0), h - s))
-        stats, cents = self._components(image[y0:y0 + s, x0:x0 + s], code, self._hsv_roi, self._mask_roi,
+        stats, cents = self._components(image[y0:y0 + s, x0:x0 + s], enc, self._hsv_roi, self._mask_roi,
                                         self._labels_roi)
         if len(cents) == 0:
             return None
@@ -165,23 +181,23 @@ class MarkerTracker:
         cut = ((left == 0 and x0 > 0) or (top == 0 and y0 > 0) or (left + bw == s and x0 + s < w)
                or (top + bh == s and y0 + s < h))
         if cut and not recentred:
-            return self._search_window(image, code, cents[i] + (x0, y0), recentred=True)
+            return self._search_window(image, enc, cents[i] + (x0, y0), recentred=True)
         return None if cut else (cents[i] + (x0, y0), int(stats[i, cv2.CC_STAT_AREA]))
 
-    def _track_marker(self, image, code, marker):
+    def _track_marker(self, image, enc, marker):
         if marker.pos is None:
             return None, "lost"
         ahead = marker.pos + marker.vel
-        found = self._search_window(image, code, ahead)
+        found = self._search_window(image, enc, ahead)
         if found is not None:
             return found[0], "roi"
         if np.hypot(*marker.vel) > 2.0:
-            found = self._search_window(image, code, marker.pos + 2.5 * marker.vel)
+            found = self._search_window(image, enc, marker.pos + 2.5 * marker.vel)
             if found is not None:
                 return found[0], "ahead"
         return None, "lost"
 
-    def _full_frame_blobs(self, image, code):
+    def _full_frame_blobs(self, image, enc):
         """Centroids ``(n, 2)`` and areas of the marker-coloured blobs anywhere in the frame.
 
         Seeds come from external contours of the mask of a half-resolution copy
@@ -189,22 +205,22 @@ class MarkerTracker:
         resolution in a window, exactly as when tracking.
         """
         cv2.resize(image, self._small_size, dst=self._small, interpolation=cv2.INTER_NEAREST)
-        cv2.cvtColor(self._small, code, dst=self._hsv_small)
+        cv2.cvtColor(self._small, _TO_HSV[enc], dst=self._hsv_small)
         cv2.inRange(self._hsv_small, self._low, self._high, dst=self._mask_small)
         contours, _ = cv2.findContours(self._mask_small, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
         boxes = sorted((cv2.boundingRect(c) for c in contours), key=lambda b: -b[2] * b[3])[:MAX_SEEDS]
         cents, areas = [], []
         for x, y, w, h in boxes:
-            found = self._search_window(image, code, (2.0 * x + w - 0.5, 2.0 * y + h - 0.5))
+            found = self._search_window(image, enc, (2.0 * x + w - 0.5, 2.0 * y + h - 0.5))
             if found is not None and all(np.hypot(*(found[0] - c)) > 1.0 for c in cents):
                 cents.append(found[0])
                 areas.append(found[1])
         return np.array(cents, float).reshape(-1, 2), np.array(areas, float)
 
-    def _full_search(self, image, code, known):
+    def _full_search(self, image, enc, known):
         """Find the missing markers in the whole frame; ``known`` holds centroids already found."""
         self.full_searches += 1
-        cents, area = self._full_frame_blobs(image, code)
+        cents, area = self._full_frame_blobs(image, enc)
         if len(cents) == 0:
             return known
         plane = apply_homography(self.cfg.homography, undistort_pixels(self.cfg, cents))
@@ -265,13 +281,19 @@ class MarkerTracker:
             image = check_frame(frame, encoding, self.cfg.width, self.cfg.height)
         except BadFrameError as exc:
             return TrackResult(False, reason=f"bad frame: {exc}")
-        code = ENCODINGS[encoding]
+        enc = encoding
+        if enc == YUYV and self.cfg.roi_size % 2:
+            return TrackResult(False, reason=f"bad frame: {YUYV} needs an even tracking.roi_size")
         found, search = [None, None], ["lost", "lost"]
         for k, marker in enumerate(self._markers):
-            found[k], search[k] = self._track_marker(image, code, marker)
+            found[k], search[k] = self._track_marker(image, enc, marker)
         if found[COUPLER] is None or found[BOB] is None:
             before = list(found)
-            found = self._full_search(image, code, found)
+            if enc == YUYV:  # the whole frame is searched in colour
+                if self._bgr_full is None:
+                    self._bgr_full = np.empty(image.shape[:2] + (3,), np.uint8)
+                image, enc = cv2.cvtColor(image, cv2.COLOR_YUV2BGR_YUYV, dst=self._bgr_full), "bgr8"
+            found = self._full_search(image, enc, found)
             search = ["full" if before[k] is None and found[k] is not None else search[k] for k in (0, 1)]
         for k, marker in enumerate(self._markers):
             if found[k] is None:

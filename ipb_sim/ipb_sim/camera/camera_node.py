@@ -6,6 +6,8 @@ exposure) and show the state at capture time minus ``lag`` [s] (injected
 latency, default 0).  Frames it cannot render in time are dropped, not queued;
 frames whose instant falls in a gap of the true-state stream longer than
 ``max_state_gap`` [s] are skipped rather than showing an interpolated state.
+``encoding`` ``yuv422_yuy2`` publishes YUYV 4:2:2 as a UVC camera (the ZED 2)
+delivers it: 1.8 MB per 1280x720 frame instead of 2.7 MB in ``bgr8``.
 """
 import numpy as np
 from rclpy.node import Node
@@ -14,7 +16,7 @@ from sensor_msgs.msg import Image, JointState
 from ipb_msgs import contract, qos
 from ipb_msgs.convert import joint_state_to_arrays
 from ipb_msgs.node_main import run
-from ipb_sim.camera.image_msg import frame_to_image
+from ipb_sim.camera.image_msg import YUYV, bgr_to_yuyv, frame_to_image
 from ipb_sim.camera.model import load_setup
 from ipb_sim.camera.render import BenchRenderer
 from ipb_sim.camera.timing import FrameClock, StateHistory
@@ -37,9 +39,13 @@ class CameraNode(Node):
         seed = self.declare_parameter("seed", 0).value
         topic = self.declare_parameter("image_topic", IMAGE_TOPIC).value
         self.max_gap = self.declare_parameter("max_state_gap", 0.02).value
+        self.encoding = self.declare_parameter("encoding", "bgr8").value
+        if self.encoding not in ("bgr8", YUYV):
+            raise ValueError(f"camera: encoding must be bgr8 or {YUYV}, got {self.encoding!r}")
         self.renderer = BenchRenderer(load_setup(config or None), exposure=exposure, noise_sigma=noise,
                                       lighting_drift=drift, seed=seed, readout_time=readout)
         self.frame = np.empty(self.renderer.shape, np.uint8)
+        self.yuyv = np.empty(self.renderer.shape[:2] + (2,), np.uint8) if self.encoding == YUYV else None
         self.clock = FrameClock(fps, lag)
         self.history = StateHistory(horizon=max(1.0, 2.0 * lag + 0.5))
         self.pub = self.create_publisher(Image, topic, qos.SENSOR)
@@ -65,7 +71,9 @@ class CameraNode(Node):
             return
         state[2:] = [0.0 if v != v else v for v in state[2:]]  # no velocity -> no blur
         frame, _ = self.renderer.render(state, t=t_capture, out=self.frame)
-        self.pub.publish(frame_to_image(frame, t_capture))
+        if self.yuyv is not None:
+            frame = bgr_to_yuyv(frame, out=self.yuyv)
+        self.pub.publish(frame_to_image(frame, t_capture, encoding=self.encoding))
         self.published += 1
 
 

@@ -23,7 +23,7 @@ from ipb_msgs.convert import make_joint_state
 from ipb_msgs.node_main import run
 from ipb_vision.config import load_config
 from ipb_vision.frames import VideoSource, frame_to_image, parse_image_cdr
-from ipb_vision.overlay import draw_overlay
+from ipb_vision.overlay import as_bgr, draw_overlay
 from ipb_vision.tracker import BadFrameError, MarkerTracker
 
 LATENCY_TOPIC = "/ipb/vision/latency"
@@ -85,8 +85,10 @@ class TrackerNode(Node):
     def track(self, frame, encoding, stamp):
         res = self.tracker.process(frame, encoding, stamp)
         self.counts["frames"] += 1
-        if self.pub_overlay is not None and self.counts["frames"] % self.overlay_every == 0 and encoding == "bgr8":
-            self.pub_overlay.publish(frame_to_image(draw_overlay(frame, res, self.tracker.cfg.roi_size), stamp))
+        if self.pub_overlay is not None and self.counts["frames"] % self.overlay_every == 0 \
+                and not res.reason.startswith("bad frame"):
+            overlay = draw_overlay(as_bgr(frame, encoding), res, self.tracker.cfg.roi_size)
+            self.pub_overlay.publish(frame_to_image(overlay, stamp))
         if not res.ok:
             level = DiagnosticStatus.ERROR if res.reason.startswith("bad frame") else DiagnosticStatus.WARN
             return self.diagnose(res.reason, level)
