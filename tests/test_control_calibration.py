@@ -87,7 +87,7 @@ def test_bad_config(field):
         HomingConfig(**{field: -1.0})
 
 
-@pytest.mark.parametrize("rig_name, volts", [("thesis", 12.0), ("upgraded", 0.1 / (1.5292 / 12))])
+@pytest.mark.parametrize("rig_name, volts", [("thesis", 12.0), ("upgraded", 0.1 / (1.07657 / 12))])
 def test_seek_voltage_for_a_slow_seek(rig_name, volts):
     assert cal.config_for_rig(load_rig(rig_name)).seek_voltage == pytest.approx(volts, rel=1e-3)
 

@@ -54,12 +54,32 @@ def test_scaling_follows_the_gear_ratio(thesis):
 
 
 def test_upgraded_preset_is_the_catalogue_motor(thesis):
-    expected = fz.scaled_motor_rig(thesis, 4.4, 12.0).actuator
+    expected = fz.scaled_motor_rig(thesis, 6.25, 12.0).actuator
     shipped = load_rig("upgraded").actuator
     assert shipped["type"] == expected["type"] == "dc_motor"
     for key in ("torque_constant", "back_emf_constant", "resistance", "inertia", "damping",
                 "pulley_radius", "voltage_limit"):
         assert shipped[key] == pytest.approx(expected[key], rel=1e-5), key
+
+
+def test_catalogue_ratios_are_the_37d_datasheet_ones():
+    # Pololu 37D datasheet (thesis ref. [17]): no gearbox, 6.3 (6.25), 10, 19 (18.75), 30, 50, 70,
+    # 100 (102.08), 131 (131.25), 150; no 4.4:1
+    assert fz.GEAR_RATIOS == (1.0, 6.25, 10.0, 18.75, 30.0, 50.0, 70.0, 102.08, 131.25, 150.0)
+    assert fz.THESIS_RATIO in fz.GEAR_RATIOS
+
+
+def test_encoder_speed_limit_from_counts_per_mm(thesis):
+    # 10000 counts / (2 pi 6 mm) = 265.3 counts/mm; 50 000 edges/s / 265.3 counts/mm = 0.1885 m/s
+    assert fz.encoder_speed_limit(thesis) == pytest.approx(50_000 / (10_000 / (2 * math.pi * 6.0)) / 1000)
+    assert fz.motor_limits(thesis)["encoder_speed_mps"] == pytest.approx(0.18850, abs=1e-5)
+
+
+def test_thesis_motor_stays_within_the_encoder_budget(thesis_5deg):
+    # top speed 0.096 m/s: about 25 500 edges/s, half the firmware's exact-counting budget
+    edges = thesis_5deg["peaks"]["cart_encoder_edges_per_s"]
+    assert edges == pytest.approx(thesis_5deg["peaks"]["speed_mps"] * 10_000 / (2 * math.pi * 0.006))
+    assert edges < fz.FIRMWARE_EDGE_RATE
 
 
 def test_catalogue_order_cheapest_supply_then_from_the_thesis_ratio_down():
@@ -73,15 +93,6 @@ def test_bad_candidates(thesis, kw):
         fz.scaled_motor_rig(thesis, **kw)
 
 
-def test_search_picks_the_first_candidate_meeting_the_targets(thesis):
-    seen = []
-    ratio, voltage, rig, results, all_met = fz.search_motors(
-        thesis, ratios=(70.0, 4.4), voltages=(12.0,), cases=(1.0,), duration=3.0,
-        log=lambda r, v, res: seen.append((r, v)))
-    assert (ratio, voltage, all_met) == (4.4, 12.0, True)
-    assert seen == [(70.0, 12.0), (4.4, 12.0)]
-
-
 def _cli(argv):
     parser = argparse.ArgumentParser()
     cli_feasibility.add_arguments(parser)
@@ -92,6 +103,7 @@ def test_cli_reports_the_thesis_conclusion(capsys):
     assert _cli(["--rig", "thesis", "--controller", "lqr", "--theta0", "5", "--duration", "2"]) == 0
     out = capsys.readouterr().out
     assert "NOT stabilised" in out and "asks > limit" in out
+    assert "floor: no input within the supply catches the pendulum" in out
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -35,14 +35,16 @@ def up(dev_deg=0.0, x=0.0, xd=0.0, thd=0.0):
 def test_lqr_gain_is_python_control_lqr_on_the_voltage_model(rig_name):
     rig = load_rig(rig_name)
     A, B = Plant(rig).linearize([0.0, math.pi, 0.0, 0.0], 0.0)
-    Q, R = np.diag([100.0, 400.0, 0.0, 0.0]), np.array([[1 / 144]])
+    # Bryson defaults; the upgraded preset has the weights the motor search tuned for it
+    weights = lqr_mod.PRESET_WEIGHTS.get(rig_name, {"Q": [100.0, 400.0, 0.0, 0.0], "R": 1 / 144})
+    Q, R = np.diag(weights["Q"]), np.array([[weights["R"]]])
     K_ref, _, _ = control.lqr(A, B, Q, R)
     ctrl = make_controller("lqr", rig)
     np.testing.assert_allclose(ctrl.K, np.asarray(K_ref).ravel(), rtol=1e-9)
     # closed loop about upright is stable
     assert np.all(np.linalg.eigvals(A - B @ ctrl.K.reshape(1, 4)).real < 0)
     # x is a pure integrator state: K_x = -sqrt(Q_x / R)
-    assert ctrl.K[0] == pytest.approx(-math.sqrt(100.0 * 144.0))
+    assert ctrl.K[0] == pytest.approx(-math.sqrt(weights["Q"][0] / weights["R"]))
 
 
 def test_voltage_model_contains_the_motor(thesis):

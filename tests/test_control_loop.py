@@ -85,12 +85,12 @@ def test_failing_plugin_gives_zero_and_the_error(rig):
 def test_swap_to_pid_is_bumpless(rig):
     loop = ControlLoop(rig, "lqr", {}, RATE)
     t = 0.0
-    feed(loop, t, dev_deg=1.0, vel=(0.01, 0.05))
+    feed(loop, t, dev_deg=0.5, vel=(0.01, 0.05))  # within the voltage limit of the upgraded rig's LQR
     u_lqr = loop.tick(t)
     assert loop.reason == env.OK
     loop.swap("pid", {}, t=t)
     t += DT
-    feed(loop, t, dev_deg=1.0, vel=(0.01, 0.05))
+    feed(loop, t, dev_deg=0.5, vel=(0.01, 0.05))
     assert loop.tick(t) == pytest.approx(u_lqr, abs=0.05)
     assert loop.controller_name == "pid"
 

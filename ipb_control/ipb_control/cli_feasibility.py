@@ -2,10 +2,13 @@
 
 ``ipb feasibility --rig thesis --controller lqr --theta0 5`` simulates the
 closed loop (simulated bench + the controller node's logic) and prints the
-peak voltage demanded and applied, current, torque, belt force and cart
-speed against the rig's limits, the KPIs and whether it stabilised.
-``--search`` walks the 37D motor family (gear ratios, 12-24 V supplies) and
-recommends the first motor meeting the KPI targets.
+peak voltage demanded and applied, current, torque, belt force, cart speed
+and cart-encoder edge rate against the rig's limits, the KPIs and whether
+it stabilised, and the least cart travel any controller needs from that
+lean within the supply (``--no-floor`` skips it).  ``--search`` walks the
+37D motor family (gear ratios, 12-24 V supplies), tunes the LQR weights
+per candidate, and recommends the first motor meeting the KPI targets in
+the most cases.
 """
 import json
 import sys
@@ -24,6 +27,12 @@ def add_arguments(parser):
     parser.add_argument("--search", action="store_true",
                         help="search the motor catalogue for the first motor meeting the KPI targets")
     parser.add_argument("--write-rig", metavar="PATH", help="with --search: save the recommended rig YAML")
+    parser.add_argument("--base-ratio", type=float, default=70.0,
+                        help="with --search: gear ratio of the rig's own motor, scaled from (default 70)")
+    parser.add_argument("--no-tune", action="store_true",
+                        help="with --search: judge every motor with the given/default law parameters")
+    parser.add_argument("--no-floor", action="store_true",
+                        help="skip the cart-travel floor (linear programme) of the single assessment")
     parser.add_argument("--json", metavar="OUT", help="also write the results as JSON")
 
 
@@ -49,7 +58,8 @@ def format_assessment(res):
     p, req, lim, k = res["peaks"], res["required"], res["limits"], res["kpis"]
     rows = [("voltage [V]", "voltage_v", "voltage_v"), ("current [A]", "current_a", "current_a"),
             ("torque, output shaft [N m]", "torque_nm", "torque_nm"),
-            ("belt force [N]", "force_n", "force_n"), ("cart speed [m/s]", "speed_mps", "speed_mps")]
+            ("belt force [N]", "force_n", "force_n"), ("cart speed [m/s]", "speed_mps", "speed_mps"),
+            ("cart speed, encoder [m/s]", "speed_mps", "encoder_speed_mps")]
     lines = [f"rig {res['rig']}, controller {res['controller']}, theta0 {res['theta0_deg']:g} deg",
              f"  law: {res['law']}",
              f"  {'quantity':28s} {'simulated':>10s} {'unlimited':>10s} {'limit':>10s}"]
@@ -62,7 +72,9 @@ def format_assessment(res):
                  f"effort the linear design asks for; above the limit the loop relies on saturation, "
                  f"which the verdict below judges)")
     lines.append(f"  saturated {100 * p['saturated_fraction']:.1f} % of the cycles; "
-                 f"stall current at the supply {lim['stall_current_a']:.2f} A")
+                 f"stall current at the supply {lim['stall_current_a']:.2f} A; cart encoder "
+                 f"{p['cart_encoder_edges_per_s']:.0f} edges/s at the peak speed (the firmware counts "
+                 f"exactly up to {lim['encoder_speed_mps']:.3g} m/s)")
 
     def fmt(v, unit):
         return "n/a" if v is None else f"{v:.3f} {unit}"
@@ -78,10 +90,54 @@ def format_assessment(res):
     return lines
 
 
+def format_candidate(row):
+    """One line for a catalogue entry walked by the search."""
+    floors = ", ".join(f"{th:g} deg {'none' if f is None else f'{f:.3f} m'}"
+                       for th, f in sorted(row["floors"].items()))
+    head = f"  {row['ratio']:6g}:1 at {row['voltage']:4g} V  floors {floors}"
+    if row["skipped"]:
+        return head + f"; at most {len(row['possible'])} case(s) possible: skipped"
+    line = head + f"; met {row['met']}/{len(row['possible'])} possible"
+    if row["params"]:
+        line += f" with {_law_params_text(row['params'])}"
+    return line
+
+
+def _law_params_text(params):
+    return ", ".join(f"{k}={[float(f'{q:.4g}') for q in v] if isinstance(v, (list, tuple)) else f'{v:.4g}' if isinstance(v, float) else v}"
+                     for k, v in sorted(params.items()))
+
+
+def _search(rig, args, params):
+    from . import feasibility_search as fs
+
+    print("\nmotor search (37D family; Kt, Kb ~ N, Jm, Dm ~ N^2 from the 70:1 values; floors: least "
+          "cart travel any controller needs, linear model):", flush=True)
+    result = fs.search_motors(rig, args.controller, params, duration=args.duration, rate=args.rate,
+                              tune=False if args.no_tune else None, base_ratio=args.base_ratio,
+                              log=lambda row: print(format_candidate(row), flush=True))
+    how = "meets every target" if result.all_met else "meets the most targets (none meets all)"
+    print(f"recommended: {result.ratio:g}:1 at {result.voltage:g} V ({how}); "
+          f"law parameters {_law_params_text(result.params) or 'defaults'}")
+    for res in result.results:
+        k = res["kpis"]
+        settle = "never" if k["settling_time_s"] is None else f"{k['settling_time_s']:.2f} s"
+        print(f"  {res['theta0_deg']:4g} deg: cart {k['peak_cart_excursion_m']:.3f} m, settling {settle}, "
+              f"overshoot {k['overshoot_deg']:.2f} deg, peak speed {res['peaks']['speed_mps']:.3f} m/s, "
+              f"{'met' if res['targets_met'] else 'not met: ' + '; '.join(res['reasons'])}")
+    if args.write_rig:
+        result.rig.save(args.write_rig, header=f"ipb feasibility --search: {result.ratio:g}:1 at {result.voltage:g} V"
+                        f"\nlaw parameters: {_law_params_text(result.params) or 'defaults'}")
+    rows = [{k: v for k, v in row.items() if k != "results"} for row in result.candidates]
+    return {"ratio": result.ratio, "voltage": result.voltage, "all_targets_met": result.all_met,
+            "params": result.params, "rig": result.rig.to_dict(), "cases": result.results, "candidates": rows}
+
+
 def main(args):
     from ipb_sim.rig import RigError, load_rig
 
     from . import feasibility as fz
+    from .feasibility_bound import BoundError, min_cart_travel
     from .plugin import ControllerError
 
     try:
@@ -94,26 +150,18 @@ def main(args):
         report = {"assessment": fz.assess(rig, args.controller, params, args.theta0,
                                           args.duration, args.rate)}
         print("\n".join(format_assessment(report["assessment"])))
+        if not args.no_floor and rig.actuator is not None and rig.actuator["type"] == "dc_motor":
+            floor = min_cart_travel(rig, args.theta0)
+            report["floor"] = {"peak_cart_m": floor.peak_cart_m, "peak_speed_mps": floor.peak_speed_mps}
+            print("  floor: " + ("no input within the supply catches the pendulum from this lean"
+                                 if floor.peak_cart_m is None else
+                                 f"any controller needs >= {floor.peak_cart_m:.4f} m of cart travel "
+                                 f"(linear model, |V| <= {floor.voltage_v:g} V)"))
         if args.search:
-            print("\nmotor search (37D family; Kt, Kb ~ N, Jm, Dm ~ N^2 from the 70:1 values):")
-
-            def log(ratio, voltage, results):
-                met = sum(r["targets_met"] for r in results)
-                worst = next((r for r in results if not r["targets_met"]), None)
-                note = "" if worst is None else f"  first miss at {worst['theta0_deg']:g} deg: {'; '.join(worst['reasons'])}"
-                print(f"  {ratio:5g}:1 at {voltage:4g} V  {met}/{len(results)} cases{note}", flush=True)
-
-            ratio, voltage, best, results, all_met = fz.search_motors(
-                rig, args.controller, params, duration=args.duration, rate=args.rate, log=log)
-            how = "meets every target" if all_met else "meets the most targets (none meets all)"
-            print(f"recommended: {ratio:g}:1 at {voltage:g} V ({how})")
-            report["search"] = {"ratio": ratio, "voltage": voltage, "all_targets_met": all_met,
-                                "rig": best.to_dict(), "cases": results}
-            if args.write_rig:
-                best.save(args.write_rig, header=f"ipb feasibility --search: {ratio:g}:1 at {voltage:g} V")
+            report["search"] = _search(rig, args, params)
         if args.json:
             with open(args.json, "w") as fh:
                 json.dump(report, fh, indent=2, default=float)
-    except (RigError, ControllerError, fz.FeasibilityError, ValueError, OSError) as exc:
+    except (RigError, ControllerError, fz.FeasibilityError, BoundError, ValueError, OSError) as exc:
         return _fail(str(exc))
     return 0

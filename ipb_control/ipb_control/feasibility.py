@@ -3,11 +3,13 @@
 This automates the thesis's section 3.6 question.  :func:`assess` simulates
 the closed loop (:mod:`ipb_control.closed_loop`) and reports the peak
 voltage demanded by the law and applied, armature current, belt force,
-motor torque and cart speed against the rig's limits, and whether the
-pendulum was stabilised.  :func:`search_motors` walks a catalogue of the
-thesis motor's family (Pololu 37D, 12 V) at other gear ratios and supply
-voltages and returns the first that meets the KPI targets of
-:func:`ipb_control.kpi.meets_targets`.
+motor torque, cart speed and cart-encoder edge rate against the rig's
+limits, and whether the pendulum was stabilised.  :func:`catalogue` and
+:func:`scaled_motor_rig` describe the thesis motor's family (Pololu 37D,
+12 V winding) at its other gear ratios and supply voltages up to the
+driver's 24 V; :mod:`ipb_control.feasibility_search` walks it, tuning the
+LQR per candidate, and :mod:`ipb_control.feasibility_bound` gives the cart
+travel no controller can beat.
 
 Motor scaling
 -------------
@@ -18,6 +20,9 @@ constants scale as ``Kt, Kb ~ N`` and ``Jm, Dm ~ N^2`` (the rotor's inertia
 and viscous loss, seen through the gears), while R is the same winding.
 Gearbox efficiency and the gearbox's own inertia are neglected.  Supplies
 above 12 V overdrive the 12 V winding (the VNH5019 driver allows up to 24 V).
+Seen from the cart only ``N / r`` matters (force ``Kt / r``, reflected
+inertia ``Jm / r^2``), so a different pulley radius ``r`` is the same as a
+different ratio.
 """
 import math
 
@@ -31,14 +36,20 @@ from .kpi import meets_targets, recovery_kpis
 DRIVER_CURRENT_LIMIT = 12.0
 #: VNH5019 maximum operating supply [V] (datasheet: 5.5-24 V).
 DRIVER_VOLTAGE_LIMIT = 24.0
-#: Gear ratios of the Pololu 37D metal gearmotor family (pololu.com, 37D product line).
-GEAR_RATIOS = (150.0, 131.0, 100.0, 70.0, 50.0, 30.0, 19.0, 10.0, 6.3, 4.4)
+#: Exact gear ratios of the Pololu 37D metal gearmotor family, 12 V versions: the datasheet the
+#: thesis cites as [17] ("37D Metal Gearmotors", rev 1.2, performance summary: no gearbox (1:1),
+#: 6.25 (sold as 6.3:1), 10, 18.75 (19:1), 30, 50, 70, 102.08 (100:1), 131.25 (131:1), 150).  The
+#: thesis itself names only its 70:1 (tables 3.1, 4.1).  There is no 4.4:1 37D gearbox.
+GEAR_RATIOS = (1.0, 6.25, 10.0, 18.75, 30.0, 50.0, 70.0, 102.08, 131.25, 150.0)
 #: Ratio of the thesis motor (table 4.1).
 THESIS_RATIO = 70.0
 #: Supply voltages tried, cheapest first [V].
 SUPPLY_VOLTAGES = (12.0, 18.0, 24.0)
 #: Initial deviations [deg] of the KPI cases (thesis section 2.6.2 ranges 1-3 and 5-15 deg).
 KPI_CASES_DEG = (1.0, 3.0, 5.0, 10.0, 15.0)
+#: Edges/s the DAQ firmware counts exactly with its 1 kHz stream intact (simavr measurement,
+#: firmware/PROTOCOL.md "Encoder ISR"); both encoders share the budget.
+FIRMWARE_EDGE_RATE = 50_000.0
 
 
 class FeasibilityError(ValueError):
@@ -58,7 +69,9 @@ def motor_limits(rig):
     Returns a dict: ``voltage_v`` (supply), ``current_a`` (driver continuous
     rating), ``stall_current_a`` (V / R), ``torque_nm`` (stall torque
     Kt V / R at the output shaft), ``force_n`` (stall belt force, torque / r),
-    ``speed_mps`` (no-load cart speed ``r Kt V / (Kt Kb + R Dm)``).
+    ``speed_mps`` (no-load cart speed ``r Kt V / (Kt Kb + R Dm)``),
+    ``encoder_speed_mps`` (cart speed at which the cart encoder makes
+    :data:`FIRMWARE_EDGE_RATE` edges/s).
     """
     act = _motor(rig)
     v, kt, kb, res, dm, r = (act["voltage_limit"], act["torque_constant"], act["back_emf_constant"],
@@ -66,7 +79,13 @@ def motor_limits(rig):
     torque = kt * v / res
     return {"voltage_v": v, "current_a": DRIVER_CURRENT_LIMIT, "stall_current_a": v / res,
             "torque_nm": torque, "force_n": torque / r,
-            "speed_mps": r * kt * v / (kt * kb + res * dm)}
+            "speed_mps": r * kt * v / (kt * kb + res * dm),
+            "encoder_speed_mps": encoder_speed_limit(rig)}
+
+
+def encoder_speed_limit(rig, edge_rate=FIRMWARE_EDGE_RATE):
+    """Cart speed [m/s] at which the cart encoder makes ``edge_rate`` edges/s (x4 decoding)."""
+    return edge_rate * 2 * math.pi * rig.cart_pulley_radius / rig.encoders["counts_per_rev"]
 
 
 def drive_signals(rig, u, x_dot):
@@ -84,12 +103,14 @@ def _peaks(rig, run):
     current, torque, force = drive_signals(rig, run.u, run.state[:, 2])
     active = np.array([r in (env.OK, env.SATURATED) for r in run.reasons])
     demanded = np.abs(run.u_law[active]) if active.any() else np.array([0.0])
+    speed = float(np.max(np.abs(run.state[:, 2])))
     return {"demanded_voltage_v": float(np.nanmax(demanded)),
             "voltage_v": float(np.max(np.abs(run.u))),
             "current_a": float(np.max(np.abs(current))),
             "torque_nm": float(np.max(np.abs(torque))),
             "force_n": float(np.max(np.abs(force))),
-            "speed_mps": float(np.max(np.abs(run.state[:, 2]))),
+            "speed_mps": speed,
+            "cart_encoder_edges_per_s": speed * FIRMWARE_EDGE_RATE / encoder_speed_limit(rig),
             "saturated_fraction": float(np.mean([r == env.SATURATED for r in run.reasons]))}
 
 
@@ -97,22 +118,14 @@ def _peaks(rig, run):
 UNLIMITED_VOLTAGE = 1.0e4
 
 
-def assess(rig, controller="lqr", params=None, theta0_deg=5.0, duration=6.0, rate=500.0):
-    """Simulate one recovery and report peaks, limits and KPIs (see module docstring).
+def judge_run(rig, run, duration, rate):
+    """Verdict on one closed-loop run: ``(peaks, kpis, stabilised, trip, targets_met, reasons)``.
 
-    Returns a dict with ``peaks`` (``demanded_voltage_v`` while the law was
-    active, ``voltage_v``, ``current_a``, ``torque_nm``, ``force_n``,
-    ``speed_mps``, ``saturated_fraction``), ``required`` (the same peaks
-    with the supply unlimited: the effort the law needs, the thesis's
-    table 3.13 question), ``limits`` (:func:`motor_limits`), ``kpis``
-    (:func:`ipb_control.kpi.recovery_kpis`), ``stabilised``, ``trip`` (a
-    latched envelope trip or None), ``targets_met`` and ``reasons``.
+    Targets: :func:`ipb_control.kpi.meets_targets`, no latched safety trip,
+    peak current within the driver's continuous rating, and stabilised
+    (not fallen, within 1 deg of upright at the end of a full-length run).
     """
-    limits = motor_limits(rig)
-    run = run_closed_loop(rig, controller, params, theta0_deg, duration, rate)
     peaks = _peaks(rig, run)
-    free = rig.with_overrides({"actuator.voltage_limit": UNLIMITED_VOLTAGE})
-    required = _peaks(free, run_closed_loop(free, controller, params, theta0_deg, duration, rate))
     kpis = recovery_kpis(run.t, run.state[:, 1], run.state[:, 0], run.t, run.u)
     trip = next((r for r in run.reasons if r in env.LATCHING), None)
     final_dev = abs(math.degrees(math.remainder(run.state[-1, 1] - math.pi, 2 * math.pi)))
@@ -121,12 +134,33 @@ def assess(rig, controller="lqr", params=None, theta0_deg=5.0, duration=6.0, rat
     ok, reasons = meets_targets(kpis)
     if trip is not None:
         ok, reasons = False, reasons + [f"safety trip {trip}"]
-    if peaks["current_a"] > limits["current_a"]:
-        ok, reasons = False, reasons + [f"current {peaks['current_a']:.1f} A > {limits['current_a']:g} A"]
+    if peaks["current_a"] > DRIVER_CURRENT_LIMIT:
+        ok, reasons = False, reasons + [f"current {peaks['current_a']:.1f} A > {DRIVER_CURRENT_LIMIT:g} A"]
+    if not stabilised and not reasons:
+        reasons = ["not stabilised"]
+    return peaks, kpis, bool(stabilised), trip, bool(ok and stabilised), reasons
+
+
+def assess(rig, controller="lqr", params=None, theta0_deg=5.0, duration=6.0, rate=500.0):
+    """Simulate one recovery and report peaks, limits and KPIs (see module docstring).
+
+    Returns a dict with ``peaks`` (``demanded_voltage_v`` while the law was
+    active, ``voltage_v``, ``current_a``, ``torque_nm``, ``force_n``,
+    ``speed_mps``, ``cart_encoder_edges_per_s``, ``saturated_fraction``),
+    ``required`` (the same peaks with the supply unlimited: the effort the
+    law needs, the thesis's table 3.13 question), ``limits``
+    (:func:`motor_limits`), ``kpis`` (:func:`ipb_control.kpi.recovery_kpis`),
+    ``stabilised``, ``trip`` (a latched envelope trip or None),
+    ``targets_met`` and ``reasons`` (:func:`judge_run`).
+    """
+    limits = motor_limits(rig)
+    run = run_closed_loop(rig, controller, params, theta0_deg, duration, rate)
+    peaks, kpis, stabilised, trip, ok, reasons = judge_run(rig, run, duration, rate)
+    free = rig.with_overrides({"actuator.voltage_limit": UNLIMITED_VOLTAGE})
+    required = _peaks(free, run_closed_loop(free, controller, params, theta0_deg, duration, rate))
     return {"rig": rig.name, "controller": controller, "theta0_deg": theta0_deg, "law": run.law,
-            "peaks": peaks, "required": required, "limits": limits, "kpis": kpis,
-            "stabilised": bool(stabilised), "trip": trip,
-            "targets_met": bool(ok and stabilised), "reasons": reasons}
+            "params": dict(params or {}), "peaks": peaks, "required": required, "limits": limits,
+            "kpis": kpis, "stabilised": stabilised, "trip": trip, "targets_met": ok, "reasons": reasons}
 
 
 def scaled_motor_rig(base, ratio, voltage, base_ratio=THESIS_RATIO):
@@ -155,26 +189,3 @@ def catalogue(ratios=GEAR_RATIOS, voltages=SUPPLY_VOLTAGES, base_ratio=THESIS_RA
 def evaluate_rig(rig, controller="lqr", params=None, cases=KPI_CASES_DEG, duration=6.0, rate=500.0):
     """``[assess(...) for each case]`` on one rig."""
     return [assess(rig, controller, params, theta0, duration, rate) for theta0 in cases]
-
-
-def search_motors(base, controller="lqr", params=None, ratios=GEAR_RATIOS, voltages=SUPPLY_VOLTAGES,
-                  cases=KPI_CASES_DEG, duration=6.0, rate=500.0, log=None):
-    """Walk :func:`catalogue` and pick a motor.
-
-    Returns ``(ratio, voltage, rig, results, all_met)``: the first candidate
-    meeting the targets in every case, or, when none does, the first of
-    those meeting the most cases (``all_met`` False).  ``log(ratio, voltage,
-    results)`` is called for every candidate tried.
-    """
-    best = None
-    for ratio, voltage in catalogue(ratios, voltages):
-        rig = scaled_motor_rig(base, ratio, voltage)
-        results = evaluate_rig(rig, controller, params, cases, duration, rate)
-        if log is not None:
-            log(ratio, voltage, results)
-        met = sum(r["targets_met"] for r in results)
-        if met == len(cases):
-            return ratio, voltage, rig, results, True
-        if best is None or met > best[0]:
-            best = (met, ratio, voltage, rig, results)
-    return best[1], best[2], best[3], best[4], False

@@ -130,6 +130,15 @@ def recovery_kpis(t, theta, x, t_u=None, u=None, fall_deg=30.0, band=0.05):
     return out
 
 
+def targets_for(theta0_deg, small_max_deg=3.0):
+    """``(settle_max_s, cart_max_m)`` of the thesis section 2.6.2 targets for a lean of ``theta0_deg``.
+
+    Up to ``small_max_deg`` (the 1-3 deg cases): 2 s and 0.10 m; beyond
+    (the 5-15 deg cases): 5 s and 0.20 m.
+    """
+    return (2.0, 0.10) if abs(theta0_deg) <= small_max_deg + 1e-9 else (5.0, 0.20)
+
+
 def meets_targets(kpis, small_max_deg=3.0):
     """Check KPIs against the thesis section 2.6.2 targets (issue 4).
 
@@ -138,8 +147,7 @@ def meets_targets(kpis, small_max_deg=3.0):
     fallen, overshoot no larger than the initial deviation.  Returns
     ``(ok, reasons)`` with the failed criteria.
     """
-    small = abs(kpis["initial_deviation_deg"]) <= small_max_deg + 1e-9
-    settle_max, cart_max = (2.0, 0.10) if small else (5.0, 0.20)
+    settle_max, cart_max = targets_for(kpis["initial_deviation_deg"], small_max_deg)
     reasons = []
     if kpis["fallen"]:
         reasons.append("fell")
@@ -151,6 +159,22 @@ def meets_targets(kpis, small_max_deg=3.0):
     if kpis["peak_cart_excursion_m"] > cart_max:
         reasons.append(f"cart {kpis['peak_cart_excursion_m']:.3f} m > {cart_max:g} m")
     return not reasons, reasons
+
+
+def target_ratio(kpis, small_max_deg=3.0):
+    """Worst ratio of a KPI to its target: ``max(settling / max, cart / max, overshoot / |d0|)``.
+
+    At most 1 when the settling, cart and overshoot targets are met; inf
+    when the pendulum fell or never settled.  The motor search ranks
+    tunings by it (smallest = most margin).
+    """
+    settle_max, cart_max = targets_for(kpis["initial_deviation_deg"], small_max_deg)
+    ts = kpis["settling_time_s"]
+    if kpis["fallen"] or ts is None:
+        return math.inf
+    d0 = abs(kpis["initial_deviation_deg"])
+    over = kpis["overshoot_deg"] / d0 if d0 else 0.0
+    return max(ts / settle_max, kpis["peak_cart_excursion_m"] / cart_max, over)
 
 
 def kpis_from_bag(path, topic=None, start=None):

@@ -41,6 +41,16 @@ THESIS_TABLE_3_11 = (16.0464, 2.8593, -0.0100, -0.1346)
 THESIS_Q = (0.0259387, 3.07719, 1.0e-4, 0.00100759)
 
 
+#: LQR weights for shipped rig presets, found by ``ipb feasibility --rig thesis --search``
+#: (:mod:`ipb_control.feasibility_search`): rig name -> parameters.  The law uses them on a rig
+#: of that name instead of :attr:`LQRController.defaults`; parameters the user gives win.
+#: ``upgraded`` (37D at 6.25:1, 12 V): Bryson x_max = 0.1 m, theta_max = 0.02 rad, u_max = 12 V,
+#: the grid set with the most margin on the 1, 3, 5, 10 deg KPI cases with the command on time
+#: and 2 samples late (cart 0.192 m from 10 deg, where the default weights need 0.203 m, beyond
+#: the 0.20 m target).
+PRESET_WEIGHTS = {"upgraded": {"Q": [100.0, 2500.0, 0.0, 0.0], "R": 1.0 / 144.0}}
+
+
 class LQRDesignError(ControllerError):
     """The LQR design failed (uncontrollable model, bad weights)."""
 
@@ -151,7 +161,8 @@ class LQRController(Controller):
 
     The default weights follow Bryson's rule: ``Q = diag(1/x_max^2,
     1/theta_max^2, 0, 0)`` with ``x_max = 0.1 m`` (the small-disturbance cart
-    target) and ``theta_max = 0.05 rad``, ``R = 1/u_max^2`` with 12 V.
+    target) and ``theta_max = 0.05 rad``, ``R = 1/u_max^2`` with 12 V; on
+    a rig named in :data:`PRESET_WEIGHTS` its tuned ``Q`` and ``R``.
     """
 
     name = "lqr"
@@ -159,7 +170,10 @@ class LQRController(Controller):
     defaults = {"design": "voltage", "Q": [100.0, 400.0, 0.0, 0.0], "R": 1.0 / 144.0, "K": [], "x_ref": 0.0}
 
     def reset(self, rig, params):
-        super().reset(rig, params)
+        params = dict(params or {})
+        preset = {k: v for k, v in PRESET_WEIGHTS.get(rig.name, {}).items() if k not in params}
+        super().reset(rig, {**preset, **params})
+        self.preset_weights = sorted(preset)
         p = self.params
         self.force_design = False
         if p["K"]:
@@ -179,6 +193,8 @@ class LQRController(Controller):
     def describe(self):
         """The gain (what ``ipb feasibility`` and the node's log report)."""
         design = "K given" if self.params["K"] else f"design {self.params['design']}"
+        if self.preset_weights and not self.params["K"] and self.params["design"] == "voltage":
+            design += f", {' and '.join(self.preset_weights)} tuned for rig {self.rig.name}"
         return (f"lqr ({design}): u = -K [x - x_ref, theta - pi, x_dot, theta_dot], "
                 f"K = [{', '.join(f'{k:.4g}' for k in self.K)}]"
                 + (" N per SI unit, then the motor map to volts" if self.force_design
