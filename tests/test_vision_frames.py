@@ -149,3 +149,22 @@ def test_yuyv_image_parses_as_two_bytes_per_pixel():
     frame, enc, _ = frames.parse_image_cdr(serialize_message(frame_to_image(yuyv, 1.0, encoding=YUYV)))
     assert enc == YUYV and frame.shape == (4, 6, 2)
     np.testing.assert_array_equal(frame, yuyv)
+
+
+@pytest.mark.parametrize("shape", [(1, 4 * 6 * 2), (4, 6, 2), (4, 12)])
+def test_unconverted_yuyv_buffer_is_viewed_as_two_bytes_per_pixel(shape):
+    buf = np.arange(4 * 6 * 2, dtype=np.uint8).reshape(shape)
+    view = frames.yuyv_view(buf, 4, 6)
+    assert view.shape == (4, 6, 2) and view[1, 0, 0] == 12 and np.shares_memory(view, buf)
+
+
+def test_yuyv_buffer_of_the_wrong_size_is_rejected():
+    with pytest.raises(BadFrameError, match="not 6x4"):
+        frames.yuyv_view(np.zeros(40, np.uint8), 4, 6)
+
+
+def test_raw_yuyv_needs_a_device(tmp_path):
+    path = tmp_path / "v.mkv"
+    _gray_clip(path, 20.0)
+    with pytest.raises(BadFrameError, match="device"):
+        frames.VideoSource(str(path), raw_yuyv=True)

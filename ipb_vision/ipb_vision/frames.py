@@ -10,7 +10,7 @@ import time
 import cv2
 import numpy as np
 
-from .tracker import ENCODINGS, BadFrameError
+from .tracker import ENCODINGS, YUYV, BadFrameError
 
 
 def image_to_frame(msg):
@@ -85,6 +85,13 @@ def _frame_view(data, h, w, step, encoding):
     return data.reshape(h, step)[:, :c * w].reshape(h, w, c)
 
 
+def yuyv_view(buffer, height, width):
+    """An unconverted YUYV capture buffer (any shape, ``height * width * 2`` bytes) as H x W x 2, no copy."""
+    if buffer.dtype != np.uint8 or buffer.size != height * width * 2:
+        raise BadFrameError(f"YUYV buffer of {buffer.size} bytes is not {width}x{height} pixels")
+    return np.ascontiguousarray(buffer).reshape(height, width, 2)
+
+
 class VideoSource:
     """Frames from a camera device (``"0"``, ``"/dev/video0"``) or a video file.
 
@@ -103,17 +110,31 @@ class VideoSource:
         in the file) before decoding it.  Default False: as fast as read.
     loop : bool
         A file starts over at its end (stamps keep increasing).
+    raw_yuyv : bool
+        A device delivers its YUYV buffers unconverted (``CAP_PROP_CONVERT_RGB``
+        off, as the ZED 2 sends them over UVC): frames are H x W x 2,
+        :attr:`encoding` ``yuv422_yuy2``, and the tracker converts only its
+        windows to colour instead of OpenCV converting every full frame.
     """
 
-    def __init__(self, spec, width=1280, height=720, fps=60.0, stereo=True, realtime=False, loop=False):
+    def __init__(self, spec, width=1280, height=720, fps=60.0, stereo=True, realtime=False, loop=False,
+                 raw_yuyv=False):
         self.is_device = spec.isdigit() or spec.startswith("/dev/")
+        if raw_yuyv and not self.is_device:
+            raise BadFrameError("raw YUYV comes from a camera device, not a file")
         self.cap = cv2.VideoCapture(int(spec) if spec.isdigit() else spec)
         if not self.cap.isOpened():
             raise BadFrameError(f"cannot open video source {spec!r}")
         if self.is_device:
+            if raw_yuyv:
+                self.cap.set(cv2.CAP_PROP_FOURCC, cv2.VideoWriter_fourcc(*"YUYV"))
             self.cap.set(cv2.CAP_PROP_FRAME_WIDTH, 2 * width if stereo else width)
             self.cap.set(cv2.CAP_PROP_FRAME_HEIGHT, height)
             self.cap.set(cv2.CAP_PROP_FPS, fps)
+            if raw_yuyv and not self.cap.set(cv2.CAP_PROP_CONVERT_RGB, 0):
+                raise BadFrameError(f"video source {spec!r} cannot deliver unconverted frames")
+        self.encoding = YUYV if raw_yuyv else "bgr8"
+        self._size = (int(self.cap.get(cv2.CAP_PROP_FRAME_HEIGHT)), int(self.cap.get(cv2.CAP_PROP_FRAME_WIDTH)))
         file_fps = self.cap.get(cv2.CAP_PROP_FPS)
         self.period = 1.0 / (file_fps if file_fps and file_fps > 0 else fps)
         self.realtime = realtime and not self.is_device
@@ -149,7 +170,9 @@ class VideoSource:
             stamp = self.t0 + self._offset + pos
             self._next = pos + self.period
         ok, self._frame = self.cap.retrieve(self._frame)
-        return (self._frame, stamp) if ok else (None, None)
+        if not ok:
+            return None, None
+        return (yuyv_view(self._frame, *self._size) if self.encoding == YUYV else self._frame), stamp
 
     def close(self):
         self.cap.release()

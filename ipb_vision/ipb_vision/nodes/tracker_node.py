@@ -5,7 +5,9 @@ an OpenCV VideoCapture device or file (ZED side-by-side -> left image), read
 in a capture thread of this process that grabs, tracks and publishes each
 frame itself: no image crosses DDS and the executor is not in the path, so
 capture -> publish is grab + track + publish.  A file plays at its own frame
-rate (``loop`` true: over and over).
+rate (``loop`` true: over and over).  ``raw_yuyv`` true reads a device's YUYV
+buffers unconverted (the ZED 2's UVC format): the tracker converts only its
+windows to colour.
 Estimates are stamped with the frame's capture time; /ipb/vision/latency is
 publish time minus capture time [s]; a lost marker or bad frame publishes no
 estimate and a diagnostic on /diagnostics.  ``overlay_every`` N > 0 publishes
@@ -38,6 +40,7 @@ class TrackerNode(Node):
         topic = self.declare_parameter("image_topic", "/ipb/camera/image_raw").value
         fps = self.declare_parameter("fps", 60.0).value
         loop = self.declare_parameter("loop", False).value  # a video file starts over at its end
+        raw_yuyv = self.declare_parameter("raw_yuyv", False).value  # device: YUYV, converted per window
         self.overlay_every = self.declare_parameter("overlay_every", 0).value  # 0: no /ipb/vision/overlay
         self.tracker = MarkerTracker(load_config(config or None))
         self.pub = self.create_publisher(JointState, contract.VISION_JOINT_STATES, qos.SENSOR)
@@ -49,7 +52,7 @@ class TrackerNode(Node):
             self.create_subscription(Image, topic, self.on_image, qos.SENSOR, raw=True)
         else:
             self.video = VideoSource(source, self.tracker.cfg.width, self.tracker.cfg.height, fps,
-                                     realtime=True, loop=loop)
+                                     realtime=True, loop=loop, raw_yuyv=raw_yuyv)
             self.stopping = threading.Event()
             self.capture = threading.Thread(target=self.capture_loop, name="capture", daemon=True)
             self.capture.start()
@@ -70,7 +73,7 @@ class TrackerNode(Node):
                 frame, stamp = self.video.read()
                 if frame is None:
                     return self.get_logger().info(f"tracker: end of video; {self.counts}")
-                self.track(frame, "bgr8", stamp)
+                self.track(frame, self.video.encoding, stamp)
         except Exception:
             if self.context.ok():  # else: shutdown raced a publish, a clean stop
                 raise
