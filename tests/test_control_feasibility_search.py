@@ -106,3 +106,11 @@ def test_full_search_recommends_the_upgraded_preset(thesis, tmp_path, capsys):
     best = load_rig(str(rig_path))
     for key in ("torque_constant", "inertia", "voltage_limit"):
         assert best.actuator[key] == pytest.approx(load_rig("upgraded").actuator[key], rel=1e-5)
+
+
+def test_cli_reports_the_least_floor_only_for_cases_every_candidate_computed():
+    rows = [{"floors": {15.0: None, 10.0: 0.3}, "ratio": 70.0, "voltage": 12.0},
+            {"floors": {15.0: 0.226}, "ratio": 6.25, "voltage": 24.0},
+            {"floors": {15.0: 0.247}, "ratio": 1.0, "voltage": 24.0}]
+    assert cli_feasibility._least_floors(rows) == [(15.0, 0.226, 6.25, 24.0)]
+    assert cli_feasibility._least_floors(rows[:1]) == [(10.0, 0.3, 70.0, 12.0), (15.0, None, None, None)]

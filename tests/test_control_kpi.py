@@ -76,6 +76,27 @@ def test_targets_small_and_large(d0, settle, cart, ok):
     assert kpi.meets_targets(k)[0] is ok
 
 
+@pytest.mark.parametrize("d0, expected", [(1.0, (2.0, 0.10)), (-3.0, (2.0, 0.10)), (5.0, (5.0, 0.20)),
+                                          (15.0, (5.0, 0.20))])
+def test_targets_for_the_small_and_large_cases(d0, expected):
+    assert kpi.targets_for(d0) == expected
+
+
+@pytest.mark.parametrize("k, ratio", [
+    # worst of settling 1.0 / 2 s, cart 0.09 / 0.1 m, overshoot 0.5 / 2 deg
+    ({"initial_deviation_deg": 2.0, "settling_time_s": 1.0, "overshoot_deg": 0.5,
+      "peak_cart_excursion_m": 0.09, "fallen": False}, 0.9),
+    ({"initial_deviation_deg": 10.0, "settling_time_s": 4.0, "overshoot_deg": 1.0,
+      "peak_cart_excursion_m": 0.05, "fallen": False}, 0.8),
+    ({"initial_deviation_deg": 10.0, "settling_time_s": None, "overshoot_deg": 1.0,
+      "peak_cart_excursion_m": 0.05, "fallen": False}, math.inf),
+    ({"initial_deviation_deg": 10.0, "settling_time_s": 1.0, "overshoot_deg": 1.0,
+      "peak_cart_excursion_m": 0.05, "fallen": True}, math.inf),
+])
+def test_target_ratio_is_the_worst_kpi_over_its_target(k, ratio):
+    assert kpi.target_ratio(k) == pytest.approx(ratio)
+
+
 @pytest.mark.parametrize("t, y", [([0.0], [1.0]), ([0, 1], [1.0, math.nan]), ([1, 0], [1, 1])])
 def test_bad_signals(t, y):
     with pytest.raises(kpi.KPIError):

@@ -108,14 +108,32 @@ def _law_params_text(params):
                      for k, v in sorted(params.items()))
 
 
+def _least_floors(candidates):
+    """``(theta0, least floor or None, ratio, voltage)`` for each case whose floor every candidate computed."""
+    out = []
+    common = set.intersection(*(set(row["floors"]) for row in candidates)) if candidates else set()
+    for theta0 in sorted(common):
+        found = [(row["floors"][theta0], row["ratio"], row["voltage"]) for row in candidates
+                 if row["floors"][theta0] is not None]
+        out.append((theta0, *min(found)) if found else (theta0, None, None, None))
+    return out
+
+
 def _search(rig, args, params):
     from . import feasibility_search as fs
+    from .kpi import targets_for
 
     print("\nmotor search (37D family; Kt, Kb ~ N, Jm, Dm ~ N^2 from the 70:1 values; floors: least "
           "cart travel any controller needs, linear model):", flush=True)
     result = fs.search_motors(rig, args.controller, params, duration=args.duration, rate=args.rate,
                               tune=False if args.no_tune else None, base_ratio=args.base_ratio,
                               log=lambda row: print(format_candidate(row), flush=True))
+    for theta0, floor, ratio, volts in _least_floors(result.candidates):
+        target = targets_for(theta0)[1]
+        print(f"  {theta0:g} deg: least cart travel any controller needs on the catalogue "
+              + ("none: no candidate catches it" if floor is None else
+                 f"{floor:.3f} m ({ratio:g}:1 at {volts:g} V), target {target:g} m"
+                 + (": impossible for every candidate" if floor > target else "")))
     how = "meets every target" if result.all_met else "meets the most targets (none meets all)"
     print(f"recommended: {result.ratio:g}:1 at {result.voltage:g} V ({how}); "
           f"law parameters {_law_params_text(result.params) or 'defaults'}")
