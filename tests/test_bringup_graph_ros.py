@@ -97,7 +97,6 @@ def test_default_main_job_holds_the_pendulum_up(tmp_path, ros_env):
     assert dev.max() < 10.0 and np.all(dev[t > t[0] + 3.0] < 2.0)
 
 
-@pytest.mark.slow  # on a loaded 2-core machine about 1 run in 3 delivered no frame to the tracker
 def test_bringup_vision_then_compare_finds_the_injected_lag(tmp_path, ros_env):
     import json
 
