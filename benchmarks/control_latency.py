@@ -142,6 +142,8 @@ def measure(rate, duration, domain_id, trigger="timer"):
             "p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
             "max_ms": float(lat.max()), "unanswered": unanswered, "missed_cycles": missed,
             "longest_gap_ms": float(gaps.max() * 1e3) if gaps.size else math.nan,
+            "longest_gap_at_s": float(arr_t[np.argmax(gaps)] - publish_times[0]) if gaps.size else math.nan,
+            "gaps_over_10ms": int(np.sum(gaps > 0.010)),
             "controller_cpu_percent": cpu_percent,
             "late_publishes": int(np.sum(publish_times - due_times > period)),
             "max_publish_lateness_ms": float(np.max(publish_times - due_times) * 1e3)}
@@ -163,7 +165,7 @@ def main(argv=None):
         pass
     print(f"{'trigger':>7} {'rate Hz':>8} {'samples':>8} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8} "
           f"{'unanswered':>10} {'missed':>7} {'longest gap ms':>15} {'node CPU %':>10} "
-          f"{'late publishes':>14} {'max lateness ms':>15}")
+          f"{'late publishes':>14} {'max lateness ms':>15} {'gaps>10ms':>9} {'longest at s':>12}")
     for trigger in args.triggers:
         for rate in args.rates:
             r = measure(rate, args.duration, args.domain_id, trigger)
@@ -171,7 +173,8 @@ def main(argv=None):
                   f"{r['max_ms']:8.2f} "
                   f"{r['unanswered']:10d} {r['missed_cycles']:7d} {r['longest_gap_ms']:15.2f} "
                   f"{r['controller_cpu_percent']:10.1f} {r['late_publishes']:14d} "
-                  f"{r['max_publish_lateness_ms']:15.2f}", flush=True)
+                  f"{r['max_publish_lateness_ms']:15.2f} {r['gaps_over_10ms']:9d} "
+                  f"{r['longest_gap_at_s']:12.2f}", flush=True)
     return 0
 
 
