@@ -29,7 +29,8 @@ A 1280x720 bgr8 frame is 2.7 MB: larger than Fast DDS's default 512 KB
 shared-memory segment, so it travels as UDP fragments unless the profile
 sets a larger ``segment_size`` (try ``IPB_DDS_PROFILE=/path/profile.xml``).
 
-    python benchmarks/vision_node_latency.py [--mode camera|sim] [--seconds 10] [--json out.json]
+    python benchmarks/vision_node_latency.py [--mode camera|sim|video] [--encoding bgr8|yuv422_yuy2]
+        [--seconds 10] [--json out.json]
 """
 
 import argparse
@@ -64,6 +65,8 @@ def main():
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--json", help="write the numbers here")
     ap.add_argument("--lag", type=float, default=0.0, help="sim mode: the camera node's injected lag [s]")
+    ap.add_argument("--encoding", choices=("bgr8", "yuv422_yuy2"), default="bgr8",
+                    help="camera and sim modes: image encoding on the topic (YUYV: 1.8 MB instead of 2.7 MB)")
     args = ap.parse_args()
     domain = random.randint(100, 200)
     env = loopback_env(domain_id=domain)
@@ -75,10 +78,11 @@ def main():
         _write_clip(clip)
         cmds = [["ipb_vision.nodes.tracker_node", "--ros-args", "-p", f"source:={clip}", "-p", "loop:=true"]]
     if args.mode == "sim":
-        cmds.append(["ipb_sim.camera.camera_node", "--ros-args", "-p", f"lag:={args.lag}"])
+        cmds.append(["ipb_sim.camera.camera_node", "--ros-args", "-p", f"lag:={args.lag}",
+                     "-p", f"encoding:={args.encoding}"])
     procs = [subprocess.Popen([sys.executable, "-m", *cmd], env=env) for cmd in cmds]
     try:
-        result = _measure(domain, args.seconds, args.mode, args.lag)
+        result = _measure(domain, args.seconds, args.mode, args.lag, args.encoding)
     finally:
         for p in procs:
             p.terminate()
@@ -88,7 +92,7 @@ def main():
             except subprocess.TimeoutExpired:
                 p.kill()
         tmp.cleanup()
-    result.update(mode=args.mode, cpu_count=os.cpu_count(), load_average_1min=os.getloadavg()[0])
+    result.update(mode=args.mode, encoding=args.encoding if args.mode != "video" else "bgr8 (MJPG file)", cpu_count=os.cpu_count(), load_average_1min=os.getloadavg()[0])
     print(json.dumps(result, indent=2))
     if args.json:
         with open(args.json, "w") as fh:
@@ -158,7 +162,7 @@ def _prerender(n):
     return [cam.render(st, t=k / FPS)[0] for k, st in enumerate(states)], states
 
 
-def _measure(domain, seconds, mode, lag):
+def _measure(domain, seconds, mode, lag, encoding):
     apply_loopback_env(domain_id=domain)
     import rclpy
     from sensor_msgs.msg import Image, JointState
@@ -167,7 +171,7 @@ def _measure(domain, seconds, mode, lag):
     from ipb_msgs import contract, qos
     from ipb_msgs.convert import joint_state_to_arrays, make_joint_state
     from ipb_msgs.units import seconds_to_stamp
-    from ipb_sim.camera.image_msg import frame_to_image
+    from ipb_sim.camera.image_msg import bgr_to_yuyv, frame_to_image
 
     rclpy.init()
     node = rclpy.create_node("vision_latency_bench")
@@ -179,12 +183,14 @@ def _measure(domain, seconds, mode, lag):
     shown = {}  # capture stamp -> true state (camera mode)
     if mode == "camera":
         frames, states = _prerender(120)
+        if encoding != "bgr8":
+            frames = [bgr_to_yuyv(f) for f in frames]
         pub = node.create_publisher(Image, "/ipb/camera/image_raw", qos.SENSOR)
         count = [0]
 
         def publish_frame():
             k = count[0] % len(frames)
-            msg = frame_to_image(frames[k], 0.0)
+            msg = frame_to_image(frames[k], 0.0, encoding=encoding)
             # Stamped when the frame is in memory and about to be sent, as a driver stamps at readout.
             msg.header.stamp.sec, msg.header.stamp.nanosec = seconds_to_stamp(time.time())
             shown[msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9] = states[k]

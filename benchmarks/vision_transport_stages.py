@@ -97,7 +97,7 @@ def run_subscriber(seconds, out_path, raw, executor_kind):
         json.dump(rows, fh)
 
 
-def run_publisher(seconds, warmup, raw_publish):
+def run_publisher(seconds, warmup, raw_publish, encoding):
     """Publish frames at 60 fps for ``warmup + seconds``; returns stamps and publish() durations."""
     import rclpy
     from sensor_msgs.msg import Image
@@ -105,10 +105,13 @@ def run_publisher(seconds, warmup, raw_publish):
     from ipb_msgs import qos
     from ipb_msgs.units import seconds_to_stamp
     from ipb_sim.camera import model, render
-    from ipb_sim.camera.image_msg import frame_to_image
+    from ipb_sim.camera.image_msg import bgr_to_yuyv, frame_to_image
 
     cam = render.BenchRenderer(model.load_setup(), seed=5)
-    msgs = [frame_to_image(cam.render([0.1, 0.5 + 0.02 * k, 0.0, 0.0], t=k / FPS)[0], 0.0) for k in range(8)]
+    frames = [cam.render([0.1, 0.5 + 0.02 * k, 0.0, 0.0], t=k / FPS)[0] for k in range(8)]
+    if encoding != "bgr8":
+        frames = [bgr_to_yuyv(f) for f in frames]
+    msgs = [frame_to_image(f, 0.0, encoding=encoding) for f in frames]
     if raw_publish:  # serialised once; only the stamp (CDR bytes 4..12) changes per frame
         from rclpy.serialization import serialize_message
         msgs = [bytearray(serialize_message(m)) for m in msgs]
@@ -150,6 +153,7 @@ def main():
                     help="subscriber's executor: rclpy SingleThreadedExecutor or rclpy.experimental.EventsExecutor")
     ap.add_argument("--raw-publish", action="store_true",
                     help="publish pre-serialised CDR bytes (stamp patched in) instead of an Image object")
+    ap.add_argument("--encoding", choices=("bgr8", "yuv422_yuy2"), default="bgr8")
     ap.add_argument("--out", help=argparse.SUPPRESS)
     ap.add_argument("--json", help="write the numbers here")
     args = ap.parse_args()
@@ -168,7 +172,7 @@ def main():
         sub = subprocess.Popen(cmd, env=env)
         try:
             time.sleep(1.0)  # let the subscriber import and create its reader
-            sent = run_publisher(args.seconds, args.warmup, args.raw_publish)
+            sent = run_publisher(args.seconds, args.warmup, args.raw_publish, args.encoding)
             sub.wait(timeout=args.seconds + 60)
         finally:
             if sub.poll() is None:
@@ -178,7 +182,7 @@ def main():
     rows = [r for r in rows if round(r[0], 6) in stamps]
     r = np.array(rows, float).reshape(-1, 7)
     result = {
-        "profile": args.profile or "shipped loopback", "raw": not args.no_raw, "executor": args.executor, "raw_publish": args.raw_publish,
+        "profile": args.profile or "shipped loopback", "raw": not args.no_raw, "executor": args.executor, "raw_publish": args.raw_publish, "encoding": args.encoding,
         "publication_mode": os.environ.get("RMW_FASTRTPS_PUBLICATION_MODE", "rmw default"),
         "frames_sent": len(sent), "frames_received": len(rows),
         "stage_ms": {
