@@ -24,7 +24,9 @@ publishing.  The clip's phase is unknown here, so the error is taken at the
 clip offset that fits best.
 
 All run on a private ROS domain with loopback DDS and stop after
-``--seconds``.  Reports estimates/s, latency p50/p99/max, angle/cart error.
+``--seconds``.  Reports estimates/s, latency p50/p99/max and the share of
+frames published within 5 ms, angle/cart error, and the same latency figures
+for a thread that does nothing but wake on the 60 fps grid (the floor).
 A 1280x720 bgr8 frame is 2.7 MB: larger than Fast DDS's default 512 KB
 shared-memory segment, so it travels as UDP fragments unless the profile
 sets a larger ``segment_size`` (try ``IPB_DDS_PROFILE=/path/profile.xml``).
@@ -150,7 +152,7 @@ class _SchedulingFloor(threading.Thread):
     def summary(self):
         late = np.array(self.late) * 1e3
         return {"p50": float(np.percentile(late, 50)), "p99": float(np.percentile(late, 99)),
-                "max": float(late.max())}
+                "max": float(late.max()), "share_within_5ms": float(np.mean(late <= 5.0))}
 
 
 def _prerender(n):
@@ -233,7 +235,7 @@ def _measure(domain, seconds, mode, lag, encoding):
     out = {
         "seconds": seconds, "estimates": len(t), "estimates_per_s": len(t) / seconds,
         "latency_ms": {"p50": float(np.percentile(lat, 50)), "p99": float(np.percentile(lat, 99)),
-                       "max": float(lat.max())},
+                       "max": float(lat.max()), "share_within_5ms": float(np.mean(lat <= 5.0))},
         "angle_error_deg": {"mean": float(np.nanmean(err_deg)), "p95": float(np.nanpercentile(err_deg, 95))},
         "cart_error_mm": {"mean": float(1e3 * np.nanmean(np.abs(est[:, 0] - true[:, 0])))},
         "scheduling_floor_ms": floor.summary(),
