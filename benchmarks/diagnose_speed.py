@@ -5,10 +5,13 @@ recording is a suite-style ``steps_swing`` case (voltage steps while the
 pendulum swings, so the cart reverses and every effect can be tried) with a
 Coulomb pivot friction hidden in it.  It prints the wall time of the whole
 diagnosis in this process, numba compiles included, and of each stage as the
-progress lines report them.
+progress lines report them, and the load average it ran at (the machine is
+shared).  ``--effects '[]'`` times a null recording, where no single effect is
+a finding and the pair search (up to 6 pair fits) runs too.
 """
 import argparse
 import json
+import os
 import sys
 import time
 
@@ -39,7 +42,8 @@ def main(argv=None):
     tried = [c["effect"] for c in diag.result["fit"]["candidates"] if "skipped" not in c]
     print(f"diagnosis of {rec.duration:.0f} s at {1 / rec.dt:.0f} Hz: {t2 - t1:.1f} s wall "
           f"({len(tried)} effects tried: {', '.join(tried)}); findings: "
-          f"{[f['effect'] for f in diag.result['findings']]}")
+          f"{[f['effect'] for f in diag.result['findings']]}; pairs tried {len(diag.result['fit']['pairs'])}")
+    print("load average (1, 5, 15 min) at the end: " + ", ".join(f"{v:.2f}" for v in os.getloadavg()))
     return 0
 
 

@@ -51,3 +51,10 @@ def test_separating_experiment_known_pair_and_fallback():
     assert "velocity" in known
     fallback = verdict.separating_experiment("input_delay", "track_tilt", SPECS)
     assert SPECS["input_delay"].signature in fallback
+
+
+@pytest.mark.parametrize("pairs, words", [(0, "needs more than one effect"), (3, "3 pair(s)")])
+def test_unexplained_verdict_says_whether_pairs_were_tried(pairs, words):
+    text = verdict.unexplained(7.2, ", most at pendulum velocity reversals", pairs)
+    assert text.startswith("no catalogue effect explains the remaining mismatch") and "7x" in text
+    assert words in text

@@ -15,9 +15,12 @@
    recording: the standard error of the same difference measured on
    ``BLOCKS`` equal blocks (what it scatters by over independent parts of
    the run: encoder noise, stamp jitter, and whatever the nominal model
-   misses there), ``Z_TOLERANCE = 2`` a two-sided ~95 % interval.  Paired
-   blocks make the tolerance as tight as the data allow: what data and model
-   share (the excitation, the phase of a swing) cancels.
+   misses there), combined with the refit's own uncertainty of the model's
+   aggregate (the refit parameters' Jacobian covariance propagated linearly
+   through one open-loop run per parameter), ``Z_TOLERANCE = 2`` a two-sided
+   ~95 % interval.  Paired blocks make the tolerance as tight as the data
+   allow: what data and model share (the excitation, the phase of a swing)
+   cancels.
 
 Aggregates (all from measured positions only):
 
@@ -314,8 +317,7 @@ def open_loop_prediction(score, rec, values=None):
 def refit_variants(score, rec, inflation=1.0):
     """Open-loop predictions with each refit parameter moved by its standard error, and the covariance.
 
-    ``inflation`` multiplies the Jacobian covariance (the diagnoser uses the
-    residual's autocorrelation time, as for its reported standard errors).
+    ``inflation`` multiplies the Jacobian covariance (1 in :func:`concealment`).
     Returns ``None`` when the score carries no covariance.
     """
     if score.cov is None or not len(score.cov_names):
@@ -353,11 +355,12 @@ def concealment(effects, rec, score, rms_over_noise):
         ``aggregates`` (list of dicts), ``aggregate_concealed`` (all matched),
         ``concealed_by`` (list of "residual", "aggregate").
     """
-    from .candidates import autocorrelation_time
     names = aggregates_for(effects) if effects else list(UNITS)
     q_model = open_loop_prediction(score, rec)
-    tau = float(np.mean([autocorrelation_time(score.train_residual[:, s]) for s in score.model.signals()]))
-    variants = refit_variants(score, rec, tau)
+    # The plain Jacobian covariance (residual variance, not inflated by the residual's
+    # autocorrelation time as the reported standard errors are): an inflated sigma would
+    # grow with the very misfit being tested and make concealment easier.
+    variants = refit_variants(score, rec)
     matches, unmeasurable = [], []
     for n in names:
         try:

@@ -1,5 +1,11 @@
 """The whole diagnosis: refit, locate, try every effect, decide, build the improved model.
 
+Search: every applicable effect alone against the nominal refit; the best
+finding is kept and the others are added greedily on top of it.  When no
+effect alone is a finding, pairs of the likeliest effects are fitted together
+(:func:`try_pairs`): one effect can hide another's signature until both are
+modelled.
+
 :func:`diagnose` returns a :class:`Diagnosis` whose :meth:`~Diagnosis.to_json`
 is the JSON contract of ``ipb diagnose --json`` (issue 3)::
 

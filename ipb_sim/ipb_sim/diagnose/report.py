@@ -162,6 +162,15 @@ def write_report(diag, folder, improved_rig_path=None):
                      f"{ev['delta_bic']:.0f}", f"{ev['residual_correlation']:.2f}"))
     parts.append(_table(rows, ["effect", "verdict", "parameters (alone)", "held-out gain", "t",
                                "dBIC", "residual corr."]))
+    if fit.get("pairs"):
+        parts.append("<p>No effect alone was a finding, so pairs of the likeliest effects were "
+                     "fitted together:</p>")
+        parts.append(_table([(" + ".join(p["effects"]), "FINDING" if p["finding"] else "-",
+                              f"{100 * p['heldout_improvement']:.1f} %", f"{p['delta_bic']:.0f}",
+                              ", ".join(f"{k}: {100 * v:.1f} %"
+                                        for k, v in p["member_heldout_improvement"].items()))
+                             for p in fit["pairs"]],
+                            ["pair", "verdict", "held-out gain", "dBIC", "held-out gain of each on top of the other"]))
     for f in res["findings"]:
         parts.append(f"<p>{html.escape(f['summary'])}</p>")
     parts.append("<h2>3. The improved model</h2>")

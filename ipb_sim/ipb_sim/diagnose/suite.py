@@ -12,8 +12,10 @@ driven by one excitation and sensed as the bench senses:
 
 Excitations: ``swing`` (released from an angle, 0 V), ``steps`` (random
 voltage steps), ``chirp`` (a 0.2 .. 2 Hz sweep), ``steps_swing`` (steps while
-swinging).  Sizes are chosen so a nominal refit already fits the data nearly
-to the encoder noise (the scoring script measures and prints it per case).
+swinging).  Sizes are chosen so that every effect case is concealed by at
+least one of the issue's two criteria (:mod:`.concealment`: refit residual
+within 2x the encoder noise, or the effect's aggregates reproduced by the refit
+nominal model); the scoring script measures and prints both per case.
 """
 import json
 import math
@@ -127,7 +129,9 @@ def write_case(case, folder, base="thesis"):
 #: nominal refit nearly absorbs them (see the scoring script's concealment column).
 SINGLE = {
     "pendulum_coulomb_friction": ("swing", [{"torque": v} for v in (1.3e-4, 2e-4, 2.6e-4)]),
-    "pendulum_air_drag": ("swing", [{"coefficient": v} for v in (3e-5, 4.5e-5, 6e-5)]),
+    # 4.5e-5 in the middle was concealed by neither criterion (refit residual 2.14x the noise,
+    # decay time 1.1 % off at z = 2.02): 4e-5 instead.
+    "pendulum_air_drag": ("swing", [{"coefficient": v} for v in (3e-5, 4e-5, 6e-5)]),
     "cart_coulomb_friction": ("steps", [{"force": v} for v in (0.015, 0.025, 0.035)]),
     "input_delay": ("steps", [{"delay": v} for v in (0.0003, 0.0005, 0.0008)]),
     "voltage_deadzone": ("chirp", [{"threshold": v} for v in (0.005, 0.01, 0.015)]),
@@ -139,16 +143,23 @@ SINGLE = {
     "track_tilt": ("steps", [{"angle": a} for a in (0.001, -0.002, 0.003)]),
 }
 
+#: Pairs.  Three were concealed by neither criterion at first and were changed: the delay
+#: with pivot friction was 0.6 ms (cart residual 2.6x the noise, response lag off by 4.1
+#: standard errors), the dead zone + tilt pair ran on the chirp (whose zero-mean drive
+#: measures the tilt's drift to 8.3 standard errors; steps as for the single tilts), the
+#: slip + air drag pair was 3 slipped counts with 5e-5 (angle residual 4.0x the noise, decay
+#: time off by 2.6 standard errors; the slipped counts bias the refit's decay, so smaller
+#: drag alone did not help): one slipped count with 2e-5.
 PAIRS = [
-    ({"name": "pendulum_coulomb_friction", "torque": 2e-4}, {"name": "input_delay", "delay": 0.0006},
+    ({"name": "pendulum_coulomb_friction", "torque": 2e-4}, {"name": "input_delay", "delay": 0.0003},
      "steps_swing"),
     ({"name": "pendulum_air_drag", "coefficient": 5e-5}, {"name": "cart_coulomb_friction", "force": 0.03},
      "steps_swing"),
-    ({"name": "voltage_deadzone", "threshold": 0.012}, {"name": "track_tilt", "angle": 0.002}, "chirp"),
+    ({"name": "voltage_deadzone", "threshold": 0.012}, {"name": "track_tilt", "angle": 0.002}, "steps"),
     ({"name": "belt_compliance", "stiffness": 4e4, "damping": 30.0},
      {"name": "pendulum_coulomb_friction", "torque": 2e-4}, "steps_swing"),
-    ({"name": "pendulum_encoder_slip", "events": 3, "offset": -3 * 2 * math.pi / 10000},
-     {"name": "pendulum_air_drag", "coefficient": 5e-5}, "steps_swing"),
+    ({"name": "pendulum_encoder_slip", "events": 1, "offset": -2 * math.pi / 10000},
+     {"name": "pendulum_air_drag", "coefficient": 2e-5}, "steps_swing"),
     ({"name": "input_delay", "delay": 0.0006}, {"name": "cart_coulomb_friction", "force": 0.025}, "chirp"),
 ]
 
