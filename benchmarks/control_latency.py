@@ -86,6 +86,9 @@ def measure(rate, duration, domain_id, trigger="timer"):
         import gc
         gc.collect()
         gc.freeze()  # the same as the nodes do (ipb_msgs.node_main): no full-collection stalls
+        # The publishing loop and the receiving executor thread share the GIL; with the default
+        # 5 ms switch interval a waking publisher can wait that long for it (a late publish).
+        sys.setswitchinterval(1e-4)
         spin = threading.Thread(target=executor.spin, daemon=True)
         spin.start()
         deadline = time.monotonic() + 30.0
