@@ -15,7 +15,9 @@ computed from.  Reported per rate:
   between arrivals longer than 1.5 periods);
 * node CPU %: the controller process's CPU time over the run (100 % = one core);
 * late publishes: samples this process itself published more than one period
-  after their due time (its own stalls; they also show up as missed cycles).
+  after their due time (its own stalls; they also show up as missed cycles);
+* machine floor (printed first): missed periods of a loop in this process
+  that only sleeps to the same grid, no ROS at all.
 
 Usage: ``python benchmarks/control_latency.py [--duration 10] [--rates 500 1000]``.
 """
@@ -152,6 +154,26 @@ def measure(rate, duration, domain_id, trigger="timer"):
             "max_publish_lateness_ms": float(np.max(publish_times - due_times) * 1e3)}
 
 
+def machine_floor(rate, duration):
+    """Missed periods of a loop that does nothing but sleep to a ``rate`` Hz grid (no ROS).
+
+    What the machine itself allows: any gap longer than 1.5 periods here is
+    the scheduler's (or the VM host's), not DDS's or rclpy's.
+    """
+    period = 1.0 / rate
+    n = int(duration * rate)
+    wake = np.empty(n)
+    t0 = time.perf_counter()
+    for k in range(n):
+        left = t0 + (k + 1) * period - time.perf_counter()
+        if left > 0:
+            time.sleep(left)
+        wake[k] = time.perf_counter()
+    gaps = np.diff(wake)
+    missed = int(np.sum(np.maximum(0, np.round(gaps[gaps > 1.5 * period] / period) - 1)))
+    return missed, float(gaps.max() * 1e3), int(np.sum(gaps > 0.010))
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=10.0, help="seconds per rate (default 10)")
@@ -166,6 +188,10 @@ def main(argv=None):
         print(f"machine: {psutil.cpu_count()} CPUs, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
     except (ImportError, OSError):
         pass
+    for rate in args.rates:
+        missed, longest, over10 = machine_floor(rate, min(args.duration, 10.0))
+        print(f"machine floor: a do-nothing sleep loop at {rate:g} Hz for {min(args.duration, 10.0):g} s "
+              f"missed {missed} periods, longest gap {longest:.1f} ms, {over10} gaps > 10 ms")
     print(f"{'trigger':>7} {'rate Hz':>8} {'samples':>8} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8} "
           f"{'unanswered':>10} {'missed':>7} {'longest gap ms':>15} {'node CPU %':>10} "
           f"{'late publishes':>14} {'max lateness ms':>15} {'gaps>10ms':>9} {'longest at s':>12}")
