@@ -76,10 +76,11 @@ def test_fixed_gains_are_not_tuned(thesis):
     assert rows[0]["params"] == fixed and res.params == fixed and res.all_met
 
 
-def test_upgraded_rig_uses_the_tuned_weights(geared):
-    assert PRESET_WEIGHTS["upgraded"]["Q"] == pytest.approx(TUNED["Q"])
-    assert PRESET_WEIGHTS["upgraded"]["R"] == pytest.approx(TUNED["R"])
+def test_rig_preset_weights_replace_the_defaults_and_user_values_win(geared, monkeypatch):
     upgraded = load_rig("upgraded")
+    default = make_controller("lqr", upgraded)  # shipped: no preset (see PRESET_WEIGHTS)
+    assert default.params["Q"] == LQRController.defaults["Q"] and "tuned" not in default.describe()
+    monkeypatch.setitem(PRESET_WEIGHTS, "upgraded", TUNED)
     ctrl = make_controller("lqr", upgraded)
     same = make_controller("lqr", geared, TUNED)  # the same motor under its catalogue name
     assert ctrl.K == pytest.approx(same.K)
@@ -88,10 +89,17 @@ def test_upgraded_rig_uses_the_tuned_weights(geared):
     assert make_controller("lqr", upgraded, {"R": 1.0}).params["R"] == 1.0
 
 
-@pytest.mark.parametrize("theta0", [1.0, 3.0, 5.0, 10.0])
+@pytest.mark.parametrize("theta0", [1.0, 3.0, 5.0])
 def test_upgraded_rig_meets_the_targets_with_its_default_lqr(theta0):
     res = fz.assess(load_rig("upgraded"), "lqr", {}, theta0, 6.0)
     assert res["targets_met"], res["reasons"]
+
+
+def test_upgraded_rig_meets_10_deg_only_with_the_tuned_weights():
+    rig = load_rig("upgraded")
+    default = fz.assess(rig, "lqr", {}, 10.0, 6.0)
+    assert not default["targets_met"] and 0.2 < default["kpis"]["peak_cart_excursion_m"] < 0.21
+    assert fz.assess(rig, "lqr", TUNED, 10.0, 6.0)["targets_met"]
 
 
 @pytest.mark.slow

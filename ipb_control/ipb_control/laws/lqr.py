@@ -41,14 +41,16 @@ THESIS_TABLE_3_11 = (16.0464, 2.8593, -0.0100, -0.1346)
 THESIS_Q = (0.0259387, 3.07719, 1.0e-4, 0.00100759)
 
 
-#: LQR weights for shipped rig presets, found by ``ipb feasibility --rig thesis --search``
-#: (:mod:`ipb_control.feasibility_search`): rig name -> parameters.  The law uses them on a rig
-#: of that name instead of :attr:`LQRController.defaults`; parameters the user gives win.
-#: ``upgraded`` (37D at 6.25:1, 12 V): Bryson x_max = 0.1 m, theta_max = 0.02 rad, u_max = 12 V,
-#: the grid set with the most margin on the 1, 3, 5, 10 deg KPI cases with the command on time
-#: and 2 samples late (cart 0.192 m from 10 deg, where the default weights need 0.203 m, beyond
-#: the 0.20 m target).
-PRESET_WEIGHTS = {"upgraded": {"Q": [100.0, 2500.0, 0.0, 0.0], "R": 1.0 / 144.0}}
+#: LQR weights for shipped rig presets: rig name -> parameters.  The law uses them on a rig of
+#: that name instead of :attr:`LQRController.defaults`; parameters the user gives win.
+#: Empty on purpose.  For ``upgraded`` (37D at 6.25:1, 12 V) the motor search
+#: (:mod:`ipb_control.feasibility_search`) picks Bryson theta_max = 0.02 rad, ``Q = diag(100, 2500,
+#: 0, 0)``, which meets the 10 deg cart target in one process (0.192 m; the defaults need
+#: 0.203 m), but through the serial link (``ipb bringup hil``: 1 kHz emulator, DAQ bridge
+#: velocity filter) it kept oscillating: 3.0-4.1 deg in the last second of 5 s runs from 5 deg,
+#: against 0.45-0.52 deg with the defaults (theta_max 0.03 rad: 0.9-3.9 deg).  The shipped rig
+#: keeps the robust defaults; pass the tuned Q to trade that margin for the 10 deg target.
+PRESET_WEIGHTS = {}
 
 
 class LQRDesignError(ControllerError):
