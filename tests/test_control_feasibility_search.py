@@ -1,6 +1,7 @@
 """Motor search: Bryson grid, per-motor LQR tuning, floors skipping impossible cases, the preset it ships."""
 import argparse
 
+import numpy as np
 import pytest
 
 from ipb_control import cli_feasibility, feasibility as fz, feasibility_search as fs
@@ -76,30 +77,26 @@ def test_fixed_gains_are_not_tuned(thesis):
     assert rows[0]["params"] == fixed and res.params == fixed and res.all_met
 
 
-def test_rig_preset_weights_replace_the_defaults_and_user_values_win(geared, monkeypatch):
+def test_upgraded_rig_uses_its_preset_weights_and_user_values_win(geared):
     upgraded = load_rig("upgraded")
-    default = make_controller("lqr", upgraded)  # shipped: no preset (see PRESET_WEIGHTS)
-    assert default.params["Q"] == LQRController.defaults["Q"] and "tuned" not in default.describe()
-    monkeypatch.setitem(PRESET_WEIGHTS, "upgraded", TUNED)
     ctrl = make_controller("lqr", upgraded)
-    same = make_controller("lqr", geared, TUNED)  # the same motor under its catalogue name
+    same = make_controller("lqr", geared, fs.lqr_weights(0.2, 0.05, 12.0))  # the grid set, by name
     assert ctrl.K == pytest.approx(same.K)
     assert "tuned for rig upgraded" in ctrl.describe()
-    # what the user sets wins
-    assert make_controller("lqr", upgraded, {"R": 1.0}).params["R"] == 1.0
+    # gentler than the law's defaults in every gain (robust through the serial link)
+    assert np.all(np.abs(ctrl.K) < np.abs(make_controller("lqr", geared).K))
+    assert make_controller("lqr", upgraded, {"R": 1.0}).params["R"] == 1.0  # what the user sets wins
 
 
-@pytest.mark.parametrize("theta0", [1.0, 3.0, 5.0])
+@pytest.mark.parametrize("theta0", [1.0, 3.0, 5.0, 10.0])
 def test_upgraded_rig_meets_the_targets_with_its_default_lqr(theta0):
     res = fz.assess(load_rig("upgraded"), "lqr", {}, theta0, 6.0)
     assert res["targets_met"], res["reasons"]
 
 
-def test_upgraded_rig_meets_10_deg_only_with_the_tuned_weights():
-    rig = load_rig("upgraded")
-    default = fz.assess(rig, "lqr", {}, 10.0, 6.0)
-    assert not default["targets_met"] and 0.2 < default["kpis"]["peak_cart_excursion_m"] < 0.21
-    assert fz.assess(rig, "lqr", TUNED, 10.0, 6.0)["targets_met"]
+def test_the_laws_own_defaults_miss_10_deg_on_the_upgraded_rig():
+    res = fz.assess(load_rig("upgraded"), "lqr", dict(Q=LQRController.defaults["Q"]), 10.0, 6.0)
+    assert not res["targets_met"] and 0.2 < res["kpis"]["peak_cart_excursion_m"] < 0.21
 
 
 @pytest.mark.slow

@@ -43,14 +43,15 @@ THESIS_Q = (0.0259387, 3.07719, 1.0e-4, 0.00100759)
 
 #: LQR weights for shipped rig presets: rig name -> parameters.  The law uses them on a rig of
 #: that name instead of :attr:`LQRController.defaults`; parameters the user gives win.
-#: Empty on purpose.  For ``upgraded`` (37D at 6.25:1, 12 V) the motor search
-#: (:mod:`ipb_control.feasibility_search`) picks Bryson theta_max = 0.02 rad, ``Q = diag(100, 2500,
-#: 0, 0)``, which meets the 10 deg cart target in one process (0.192 m; the defaults need
-#: 0.203 m), but through the serial link (``ipb bringup hil``: 1 kHz emulator, DAQ bridge
-#: velocity filter) it kept oscillating: 3.0-4.1 deg in the last second of 5 s runs from 5 deg,
-#: against 0.45-0.52 deg with the defaults (theta_max 0.03 rad: 0.9-3.9 deg).  The shipped rig
-#: keeps the robust defaults; pass the tuned Q to trade that margin for the 10 deg target.
-PRESET_WEIGHTS = {}
+#: ``upgraded`` (37D at 6.25:1, 12 V): Bryson x_max = 0.2 m, theta_max = 0.05 rad, u_max = 12 V,
+#: ``K = [-60, 338, -75, 52]``, the set of the motor search's grid
+#: (:mod:`ipb_control.feasibility_search`) with the smallest gains among those meeting the 1, 3, 5
+#: and 10 deg cases with the command on time and 2 samples late (10 deg: cart 0.193 / 0.199 m).
+#: The search itself picks theta_max = 0.02 rad (``Q = diag(100, 2500, 0, 0)``, K about twice as
+#: large, 0.192 / 0.198 m): that set kept oscillating through the serial link (``ipb bringup
+#: hil``, 3.0-4.1 deg in the last second of 5 s runs from 5 deg) where the law's defaults
+#: settled (0.45-0.52 deg) but need 0.203 m of cart from 10 deg.
+PRESET_WEIGHTS = {"upgraded": {"Q": [25.0, 400.0, 0.0, 0.0], "R": 1.0 / 144.0}}
 
 
 class LQRDesignError(ControllerError):

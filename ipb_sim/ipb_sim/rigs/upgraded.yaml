@@ -8,10 +8,10 @@
 # controller needs from 15 deg (ipb_control/ipb_control/feasibility_bound.py, linear model) is
 # 0.226 m for this motor at 24 V and >= 0.205 m for any gear ratio or pulley of it at 24 V,
 # against the 0.20 m target. 6.25:1 at 12 V is the first meeting 1, 3, 5 and 10 deg, with the
-# LQR weights Q = diag(100, 2500, 0, 0), R = 1/144 (Bryson x_max = 0.1 m, theta_max = 0.02 rad,
-# u_max = 12 V); the lqr law keeps its default weights on this rig, because the tuned ones kept
-# oscillating through the serial link (see ipb_control.laws.lqr.PRESET_WEIGHTS); with the
-# defaults it meets 1, 3 and 5 deg (10 deg: cart 0.203 m).
+# LQR weights Q = diag(100, 2500, 0, 0), R = 1/144 (Bryson x_max = 0.1 m, theta_max = 0.02 rad);
+# the lqr law uses the gentlest grid set that also meets 1-10 deg, Q = diag(25, 400, 0, 0)
+# (x_max = 0.2 m, theta_max = 0.05 rad), because the search's pick kept oscillating through the
+# serial link (ipb_control.laws.lqr.PRESET_WEIGHTS).
 # Everything except the actuator is the thesis rig (see thesis.yaml).
 # Motor scaling through an ideal gearbox of ratio N from the identified 70:1 values
 # (thesis table 3.4): Kt, Kb ~ N; Jm, Dm ~ N^2; R unchanged (same winding).
