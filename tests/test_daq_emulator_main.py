@@ -54,3 +54,24 @@ def test_run_writes_paced_frames_and_reads_commands(tmp_path):
     assert frames[-1].has(P.FLAG_WATCHDOG)          # ... and was not repeated: watchdog brake
     assert late.n == sent and late.percentile(50) >= 0
     assert not os.path.exists(link)                 # the link is removed on close
+
+
+class _StallingEndpoint:
+    """Collects frames; the ``stall_at``-th write stalls this process for ``stall_s``."""
+
+    def __init__(self, stall_at, stall_s):
+        self.frames, self.stall_at, self.stall_s = [], stall_at, stall_s
+
+    def read(self):
+        return b""
+
+    def write(self, data):
+        self.frames.append(data)
+        if len(self.frames) == self.stall_at:
+            time.sleep(self.stall_s)
+
+
+def test_burst_after_a_stall_stops_at_the_duration():
+    ep = _StallingEndpoint(stall_at=190, stall_s=0.05)  # 50 samples due, only 10 left
+    sent, skipped = run(FirmwareEmulator("thesis", [0.0, 0.2, 0.0, 0.0]), ep, rate=1000.0, duration=0.2)
+    assert sent + skipped == 200 and len(ep.frames) == sent

@@ -16,6 +16,7 @@ SIGINT/SIGTERM).
     ros2 run ipb_daq bridge --ros-args -p port:=/tmp/ipb_daq
 """
 import argparse
+import math
 import os
 import signal
 import sys
@@ -133,6 +134,8 @@ def run(emulator, endpoint, rate=1000.0, duration=0.0, stop=lambda: False, max_b
             index += lost
             skipped += lost
             due = max_burst
+        if duration > 0:  # a burst after a stall must not run past the end
+            due = min(due, math.ceil(duration * rate - 1e-9) - index)
         data = endpoint.read()
         for _ in range(due):
             t_us = (t0_us + round(index * period * 1e6)) & 0xFFFFFFFF
