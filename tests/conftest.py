@@ -6,6 +6,7 @@ process before any test imports rclpy and passed to every child process.
 """
 import os
 import socket
+from pathlib import Path
 import subprocess
 import sys
 import time
@@ -76,3 +77,18 @@ def non_loopback_sockets(pids):
                 if not loop:
                     bad.append((pid, socket.AddressFamily(c.family).name, f"{ip}:{addr.port}"))
     return bad
+
+
+#: The real MultiArm free-swing recording (in ../shared next to the repository; tests skip without it).
+REAL_MULTIARM = Path(__file__).resolve().parents[2] / "shared/data/real/multiarm-single-pendulum"
+
+
+def import_real_multiarm(out):
+    """Import the MultiArm recording to the bag ``out`` as the README shows; returns the message count."""
+    from ipb_sim import importers
+
+    table = importers.read_table(REAL_MULTIARM / "SinglePendulumDataForParameterEstimation.mat")
+    rec = importers.build_recording(table, importers.ColumnSpec(
+        time="Time_id+Time_vad", theta="Y_id[0]+Y_vad[0]", theta_dot="Y_id[1]+Y_vad[1]",
+        theta_zero="upright", x="0", voltage="0"))
+    return importers.write_bag(out, rec)

@@ -5,28 +5,20 @@ when no single effect is a finding, every finding meets the criteria against
 the model without it, the improved model does not predict the held-out part
 worse), not which physics comes out.
 """
-from pathlib import Path
-
 import pytest
 
-REAL = Path(__file__).resolve().parents[2] / "shared/data/real/multiarm-single-pendulum"
+from conftest import REAL_MULTIARM, import_real_multiarm
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not REAL.is_dir(), reason="real MultiArm recording not present")
+@pytest.mark.skipif(not REAL_MULTIARM.is_dir(), reason="real MultiArm recording not present")
 def test_real_free_swing_tries_pairs_when_no_single_effect_passes(tmp_path):
-    from ipb_sim import importers
     from ipb_sim.diagnose import verdict
     from ipb_sim.diagnose.data import load_bag_recording
     from ipb_sim.diagnose.pipeline import diagnose
-    from ipb_sim.importers import ColumnSpec
     from ipb_sim.rig import load_rig
 
-    table = importers.read_table(REAL / "SinglePendulumDataForParameterEstimation.mat")
-    rec = importers.build_recording(table, ColumnSpec(
-        time="Time_id+Time_vad", theta="Y_id[0]+Y_vad[0]", theta_dot="Y_id[1]+Y_vad[1]",
-        theta_zero="upright", x="0", voltage="0"))
-    importers.write_bag(tmp_path / "swing.mcap", rec)
+    import_real_multiarm(tmp_path / "swing.mcap")
     res = diagnose(load_bag_recording(tmp_path / "swing.mcap", needs_input=False),
                    load_rig("multiarm_single")).to_json()
     tried = [c for c in res["fit"]["candidates"] if "skipped" not in c]

@@ -1,16 +1,15 @@
 """CSV/.mat -> contract arrays -> MCAP bag (ipb_sim.importers)."""
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.io
 
+from conftest import REAL_MULTIARM, import_real_multiarm
 from ipb_msgs import bag
 from ipb_sim import importers
 from ipb_sim.importers import ColumnSpec, ImportSpecError
 
-REAL = Path(__file__).resolve().parents[2] / "shared/data/real/multiarm-single-pendulum"
 
 
 def _csv(tmp_path, text, name="run.csv"):
@@ -142,17 +141,13 @@ def test_bag_round_trip(tmp_path):
     np.testing.assert_allclose(u, [2.0, -2.0])
 
 
-@pytest.mark.skipif(not REAL.is_dir(), reason="real MultiArm recording not present")
+@pytest.mark.skipif(not REAL_MULTIARM.is_dir(), reason="real MultiArm recording not present")
 def test_real_multiarm_recording_imports_and_matches_its_rig_at_first(tmp_path):
     from ipb_sim.plant import Plant
     from ipb_sim.rig import load_rig
 
-    table = importers.read_table(REAL / "SinglePendulumDataForParameterEstimation.mat")
-    rec = importers.build_recording(table, ColumnSpec(
-        time="Time_id+Time_vad", theta="Y_id[0]+Y_vad[0]", theta_dot="Y_id[1]+Y_vad[1]",
-        theta_zero="upright", x="0", voltage="0"))
     out = tmp_path / "multiarm.mcap"
-    assert importers.write_bag(out, rec) == 2 * 55001
+    assert import_real_multiarm(out) == 2 * 55001
     t, pos, vel = bag.read_joint_states(out)
     assert t.size == 55001 and t[0] == 0.0 and t[-1] == pytest.approx(55.0)
     assert np.all(pos[:, 0] == 0.0) and np.all(vel[:, 0] == 0.0)
