@@ -102,6 +102,8 @@ class Engine:
         self.progress = progress or (lambda msg: None)
         self._models = {}
         self.weights = None
+        #: Nominal parameters the nominal refit held at the rig value ({name: reason}).
+        self.held = {}
 
     # --- models ---------------------------------------------------------------------
     def model_for(self, effects):
@@ -154,7 +156,8 @@ class Engine:
 
     def problem(self, model, rec=None, cut=None):
         rec = self.train if rec is None else rec
-        return ShootingProblem(model, rec, self.weights, segment_length(model), stride_for(rec), cut=cut)
+        return ShootingProblem(model, rec, self.weights, segment_length(model, self.rec), stride_for(rec),
+                               cut=cut)
 
     # --- fits -------------------------------------------------------------------------------
     def nominal(self):
@@ -167,13 +170,15 @@ class Engine:
         model.free = sub
         try:
             fit, self.weights = refit_nominal(model, self.train, self.noise_rms, progress=self.progress)
+            self.held = dict(fit.held or {})
         finally:
             model.free = saved
         values = {**model.nominal_values(), **fit.values}
         return self._finish((), model, values, fit)
 
     def nominal_names(self, model):
-        return [k for k in model.free if "." in k and k.split(".")[0] in ("actuator", "cart", "pendulum")]
+        return [k for k in model.free if "." in k and k.split(".")[0] in ("actuator", "cart", "pendulum")
+                and k not in self.held]
 
     def fit(self, effects, start, grid_effect=None, max_iter=12):
         """Fit the nominal parameters plus ``effects``, starting from Score ``start``.

@@ -6,6 +6,10 @@ The shooting problems have thousands of residuals but < ~150 unknowns, so
 the run time on a loaded 2-core machine).  Bounds are enforced by clipping
 the step (projected LM), which is enough for the simple box constraints of
 physical parameters.
+
+The returned Jacobian is evaluated at the returned ``x`` (the standard errors
+are computed from it): when the last iteration accepted a step, the
+Jacobian is evaluated once more at the new point.
 """
 from dataclasses import dataclass
 
@@ -44,9 +48,12 @@ def levenberg_marquardt(fun, jac, x0, lower, upper, max_iter=20, ftol=1e-6, lam0
     nfev, njev = 1, 0
     lam = lam0
     J = None
+    J_at_x = False  # whether J was evaluated at the current x
     for _ in range(max_iter):
-        J = jac(x)
-        njev += 1
+        if not J_at_x:
+            J = jac(x)
+            njev += 1
+            J_at_x = True
         g = J.T @ r
         H = J.T @ J
         d = np.diag(H).copy()
@@ -70,10 +77,14 @@ def levenberg_marquardt(fun, jac, x0, lower, upper, max_iter=20, ftol=1e-6, lam0
             if np.isfinite(cost_new) and cost_new < cost:
                 rel = (cost - cost_new) / max(cost, 1e-300)
                 x, r, cost = x_new, r_new, cost_new
+                J_at_x = False
                 lam = max(lam / 3.0, 1e-9)
                 improved = True
                 break
             lam *= 4.0
         if not improved or rel < ftol:
             break
-    return LMResult(x, r, J if J is not None else jac(x), cost, nfev, njev)
+    if not J_at_x:
+        J = jac(x)
+        njev += 1
+    return LMResult(x, r, J, cost, nfev, njev)

@@ -37,6 +37,7 @@ class ShootingFit:
     jac: np.ndarray = None  # weighted Jacobian at the solution (scaled units)
     cov: np.ndarray = None  # covariance of the free parameters (order of ``values``' fitted names)
     cov_names: tuple = ()
+    held: dict = None       # nominal parameters held at the rig value {name: reason} (nominal refit)
 
 
 #: Which measured signal (0 = x, 1 = theta) each state component belongs to, and
