@@ -169,8 +169,8 @@ _BAD = {"heldout_improvement": -0.01, "heldout_t": -1.0, "heldout_lr": -1.0, "de
 
 
 def test_pairs_are_tried_among_the_likeliest_and_need_both_members():
-    from ipb_sim.diagnose.pipeline import PAIR_POOL, try_pairs
-    scored = [(n, (n,), {**_BAD, "fit_improvement": f}) for n, f in
+    from ipb_sim.diagnose.search import PAIR_POOL, Candidate, try_pairs
+    scored = [Candidate(n, (n,), {**_BAD, "fit_improvement": f}) for n, f in
               (("a", 0.05), ("b", 0.04), ("c", 0.03), ("d", 0.02), ("e", 0.01))]
     nominal = "nominal"
     ab, ac = ("a", "b"), ("a", "c")
@@ -182,12 +182,12 @@ def test_pairs_are_tried_among_the_likeliest_and_need_both_members():
     engine = _ScriptedEngine(table)
     findings, trials = try_pairs(engine, nominal, scored, lambda msg: None)
     assert len(trials) == PAIR_POOL * (PAIR_POOL - 1) // 2 and all("e" not in f for f in engine.fits)
-    assert [name for name, _, _ in findings] == ["a", "b"]  # a adds more on top of b
+    assert [c.name for c in findings] == ["a", "b"]  # a adds more on top of b
     assert [t["finding"] for t in trials if t["effects"] == ["a", "c"]] == [False]
 
 
 def test_no_pair_passing_gives_no_findings():
-    from ipb_sim.diagnose.pipeline import try_pairs
-    scored = [(n, (n,), _BAD) for n in ("a", "b")]
+    from ipb_sim.diagnose.search import Candidate, try_pairs
+    scored = [Candidate(n, (n,), _BAD) for n in ("a", "b")]
     findings, trials = try_pairs(_ScriptedEngine({}), "nominal", scored, lambda msg: None)
     assert findings == [] and len(trials) == 1 and not trials[0]["finding"]

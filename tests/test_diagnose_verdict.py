@@ -6,6 +6,7 @@ import pytest
 
 from ipb_sim.diagnose import verdict
 from ipb_sim.diagnose.catalogue import SPECS
+from ipb_sim.diagnose.search import Candidate
 
 GOOD = {"heldout_improvement": 0.4, "heldout_t": 5.0, "heldout_lr": 100.0, "delta_bic": 50.0,
         "parameter_z": 10.0}
@@ -24,9 +25,15 @@ def test_either_heldout_significance_test_suffices(change):
 
 
 def test_rank_orders_by_heldout_gain_and_drops_non_findings():
-    items = [("a", None, {**GOOD, "heldout_improvement": 0.2}), ("b", None, GOOD),
-             ("c", None, {**GOOD, "heldout_t": 0.0, "heldout_lr": 0.0})]
-    assert [i[0] for i in verdict.rank(items)] == ["b", "a"]
+    items = [Candidate("a", None, {**GOOD, "heldout_improvement": 0.2}), Candidate("b", None, GOOD),
+             Candidate("c", None, {**GOOD, "heldout_t": 0.0, "heldout_lr": 0.0})]
+    assert [c.name for c in verdict.rank(items)] == ["b", "a"]
+
+
+def test_a_size_on_its_lower_bound_is_never_a_finding():
+    # Issue 10: "cart Coulomb friction, force = 0 +- 0.0035 N, cuts the held-out error by 27 %".
+    assert not verdict.is_finding({**GOOD, "at_lower_bound": 1.0})
+    assert verdict.rank([Candidate("a", None, {**GOOD, "at_lower_bound": 1.0})]) == []
 
 
 def _score(blocks):
@@ -36,10 +43,10 @@ def _score(blocks):
 def test_equal_heldout_errors_are_a_tie_and_clear_differences_are_not():
     rng = np.random.default_rng(0)
     base = rng.uniform(1, 2, 12)
-    best = ("a", _score(base), GOOD)
-    same = ("b", _score(base + rng.normal(0, 0.01, 12)), {**GOOD, "heldout_improvement": 0.39})
-    worse = ("c", _score(base + 0.5), {**GOOD, "heldout_improvement": 0.39})
-    weak = ("d", _score(base), {**GOOD, "heldout_improvement": 0.1})
+    best = Candidate("a", _score(base), GOOD)
+    same = Candidate("b", _score(base + rng.normal(0, 0.01, 12)), {**GOOD, "heldout_improvement": 0.39})
+    worse = Candidate("c", _score(base + 0.5), {**GOOD, "heldout_improvement": 0.39})
+    weak = Candidate("d", _score(base), {**GOOD, "heldout_improvement": 0.1})
     assert verdict.tie(best, same)
     assert not verdict.tie(best, worse)
     assert not verdict.tie(best, weak)

@@ -72,28 +72,45 @@ def stride_for(rec, max_samples=3000):
 
 
 #: A nominal parameter is *undetermined* by a recording when its standard error (Jacobian
-#: covariance, inflated by the square root of the residual's autocorrelation time) exceeds
-#: this share of its rig value; it is then held at the rig value.
+#: covariance at the fitted point, scaled by the fit's residual variance) exceeds this share of
+#: its rig value; the worst such parameter is held at its rig value and the refit repeated.
 MAX_RELATIVE_STDERR = 0.25
+#: At most this many nominal parameters are held.
+MAX_HELD = 3
 
 
-def undetermined(fit, model, rig_values):
-    """``{name: reason}`` of the fitted nominal parameters the recording cannot determine.
+def relative_stderr(fit, rig_values):
+    """``{name: standard error / |rig value|}`` of the fitted nominal parameters.
 
     The encoder offset (rig value 0) is judged against 1 mrad instead.
     """
-    from .candidates import autocorrelation_time
-    sig = model.signals()
-    tau = float(np.mean([autocorrelation_time(fit.residual[:, s]) for s in sig]))
     out = {}
     for name, se in fit.stderr.items():
         ref = abs(rig_values[name]) if rig_values[name] != 0 else 1e-3
-        rel = se * math.sqrt(tau) / ref
-        if not np.isfinite(rel) or rel > MAX_RELATIVE_STDERR:
-            out[name] = (f"the recording does not determine it (standard error {100 * rel:.0f} % of "
-                         f"its rig value {rig_values[name]:.4g} {model.free[name].unit}); held at "
-                         f"the rig value")
+        rel = se / ref
+        out[name] = float(rel) if np.isfinite(rel) else math.inf
     return out
+
+
+def worst_undetermined(fit, model, rig_values):
+    """``(name, reason)`` of the least determined nominal parameter beyond the limit, or ``None``.
+
+    A balancing run, for one, fixes the cart's acceleration per volt (motor
+    gain over moving mass) well but their common scale only through the
+    pendulum's small reaction on the cart: with a pendulum friction the
+    nominal model lacks, the refit then trades both up by orders of
+    magnitude.  Holding the worst one at the rig value makes the rest
+    well posed.
+    """
+    rel = relative_stderr(fit, rig_values)
+    bad = {k: v for k, v in rel.items() if v > MAX_RELATIVE_STDERR}
+    if not bad:
+        return None
+    name = max(bad, key=bad.get)
+    unit = model.free[name].unit
+    return name, (f"the recording does not determine it (standard error {100 * bad[name]:.0f} % of its rig "
+                  f"value {rig_values[name]:.4g} {unit} at the refit point {fit.values[name]:.4g} {unit}); "
+                  f"held at the rig value")
 
 
 def refit_nominal(model, rec, noise_rms, max_nfev=25, progress=None, max_passes=4):
@@ -105,10 +122,11 @@ def refit_nominal(model, rec, noise_rms, max_nfev=25, progress=None, max_passes=
     (1 % of the signal's spread); each further pass re-weights by the previous
     residual until the weights settle (change < 1.5x).
 
-    After the first pass the parameters the recording does not determine
-    (:func:`undetermined`) are put back to their rig values and held there
-    for every later pass (and every candidate fit); they are listed in the
-    returned fit's ``held``.
+    Well-posedness: after a pass, a parameter the recording does not
+    determine (:func:`worst_undetermined`) is put back to its rig value and
+    held there for every later pass (and every candidate fit), and the pass
+    is repeated from the rig values; at most ``MAX_HELD`` are held.  They are
+    listed in the returned fit's ``held`` ({name: reason}).
 
     Returns
     -------
@@ -127,25 +145,26 @@ def refit_nominal(model, rec, noise_rms, max_nfev=25, progress=None, max_passes=
     weights = balanced_weights(rms0, noise_rms)
     values, states, fit = dict(rig_values), None, None
     held = {}
-    for k in range(max_passes + 1):
+    k = 0
+    while True:
         prob = ShootingProblem(model, rec, weights, seg, stride)
         fit = prob.fit(values, names, states=states, max_nfev=max_nfev)
         values, states = fit.values, fit.states
         if progress:
             progress(f"nominal refit pass {k + 1}: {fmt_rms(prob.rms(fit.residual))}")
-        if k == 0:
-            held = undetermined(fit, model, rig_values)
-            if held:
-                for name, why in held.items():
-                    values[name] = rig_values[name]
-                    if progress:
-                        progress(f"  {name}: {why}")
-                names = [n for n in names if n not in held]
-                states = None
-                continue
+        worst = worst_undetermined(fit, model, rig_values) if len(held) < MAX_HELD else None
+        if worst is not None:
+            held[worst[0]] = worst[1]
+            if progress:
+                progress(f"  {worst[0]}: {worst[1]}")
+            names = [n for n in names if n not in held]
+            values = {**fit.values, **{n: rig_values[n] for n in names}, **{n: rig_values[n] for n in held}}
+            states = None
+            continue
+        k += 1
         new = balanced_weights([_rms(fit.residual[:, 0]), _rms(fit.residual[:, 1])], noise_rms)
         change = np.max(np.abs(np.log(new / weights))[list(model.signals())])
-        if change < math.log(1.5) or k >= max_passes - 1:
+        if change < math.log(1.5) or k >= max_passes:
             break
         weights = new
     fit.held = held

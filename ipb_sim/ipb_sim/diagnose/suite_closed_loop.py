@@ -113,8 +113,9 @@ def simulate_case(case, base=BASE_RIG):
     from ..plant import Plant
     design_rig = load_rig(base)
     rng = np.random.default_rng(case.seed)
+    drawn = perturbation(rng)  # always drawn: the schedule's draws follow (twin runs match)
     if not case.perturb:
-        case.perturb = perturbation(rng)
+        case.perturb = drawn
     rig = true_rig(design_rig, case)
     n = int(round(case.duration * RATE_HZ))
     t = np.arange(n) / RATE_HZ
@@ -133,6 +134,8 @@ def simulate_case(case, base=BASE_RIG):
     s[:4] = s0
     if plant.n_states == 6:
         s[4], s[5] = s[0], s[2]
+    transforms = input_transforms(plant)
+    t_ext = np.append(t, t[-1] + 1.0 / RATE_HZ)
     for k in range(n):
         if k in pushes:
             s[3] += pushes[k]
@@ -149,8 +152,41 @@ def simulate_case(case, base=BASE_RIG):
         if loop.envelope.latched is not None:
             raise DiagnoseError(f"closed-loop case {case.name}: the envelope tripped at t = {t[k]:.2f} s "
                                 f"({loop.reason})")
-        s = plant.step(s, u[k], 1.0 / RATE_HZ)
+        s = plant.step(s, _applied(transforms, t_ext, u, k), 1.0 / RATE_HZ)
     return stamps, q_meas, t, u, states
+
+
+#: Samples of command history the input transforms (a delay) see per step: delays up to 0.12 s.
+HISTORY = 64
+
+
+def input_transforms(plant):
+    """The plant's terms that transform the input (delays, dead zones), in order."""
+    from ..terms import Term
+    return [term for term in plant.terms if type(term).transform_input is not Term.transform_input]
+
+
+def _applied(transforms, t_ext, u, k):
+    """What the motor gets on ``[t[k], t[k+1])``: the input transforms applied to the history.
+
+    As :meth:`ipb_sim.plant.Plant.simulate` applies them to a whole series; the
+    interval ending at ``t[k+1]`` uses commands up to ``u[k]`` only.
+    """
+    if not transforms:
+        return u[k]
+    i0 = max(0, k - HISTORY)
+    tt = t_ext[i0:k + 2]
+    uu = np.append(u[i0:k + 1], u[k])
+    for term in transforms:
+        uu = np.asarray(term.transform_input(tt, uu), dtype=float)
+    return float(uu[-2])
+
+
+def reference(case, t):
+    """The cart set point [m] the case's law followed at times ``t`` (as :func:`simulate_case`)."""
+    rng = np.random.default_rng(case.seed)
+    perturbation(rng)
+    return schedule(case.excitation, t, rng)[2]
 
 
 def _set_reference(controller, x_ref):
@@ -167,7 +203,7 @@ def _set_reference(controller, x_ref):
 
 #: Effect -> sizes of the single-effect cases (closed loop).  Delays are whole samples (2 ms).
 SINGLE = {
-    "pendulum_coulomb_friction": [{"torque": v} for v in (2e-3, 4e-3, 8e-3)],
+    "pendulum_coulomb_friction": [{"torque": v} for v in (2e-4, 4e-4, 8e-4)],
     "cart_coulomb_friction": [{"force": v} for v in (0.1, 0.2, 0.4)],
     "input_delay": [{"delay": v} for v in (0.002, 0.006, 0.010)],
     "voltage_deadzone": [{"threshold": v} for v in (0.1, 0.2, 0.4)],
@@ -178,14 +214,14 @@ SINGLE = {
 SINGLE_EXCITATIONS = ("steps", "push", "steps")
 
 PAIRS = [
-    ({"name": "pendulum_coulomb_friction", "torque": 4e-3}, {"name": "input_delay", "delay": 0.004}, "steps"),
+    ({"name": "pendulum_coulomb_friction", "torque": 4e-4}, {"name": "input_delay", "delay": 0.004}, "steps"),
     ({"name": "cart_coulomb_friction", "force": 0.2}, {"name": "track_tilt", "angle": 0.004}, "steps"),
-    ({"name": "voltage_deadzone", "threshold": 0.2}, {"name": "pendulum_coulomb_friction", "torque": 4e-3},
+    ({"name": "voltage_deadzone", "threshold": 0.2}, {"name": "pendulum_coulomb_friction", "torque": 4e-4},
      "push"),
     ({"name": "belt_compliance", "stiffness": 1e4, "damping": 15.0},
      {"name": "cart_coulomb_friction", "force": 0.2}, "steps"),
     ({"name": "input_delay", "delay": 0.006}, {"name": "track_tilt", "angle": -0.004}, "pid"),
-    ({"name": "pendulum_coulomb_friction", "torque": 4e-3}, {"name": "cart_coulomb_friction", "force": 0.2},
+    ({"name": "pendulum_coulomb_friction", "torque": 4e-4}, {"name": "cart_coulomb_friction", "force": 0.2},
      "swingup"),
 ]
 

@@ -8,7 +8,10 @@ A candidate is a *finding* only if all hold (against the reference model):
   samples; about p < 1e-5 for one parameter),
 * the information criterion on the fit part prefers it (``delta_bic >= MIN_BIC``,
   with the effective sample count; this is the likelihood-ratio test that its
-  parameters differ from zero).
+  parameters differ from zero),
+* none of its fitted sizes sits on its lower bound (``at_lower_bound``, set by
+  :func:`ipb_sim.diagnose.search.candidate`): an effect fitted to zero size
+  cannot be what improved the fit, whatever did.
 
 The Jacobian standard errors are reported but do not decide: near-degenerate
 directions among the refit nominal parameters and shooting states make the
@@ -81,29 +84,30 @@ def is_finding(ev):
     """True when evidence ``ev`` meets every criterion of the module docstring."""
     return (ev["heldout_improvement"] >= MIN_HELDOUT
             and (ev["heldout_t"] >= MIN_T or ev.get("heldout_lr", 0.0) >= MIN_LR)
-            and ev["delta_bic"] >= MIN_BIC)
+            and ev["delta_bic"] >= MIN_BIC
+            and not ev.get("at_lower_bound", 0.0))
 
 
 def rank(scored):
-    """``[(name, score, evidence)]`` of findings, best held-out gain first."""
-    good = [item for item in scored if is_finding(item[2])]
-    return sorted(good, key=lambda item: -item[2]["heldout_improvement"])
+    """The findings among ``scored`` (:class:`~ipb_sim.diagnose.search.Candidate`), best held-out gain first."""
+    good = [c for c in scored if is_finding(c.evidence)]
+    return sorted(good, key=lambda c: -c.evidence["heldout_improvement"])
 
 
 def tie(best, other, correlation=1.0):
     """True when ``other`` explains the held-out data as well as ``best`` (module docstring).
 
     ``correlation`` is that of the two candidates' changes to the prediction
-    (:func:`ipb_sim.diagnose.pipeline.signature_correlation`); below
+    (:func:`ipb_sim.diagnose.search.signature_correlation`); below
     ``TIE_CORRELATION`` they explain different parts of the residual and are
     not alternatives.
     """
     if correlation < TIE_CORRELATION:
         return False
-    eb, eo = best[2], other[2]
+    eb, eo = best.evidence, other.evidence
     if eo["heldout_improvement"] < TIE_SHARE * eb["heldout_improvement"]:
         return False
-    d = other[1].holdout_blocks - best[1].holdout_blocks
+    d = other.score.holdout_blocks - best.score.holdout_blocks
     if np.std(d) == 0:
         return True
     t = float(np.mean(d) / (np.std(d, ddof=1) / math.sqrt(d.size)))

@@ -1,0 +1,156 @@
+"""The diagnosis as the JSON contract of ``ipb diagnose --json`` (issue 3), from the search's candidates.
+
+::
+
+    {"findings": [{"effect", "parameters", "stderr", "evidence", "summary"}, ...],
+     "indistinguishable": [[NAME, NAME], ...],
+     "mismatch": {"windows": [{"start", "end", "signal", "rms"}], "regions": [...]},
+     "fit": {"verdict", "nominal": {..., "held": {name: reason}, "failure": text or null},
+             "improved": {...}, "holdout": {...}, "candidates": [...], ...}}
+"""
+import math
+
+import numpy as np
+
+from . import guards, verdict
+from .candidates import autocorrelation_time
+from .model import MODES
+
+SIGNALS = ("x", "theta")
+
+
+def rms_dict(residual, signals, idx=slice(None)):
+    """``{"x": m, "theta": rad}`` RMS of ``residual[idx]`` for the measured ``signals``."""
+    return {SIGNALS[s]: float(np.sqrt(np.mean(residual[idx, s] ** 2))) for s in signals}
+
+
+def model_rig(score, specs):
+    """The rig with the refit values and the fitted effects of ``score``."""
+    effects = []
+    for name in score.effects:
+        term = score.model.terms[score.model.term_index(name)]
+        effects.append({"name": name, **{k: _clean(score.values[f"{name}.{k}"], k, specs[name])
+                                         for k in term.param_names}})
+    nominal = {k: v for k, v in score.values.items() if k.split(".")[0] in ("actuator", "cart", "pendulum")
+               and k != "pendulum.encoder_offset"}
+    return score.model.rig_with(nominal, effects)
+
+
+def _clean(value, key, spec):
+    if key in spec.fixed:
+        return float(int(round(value)))
+    return float(value)
+
+
+def _units(score, name):
+    return dict(score.model.terms[score.model.term_index(name)].units)
+
+
+def finding_json(c, final, specs):
+    """JSON of finding ``c`` (a :class:`~.search.Candidate`), its parameters read from ``final``."""
+    name, ev = c.name, c.evidence
+    spec = specs[name]
+    term = final.model.terms[final.model.term_index(name)]
+    tau = float(np.mean([autocorrelation_time(final.train_residual[:, s]) for s in final.model.signals()]))
+    params, stderr = {}, {}
+    for key in term.param_names:
+        full = f"{name}.{key}"
+        params[key] = _clean(final.values[full], key, spec)
+        if full in final.stderr:
+            stderr[key] = float(final.stderr[full] * math.sqrt(tau))
+        else:
+            stderr[key] = 0.0  # held at its grid value (a count)
+    units = _units(final, name)
+    main = [k for k in term.param_names if k not in spec.fixed]
+    shown = ", ".join(f"{k} = {params[k]:.3g} ± {stderr[k]:.2g} {units.get(k, '')}".strip() for k in main)
+    extra = "".join(f", {k} = {params[k]:.0f}" for k in term.param_names if k in spec.fixed)
+    summary = (f"{spec.words[0].upper()}{spec.words[1:]} ({shown}{extra}) cuts the held-out prediction "
+               f"error by {100 * ev['heldout_improvement']:.0f} %; its signature: {spec.signature}.")
+    return {"effect": name, "parameters": params, "stderr": stderr, "evidence": _evidence_json(ev),
+            "summary": summary, "units": units}
+
+
+def _evidence_json(ev):
+    return {k: float(v) for k, v in ev.items() if not k.startswith("_")}
+
+
+def _candidate_json(c):
+    ev = c.evidence
+    out = {"effect": c.name, "finding": c.is_finding,
+           "parameters": {k: float(v) for k, v in ev["_params"].items()},
+           "stderr": {k: float(v) for k, v in ev["_stderr"].items()},
+           "evidence": _evidence_json(ev)}
+    if ev.get("_at_lower_bound"):
+        out["at_lower_bound"] = list(ev["_at_lower_bound"])
+    return out
+
+
+def _nominal_part(nominal, signals, noise_d, held, failure):
+    nom_rms = rms_dict(nominal.train_residual, signals)
+    refit_values = {k: float(v) for k, v in nominal.values.items()
+                    if k.split(".")[0] in ("actuator", "cart", "pendulum")}
+    rig_values = {k: float(nominal.model.free[k].nominal) for k in refit_values}
+    return {"parameters": refit_values, "rig_values": rig_values, "rms": nom_rms, "noise_rms": noise_d,
+            "rms_over_noise": {k: nom_rms[k] / noise_d[k] for k in nom_rms},
+            "held": dict(held), "failure": failure}
+
+
+def build_result(diag_in, found, improved):
+    """The JSON-contract dict.
+
+    Parameters
+    ----------
+    diag_in : DiagnosisInputs
+        Recording, rig, engine, nominal refit, specs, noise, mismatch windows
+        and regions, and the refit guard's ``failure`` (``None`` when it fitted).
+    found : SearchResult
+    improved : Score
+        The model with every finding.
+    """
+    d = diag_in
+    rec, engine, nominal, signals = d.rec, d.engine, d.nominal, d.signals
+    cut = engine.cut
+    noise_d = {SIGNALS[s]: float(d.noise[s]) for s in signals}
+    nominal_json = _nominal_part(nominal, signals, noise_d, engine.held, d.failure)
+    out_findings = [finding_json(c, improved, d.specs) for c in found.findings]
+    candidates = [_candidate_json(c) for c in found.scored]
+    candidates += [{"effect": name, "finding": False, "skipped": why} for name, why in found.skipped.items()]
+    hold_nom = rms_dict(nominal.holdout_residual, signals, slice(cut, None))
+    hold_imp = rms_dict(improved.holdout_residual, signals, slice(cut, None))
+    hold_ratio = max(hold_nom[k] / noise_d[k] for k in hold_nom)
+    train_ratio = max(nominal_json["rms_over_noise"].values())
+    if d.failure:
+        text = guards.failed_verdict(d.failure)
+    elif out_findings:
+        text = "; ".join(f["summary"] for f in out_findings)
+    elif max(hold_ratio, train_ratio) <= verdict.NOISE_FACTOR:
+        text = verdict.NULL_VERDICT
+    else:
+        where = f", most {d.regions[0]['region']}" if d.regions else ""
+        text = verdict.unexplained(max(hold_ratio, train_ratio), where, len(found.pairs))
+    tie_words = [{"effects": pair, "experiment": verdict.separating_experiment(pair[0], pair[1], d.specs)}
+                 for pair in found.ties]
+    return {
+        "findings": out_findings,
+        "indistinguishable": [list(p) for p in found.ties],
+        "mismatch": {"windows": d.windows, "regions": d.regions},
+        "fit": {
+            "verdict": text,
+            "separating_experiments": tie_words,
+            "nominal": nominal_json,
+            "improved": {"effects": list(improved.effects),
+                         "parameters": {k: float(v) for k, v in improved.values.items()
+                                        if k.split(".")[0] in ("actuator", "cart", "pendulum")
+                                        or k.split(".")[0] in improved.effects},
+                         "rig_values": {k: float(p.nominal) for k, p in improved.model.free.items()
+                                        if k.split(".")[0] in ("actuator", "cart", "pendulum")},
+                         "rms": rms_dict(improved.train_residual, signals)},
+            "holdout": {"start": float(rec.t[cut]), "end": float(rec.t[-1]),
+                        "nominal_rms": hold_nom, "improved_rms": hold_imp,
+                        "improvement": float(1 - improved.holdout_cost / max(nominal.holdout_cost, 1e-300))},
+            "candidates": candidates,
+            "pairs": found.pairs,
+            "recording": {"name": rec.name, "duration": rec.duration, "rate_hz": 1 / rec.dt,
+                          "rig": d.rig.name, "mode": MODES[nominal.model.mode]},
+        },
+    }

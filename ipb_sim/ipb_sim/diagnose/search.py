@@ -1,0 +1,183 @@
+"""The search for missing physics: which effects, alone, greedily together, or in pairs.
+
+Every applicable effect is fitted alone against the nominal refit; the best
+finding is kept and the others are added greedily on top of it.  When no
+effect alone is a finding, pairs of the likeliest effects are fitted together
+(:func:`try_pairs`): one effect can hide another's signature until both are
+modelled.  Results travel as :class:`Candidate` objects; turning them into the
+JSON contract is :mod:`.result`'s job.
+"""
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import catalogue, guards, verdict
+
+#: When no effect alone is a finding, pairs among this many effects are tried (those that
+#: alone lowered the fit-part error most): at most 6 pair fits.
+PAIR_POOL = 4
+
+
+@dataclass
+class Candidate:
+    """One effect tried on top of a reference fit.
+
+    Attributes
+    ----------
+    name : str
+        The effect (catalogue name).
+    score : Score
+        The fitted model that contains it (and the reference's effects).
+    evidence : dict
+        Evidence against the reference (:meth:`.candidates.Engine.evidence`),
+        plus ``at_lower_bound`` (1.0 when a fitted size sits on its lower
+        bound: not a finding whatever the gain, :mod:`.guards`).
+    """
+
+    name: str
+    score: object
+    evidence: dict
+
+    @property
+    def is_finding(self):
+        """Whether the evidence meets every finding criterion (:func:`.verdict.is_finding`)."""
+        return verdict.is_finding(self.evidence)
+
+
+@dataclass
+class SearchResult:
+    """What :func:`search` found."""
+
+    findings: list = field(default_factory=list)   # Candidate, in the order accepted
+    ties: list = field(default_factory=list)       # [name, name] judged indistinguishable
+    scored: list = field(default_factory=list)     # every single-effect Candidate
+    skipped: dict = field(default_factory=dict)    # effect -> why it was not tried
+    pairs: list = field(default_factory=list)      # every pair trial (dicts, see try_pairs)
+
+    def best(self, nominal):
+        """Score of the model with every finding (``nominal`` when none)."""
+        return self.findings[-1].score if self.findings else nominal
+
+
+def candidate(engine, name, score, ref):
+    """A :class:`Candidate` of ``name`` fitted as ``score`` against ``ref``, with the bound guard."""
+    ev = dict(engine.evidence(score, ref))
+    at = guards.params_at_lower_bound(score, [name])
+    ev["at_lower_bound"] = float(bool(at))
+    ev["_at_lower_bound"] = at
+    return Candidate(name, score, ev)
+
+
+def search(engine, nominal, specs, say, max_findings=3):
+    """Run the whole search (module docstring) and return a :class:`SearchResult`."""
+    model = nominal.model
+    out = SearchResult()
+    applicable = []
+    for name, spec in specs.items():
+        why = catalogue.not_applicable(spec, model, engine.train)
+        if why:
+            out.skipped[name] = why
+        else:
+            applicable.append(name)
+    for k, name in enumerate(applicable, 1):
+        t0 = time.monotonic()
+        c = candidate(engine, name, engine.fit((name,), nominal, grid_effect=name), nominal)
+        out.scored.append(c)
+        ev = c.evidence
+        say(f"[{k}/{len(applicable)}] {name}: held-out error {-100 * ev['heldout_improvement']:+.1f} %, "
+            f"t {ev['heldout_t']:.1f}, dBIC {ev['delta_bic']:.0f}"
+            f"{' (size at its lower bound)' if ev['at_lower_bound'] else ''} ({time.monotonic() - t0:.1f} s)")
+    for name, why in out.skipped.items():
+        say(f"skipped {name}: {why}")
+    ranked = verdict.rank(out.scored)
+    if not ranked:
+        if len(out.scored) >= 2:
+            # No effect alone is a finding: two effects may only show together (e.g. one
+            # hides the other's signature), so pairs are tried before giving up.
+            out.findings, out.pairs = try_pairs(engine, nominal, out.scored, say)
+        return out
+    best = ranked[0]
+    out.findings.append(best)
+    tied = [r for r in ranked[1:]
+            if verdict.tie(best, r, signature_correlation(nominal, best.score, r.score, engine.weights))]
+    out.ties = [[best.name, r.name] for r in tied]
+    # Step 2 tries every other effect with some support on the fit part: one effect can
+    # hide another until it is modelled (greedy forward selection on the findings so far).
+    rest = [r for r in out.scored if r.name != best.name and r not in tied
+            and r.evidence["fit_improvement"] >= verdict.MIN_FIT_FOR_SECOND_ROUND]
+    base = best.score
+    while rest and len(out.findings) < max_findings:
+        trials = []
+        for r in rest:
+            c = candidate(engine, r.name, engine.fit(base.effects + (r.name,), base, grid_effect=r.name), base)
+            trials.append(c)
+            say(f"  + {r.name} on top of {', '.join(base.effects)}: held-out error "
+                f"{-100 * c.evidence['heldout_improvement']:+.1f} %")
+        good = verdict.rank(trials)
+        if not good:
+            break
+        out.findings.append(good[0])
+        base = good[0].score
+        rest = [r for r in rest if r.name != good[0].name and any(g.name == r.name for g in good[1:])]
+    return out
+
+
+def try_pairs(engine, nominal, scored, say):
+    """Fit pairs of effects when none alone is a finding.
+
+    Pairs are formed from the ``PAIR_POOL`` candidates whose single fits
+    lowered the fit-part error most.  A pair is accepted when, against the
+    nominal refit, it meets every finding criterion (:func:`verdict.is_finding`)
+    *and* each of its effects meets them on top of the other one alone (so
+    neither rides on its partner).  The pair with the larger held-out gain
+    wins.
+
+    Returns
+    -------
+    findings : list of Candidate
+        The accepted pair's two effects (stronger first; each with its
+        evidence on top of the other, both with the pair's fitted model as
+        ``score``), or ``[]``.
+    trials : list of dict
+        Every pair tried: effects, whether accepted, held-out gain and ΔBIC
+        against the nominal refit, and each member's held-out gain on top of
+        the other.
+    """
+    pool = sorted(scored, key=lambda c: -c.evidence["fit_improvement"])[:PAIR_POOL]
+    alone = {c.name: c.score for c in pool}
+    trials, best = [], None
+    for i, a in enumerate(pool):
+        for b in pool[i + 1:]:
+            pair = engine.fit((a.name, b.name), a.score, grid_effect=b.name)
+            both = candidate(engine, b.name, pair, nominal)
+            members = {a.name: candidate(engine, a.name, pair, alone[b.name]),
+                       b.name: candidate(engine, b.name, pair, alone[a.name])}
+            ok = both.is_finding and all(m.is_finding for m in members.values()) \
+                and not guards.params_at_lower_bound(pair, [a.name, b.name])
+            ev = both.evidence
+            trials.append({"effects": [a.name, b.name], "finding": bool(ok),
+                           "heldout_improvement": float(ev["heldout_improvement"]),
+                           "delta_bic": float(ev["delta_bic"]),
+                           "member_heldout_improvement": {k: float(m.evidence["heldout_improvement"])
+                                                          for k, m in members.items()}})
+            say(f"  pair {a.name} + {b.name}: held-out error {-100 * ev['heldout_improvement']:+.1f} %, "
+                f"dBIC {ev['delta_bic']:.0f}{' (finding)' if ok else ''}")
+            if ok and (best is None or ev["heldout_improvement"] > best[1]["heldout_improvement"]):
+                order = sorted(members, key=lambda k: -members[k].evidence["heldout_improvement"])
+                best = ([members[k] for k in order], ev)
+    return (best[0] if best else []), trials
+
+
+def signature_correlation(ref, a, b, weights):
+    """Correlation of the changes two candidates make to the reference prediction (fit part).
+
+    Near 1: they explain the same part of the residual (alternatives); near 0:
+    different parts (both may be present).
+    """
+    sig = ref.model.signals()
+    da = np.concatenate([(ref.train_residual[:, s] - a.train_residual[:, s]) * weights[s] for s in sig])
+    db = np.concatenate([(ref.train_residual[:, s] - b.train_residual[:, s]) * weights[s] for s in sig])
+    if np.std(da) == 0 or np.std(db) == 0:
+        return 0.0
+    return float(np.corrcoef(da, db)[0, 1])
