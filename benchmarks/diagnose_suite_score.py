@@ -41,7 +41,7 @@ def _run_case(args):
     rec = load_bag_recording(Path(folder) / entry["bag"])
     diag = diagnose(rec, rig)
     res = diag.result
-    from ipb_sim.diagnose.concealment import concealment
+    from diagnose_concealment import concealment
     from ipb_sim.effects import cart_reversal_times
     fit_reversals = int(cart_reversal_times(rec.t[:diag.cut], rec.q[:diag.cut, 0]).size)
     conceal = concealment([e["name"] for e in entry["effects"]], rec.slice(0, diag.cut), diag.nominal,

@@ -1,10 +1,14 @@
-"""Tests of ipb_sim.diagnose.concealment: aggregates on closed-form signals, and the criteria."""
+"""Tests of benchmarks/diagnose_concealment.py (the suite's concealment measures, used by the
+scoring benchmark only): aggregates on closed-form signals, and the criteria."""
 import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from ipb_sim.diagnose import concealment as cc
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import diagnose_concealment as cc  # noqa: E402
 
 DT = 0.002
 T = np.arange(0.0, 24.0, DT)

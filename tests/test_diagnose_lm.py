@@ -45,3 +45,13 @@ def test_bounds_hold():
                               max_iter=50)
     assert res.x[1] >= -0.5
     assert res.x[1] == pytest.approx(-0.5)
+
+
+def test_sparse_jacobian_gives_the_dense_solution():
+    from scipy import sparse
+    fun, jac = _problem()
+    lo, hi = np.full(2, -np.inf), np.full(2, np.inf)
+    dense = levenberg_marquardt(fun, jac, np.array([0.5, 0.2]), lo, hi, max_iter=30)
+    sp = levenberg_marquardt(fun, lambda x: sparse.csr_matrix(jac(x)), np.array([0.5, 0.2]), lo, hi, max_iter=30)
+    np.testing.assert_allclose(sp.x, dense.x, rtol=1e-9)
+    assert sparse.issparse(sp.jac)

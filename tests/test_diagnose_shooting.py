@@ -59,6 +59,7 @@ def test_jacobian_matches_finite_differences(rig):
     finally:
         shooting.levenberg_marquardt = real
     J, fun = captured["J"], captured["fun"]
+    J = J.toarray() if hasattr(J, "toarray") else J  # sparse (block-arrow) Jacobian
     for col in (0, 1, len(names) + 1, len(names) + 4 + 2):
         h = 1e-5
         zp, zm = z.copy(), z.copy()

@@ -3,7 +3,10 @@
 ``ipb bench-suite OUT_DIR [--rig thesis] [--seed 0] [--only NAME ...]`` writes
 every case of :mod:`ipb_sim.diagnose.suite` (each catalogue effect alone at
 three sizes, pairs, null cases) and a ``manifest.json`` with the truth; score
-it with ``benchmarks/diagnose_suite_score.py OUT_DIR``.
+it with ``benchmarks/diagnose_suite_score.py OUT_DIR``.  ``--closed-loop``
+writes the closed-loop half instead (:mod:`ipb_sim.diagnose.suite_closed_loop`:
+the ``upgraded`` rig balanced by the real LQR / PID / swing-up laws;
+``--duration`` seconds per case).
 """
 import sys
 
@@ -14,6 +17,9 @@ def add_arguments(parser):
     parser.add_argument("--rig", default="thesis", help="rig preset or YAML (default: thesis)")
     parser.add_argument("--seed", type=int, default=0, help="suite seed (default 0)")
     parser.add_argument("--only", nargs="+", metavar="TEXT", help="only cases whose name contains TEXT")
+    parser.add_argument("--closed-loop", action="store_true",
+                        help="the closed-loop half (controller in the loop, rig upgraded; --rig is ignored)")
+    parser.add_argument("--duration", type=float, default=20.0, help="closed-loop case length [s] (default 20)")
 
 
 def main(args):
@@ -21,12 +27,17 @@ def main(args):
     from ..plant import PlantError
     from ..rig import RigError, load_rig
     from ..terms import TermError
+    from .errors import DiagnoseError
     from .suite import write_suite
     try:
-        load_rig(args.rig)
-        manifest = write_suite(args.out_dir, args.rig, args.seed, args.only,
-                               progress=lambda m: print(m, file=sys.stderr, flush=True))
-    except (RigError, TermError, PlantError) as exc:
+        say = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
+        if getattr(args, "closed_loop", False):
+            from .suite_closed_loop import write_suite as write_closed
+            manifest = write_closed(args.out_dir, args.seed, args.only, progress=say, duration=args.duration)
+        else:
+            load_rig(args.rig)
+            manifest = write_suite(args.out_dir, args.rig, args.seed, args.only, progress=say)
+    except (RigError, TermError, PlantError, DiagnoseError) as exc:
         print(f"ipb bench-suite: error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2
     except OSError as exc:

@@ -7,13 +7,20 @@ the run time on a loaded 2-core machine).  Bounds are enforced by clipping
 the step (projected LM), which is enough for the simple box constraints of
 physical parameters.
 
+The Jacobian may be a ``scipy.sparse`` matrix (the shooting problems'
+block-arrow structure): ``J^T J`` then stays sparse and the step is solved
+by sparse LU, so an iteration costs time linear in the number of segments.
+
 The returned Jacobian is evaluated at the returned ``x`` (the standard errors
 are computed from it): when the last iteration accepted a step, the
 Jacobian is evaluated once more at the new point.
 """
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import sparse
+from scipy.sparse.linalg import spsolve
 
 
 @dataclass
@@ -54,9 +61,10 @@ def levenberg_marquardt(fun, jac, x0, lower, upper, max_iter=20, ftol=1e-6, lam0
             J = jac(x)
             njev += 1
             J_at_x = True
-        g = J.T @ r
-        H = J.T @ J
-        d = np.diag(H).copy()
+        is_sparse = sparse.issparse(J)
+        g = np.asarray(J.T @ r).reshape(-1)
+        H = (J.T @ J).tocsc() if is_sparse else J.T @ J
+        d = (H.diagonal() if is_sparse else np.diag(H)).copy()
         d[d <= 0] = 1.0
         # Active set: a parameter on a bound whose gradient pushes it outwards stays put.
         active = ((x <= lower) & (g > 0)) | ((x >= upper) & (g < 0))
@@ -65,8 +73,18 @@ def levenberg_marquardt(fun, jac, x0, lower, upper, max_iter=20, ftol=1e-6, lam0
         for _try in range(8):
             step = np.zeros_like(x)
             try:
-                Hf = H[np.ix_(free, free)] + lam * np.diag(d[free])
-                step[free] = np.linalg.solve(Hf, -g[free])
+                if is_sparse:
+                    idx = np.nonzero(free)[0]
+                    Hf = H[idx][:, idx] + sparse.diags(lam * d[free], format="csc")
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")  # a singular matrix gives NaN: handled below
+                        sol = spsolve(Hf.tocsc(), -g[free])
+                    if not np.all(np.isfinite(sol)):
+                        raise np.linalg.LinAlgError("singular")
+                    step[free] = sol
+                else:
+                    Hf = H[np.ix_(free, free)] + lam * np.diag(d[free])
+                    step[free] = np.linalg.solve(Hf, -g[free])
             except np.linalg.LinAlgError:
                 lam *= 10
                 continue

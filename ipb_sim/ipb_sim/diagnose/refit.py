@@ -66,9 +66,20 @@ def segment_length(model, rec=None):
     return swing
 
 
+#: Longest interval between residual samples [s] (cost stays linear in the recording length).
+MAX_RESIDUAL_INTERVAL_S = 0.01
+
+
 def stride_for(rec, max_samples=3000):
-    """Residual stride keeping at most ``max_samples`` samples per signal."""
-    return max(1, int(math.ceil(rec.t.size / max_samples)))
+    """Residual stride: at most ``max_samples`` samples per signal, but samples at least every 10 ms.
+
+    Below ~30 s at 500 Hz the first limit decides; longer recordings keep a
+    sample every ``MAX_RESIDUAL_INTERVAL_S`` (so the cost grows linearly
+    with the length instead of the residual thinning out).
+    """
+    by_count = int(math.ceil(rec.t.size / max_samples))
+    by_time = int(math.ceil(MAX_RESIDUAL_INTERVAL_S / rec.dt - 1e-9))
+    return max(1, min(by_count, by_time))
 
 
 #: A nominal parameter is *undetermined* by a recording when its standard error (Jacobian

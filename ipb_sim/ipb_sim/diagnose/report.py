@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .candidates import autocorrelation
+from .shooting import open_loop
 
 SIGNALS = ("x", "theta")
 LABELS = {"x": "cart x [mm]", "theta": "pendulum theta [mrad]"}
@@ -45,9 +46,9 @@ def figures(diag):
     fig, axes = plt.subplots(len(sig), 1, figsize=(10, 3 * len(sig)), squeeze=False)
     rig_values = {**diag.nominal.values, **diag.nominal.model.nominal_values()}
     rig_values = {k: v for k, v in rig_values.items() if k in diag.nominal.values}
-    loop_rig = open_loop(diag.nominal, rec, diag.weights, values=rig_values)
-    loop_nom = open_loop(diag.nominal, rec, diag.weights)
-    loop_imp = open_loop(diag.improved, rec, diag.weights) if diag.improved.effects else None
+    loop_rig = open_loop(diag.nominal, rec, values=rig_values)
+    loop_nom = open_loop(diag.nominal, rec)
+    loop_imp = open_loop(diag.improved, rec) if diag.improved.effects else None
     for ax, s in zip(axes[:, 0], sig):
         ax.plot(t, rec.q[:, s] * 1e3, "k", lw=1.2, label="measured")
         ax.plot(t, loop_rig[:, s] * 1e3, "tab:orange", lw=0.8, label="rig file values, one simulation")
@@ -98,16 +99,6 @@ def figures(diag):
         ax.legend(fontsize=8)
     out["autocorrelation"] = _png(fig)
     return out
-
-
-def open_loop(score, rec, weights, values=None):
-    """Measured-signal prediction of one open-loop simulation of ``score`` over all of ``rec``.
-
-    Starts from the fit's first segment state; ``values`` replace the fitted parameters.
-    """
-    from .shooting import ShootingProblem
-    prob = ShootingProblem(score.model, rec, weights, segment_s=rec.duration * 2)
-    return prob.predict(score.values if values is None else values, score.states[:1])
 
 
 def _table(rows, head):

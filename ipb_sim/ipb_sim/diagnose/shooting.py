@@ -17,7 +17,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import sparse
 from scipy.signal import savgol_filter
+from scipy.sparse.linalg import splu
 
 from .errors import DiagnoseError
 from .lm import levenberg_marquardt
@@ -216,40 +218,53 @@ class ShootingProblem:
             return cache[key]
 
         def jac(z):
+            # Sparse (block-arrow): parameter columns are dense; segment j's state columns
+            # touch only its own sample rows and the gap rows j - 1 and j.  Built in O(rows).
             r0 = fun(z)
-            cols = np.zeros((r0.size, z.size))
             h = 1e-4
+            rows, cols, vals = [], [], []
+            every = np.arange(r0.size)
             for i in range(ng):
                 zp = z.copy()
                 step = h if zp[i] + h <= hi[i] else -h
                 zp[i] += step
                 v, s = self.unpack(full(zp), names, base_values, states)
-                cols[:, i] = (self._residual_vector(v, s) - r0) / step
+                rows.append(every)
+                cols.append(np.full(r0.size, i))
+                vals.append((self._residual_vector(v, s) - r0) / step)
             if fit_states:
                 nseg = self.n_segments
                 rows_seg = self._row_segments()
                 ncont = (nseg - 1) * nd
+                nsamp = r0.size - ncont
+                samp = np.arange(nsamp)
+                seg_next = np.arange(nseg - 1)
+                sc = self._state_scale()
                 for di in range(nd):
                     zp = z.copy()
                     zp[ng + di::nd] += h
                     v, s = self.unpack(zp, names, base_values, states)
                     dr = (self._residual_vector(v, s) - r0) / h
-                    nsamp = r0.size - ncont
-                    for j in range(nseg):
-                        col = ng + j * nd + di
-                        mask = rows_seg == j
-                        cols[:nsamp][mask, col] = dr[:nsamp][mask]
-                    for j in range(nseg - 1):
-                        # Gap row (j, d): depends on segment j's end (perturbed sim) and
-                        # segment j+1's start (coefficient -w exactly).
-                        r_own = nsamp + j * nd
-                        block = dr[r_own:r_own + nd]
-                        w_next = self._gap_weight(self.dims[di]) * self._state_scale()[self.dims[di]]
-                        own_col = ng + j * nd + di
-                        cols[r_own:r_own + nd, own_col] = block
-                        cols[r_own + di, own_col] += w_next  # remove the -w*h of segment j+1 from dr
-                        cols[r_own + di, ng + (j + 1) * nd + di] = -w_next
-            return cols
+                    rows.append(samp)
+                    cols.append(ng + rows_seg * nd + di)
+                    vals.append(dr[:nsamp])
+                    if nseg > 1:
+                        # Gap rows (j, d'): segment j's end (the perturbed simulation) ...
+                        w_next = self._gap_weight(self.dims[di]) * sc[self.dims[di]]
+                        gap_rows = nsamp + seg_next[:, None] * nd + np.arange(nd)[None, :]
+                        block = dr[gap_rows].copy()
+                        block[:, di] += w_next  # remove the -w*h of segment j+1 from dr
+                        rows.append(gap_rows.ravel())
+                        cols.append(np.repeat(ng + seg_next * nd + di, nd))
+                        vals.append(block.ravel())
+                        # ... and segment j+1's start (coefficient -w exactly).
+                        rows.append(nsamp + seg_next * nd + di)
+                        cols.append(ng + (seg_next + 1) * nd + di)
+                        vals.append(np.full(nseg - 1, -w_next))
+            J = sparse.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                                  shape=(r0.size, z.size)).tocsr()
+            J.eliminate_zeros()
+            return J
 
         res = levenberg_marquardt(fun, jac, z0, lo, hi, max_iter=max_nfev, ftol=ftol)
         v, s = self.unpack(full(res.x), names, base_values, states)
@@ -269,28 +284,54 @@ class ShootingProblem:
         return np.concatenate([per for _ in self.signals])
 
     def _stderr(self, res, names, cost, nsamp):
-        """Standard errors ``{name: sigma}`` and the covariance (ng, ng) of the free parameters."""
+        """Standard errors ``{name: sigma}`` and the covariance (ng, ng) of the free parameters.
+
+        The parameter block of ``(J^T J)^-1`` by the Schur complement of the
+        (sparse, block-tridiagonal) state block: linear in the recording's length.
+        """
         ng = len(names)
         if ng == 0:
             return {}, np.zeros((0, 0))
-        J = res.jac
+        J = sparse.csc_matrix(res.jac)
         dof = max(1, nsamp - J.shape[1])
         s2 = cost / dof
+        H = (J.T @ J).tocsc()
+        Hpp = H[:ng, :ng].toarray()
         try:
-            cov = np.linalg.pinv(J.T @ J) * s2
-        except np.linalg.LinAlgError:
+            if H.shape[0] > ng:
+                Hss = H[ng:, ng:]
+                Hsp = H[ng:, :ng].toarray()
+                reg = 1e-12 * max(float(Hss.diagonal().max()), 1e-300)
+                lu = splu((Hss + reg * sparse.identity(Hss.shape[0], format="csc")).tocsc())
+                schur = Hpp - Hsp.T @ lu.solve(Hsp)
+            else:
+                schur = Hpp
+            cov = np.linalg.pinv(schur) * s2
+        except (np.linalg.LinAlgError, RuntimeError):
             return {k: math.inf for k in names}, np.full((ng, ng), np.inf)
         scale = np.array([self.model.free[k].scale for k in names])
         out = {}
         for i, k in enumerate(names):
             out[k] = float(math.sqrt(max(cov[i, i], 0.0)) * scale[i])
-        return out, cov[:ng, :ng] * np.outer(scale, scale)
+        return out, cov * np.outer(scale, scale)
 
     def rms(self, residual, region=None):
         """Per-signal RMS ``{"x": m, "theta": rad}`` of a residual (n, 2)."""
         r = residual if region is None else residual[region]
         names = ("x", "theta")
         return {names[s]: float(np.sqrt(np.mean(r[:, s] ** 2))) for s in self.signals}
+
+
+def open_loop(score, rec, values=None):
+    """Measured ``[x, theta]`` predicted by ``score``'s fitted model in one open-loop run over ``rec``.
+
+    Starts from the fit's first shooting-segment state; every later state
+    follows from the model alone (no re-anchoring to the data), as ``ipb
+    simulate`` runs it.  ``values`` replaces the fitted parameter values.
+    The one open-loop run shared by the report and the concealment measures.
+    """
+    prob = ShootingProblem(score.model, rec, np.ones(2), segment_s=4.0 * rec.duration + 1.0, stride=1)
+    return prob.predict(score.values if values is None else values, np.asarray(score.states)[:1])
 
 
 def _bounds(i0, i1, dt, segment_s):

@@ -106,11 +106,11 @@ def simulate_case(case, base="thesis"):
     return stamps, measured, t, u, states
 
 
-def write_case(case, folder, base="thesis"):
-    """Write ``<name>.mcap`` and return its manifest entry."""
+def write_case(case, folder, base="thesis", simulate=None):
+    """Write ``<name>.mcap`` and return its manifest entry (``simulate`` defaults to :func:`simulate_case`)."""
     from ipb_msgs.bag import BagWriter
     from ipb_msgs import contract
-    stamps, q, t_u, u, _ = simulate_case(case, base)
+    stamps, q, t_u, u, _ = (simulate or simulate_case)(case, base)
     path = Path(folder) / f"{case.name}.mcap"
     with BagWriter(path) as bag:
         j = 0

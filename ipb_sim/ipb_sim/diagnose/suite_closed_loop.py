@@ -28,15 +28,17 @@ Importing :mod:`ipb_control` happens inside :func:`simulate_case` (``ipb_sim``
 does not depend on ``ipb_control``; the suite generator is a benchmark tool
 that needs both installed, as ``scripts/setup.sh`` does).
 """
+import json
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from ..rig import load_rig
 from ..sensors import Encoders
 from .errors import DiagnoseError
-from .suite import JITTER_S, RATE_HZ, true_rig
+from .suite import JITTER_S, RATE_HZ, true_rig, write_case
 
 BASE_RIG = "upgraded"
 #: LQR weights of the balancing runs (Bryson x_max 0.1 m, theta_max 0.05 rad on 12 V): the
@@ -254,3 +256,19 @@ def suite_cases(seed=0, duration=20.0):
         cases.append(ClosedLoopCase(f"cl_null_{j + 1}_{exc}", [], exc, 7000 + seed * 1000 + k, duration))
         k += 1
     return cases
+
+
+def write_suite(folder, seed=0, only=None, progress=None, duration=20.0):
+    """Write every closed-loop case's bag and ``manifest.json`` into ``folder``; returns the manifest."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    cases = [c for c in suite_cases(seed, duration) if only is None or any(o in c.name for o in only)]
+    entries = []
+    for k, case in enumerate(cases, 1):
+        entries.append(write_case(case, folder, BASE_RIG, simulate=simulate_case))
+        if progress:
+            progress(f"[{k}/{len(cases)}] {case.name}")
+    manifest = {"rig": BASE_RIG, "loop": "closed", "rate_hz": RATE_HZ, "jitter_s": JITTER_S,
+                "not_excitable": NOT_EXCITABLE, "cases": entries}
+    (folder / "manifest.json").write_text(json.dumps(manifest, indent=2))
+    return manifest

@@ -1,4 +1,4 @@
-"""How well a nominal refit conceals an effect: the issue's two concealment criteria.
+"""How well a nominal refit conceals an effect (open-loop suite): the two concealment criteria.
 
 1. **Residual**: the refit nominal model's residual RMS over the encoder
    quantisation RMS (worst signal); concealed when <= 2.
@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import savgol_filter
 
-from .errors import DiagnoseError
+from ipb_sim.diagnose.errors import DiagnoseError
 
 #: Blocks the recording is cut into for the measurement uncertainty.
 BLOCKS = 8
@@ -303,15 +303,9 @@ def aggregates_for(effects):
 
 
 def open_loop_prediction(score, rec, values=None):
-    """Measured ``[x, theta]`` predicted by ``score``'s fitted model in one open-loop run over ``rec``.
-
-    Starts from the fit's first shooting-segment state; every later state
-    follows from the model alone (no re-anchoring to the data).  ``values``
-    replaces the fitted parameter values.
-    """
-    from .shooting import ShootingProblem
-    prob = ShootingProblem(score.model, rec, np.ones(2), segment_s=4.0 * rec.duration + 1.0, stride=1)
-    return prob.predict(score.values if values is None else values, np.asarray(score.states)[:1])
+    """One open-loop run of ``score``'s model over ``rec`` (:func:`.shooting.open_loop`)."""
+    from ipb_sim.diagnose.shooting import open_loop
+    return open_loop(score, rec, values)
 
 
 def refit_variants(score, rec, inflation=1.0):
