@@ -46,15 +46,19 @@ def balance_start(q, rate):
     return int(k + SETTLE_S * rate)
 
 
-def concealment(case):
-    """``{"kpis": [{kpi, data, twin, z}], "concealed": bool}`` of a closed-loop suite case."""
+def concealment(case, twin_rig=None):
+    """``{"kpis": [{kpi, data, twin, z}], "concealed": bool}`` of a closed-loop suite case.
+
+    The twin is the case's true rig without the effect, or ``twin_rig`` (e.g.
+    the diagnosis's refit nominal rig: what a student's refit model predicts).
+    """
     from dataclasses import replace
 
     from ipb_sim.diagnose.suite import RATE_HZ
     from ipb_sim.diagnose.suite_closed_loop import reference, simulate_case
     _, q, t, u, _ = simulate_case(case)
     twin = replace(case, effects=[], perturb=dict(case.perturb))
-    _, q2, _, u2, _ = simulate_case(twin)
+    _, q2, _, u2, _ = simulate_case(twin, plant_rig=twin_rig)
     x_ref = reference(case, t)
     start = max(balance_start(q, RATE_HZ), balance_start(q2, RATE_HZ))
     a = kpis_per_block(t, q, u, x_ref, start)

@@ -22,6 +22,7 @@ case: every case runs the same ``diagnose`` with default settings.
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from collections import Counter, defaultdict
@@ -31,21 +32,54 @@ from pathlib import Path
 import numpy as np
 
 
+def _closed_loop_concealment(entry, diag, residual_ratio):
+    """Concealment of a closed-loop case: balancing KPIs against twin runs (closed_loop_concealment.py).
+
+    Criteria: ``residual`` (refit RMS <= 2x quantisation), ``kpi`` (every KPI
+    of the recording within 2 standard errors of the same closed-loop run of
+    the true nominal rig), ``kpi_refit`` (... of the diagnosis's refit nominal
+    rig).  Returned in the open-loop layout, the KPIs as ``aggregates``.
+    """
+    from closed_loop_concealment import Z_TOLERANCE, concealment
+    from ipb_sim.diagnose.result import model_rig
+    from ipb_sim.diagnose.suite_closed_loop import ClosedLoopCase
+    case = ClosedLoopCase(**{k: v for k, v in entry.items() if k != "bag"})
+    by_true = concealment(case)
+    by_refit = concealment(case, twin_rig=model_rig(diag.nominal, {}))
+    aggregates = [{"aggregate": f"{r['kpi']}", "data": r["data"], "model": r["twin"], "unit": "",
+                   "relative": (r["twin"] - r["data"]) / r["data"] if r["data"] else 0.0, "z": r["z"],
+                   "sigma_data": 0.0, "sigma_refit": 0.0, "matched": r["z"] <= Z_TOLERANCE}
+                  for r in by_true["kpis"]]
+    refit_z = {r["kpi"]: r["z"] for r in by_refit["kpis"]}
+    by = [name for name, ok in (("residual", residual_ratio <= 2.0), ("kpi", by_true["concealed"]),
+                                ("kpi_refit", by_refit["concealed"])) if ok]
+    return {"residual_ratio": residual_ratio, "aggregates": aggregates,
+            "aggregate_concealed": by_true["concealed"] or by_refit["concealed"],
+            "refit_twin_z": refit_z, "concealed_by": by if entry["effects"] else []}
+
+
 def _run_case(args):
-    folder, entry, rig_name = args
+    folder, entry, rig_name, closed = args
     from ipb_sim.diagnose.data import load_bag_recording
     from ipb_sim.diagnose.pipeline import diagnose
     from ipb_sim.rig import load_rig
     rig = load_rig(rig_name)
     t0 = time.monotonic()
+    c0 = time.process_time()
     rec = load_bag_recording(Path(folder) / entry["bag"])
     diag = diagnose(rec, rig)
     res = diag.result
-    from diagnose_concealment import concealment
+    cpu = time.process_time() - c0
+    seconds = time.monotonic() - t0
     from ipb_sim.effects import cart_reversal_times
     fit_reversals = int(cart_reversal_times(rec.t[:diag.cut], rec.q[:diag.cut, 0]).size)
-    conceal = concealment([e["name"] for e in entry["effects"]], rec.slice(0, diag.cut), diag.nominal,
-                          res["fit"]["nominal"]["rms_over_noise"])
+    ratio = max(res["fit"]["nominal"]["rms_over_noise"].values())
+    if closed:
+        conceal = _closed_loop_concealment(entry, diag, ratio)
+    else:
+        from diagnose_concealment import concealment
+        conceal = concealment([e["name"] for e in entry["effects"]], rec.slice(0, diag.cut), diag.nominal,
+                              res["fit"]["nominal"]["rms_over_noise"])
     return {"name": entry["name"], "truth": [e["name"] for e in entry["effects"]],
             "truth_params": entry["effects"],
             "findings": [f["effect"] for f in res["findings"]],
@@ -58,7 +92,10 @@ def _run_case(args):
             "holdout_improvement": res["fit"]["holdout"]["improvement"],
             "candidates": res["fit"]["candidates"],
             "fit_reversals": fit_reversals,
-            "seconds": time.monotonic() - t0}
+            "failure": res["fit"]["nominal"].get("failure"),
+            "held": sorted(res["fit"]["nominal"].get("held", {})),
+            "cpu_seconds": cpu,
+            "seconds": seconds}
 
 
 def _realised_slip(spec, n_rev):
@@ -147,7 +184,12 @@ def main(argv=None):
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--out", help="write per-case results JSON here")
     parser.add_argument("--only", nargs="+", help="only cases whose name contains one of these")
+    parser.add_argument("--from-json", help="print the tables from a previous --out file (no diagnosis)")
     args = parser.parse_args(argv)
+    if args.from_json:
+        rows = json.loads(Path(args.from_json).read_text())
+        manifest = json.loads((Path(args.suite_dir) / "manifest.json").read_text())
+        return _report(rows, manifest, args, time.monotonic())
     folder = Path(args.suite_dir)
     if not (folder / "manifest.json").exists():
         from ipb_sim.diagnose.suite import write_suite
@@ -155,19 +197,26 @@ def main(argv=None):
         write_suite(folder)
     manifest = json.loads((folder / "manifest.json").read_text())
     cases = [c for c in manifest["cases"] if not args.only or any(o in c["name"] for o in args.only)]
-    jobs = [(str(folder), c, manifest["rig"]) for c in cases]
+    closed = manifest.get("loop") == "closed"
+    jobs = [(str(folder), c, manifest["rig"], closed) for c in cases]
     rows = []
     t0 = time.monotonic()
     if args.jobs > 1:
         with get_context("spawn").Pool(args.jobs) as pool:
-            for row in pool.imap(_run_case, jobs):
+            for row in pool.imap_unordered(_run_case, jobs):
                 rows.append(row)
+                if args.out:  # kept as it goes: a long run can be reported part way
+                    Path(args.out).write_text(json.dumps(rows, indent=2))
                 print(f"  {row['name']}: {row['findings'] or 'none'} ({row['seconds']:.0f} s)", file=sys.stderr)
     else:
         for job in jobs:
             rows.append(_run_case(job))
             print(f"  {rows[-1]['name']}: {rows[-1]['findings'] or 'none'} ({rows[-1]['seconds']:.0f} s)",
                   file=sys.stderr)
+    return _report(rows, manifest, args, t0)
+
+
+def _report(rows, manifest, args, t0):
     confusion, correct, tie_ok, null_false, null_n, errs = _score(rows)
     print(f"{'case':52s} {'resid':>5s} {'aggr z':>6s} {'by':9s} {'top finding':26s} ok  parameter errors")
     for row in rows:
@@ -205,8 +254,18 @@ def main(argv=None):
         print(f"parameter recovery: {within}/{len(errs)} within +-25 %, median |error| "
               f"{100 * float(np.median(np.abs(errs))):.1f} %")
     _print_concealment(rows, n_eff, concealed)
-    print(f"diagnosis time per case: median {float(np.median([r['seconds'] for r in rows])):.1f} s "
-          f"(total {time.monotonic() - t0:.0f} s, {args.jobs} job(s))")
+    print(f"diagnosis time per case: median {float(np.median([r['seconds'] for r in rows])):.1f} s wall, "
+          f"{float(np.median([r['cpu_seconds'] for r in rows])):.1f} s CPU (process time) "
+          f"(total {time.monotonic() - t0:.0f} s, {args.jobs} job(s); load average at the end "
+          f"{os.getloadavg()[0]:.1f})")
+    failed = [r["name"] for r in rows if r.get("failure")]
+    print(f"nominal refit 'could not fit' verdicts: {len(failed)}/{n}{': ' + ', '.join(failed) if failed else ''}")
+    held = Counter(h for r in rows for h in r.get("held", []))
+    if held:
+        print("nominal parameters held at the rig value (undetermined): "
+              + ", ".join(f"{k} in {v} case(s)" for k, v in held.most_common()))
+    for name, why in manifest.get("not_excitable", {}).items():
+        print(f"not excitable in this suite: {name}: {why}")
     if args.out:
         Path(args.out).write_text(json.dumps(rows, indent=2))
     return 0

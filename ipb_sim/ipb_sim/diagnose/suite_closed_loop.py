@@ -104,11 +104,12 @@ def schedule(kind, t, rng):
     raise DiagnoseError(f"unknown closed-loop excitation {kind!r}")
 
 
-def simulate_case(case, base=BASE_RIG):
+def simulate_case(case, base=BASE_RIG, plant_rig=None):
     """Arrays of a case: ``(stamps, q_measured, t_u, u, truth_states)``.
 
     The law is designed on the rig file's nominal values (as a student's
-    controller is); the plant is the case's true rig.
+    controller is); the plant is the case's true rig, or ``plant_rig`` (a
+    twin run of another model with the same law, schedule and seed).
     """
     from ipb_control.loop import ControlLoop
 
@@ -118,7 +119,7 @@ def simulate_case(case, base=BASE_RIG):
     drawn = perturbation(rng)  # always drawn: the schedule's draws follow (twin runs match)
     if not case.perturb:
         case.perturb = drawn
-    rig = true_rig(design_rig, case)
+    rig = true_rig(design_rig, case) if plant_rig is None else plant_rig
     n = int(round(case.duration * RATE_HZ))
     t = np.arange(n) / RATE_HZ
     law, params, x_ref, dither, pushes, s0 = schedule(case.excitation, t, rng)
