@@ -29,7 +29,7 @@ import numpy as np
 from ipb_control.closed_loop import run_closed_loop
 from ipb_control.kpi import kpis_from_bag, meets_targets, recovery_kpis
 from ipb_msgs import bag as bags
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 CASES = [(rig, ctrl, theta0) for rig in ("thesis", "upgraded") for ctrl in ("lqr", "pid")
          for theta0 in (2.0, 10.0)] + [(rig, "pid_thesis", 2.0) for rig in ("thesis", "upgraded")]

@@ -27,7 +27,7 @@ def main(argv=None):
     from ipb_sim.diagnose import suite
     from ipb_sim.diagnose.data import uniform_recording
     from ipb_sim.diagnose.pipeline import diagnose
-    from ipb_sim.rig import load_rig
+    from ipb_msgs.rig import load_rig
     case = suite.Case("speed", json.loads(args.effects), "steps_swing", args.seed, duration=args.duration)
     stamps, q, t_u, u, _ = suite.simulate_case(case)
     rec = uniform_recording(stamps, q, t_u, u, name="speed")

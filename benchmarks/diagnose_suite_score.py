@@ -35,7 +35,7 @@ def _run_case(args):
     folder, entry, rig_name = args
     from ipb_sim.diagnose.data import load_bag_recording
     from ipb_sim.diagnose.pipeline import diagnose
-    from ipb_sim.rig import load_rig
+    from ipb_msgs.rig import load_rig
     rig = load_rig(rig_name)
     t0 = time.monotonic()
     rec = load_bag_recording(Path(folder) / entry["bag"])

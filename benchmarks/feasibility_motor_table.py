@@ -17,7 +17,7 @@ import os
 
 from ipb_control import feasibility as fz, feasibility_search as fs
 from ipb_control.feasibility_bound import min_cart_travel
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 #: (ratio, supply [V], Bryson x_max [m], theta_max [rad]; None = the law's default weights).
 ROWS = ((70.0, 12.0, None, None), (6.25, 12.0, None, None), (6.25, 12.0, 0.1, 0.02),

@@ -3,7 +3,7 @@
 <package format="3">
   <name>ipb_msgs</name>
   <version>0.1.0</version>
-  <description>Interface contract of the inverted pendulum bench: topic names, joint names, conventions, JointState helpers, QoS and the loopback DDS profile.</description>
+  <description>Interface contract of the inverted pendulum bench: topic names, joint names, conventions, JointState helpers, QoS, the loopback DDS profile and the rig description (schema, validation, presets).</description>
   <maintainer email="ipb@example.org">ipb developers</maintainer>
   <license>MIT</license>
 
@@ -13,6 +13,7 @@
   <exec_depend>builtin_interfaces</exec_depend>
 
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

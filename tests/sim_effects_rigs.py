@@ -1,11 +1,11 @@
 """Small rigs for the effect tests (helper, not a test module).
 
-Numbers are the thesis rig's (ipb_sim/rigs/thesis.yaml) unless a test needs
+Numbers are the thesis rig's (ipb_msgs/rigs/thesis.yaml) unless a test needs
 a simpler system with a closed-form answer (no friction, no motor inertia).
 """
 import copy
 
-from ipb_sim.rig import load_rig, rig_from_dict
+from ipb_msgs.rig import load_rig, rig_from_dict
 
 THESIS = load_rig("thesis").to_dict()
 

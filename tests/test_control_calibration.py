@@ -7,7 +7,7 @@ from ipb_control import calibration as cal
 from ipb_control.calibration import Homing, HomingConfig
 from ipb_control.calibration_result import CalibrationResult, CalibrationResultError
 from ipb_sim.bench import SimulatedBench
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 DT = 0.01
 

@@ -4,7 +4,7 @@ import pytest
 
 from ipb_control import envelope as env
 from ipb_control.closed_loop import initial_state, run_closed_loop
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import pytest
 
 from ipb_control import envelope as env
 from ipb_control.envelope import EnvelopeError, SafetyEnvelope
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 UP = [0.0, math.pi, 0.0, 0.0]
 PERIOD = 0.002

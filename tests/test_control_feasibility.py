@@ -5,7 +5,7 @@ import math
 import pytest
 
 from ipb_control import cli_feasibility, feasibility as fz
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 
 @pytest.fixture(scope="module")

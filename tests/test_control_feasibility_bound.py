@@ -6,7 +6,7 @@ import pytest
 
 from ipb_control import feasibility as fz
 from ipb_control.feasibility_bound import BoundError, kinematic_cart_travel, min_cart_travel
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 #: Input hold [s] of these tests: coarser than the search's 5 ms (faster), same answers to ~1 mm.
 DT = 0.01

@@ -7,7 +7,7 @@ import pytest
 from ipb_control import cli_feasibility, feasibility as fz, feasibility_search as fs
 from ipb_control.laws.lqr import PRESET_WEIGHTS, LQRController
 from ipb_control.plugin import make_controller
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 #: The weight set the full search picks for 6.25:1 at 12 V (Bryson x_max 0.1 m, theta_max 0.02 rad).
 TUNED = fs.lqr_weights(0.1, 0.02, 12.0)

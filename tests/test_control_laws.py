@@ -12,7 +12,7 @@ from ipb_control.laws.pid import PIDController, ThesisPIDController
 from ipb_control.laws.swingup import SwingUpController, accel_to_input
 from ipb_control.plugin import ControllerError, make_controller
 from ipb_sim.plant import Plant
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 from ipb_sim.terms import DCMotor
 
 

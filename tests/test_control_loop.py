@@ -8,7 +8,7 @@ from ipb_control import envelope as env
 from ipb_control.estimator import VelocityEstimator
 from ipb_control.loop import CONTROLLER_ERROR, ControlLoop
 from ipb_control.plugin import Controller, ControllerError
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 RATE = 500.0
 DT = 1.0 / RATE

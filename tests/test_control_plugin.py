@@ -6,7 +6,7 @@ import pytest
 
 from ipb_control import plugin
 from ipb_control.plugin import Controller, ControllerError
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 
 @pytest.fixture(scope="module")

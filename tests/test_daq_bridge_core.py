@@ -9,7 +9,7 @@ from ipb_daq.bridge_core import (BridgeError, CommandPolicy, DiagnosticsJudge, T
                                  flag_names)
 from ipb_daq.conversions import CountScale
 from ipb_daq.emulator import FirmwareEmulator
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 
 def decoder():

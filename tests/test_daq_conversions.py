@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from ipb_daq.conversions import ConversionError, CountScale, WrapCounter
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 from ipb_sim.sensors import Encoders
 
 

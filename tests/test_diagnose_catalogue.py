@@ -6,7 +6,7 @@ from ipb_sim.diagnose.catalogue import SPECS, Context, not_applicable
 from ipb_sim.diagnose.data import Recording
 from ipb_sim.diagnose.model import FitModel
 from ipb_sim.effects import CATALOGUE
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 from ipb_sim.terms import term_class
 
 

@@ -52,7 +52,7 @@ def test_bench_suite_bad_rig_exits_2(tmp_path, capsys):
 
 def test_diagnose_writes_json_report_and_rig(tmp_path, capsys):
     from ipb_sim.diagnose import suite
-    from ipb_sim.rig import load_rig
+    from ipb_msgs.rig import load_rig
     case = suite.Case("cli_case", [{"name": "pendulum_coulomb_friction", "torque": 5e-4}], "swing", 3,
                       duration=12.0)
     suite.write_case(case, tmp_path)

@@ -146,7 +146,7 @@ def null_steps_case():
     from ipb_sim.diagnose.data import uniform_recording
     from ipb_sim.diagnose.pipeline import _specs_for
     from ipb_sim.diagnose.refit import quantisation_rms
-    from ipb_sim.rig import load_rig
+    from ipb_msgs.rig import load_rig
     rig = load_rig("thesis")
     stamps, q, t_u, u, _ = suite.simulate_case(suite.Case("n", [], "steps_swing", 7, duration=8.0))
     rec = uniform_recording(stamps, q, t_u, u, name="n")

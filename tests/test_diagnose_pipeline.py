@@ -13,7 +13,7 @@ from ipb_sim.diagnose.data import uniform_recording
 from ipb_sim.diagnose.errors import DiagnoseError
 from ipb_sim.diagnose.pipeline import diagnose
 from ipb_sim.plant import Plant
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 TOP_KEYS = {"findings", "indistinguishable", "mismatch", "fit"}
 
@@ -120,7 +120,7 @@ def test_full_catalogue_finds_cart_side_effects(rig, effect, params, excitation)
 
 
 def _cart_only_force_rig():
-    from ipb_sim.rig import rig_from_dict
+    from ipb_msgs.rig import rig_from_dict
     return rig_from_dict({"name": "cart_force", "gravity": 9.81,
                           "cart": {"mass": 2.0, "viscous_friction": 4.0},
                           "actuator": {"type": "force", "gain": 5.0, "input_limit": 10.0},

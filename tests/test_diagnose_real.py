@@ -16,7 +16,7 @@ def test_real_free_swing_tries_pairs_when_no_single_effect_passes(tmp_path):
     from ipb_sim.diagnose import verdict
     from ipb_sim.diagnose.data import load_bag_recording
     from ipb_sim.diagnose.pipeline import diagnose
-    from ipb_sim.rig import load_rig
+    from ipb_msgs.rig import load_rig
 
     import_real_multiarm(tmp_path / "swing.mcap")
     res = diagnose(load_bag_recording(tmp_path / "swing.mcap", needs_input=False),

@@ -9,7 +9,7 @@ from ipb_sim.diagnose.model import FitModel
 from ipb_sim.diagnose.refit import quantisation_rms, refit_nominal
 from ipb_sim.diagnose.shooting import ShootingProblem
 from ipb_sim.plant import Plant
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 
 @pytest.fixture(scope="module")

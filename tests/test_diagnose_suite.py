@@ -6,7 +6,7 @@ import pytest
 
 from ipb_sim.diagnose import suite
 from ipb_sim.effects import CATALOGUE
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 from ipb_sim.sensors import Encoders
 
 

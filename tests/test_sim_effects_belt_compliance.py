@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ipb_sim.plant import Plant, PlantError
-from ipb_sim.rig import rig_from_dict
+from ipb_msgs.rig import rig_from_dict
 from ipb_sim.terms import TermError, term_class
 from sim_effects_rigs import THESIS, force_rig, thesis
 

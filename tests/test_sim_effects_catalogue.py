@@ -5,7 +5,7 @@ import yaml
 
 import ipb_sim.effects as effects
 from ipb_sim.plant import Plant
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 from ipb_sim.terms import registered_names, term_class
 from sim_effects_rigs import THESIS
 

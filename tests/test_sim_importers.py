@@ -144,7 +144,7 @@ def test_bag_round_trip(tmp_path):
 @pytest.mark.skipif(not REAL_MULTIARM.is_dir(), reason="real MultiArm recording not present")
 def test_real_multiarm_recording_imports_and_matches_its_rig_at_first(tmp_path):
     from ipb_sim.plant import Plant
-    from ipb_sim.rig import load_rig
+    from ipb_msgs.rig import load_rig
 
     out = tmp_path / "multiarm.mcap"
     assert import_real_multiarm(out) == 2 * 55001

@@ -7,7 +7,7 @@ import pytest
 
 from ipb_sim import dynamics
 from ipb_sim.plant import Plant, PlantError
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 THESIS = load_rig("thesis")
 
@@ -22,7 +22,7 @@ def frictionless(rig=THESIS, **extra):
     for key, value in extra.items():
         section, _, name = key.partition("__")
         data[section][name] = value
-    from ipb_sim.rig import rig_from_dict
+    from ipb_msgs.rig import rig_from_dict
     return rig_from_dict(data)
 
 
@@ -189,7 +189,7 @@ def test_cart_only_and_force_input_rigs():
     data = THESIS.to_dict()
     data.pop("pendulum")
     data["actuator"] = {"type": "force", "gain": 2.0}
-    from ipb_sim.rig import rig_from_dict
+    from ipb_msgs.rig import rig_from_dict
     plant = Plant(rig_from_dict(data))
     t = np.arange(0.0, 0.5 + 1e-9, 0.002)  # stays clear of the end stop
     traj = plant.simulate([0.0, 0.0, 0.0, 0.0], t, 1.0)

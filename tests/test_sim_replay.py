@@ -8,7 +8,7 @@ from conftest import ipb_command
 from ipb_msgs import bag
 from ipb_sim.plant import Plant
 from ipb_sim.replay import ReplayError, initial_state, replay, zoh
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 from test_sim_plant import frictionless, zero_crossing_period
 
 

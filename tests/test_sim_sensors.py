@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 from ipb_sim.sensors import Encoders, LimitSwitches
 
 RIG = load_rig("thesis")

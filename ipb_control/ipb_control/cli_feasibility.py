@@ -152,7 +152,7 @@ def _search(rig, args, params):
 
 
 def main(args):
-    from ipb_sim.rig import RigError, load_rig
+    from ipb_msgs.rig import RigError, load_rig
 
     from . import feasibility as fz
     from .feasibility_bound import BoundError, min_cart_travel

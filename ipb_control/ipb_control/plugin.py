@@ -71,7 +71,7 @@ class Controller:
     upright_only = False
 
     def reset(self, rig, params):
-        """Prepare the law for ``rig`` (:class:`ipb_sim.rig.Rig`) with ``params``.
+        """Prepare the law for ``rig`` (:class:`ipb_msgs.rig.Rig`) with ``params``.
 
         Called once before the first :meth:`update` and again whenever the
         rig or the parameters change.  Stores ``self.rig`` and the merged

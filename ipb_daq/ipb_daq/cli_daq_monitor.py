@@ -40,7 +40,7 @@ def main(args):
         print("ipb daq-monitor: error: --print-rate must be > 0 and --duration >= 0", file=sys.stderr)
         return 2
     try:
-        from ipb_sim.rig import RigError, load_rig
+        from ipb_msgs.rig import RigError, load_rig
         scale = CountScale.from_rig(load_rig(args.rig))
     except (RigError, ValueError, OSError) as exc:
         print(f"ipb daq-monitor: error: {exc}", file=sys.stderr)

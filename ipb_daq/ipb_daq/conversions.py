@@ -45,7 +45,7 @@ class CountScale:
 
     @classmethod
     def from_rig(cls, rig, **kwargs):
-        """Scale of an ``ipb_sim.rig.Rig`` (``encoders.counts_per_rev``, ``cart_pulley_radius``)."""
+        """Scale of an ``ipb_msgs.rig.Rig`` (``encoders.counts_per_rev``, ``cart_pulley_radius``)."""
         return cls(int(rig.encoders["counts_per_rev"]), float(rig.cart_pulley_radius), **kwargs)
 
     @property

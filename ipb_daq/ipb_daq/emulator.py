@@ -95,7 +95,7 @@ class FirmwareEmulator:
     Parameters
     ----------
     rig : str or Rig
-        Rig preset, path or object (``ipb_sim.rig``).
+        Rig preset, path or object (``ipb_msgs.rig``).
     initial_state : sequence of 4 floats
         ``[x m, theta rad, x_dot m/s, theta_dot rad/s]`` at power-on; the
         pendulum count is 0 at theta = 0, the cart count 0 at x = 0 (plus

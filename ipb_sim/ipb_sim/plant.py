@@ -49,7 +49,7 @@ class Plant:
     Parameters
     ----------
     rig : Rig or str
-        A :class:`ipb_sim.rig.Rig`, a preset name or a rig YAML path.
+        A :class:`ipb_msgs.rig.Rig`, a preset name or a rig YAML path.
     terms : list of Term, optional
         Replaces the rig's nominal terms and effects (advanced use: fitting).
     compiled : bool

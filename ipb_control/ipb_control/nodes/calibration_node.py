@@ -19,7 +19,7 @@ from std_srvs.srv import Trigger
 from ipb_msgs import contract, qos
 from ipb_msgs.convert import ContractError, joint_state_to_arrays
 from ipb_msgs.node_main import run
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 from ..calibration import PAUSE_LEFT, PAUSE_RIGHT, Homing, config_for_rig
 from ..calibration_result import RESULT_TOPIC, STATUS_TOPIC

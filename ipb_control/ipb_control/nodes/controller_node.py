@@ -26,7 +26,7 @@ from sensor_msgs.msg import JointState
 from ipb_msgs import contract, qos
 from ipb_msgs.convert import ContractError, joint_state_to_arrays
 from ipb_msgs.node_main import run
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 from ..calibration_result import RESULT_TOPIC, CalibrationResult, CalibrationResultError
 from ..loop import ControlLoop

@@ -21,7 +21,7 @@ from ipb_daq.serial_link import SerialLink
 from ipb_msgs import contract, qos
 from ipb_msgs.convert import make_joint_state
 from ipb_msgs.node_main import run
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 
 class BridgeNode(Node):

@@ -4,7 +4,7 @@ import math
 import pytest
 import yaml
 
-from ipb_sim.rig import RigError, load_rig, preset_names, rig_from_dict
+from ipb_msgs.rig import RigError, load_rig, preset_names, rig_from_dict
 
 THESIS = load_rig("thesis")
 
@@ -26,7 +26,7 @@ def test_thesis_preset_values(key, value):
 
 def test_every_thesis_value_cites_the_thesis():
     from importlib import resources
-    text = resources.files("ipb_sim").joinpath("rigs/thesis.yaml").read_text()
+    text = resources.files("ipb_msgs").joinpath("rigs/thesis.yaml").read_text()
     for line in text.splitlines():
         if ":" in line and not line.strip().startswith("#"):
             key, _, rest = line.partition(":")
