@@ -92,3 +92,12 @@ def import_real_multiarm(out):
         time="Time_id+Time_vad", theta="Y_id[0]+Y_vad[0]", theta_dot="Y_id[1]+Y_vad[1]",
         theta_zero="upright", x="0", voltage="0"))
     return importers.write_bag(out, rec)
+
+
+def install_entry_point(tmp_path, monkeypatch, group, line, dist_name="ep_demo"):
+    """Make ``line`` (``name = module:attr``) an installed entry point of ``group`` for one test."""
+    dist = tmp_path / f"{dist_name}-1.0.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist_name.replace('_', '-')}\nVersion: 1.0\n")
+    (dist / "entry_points.txt").write_text(f"[{group}]\n{line}\n")
+    monkeypatch.syspath_prepend(str(tmp_path))

@@ -4,6 +4,7 @@ import textwrap
 
 import pytest
 
+from conftest import install_entry_point
 from ipb_control import plugin
 from ipb_control.plugin import Controller, ControllerError
 from ipb_msgs.rig import load_rig
@@ -42,11 +43,8 @@ def test_entry_point_group_adds_names(tmp_path, monkeypatch, rig):
     (tmp_path / "ep_laws.py").write_text(
         "from ipb_control.plugin import Controller\n"
         "class Five(Controller):\n    name = 'five'\n    def update(self, t, s):\n        return 5.0\n")
-    dist = tmp_path / "ep_laws-1.0.dist-info"
-    dist.mkdir()
-    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: ep-laws\nVersion: 1.0\n")
-    (dist / "entry_points.txt").write_text(f"[{plugin.ENTRY_POINT_GROUP}]\nfive = ep_laws:Five\n")
-    monkeypatch.syspath_prepend(str(tmp_path))
+    install_entry_point(tmp_path, monkeypatch, plugin.ENTRY_POINT_GROUP, "five = ep_laws:Five",
+                        dist_name="ep_laws")
     assert "five" in plugin.registered_names()
     assert plugin.make_controller("five", rig).update(0.0, [0, 0, 0, 0]) == 5.0
 

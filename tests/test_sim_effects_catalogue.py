@@ -7,6 +7,7 @@ import ipb_sim.effects as effects
 from ipb_sim.plant import Plant
 from ipb_msgs.rig import load_rig
 from ipb_sim.terms import registered_names, term_class
+from conftest import install_entry_point
 from sim_effects_rigs import THESIS
 
 # The issue's table: name -> {parameter: unit}.
@@ -94,3 +95,33 @@ def test_passive_effects_never_add_energy(spec):
     energy = plant.energy(plant.simulate(state0, t, 0.0))
     assert np.all(np.diff(energy) <= 1e-9)
     assert energy[-1] < energy[0]
+
+
+def test_effects_plug_in_like_laws_through_the_entry_point_group(tmp_path, monkeypatch):
+    """A user's effect, installed under ``ipb.effects``, is named in a rig like a built-in one."""
+    from ipb_msgs.rig import rig_from_dict
+    from ipb_sim import terms
+    from ipb_sim.plant import Plant
+
+    (tmp_path / "my_spring.py").write_text(
+        "from ipb_sim.terms import Term\n"
+        "class PivotSpring(Term):\n"
+        "    name = 'pivot_spring'\n"
+        "    param_names = ('stiffness',)\n"
+        "    units = {'stiffness': 'N m/rad'}\n"
+        "    @staticmethod\n"
+        "    def force(x, th, xd, thd, u, p, i):\n"
+        "        return 0.0, -p[i] * th\n")
+    install_entry_point(tmp_path, monkeypatch, terms.ENTRY_POINT_GROUP,
+                        "pivot_spring = my_spring:PivotSpring", dist_name="my_spring")
+    assert "pivot_spring" in terms.registered_names()
+    data = load_rig("thesis").to_dict()
+    data["effects"] = [{"name": "pivot_spring", "stiffness": 0.01}]
+    plant = Plant(rig_from_dict(data))
+    assert [t.name for t in plant.terms][-1] == "pivot_spring"
+
+
+def test_a_term_name_that_is_not_a_term_is_refused():
+    from ipb_sim.terms import TermError
+    with pytest.raises(TermError, match="not a subclass"):
+        term_class("json:loads")

@@ -27,12 +27,10 @@ A law is named by
   ``ipb.controllers`` (``mine = my_pkg.my_module:MyController``), or
 * ``my_pkg.my_module:MyController`` directly.
 """
-import importlib
-from importlib import metadata
-
 import numpy as np
 
 from ipb_msgs.contract import wrap_upright_error
+from ipb_msgs.plugins import plugin_names, resolve
 
 #: Entry-point group through which installed packages add controller names.
 ENTRY_POINT_GROUP = "ipb.controllers"
@@ -112,43 +110,14 @@ def merge_params(name, defaults, params):
     return out
 
 
-def _import_spec(spec):
-    module_name, _, attr = spec.partition(":")
-    if not module_name or not attr:
-        raise ControllerError(f"controller {spec!r}: expected 'package.module:Class'")
-    try:
-        module = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise ControllerError(f"controller {spec!r}: cannot import {module_name} ({exc})") from None
-    try:
-        return getattr(module, attr)
-    except AttributeError:
-        raise ControllerError(f"controller {spec!r}: {module_name} has no {attr!r}") from None
-
-
 def registered_names():
     """Built-in names plus those installed packages add through :data:`ENTRY_POINT_GROUP`."""
-    names = set(BUILTIN)
-    names.update(ep.name for ep in metadata.entry_points(group=ENTRY_POINT_GROUP))
-    return sorted(names)
+    return plugin_names(BUILTIN, ENTRY_POINT_GROUP)
 
 
 def controller_class(name):
     """Resolve a controller name (see the module docstring) to its class."""
-    name = str(name).strip()
-    if ":" in name:
-        cls = _import_spec(name)
-    elif name in BUILTIN:
-        cls = _import_spec(BUILTIN[name])
-    else:
-        eps = [ep for ep in metadata.entry_points(group=ENTRY_POINT_GROUP) if ep.name == name]
-        if not eps:
-            raise ControllerError(f"unknown controller {name!r} (known: {', '.join(registered_names())}, "
-                                  "or package.module:Class)")
-        try:
-            cls = eps[0].load()
-        except Exception as exc:  # an installed plug-in failing to import is the user's to see
-            raise ControllerError(f"controller {name!r}: entry point failed to load ({exc})") from None
+    cls = resolve(name, BUILTIN, ENTRY_POINT_GROUP, ControllerError, "controller")
     if not (isinstance(cls, type) and callable(getattr(cls, "update", None))
             and callable(getattr(cls, "reset", None))):
         raise ControllerError(f"controller {name!r}: {cls!r} is not a class with reset() and update()")

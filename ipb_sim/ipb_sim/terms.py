@@ -14,47 +14,64 @@ applies::
     transform_input(t, u) -> u        on whole input arrays (delays, dead zones)
     transform_measurement(t, q) -> q  on (n, 2) measured [x, theta] arrays
 
-Register it with :func:`register` so rig files can name it.
+Rig files name a term the way they name a control law (one idiom,
+:mod:`ipb_msgs.plugins`): the built-in table :data:`BUILTIN` (the nominal
+terms and the effect catalogue, :mod:`ipb_sim.effects`), a name an installed
+package adds in the entry-point group ``ipb.effects``, or
+``my_pkg.my_module:MyTerm`` written out.  To add your own effect:
+
+1. subclass :class:`Term` in your module (``name``, ``param_names``,
+   ``units``, and the methods above that apply; raise :class:`TermError` on
+   bad parameters);
+2. either write ``name: my_pkg.my_module:MyTerm`` in the rig's ``effects:``
+   list, or give it a short name in your package's ``setup.py``:
+   ``entry_points={"ipb.effects": ["my_term = my_pkg.my_module:MyTerm"]}``
+   and ``pip install -e .`` it;
+3. ``ipb rig check my_rig.yaml`` and ``ipb simulate`` use it; a test in the
+   style of ``tests/test_sim_effects_*.py`` checks it against a closed form.
 """
 import math
 
 import numpy as np
+
+from ipb_msgs.plugins import plugin_names, resolve
 
 
 class TermError(ValueError):
     """A term was given unknown, missing or non-finite parameters."""
 
 
-_REGISTRY = {}
+#: Entry-point group through which installed packages add term names.
+ENTRY_POINT_GROUP = "ipb.effects"
 
-
-def register(cls):
-    """Class decorator: make a term available to rig files by ``cls.name``."""
-    if not cls.name:
-        raise TermError(f"{cls.__name__} has no name")
-    _REGISTRY[cls.name] = cls
-    return cls
+#: Built-in terms: the nominal model's, then the effect catalogue (``ipb_sim.effects``).
+BUILTIN = {
+    "cart_viscous_friction": "ipb_sim.terms:CartViscousFriction",
+    "pendulum_viscous_friction": "ipb_sim.terms:PendulumViscousFriction",
+    "dc_motor": "ipb_sim.terms:DCMotor",
+    "force_actuator": "ipb_sim.terms:ForceActuator",
+    "pendulum_coulomb_friction": "ipb_sim.effects.coulomb:PendulumCoulombFriction",
+    "cart_coulomb_friction": "ipb_sim.effects.coulomb:CartCoulombFriction",
+    "pendulum_air_drag": "ipb_sim.effects.air_drag:PendulumAirDrag",
+    "input_delay": "ipb_sim.effects.input_delay:InputDelay",
+    "voltage_deadzone": "ipb_sim.effects.deadzone:VoltageDeadzone",
+    "pendulum_encoder_slip": "ipb_sim.effects.encoder_slip:PendulumEncoderSlip",
+    "belt_compliance": "ipb_sim.effects.belt_compliance:BeltCompliance",
+    "track_tilt": "ipb_sim.effects.track_tilt:TrackTilt",
+}
 
 
 def term_class(name):
-    """The registered term class called ``name``; raises :class:`TermError`."""
-    if name not in _REGISTRY:
-        # Effect plug-ins register on import.
-        import importlib
-        try:
-            importlib.import_module("ipb_sim.effects")
-        except ImportError:
-            pass
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise TermError(f"unknown term {name!r} (known: {', '.join(sorted(_REGISTRY))})") from None
+    """The term class called ``name`` (see the module docstring); raises :class:`TermError`."""
+    cls = resolve(name, BUILTIN, ENTRY_POINT_GROUP, TermError, "term")
+    if not (isinstance(cls, type) and issubclass(cls, Term)):
+        raise TermError(f"term {name!r}: {cls!r} is not a subclass of ipb_sim.terms.Term")
+    return cls
 
 
 def registered_names():
-    """Names of all registered terms."""
-    term_class("cart_viscous_friction")
-    return sorted(_REGISTRY)
+    """Built-in term names plus those installed packages add through :data:`ENTRY_POINT_GROUP`."""
+    return plugin_names(BUILTIN, ENTRY_POINT_GROUP)
 
 
 class Term:
@@ -108,7 +125,6 @@ class Term:
         return f"{type(self).__name__}({args})"
 
 
-@register
 class CartViscousFriction(Term):
     """Viscous friction on the cart, ``F = -b x'`` (b = ``coefficient`` [N s/m])."""
 
@@ -121,7 +137,6 @@ class CartViscousFriction(Term):
         return -p[i] * xd, 0.0
 
 
-@register
 class PendulumViscousFriction(Term):
     """Viscous friction at the pivot, ``tau = -b theta'`` (b = ``coefficient`` [N m s/rad])."""
 
@@ -134,7 +149,6 @@ class PendulumViscousFriction(Term):
         return 0.0, -p[i] * thd
 
 
-@register
 class DCMotor(Term):
     """DC gear motor driving the cart through a pulley of radius r.
 
@@ -171,7 +185,6 @@ class DCMotor(Term):
         return (np.asarray(u) - kb * np.asarray(xd) / r) / res
 
 
-@register
 class ForceActuator(Term):
     """An ideal force (or current-controlled) drive, ``F = gain * u``."""
 

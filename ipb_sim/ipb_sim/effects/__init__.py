@@ -1,8 +1,9 @@
 """Effect catalogue: physics the nominal plant model leaves out, as plug-in terms.
 
-Importing this package registers every effect with :mod:`ipb_sim.terms`, so a
-rig file can list them under ``effects:``.  Names, parameters and units are
-part of the diagnoser's JSON contract:
+Every effect is a :class:`ipb_sim.terms.Term` named in the built-in table
+:data:`ipb_sim.terms.BUILTIN`, so a rig file can list it under ``effects:``
+(nothing registers on import).  Names, parameters and units are part of the
+diagnoser's JSON contract:
 
 =============================  ==========================================  ==========================
 effect                         model                                       parameters
@@ -17,9 +18,10 @@ effect                         model                                       param
 ``track_tilt``                 gravity along the track                     ``angle`` rad
 =============================  ==========================================  ==========================
 
-Each module's docstring derives its model.  To add your own effect, subclass
-:class:`ipb_sim.terms.Term` in a module, decorate it with
-:func:`ipb_sim.terms.register` and import the module before loading the rig.
+Each module's docstring derives its model.  To add your own effect, follow the
+recipe in :mod:`ipb_sim.terms` (subclass ``Term``; name it in the rig as
+``my_pkg.my_module:MyTerm`` or give it a short name in the ``ipb.effects``
+entry-point group) - the same idiom as control laws' ``ipb.controllers``.
 """
 from .air_drag import PendulumAirDrag
 from .belt_compliance import BeltCompliance

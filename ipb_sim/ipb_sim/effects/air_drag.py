@@ -7,11 +7,10 @@ rate: ``tau = -c theta' |theta'|``.  Over one small swing
 the decay grows with amplitude (viscous loss grows as ``A^2``, Coulomb as
 ``A``): that is its signature.
 """
-from ..terms import Term, register
+from ..terms import Term
 from ._checks import require_nonnegative
 
 
-@register
 class PendulumAirDrag(Term):
     """Pivot torque ``-c theta' |theta'|`` (c = ``coefficient`` [N m s^2])."""
 

@@ -21,11 +21,10 @@ stable for ``h sqrt(k / m_eff) < 2.8``: at 2 ms that allows ``k`` up to about
 1.4e6 N/m on the thesis cart (``m_eff`` between the bare 0.71 kg cart and 0.79 kg
 with the pendulum; the 315 kg reflected motor inertia barely moves).
 """
-from ..terms import Term, TermError, register
+from ..terms import Term, TermError
 from ._checks import require_nonnegative
 
 
-@register
 class BeltCompliance(Term):
     """Belt spring ``stiffness`` [N/m] and ``damping`` [N s/m] between motor pulley and cart."""
 

@@ -21,7 +21,7 @@ invisible in recorded data.
 """
 import math
 
-from ..terms import Term, register
+from ..terms import Term
 from ._checks import require_nonnegative
 
 #: Regularisation speed of the pivot friction [rad/s].
@@ -30,7 +30,6 @@ PENDULUM_SPEED_EPS = 0.01
 CART_SPEED_EPS = 0.005
 
 
-@register
 class PendulumCoulombFriction(Term):
     """Dry friction torque at the pivot, ``tau = -T tanh(theta' / 0.01 rad/s)`` (T = ``torque``).
 
@@ -51,7 +50,6 @@ class PendulumCoulombFriction(Term):
         return 0.0, -p[i] * math.tanh(thd / 0.01)  # PENDULUM_SPEED_EPS (numba needs a literal)
 
 
-@register
 class CartCoulombFriction(Term):
     """Dry friction force on the cart, ``F = -F_c tanh(x' / 0.005 m/s)`` (F_c = ``force``)."""
 

@@ -13,11 +13,10 @@ fitted with gradient methods.  It acts on the commanded input array in
 """
 import numpy as np
 
-from ..terms import Term, register
+from ..terms import Term
 from ._checks import require_nonnegative
 
 
-@register
 class VoltageDeadzone(Term):
     """Input dead zone of half-width ``threshold`` [V] (input units for a force rig)."""
 

@@ -20,7 +20,7 @@ happen (the total then stays below ``offset``).
 """
 import numpy as np
 
-from ..terms import Term, register
+from ..terms import Term
 from ._checks import require_whole
 
 #: Travel [m] the cart must go back from an extremum before it counts as a
@@ -54,7 +54,6 @@ def cart_reversal_times(t, x, hysteresis=REVERSAL_HYSTERESIS):
     return np.array(times)
 
 
-@register
 class PendulumEncoderSlip(Term):
     """Measured angle steps by ``offset / events`` [rad] at each of the first ``events`` cart reversals."""
 

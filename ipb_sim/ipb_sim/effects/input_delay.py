@@ -16,7 +16,7 @@ sample must apply :meth:`InputDelay.transform_input` to its input history.
 """
 import numpy as np
 
-from ..terms import Term, TermError, register
+from ..terms import Term, TermError
 from ._checks import require_nonnegative
 
 
@@ -28,7 +28,6 @@ def _zoh_integral(t, u, s):
     return knots[k] + (s - t[k]) * u[k]
 
 
-@register
 class InputDelay(Term):
     """Delay of ``delay`` [s] on the input (mean of the delayed zero-order hold per interval)."""
 

@@ -25,10 +25,9 @@ The term reads ``m_c, m, l, g`` from the plant's ``core`` array
 """
 import math
 
-from ..terms import Term, register
+from ..terms import Term
 
 
-@register
 class TrackTilt(Term):
     """Track inclined by ``angle`` [rad] (positive raises the +x end)."""
 
