@@ -1,4 +1,4 @@
-"""The interface contract: names, conventions, JointState helpers, README table."""
+"""The interface contract: names, conventions, JointState helpers, the documented tables."""
 import math
 from pathlib import Path
 
@@ -8,7 +8,8 @@ from ipb_msgs import contract
 from ipb_msgs.convert import ContractError, joint_state_to_arrays, make_joint_state
 from ipb_msgs.units import seconds_to_stamp, stamp_to_seconds
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+ROOT = Path(__file__).resolve().parents[1]
+CONTRACT_TABLES = (ROOT / "README.md", ROOT / "docs" / "contract-and-rigs.md")
 
 
 def test_topic_names():
@@ -18,10 +19,11 @@ def test_topic_names():
     assert all(topic.startswith("/ipb/") for topic, _, _ in contract.TOPICS)
 
 
+@pytest.mark.parametrize("doc", CONTRACT_TABLES, ids=lambda p: p.name)
 @pytest.mark.parametrize("topic, mtype, _meaning", contract.TOPICS)
-def test_readme_contract_table_lists_every_topic(topic, mtype, _meaning):
-    rows = [line for line in README.read_text().splitlines() if line.startswith(f"| `{topic}`")]
-    assert rows, f"README contract table lacks {topic}"
+def test_contract_tables_list_every_topic(doc, topic, mtype, _meaning):
+    rows = [line for line in doc.read_text().splitlines() if line.startswith(f"| `{topic}`")]
+    assert rows, f"{doc.name} contract table lacks {topic}"
     assert mtype.replace("/msg/", "/") in rows[0] or mtype in rows[0]
 
 

@@ -1,4 +1,4 @@
-"""Plant model: physics checks with closed-form answers (docs/plant_model.md)."""
+"""Plant model: physics checks with closed-form answers (docs/plant-model.md)."""
 import math
 
 import control

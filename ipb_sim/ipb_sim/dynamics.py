@@ -1,4 +1,4 @@
-"""Equations of motion of the cart-pendulum (derived in docs/plant_model.md).
+"""Equations of motion of the cart-pendulum (derived in docs/plant-model.md).
 
 Pure scalar math (``math`` only) so the same source runs as plain Python and
 compiled by numba.  Generalised coordinates ``x`` [m] (cart, +x right) and

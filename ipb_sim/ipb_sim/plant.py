@@ -10,7 +10,7 @@ State ``s = [x, theta, x_dot, theta_dot]``:
 
 Input ``u``: armature voltage [V] for a ``dc_motor`` rig (positive drives
 +x), the actuator's input unit for a ``force`` rig; saturated to the rig's
-limit.  The equations are derived in ``docs/plant_model.md`` and implemented
+limit.  The equations are derived in ``docs/plant-model.md`` and implemented
 in :mod:`ipb_sim.dynamics`; the forces come from a list of
 :mod:`ipb_sim.terms` (nominal friction and actuator, then the rig's effects).
 
@@ -235,7 +235,7 @@ class Plant:
         """Jacobians ``(A, B)`` of ``ds/dt`` at ``state`` (default upright, at rest).
 
         Central differences of :meth:`derivatives`; the analytic form at
-        upright is in ``docs/plant_model.md`` and checked against this.
+        upright is in ``docs/plant-model.md`` and checked against this.
         """
         s0 = self._state([0.0, math.pi, 0.0, 0.0] if state is None else state)
         n = self.n_states
