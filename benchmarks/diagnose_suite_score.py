@@ -62,7 +62,7 @@ def _run_case(args):
     folder, entry, rig_name, closed = args
     from ipb_sim.diagnose.data import load_bag_recording
     from ipb_sim.diagnose.pipeline import diagnose
-    from ipb_sim.rig import load_rig
+    from ipb_msgs.rig import load_rig
     rig = load_rig(rig_name)
     t0 = time.monotonic()
     c0 = time.process_time()
