@@ -49,7 +49,7 @@ def main(argv=None):
     from ipb_sim.diagnose.candidates import Engine
     from ipb_sim.diagnose.pipeline import _specs_for
     from ipb_sim.diagnose.refit import quantisation_rms, segment_length, stride_for
-    from ipb_sim.rig import load_rig
+    from ipb_msgs.rig import load_rig
     rows = []
     for duration in args.durations:
         rec, rig_name = _recording(duration, args.loop)

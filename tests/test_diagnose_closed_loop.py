@@ -104,7 +104,7 @@ def _engine(rec):
     from ipb_sim.diagnose.candidates import Engine
     from ipb_sim.diagnose.pipeline import _specs_for
     from ipb_sim.diagnose.refit import quantisation_rms
-    from ipb_sim.rig import load_rig
+    from ipb_msgs.rig import load_rig
     rig = load_rig("upgraded")
     specs = _specs_for(rig)
     return Engine(rig, rec, specs, quantisation_rms(rig), 0.7,
@@ -139,7 +139,7 @@ def test_nominal_refit_on_an_independent_closed_loop_recording(recording):
 @pytest.mark.slow
 def test_full_diagnosis_of_an_independent_null_recording_finds_nothing(recording):
     from ipb_sim.diagnose.pipeline import diagnose
-    from ipb_sim.rig import load_rig
+    from ipb_msgs.rig import load_rig
     res = diagnose(recording, load_rig("upgraded")).to_json()
     assert res["findings"] == []
     assert res["fit"]["nominal"]["failure"] is None
@@ -151,7 +151,7 @@ def test_a_recording_with_a_wrong_sign_gets_the_could_not_fit_verdict(recording)
     # nothing is reported on top of the failed refit.
     from ipb_sim.diagnose.data import Recording
     from ipb_sim.diagnose.pipeline import diagnose
-    from ipb_sim.rig import load_rig
+    from ipb_msgs.rig import load_rig
     q = recording.q.copy()
     q[:, 1] = 2 * math.pi - q[:, 1]
     mirrored = Recording(recording.t, q, recording.u, "mirrored theta")

@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..rig import load_rig
+from ipb_msgs.rig import load_rig
 from ..sensors import Encoders
 from .errors import DiagnoseError
 from .suite import JITTER_S, RATE_HZ, true_rig, write_case
