@@ -7,7 +7,7 @@ Usage::
 ``SUITE_DIR`` is written by ``ipb bench-suite SUITE_DIR`` (generated here if it
 has no manifest).  For every case it runs the diagnosis in-process, then
 prints per case: the truth, the top finding, whether it is correct, both
-concealment measures of :mod:`ipb_sim.diagnose.concealment` (1: nominal-refit
+concealment measures of ``diagnose_concealment.py`` beside it (open loop; closed loop: ``closed_loop_concealment.py``) (1: nominal-refit
 residual RMS over the encoder quantisation RMS, worst signal, concealed when
 <= 2; 2: the effect's aggregates from the data and from an open-loop run of the
 refit nominal model, as |difference| / its standard error, concealed when every

@@ -13,7 +13,7 @@ driven by one excitation and sensed as the bench senses:
 Excitations: ``swing`` (released from an angle, 0 V), ``steps`` (random
 voltage steps), ``chirp`` (a 0.2 .. 2 Hz sweep), ``steps_swing`` (steps while
 swinging).  Sizes are chosen so that every effect case is concealed by at
-least one of the issue's two criteria (:mod:`.concealment`: refit residual
+least one of the issue's two criteria (``benchmarks/diagnose_concealment.py``: refit residual
 within 2x the encoder noise, or the effect's aggregates reproduced by the refit
 nominal model); the scoring script measures and prints both per case.
 """
