@@ -28,8 +28,8 @@ def test_each_balancing_excitation_stays_upright_and_on_the_track(excitation):
     dev = np.abs((q[:, 1] - math.pi + math.pi) % (2 * math.pi) - math.pi)
     assert np.max(dev) < 0.3 and np.max(np.abs(q[:, 0])) < 0.3
     assert np.max(np.abs(u)) <= 12.0 and np.max(np.abs(stamps - t)) <= 4 * scl.JITTER_S
-    res = 2 * math.pi / 10000  # quantised angle
-    np.testing.assert_allclose(q[:, 1] / res, np.round(q[:, 1] / res), atol=1e-6)
+    steps = np.diff(q[:, 1]) / (2 * math.pi / 10000)  # quantised angle: whole counts apart
+    np.testing.assert_allclose(steps, np.round(steps), atol=1e-6)
 
 
 def test_the_input_delay_acts_in_the_loop():

@@ -14,6 +14,13 @@ import numpy as np
 
 from . import catalogue, guards, verdict
 
+#: Effects that need a minimum excitation beyond :func:`.catalogue.not_applicable`: a quadratic
+#: pivot drag differs from viscous friction only at pivot rates of order 1 rad/s (free swings run
+#: at 2-4 rad/s RMS); a balancing run stays near 0.13 rad/s RMS (closed-loop suite), where a
+#: drag that matters in a swing is 100x below the pivot's other torques and the fit uses it to
+#: absorb something else.
+MIN_PIVOT_RATE_RMS = {"pendulum_air_drag": 0.5}
+
 #: When no effect alone is a finding, pairs among this many effects are tried (those that
 #: alone lowered the fit-part error most): at most 6 pair fits.
 PAIR_POOL = 4
@@ -75,7 +82,7 @@ def search(engine, nominal, specs, say, max_findings=3):
     out = SearchResult()
     applicable = []
     for name, spec in specs.items():
-        why = catalogue.not_applicable(spec, model, engine.train)
+        why = catalogue.not_applicable(spec, model, engine.train) or _not_excited(name, engine.train)
         if why:
             out.skipped[name] = why
         else:
@@ -121,6 +128,18 @@ def search(engine, nominal, specs, say, max_findings=3):
         base = good[0].score
         rest = [r for r in rest if r.name != good[0].name and any(g.name == r.name for g in good[1:])]
     return out
+
+
+def _not_excited(name, rec):
+    """Why ``rec`` cannot reveal effect ``name`` (:data:`MIN_PIVOT_RATE_RMS`), or ``None``."""
+    need = MIN_PIVOT_RATE_RMS.get(name)
+    if need is None:
+        return None
+    rate = float(np.sqrt(np.mean(np.gradient(rec.q[:, 1], rec.dt) ** 2)))
+    if rate >= need:
+        return None
+    return (f"the pivot rate is {rate:.2g} rad/s RMS (a balancing run?); a quadratic drag needs "
+            f">= {need:g} rad/s RMS to differ from viscous friction: record large swings")
 
 
 def try_pairs(engine, nominal, scored, say):
