@@ -26,7 +26,7 @@ MIN_PIVOT_RATE_RMS = {"pendulum_air_drag": 0.5}
 PAIR_POOL = 4
 
 
-@dataclass
+@dataclass(eq=False)  # compared by identity: a Score holds arrays
 class Candidate:
     """One effect tried on top of a reference fit.
 
