@@ -145,17 +145,15 @@ def test_full_diagnosis_of_an_independent_null_recording_finds_nothing(recording
     assert res["fit"]["nominal"]["failure"] is None
 
 
-def test_a_recording_with_a_wrong_sign_gets_the_could_not_fit_verdict(recording):
-    # The pendulum encoder wired the wrong way round (theta mirrored about upright): no
-    # parameter values of the nominal model describe that motion, the verdict says so and
-    # nothing is reported on top of the failed refit.
+def test_a_recording_with_the_motor_leads_swapped_gets_the_could_not_fit_verdict(recording):
+    # The voltage logged with the wrong sign: the cart moves against the recorded volts, which no
+    # positive motor gain describes; the refit drives the torque constant to its bound (issue
+    # 10's 1e-9 N m/A), the verdict says so, names it, and nothing is reported on top of it.
     from ipb_sim.diagnose.data import Recording
     from ipb_sim.diagnose.pipeline import diagnose
     from ipb_msgs.rig import load_rig
-    q = recording.q.copy()
-    q[:, 1] = 2 * math.pi - q[:, 1]
-    mirrored = Recording(recording.t, q, recording.u, "mirrored theta")
-    res = diagnose(mirrored, load_rig("upgraded"), effects=["pendulum_coulomb_friction"]).to_json()
+    swapped = Recording(recording.t, recording.q, -recording.u, "swapped motor leads")
+    res = diagnose(swapped, load_rig("upgraded"), effects=["cart_coulomb_friction"]).to_json()
     assert res["findings"] == []
     assert res["fit"]["verdict"].startswith("the nominal model could not be fitted")
     assert res["fit"]["nominal"]["failure"]

@@ -27,7 +27,8 @@ BOUND_TOLERANCE = 1e-3
 SIGNALS = ("x", "theta")
 
 
-def _on_bound(value, spec):
+def on_bound(value, spec):
+    """``"lower"``, ``"upper"`` or ``None``: whether ``value`` sits on a bound of ``spec`` (a FreeParam)."""
     tol = BOUND_TOLERANCE * abs(spec.scale)
     low = math.isfinite(spec.lower) and value - spec.lower <= tol
     high = math.isfinite(spec.upper) and spec.upper - value <= tol
@@ -52,7 +53,7 @@ def refit_failure(score, noise, cut, q_all):
     reasons = []
     for name in score.stderr:
         spec = model.free[name]
-        side = _on_bound(score.values[name], spec)
+        side = on_bound(score.values[name], spec)
         if side:
             reasons.append(f"{name} sits on its {side} bound ({score.values[name]:.4g} {spec.unit})")
     for s in model.signals():
@@ -79,7 +80,7 @@ def params_at_lower_bound(score, effects):
         for key in model.terms[model.term_index(e)].param_names:
             full = f"{e}.{key}"
             if full in score.stderr and full in model.free and \
-                    _on_bound(score.values[full], model.free[full]) == "lower":
+                    on_bound(score.values[full], model.free[full]) == "lower":
                 out.append(full)
     return out
 

@@ -24,7 +24,7 @@ from .errors import DiagnoseError
 from .model import MODES
 from .refit import quantisation_rms
 from .result import build_result, model_rig
-from .search import search
+from .search import SearchResult, search
 from .shooting import check_recording_fits_rig
 
 SIGNALS = ("x", "theta")
@@ -126,7 +126,6 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
                              failure)
     if failure:
         say(f"the nominal model could not be fitted: {failure}")
-        from .search import SearchResult
         found = SearchResult()
     else:
         found = search(engine, nominal, specs, say, max_findings)

@@ -113,8 +113,12 @@ def worst_undetermined(fit, model, rig_values):
     magnitude.  Holding the worst one at the rig value makes the rest
     well posed.
     """
+    from .guards import on_bound
     rel = relative_stderr(fit, rig_values)
-    bad = {k: v for k, v in rel.items() if v > MAX_RELATIVE_STDERR}
+    # A parameter on a bound is not held: a bound reached is the refit's failure, which the
+    # guard reports (issue 10: the torque constant driven to 1e-9 N m/A).
+    bad = {k: v for k, v in rel.items() if v > MAX_RELATIVE_STDERR
+           and not on_bound(fit.values[k], model.free[k])}
     if not bad:
         return None
     name = max(bad, key=bad.get)
