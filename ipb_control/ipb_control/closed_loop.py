@@ -14,6 +14,7 @@ import numpy as np
 
 from ipb_sim.bench import SimulatedBench
 
+from .law_record import loop_record
 from .loop import ControlLoop
 
 
@@ -24,10 +25,12 @@ class ClosedLoopRun:
     t: np.ndarray            #: [s]
     state: np.ndarray        #: true [x, theta, x_dot, theta_dot], (n, 4)
     measured: np.ndarray     #: measured [x, theta] the law saw, (n, 2)
+    velocity: np.ndarray     #: filtered-difference velocity the law saw, (n, 2)
     u_law: np.ndarray        #: the law's demand before the envelope [V] (NaN when it did not run)
     u: np.ndarray            #: voltage commanded to the motor [V]
     reasons: list            #: envelope reason per sample
     law: str = ""            #: the law's :meth:`~ipb_control.plugin.Controller.describe`
+    law_record: dict = None  #: :func:`~ipb_control.law_record.loop_record` at the end of the run
 
 
 def initial_state(theta0_deg, x0=0.0):
@@ -37,7 +40,7 @@ def initial_state(theta0_deg, x0=0.0):
 
 def run_closed_loop(rig, controller="lqr", params=None, theta0_deg=5.0, duration=5.0, rate=500.0,
                     x0=0.0, state0=None, envelope_options=None, compiled=True, stop_on_trip=True,
-                    command_delay=0):
+                    command_delay=0, excitation=None):
     """Simulate ``duration`` [s] of the loop from rest at ``theta0_deg``.
 
     Parameters
@@ -54,14 +57,17 @@ def run_closed_loop(rig, controller="lqr", params=None, theta0_deg=5.0, duration
     command_delay : int
         Extra samples between computing a command and the motor receiving
         it (transport and scheduling latency of the multi-process graph).
+    excitation : Excitation, optional
+        Set-point steps and dither (:mod:`ipb_control.excitation`).
     """
     s0 = initial_state(theta0_deg, x0) if state0 is None else np.asarray(state0, dtype=float)
     bench = SimulatedBench(rig, rate=rate, initial_state=s0, compiled=compiled)
-    loop = ControlLoop(rig, controller, params or {}, rate, envelope_options)
+    loop = ControlLoop(rig, controller, params or {}, rate, envelope_options, excitation=excitation)
     n = int(round(duration * rate)) + 1
     t = np.empty(n)
     state = np.empty((n, 4))
     measured = np.empty((n, 2))
+    velocity = np.empty((n, 2))
     u_law = np.empty(n)
     u = np.empty(n)
     reasons = []
@@ -69,7 +75,7 @@ def run_closed_loop(rig, controller="lqr", params=None, theta0_deg=5.0, duration
     k_end = n
     pending = [0.0] * int(command_delay)
     for k in range(n):
-        t[k], state[k], measured[k] = sample.t, bench.state[:4], sample.position
+        t[k], state[k], measured[k], velocity[k] = sample.t, bench.state[:4], sample.position, sample.velocity
         loop.on_state(sample.t, sample.position, sample.velocity)
         loop.on_limits(sample.limit_left, sample.limit_right)
         u[k] = loop.tick(sample.t)
@@ -81,5 +87,5 @@ def run_closed_loop(rig, controller="lqr", params=None, theta0_deg=5.0, duration
         pending.append(u[k])
         bench.command(pending.pop(0), sample.t)
         sample = bench.advance()
-    return ClosedLoopRun(t[:k_end], state[:k_end], measured[:k_end], u_law[:k_end], u[:k_end],
-                         reasons, loop.controller.describe())
+    return ClosedLoopRun(t[:k_end], state[:k_end], measured[:k_end], velocity[:k_end], u_law[:k_end],
+                         u[:k_end], reasons, loop.controller.describe(), loop_record(loop))

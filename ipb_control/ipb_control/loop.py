@@ -15,11 +15,19 @@ would then flag a stale input that is not (on a loaded 2-core machine an
 8 s LQR run had 320 zero-volt cycles with a wall-clock age; the next run,
 counting ticks, had 37).  A real loss of input still gives 0 V after
 ``stale_periods`` periods.
+
+An :class:`~ipb_control.excitation.Excitation` (set-point steps, dither)
+is evaluated at the newest state's stamp: the law sees ``x - x_ref`` and
+the dither is added to its output.  :attr:`version` counts the changes of
+what a replay needs (law, parameters, calibration, excitation start);
+:func:`ipb_control.law_record.loop_record` turns them into the JSON the node
+records.
 """
 import math
 
 from . import envelope as env
 from .estimator import VelocityEstimator
+from .excitation import Excitation
 from .plugin import ControllerError, make_controller
 
 CONTROLLER_ERROR = "controller_error"
@@ -42,10 +50,12 @@ class ControlLoop:
         Extra :class:`~ipb_control.envelope.SafetyEnvelope` keyword arguments.
     velocity_cutoff_hz : float
         Cut-off of the velocity estimate when JointStates carry no velocity.
+    excitation : Excitation, optional
+        Set-point steps and dither (none by default).
     """
 
     def __init__(self, rig, controller="zero", params=None, rate=500.0, envelope_options=None,
-                 velocity_cutoff_hz=80.0):
+                 velocity_cutoff_hz=80.0, excitation=None):
         if not (rate > 0 and math.isfinite(rate)):
             raise ControllerError(f"rate must be a positive number of Hz, got {rate!r}")
         self.rig = rig
@@ -67,6 +77,14 @@ class ControlLoop:
         self.controller_name = None
         self.controller = None
         self._started = False
+        self.t_state = None
+        self.excitation = excitation or Excitation()
+        #: Set point [m] and dither [V] of the last tick.
+        self.x_ref = self.dither = 0.0
+        #: Counts changes of the recorded law information (see the module docstring).
+        self.version = 0
+        #: Newest state stamp [s] when the current law took over (None: before any state).
+        self.law_since = None
         self.swap(controller, params, t=None)
 
     # --- inputs --------------------------------------------------------------
@@ -76,6 +94,10 @@ class ControlLoop:
         s[0] += self.x_offset
         self.state = s
         self._ticks_since_state = 0
+        self.t_state = stamp
+        if self.excitation.t0 is None:
+            self.excitation.start(stamp)
+            self.version += 1
 
     def on_limits(self, left=None, right=None):
         """Limit switch levels (None leaves one unchanged)."""
@@ -88,6 +110,12 @@ class ControlLoop:
         """Apply a calibration: ``x_offset`` [m] added to raw x, ``soft_limits`` (min, max) [m]."""
         self.x_offset = float(x_offset)
         self.envelope.set_soft_limits(soft_limits)
+        self.version += 1
+
+    def set_excitation(self, excitation):
+        """Replace the excitation; its ``t0`` (if None) becomes the next state's stamp."""
+        self.excitation = excitation
+        self.version += 1
 
     def reset_safety(self):
         """Clear a latched trip; the law restarts bumplessly from 0 V."""
@@ -101,6 +129,8 @@ class ControlLoop:
         self.controller, self.controller_name = new, str(controller)
         self.params = dict(params or {})
         self._started = False
+        self.law_since = self.t_state
+        self.version += 1
         if t is not None and self.state is not None:
             self._start(t)
 
@@ -137,7 +167,11 @@ class ControlLoop:
             try:
                 if not self._started:
                     self._start(t)
-                u = self.controller.update(t, self.state.copy())
+                seen = self.state.copy()
+                self.x_ref = self.excitation.reference(self.t_state)
+                self.dither = self.excitation.dither_at(self.t_state)
+                seen[0] -= self.x_ref
+                u = self.controller.update(t, seen) + self.dither
                 self.u_law = u
             except Exception as exc:  # a user's plug-in must not take the node down
                 self.last_error = f"{type(exc).__name__}: {exc}"

@@ -1,9 +1,16 @@
-"""Replay a recorded voltage through the plant model and write the simulated bag.
+"""Replay a recording through the plant model and write the simulated bag.
 
 ``ipb simulate --rig RIG --input REC.mcap --out SIM.mcap`` drives the model
 with /ipb/motor/voltage of REC (zero-order hold at the recorded times) from
 the first recorded state and writes /ipb/joint_states at the same stamps,
 plus /ipb/sim/true_joint_states and the input voltage, to SIM.
+
+``ipb simulate --closed-loop REC.mcap --rig RIG [--controller NAME
+--law-param KEY=VALUE ...] --out SIM.mcap`` runs REC's own control law
+against the model instead (:mod:`ipb_control.replay`): the law, its gains,
+set-point steps and dither come from what the controller node recorded on
+/ipb/control/status, or from ``--controller``.  SIM then holds the simulated
+measurement, truth and commands of the closed loop.
 """
 import sys
 import time
@@ -17,13 +24,33 @@ from .rig import RigError, load_rig
 
 def add_arguments(parser):
     parser.add_argument("--rig", default="thesis", help="rig preset or YAML (default %(default)s)")
-    parser.add_argument("--input", required=True, help="recorded bag with /ipb/joint_states and /ipb/motor/voltage")
+    parser.add_argument("--input", help="recorded bag with /ipb/joint_states and /ipb/motor/voltage "
+                                        "(open loop: replay its voltage)")
+    parser.add_argument("--closed-loop", metavar="REC.mcap",
+                        help="recorded bag of a controlled run: replay its control law against the model")
+    parser.add_argument("--controller", metavar="NAME",
+                        help="--closed-loop: the law to run (default: the one REC recorded)")
+    parser.add_argument("--law-param", action="append", default=[], metavar="KEY=VALUE",
+                        help="--closed-loop: a parameter of --controller, value as YAML (repeatable)")
+    parser.add_argument("--command-delay", type=int, default=None, metavar="N",
+                        help="--closed-loop: samples from a state to its command (default: measured)")
     parser.add_argument("--out", required=True, help="simulated bag to write")
+
+
+def _error(msg):
+    print(f"ipb simulate: error: {msg}", file=sys.stderr)
+    return 2
 
 
 def main(args):
     from ipb_msgs import bag
 
+    if bool(args.input) == bool(args.closed_loop):
+        return _error("give exactly one of --input REC.mcap (open loop) and --closed-loop REC.mcap")
+    if args.closed_loop:
+        return closed_loop_main(args)
+    if args.controller or args.law_param or args.command_delay is not None:
+        return _error("--controller, --law-param and --command-delay need --closed-loop")
     try:
         rig = load_rig(args.rig)
         t, pos, vel = bag.read_joint_states(args.input)
@@ -36,8 +63,7 @@ def main(args):
         t, pos, q, states = replay(rig, t, pos, vel, t_cmd, u_cmd)
         wall = time.perf_counter() - start
     except (RigError, bag.BagError, ReplayError) as exc:
-        print(f"ipb simulate: error: {exc}", file=sys.stderr)
-        return 2
+        return _error(exc)
     with bag.BagWriter(args.out) as out:
         for k in range(len(t)):
             out.write_joint_state(contract.JOINT_STATES, t[k], q[k])
@@ -48,4 +74,61 @@ def main(args):
     print(f"simulated {t[-1] - t[0]:.2f} s ({len(t)} samples, {len(t_cmd)} commands) of rig "
           f"{rig.name} in {wall:.2f} s -> {args.out}; RMS sim-vs-recording x {rms[0]:.4g} m, "
           f"theta {rms[1]:.4g} rad")
+    return 0
+
+
+def parse_law_params(items):
+    """``["K=[1, 2, 3, 4]", "x_ref=0.1"]`` -> dict (values read as YAML: numbers, lists, text)."""
+    import yaml
+
+    out = {}
+    for item in items or ():
+        key, sep, value = str(item).partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"--law-param {item!r}: use KEY=VALUE")
+        try:
+            out[key.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError:
+            raise ValueError(f"--law-param {item!r}: cannot read the value") from None
+    return out
+
+
+def closed_loop_main(args):
+    """``--closed-loop``: see the module docstring."""
+    from ipb_msgs import bag
+
+    from .loop_recording import closed_loop_replayer, load_loop_recording
+
+    replay_fn = closed_loop_replayer()
+    if replay_fn is None:
+        return _error("--closed-loop needs ipb_control installed (it provides the control laws)")
+    try:
+        rig = load_rig(args.rig)
+        rec = load_loop_recording(args.closed_loop)
+        law = None
+        if args.controller:
+            law = {"controller": args.controller, "params": parse_law_params(args.law_param)}
+        elif args.law_param:
+            return _error("--law-param needs --controller")
+        start = time.perf_counter()
+        tr = replay_fn(rec, rig, law, command_delay=args.command_delay)
+        wall = time.perf_counter() - start
+    except ValueError as exc:  # rig, bag, law and parameter errors are all ValueErrors
+        return _error(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+    with bag.BagWriter(args.out) as out:
+        for k in range(tr.t.size):
+            out.write_joint_state(contract.JOINT_STATES, tr.t[k], tr.q_sim[k])
+            out.write_joint_state(contract.SIM_TRUE_JOINT_STATES, tr.t[k], tr.state_sim[k, :2],
+                                  tr.state_sim[k, 2:])
+            out.write_float64(contract.MOTOR_VOLTAGE, tr.t[k], tr.u_sim[k])
+    print(f"closed loop: {tr.law} ({tr.law_source}); command {tr.command_delay} sample(s) after its "
+          f"state, law vs recorded commands {tr.law_match_rms:.3g} V RMS; from the "
+          f"{tr.initial_state_source}")
+    if tr.trip:
+        print(f"  the simulated envelope tripped at t = {tr.trip[0] - tr.t[0]:.2f} s ({tr.trip[1]})")
+    for note in tr.notes:
+        print(f"  note: {note}")
+    print(f"simulated {tr.t[-1] - tr.t[0]:.2f} s ({tr.t.size} samples) of rig {rig.name} in "
+          f"{wall:.2f} s -> {args.out}; RMS sim-vs-recording x {tr.rms['x']:.4g} m, "
+          f"theta {tr.rms['theta']:.4g} rad")
     return 0

@@ -13,6 +13,10 @@ and publishes on each JointState arrival instead of on the timer (lower
 latency when the DAQ's sample clock is the loop's clock); the timer then
 only publishes the 0 V of a stale input, and the law's time is the state's
 stamp (the sample clock), so a PID's dt is the sampling interval.
+``excitation.levels`` / ``.hold`` / ``.dither`` / ``.dither_hold`` / ``.seed``
+add set-point steps and a dither (:mod:`ipb_control.excitation`).  The status
+carries the law record (:mod:`ipb_control.law_record`) a closed-loop replay
+needs, republished when it changes.
 """
 import json
 
@@ -29,6 +33,8 @@ from ipb_msgs.node_main import run
 from ipb_sim.rig import load_rig
 
 from ..calibration_result import RESULT_TOPIC, CalibrationResult, CalibrationResultError
+from ..excitation import Excitation
+from ..law_record import loop_record
 from ..loop import ControlLoop
 from ..plugin import ControllerError, law_namespace
 
@@ -53,7 +59,7 @@ class ControllerNode(Node):
         if p["voltage_limit"] > 0:
             options["voltage_limit"] = min(p["voltage_limit"], rig.voltage_limit)
         self.loop = ControlLoop(rig, p["controller"], self.law_params(p["controller"]), p["rate"], options,
-                                p["velocity_cutoff_hz"])
+                                p["velocity_cutoff_hz"], Excitation.from_dict(self.excitation_params()))
         self.calibrated = not p["wait_for_calibration"]
         self.t_state = None
         # No QoS event handlers: each one is rebuilt into the wait set on every executor
@@ -87,6 +93,13 @@ class ControllerNode(Node):
         prefix = law_namespace(controller) + "."
         out = {k: v.value for k, v in self.get_parameters_by_prefix(prefix[:-1]).items()}
         out.update({p.name[len(prefix):]: p.value for p in changed if p.name.startswith(prefix)})
+        return out
+
+    def excitation_params(self, changed=()):
+        """The ``excitation.*`` node parameters, with ``changed`` ones applied."""
+        out = {k: v.value for k, v in self.get_parameters_by_prefix("excitation").items()}
+        out.update({p.name[len("excitation."):]: p.value for p in changed
+                    if p.name.startswith("excitation.")})
         return out
 
     def now(self):
@@ -132,12 +145,13 @@ class ControllerNode(Node):
         self.pub.publish(Float64(data=float(self.loop.tick(self.now(), timer=timer))))
         # Saturation comes and goes every few cycles; the status reports safety states only.
         reason = "ok" if self.loop.reason == "saturated" else self.loop.reason
-        status = (self.loop.controller_name, reason, self.loop.envelope.latched)
+        status = (self.loop.controller_name, reason, self.loop.envelope.latched, self.loop.version)
         if status != self.last_status:
             self.last_status = status
             self.status_pub.publish(String(data=json.dumps(
                 {"controller": status[0], "reason": status[1], "latched": status[2],
-                 "error": self.loop.last_error})))
+                 "error": self.loop.last_error,
+                 "law": loop_record(self.loop, "state" if self.on_arrival else "timer")})))
 
     def reset(self):
         self.loop.reset_safety()
@@ -160,6 +174,8 @@ class ControllerNode(Node):
             if law_changed:
                 self.loop.swap(name, self.law_params(name, params), t=self.now())
                 self.get_logger().info(f"controller {name} (re)started: {self.loop.controller.describe()}")
+            if any(n.startswith("excitation.") for n in new):
+                self.loop.set_excitation(Excitation.from_dict(self.excitation_params(params)))
         except ControllerError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
