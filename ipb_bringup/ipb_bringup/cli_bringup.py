@@ -120,6 +120,12 @@ def hil_nodes(args, plant, control, recorder):
 
 
 def _literal(text):
+    if text.strip().startswith("["):  # a list, e.g. controller:excitation.levels=[0.08,-0.08]
+        import yaml
+        try:
+            return yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise ValueError(f"--param value {text!r}: not a valid list") from None
     for cast in (int, float):
         try:
             return cast(text)

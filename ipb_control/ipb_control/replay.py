@@ -12,8 +12,11 @@ samples, and compare what comes out with the recording.
 
 The command delay is measured, not assumed: the law is first run on the
 *recorded* measurements (open loop, :func:`law_on_recording`) and its output
-compared with the recorded commands at 0 .. ``max_delay`` samples of lag; the
-best lag is the delay and its RMS difference (``law_match_rms``) says whether
+compared with the recorded commands at 0 .. ``max_delay`` samples of lag, the
+commands paired with samples by receive time
+(:meth:`LoopRecording.applied_command`); the best lag is the delay.  The RMS difference (``law_match_rms``; with one
+command per sample, the smaller of that and the difference with the commands
+paired by sequence, which no arrival race disturbs) says whether
 the law is the one that ran (near 0 V when it is; a wrong law or gain shows
 as volts).
 
@@ -173,9 +176,13 @@ def closed_loop_replay(recording, rig, law=None, command_delay=None, max_delay=1
     rig = load_rig(rig)
     laws = resolve_laws(recording, law)
     rate = 1.0 / recording.dt
-    u_rec = recording.applied_command()
     u_law = law_on_recording(recording, laws, rig)
+    u_rec = recording.applied_command("receive")
     delay, match = estimate_delay(u_law, u_rec, max_delay)
+    if abs(recording.u_cmd.size - recording.t.size) <= 0.02 * recording.t.size:
+        # one command per sample: pairing by sequence is immune to the recorder's arrival race
+        # (it says whether the law is the one that ran; the lag comes from the receive times)
+        match = min(match, estimate_delay(u_law, recording.applied_command("sequence"), max_delay)[1])
     if command_delay is not None:
         delay = int(command_delay)
         diff = u_rec[delay:] - u_law[:u_law.size - delay]

@@ -7,11 +7,16 @@ receive times, the commands with their receive times, the controller's
 status messages (its law record, see :mod:`ipb_control.law_record`) and the
 first ground-truth state of a simulated run.
 
-The command that drove the plant between samples ``k`` and ``k + 1`` is taken
-as the newest command the recorder received before sample ``k + 1``
-(:meth:`LoopRecording.applied_command`).  Receive times are compared with
-receive times only: a lock-step run stamps its samples in sim time while the
-recorder logs wall-clock time.
+The command answering sample ``k`` is taken as the first command the
+recorder received after sample ``k`` (:meth:`LoopRecording.applied_command`):
+a command is caused by a sample, so it reaches the recorder after it, while
+the next sample and the command race (in a lock-step run the plant sends
+sample ``k + 1`` the moment command ``k`` arrives; 16 % of a lock-step
+run's commands reached the recorder after the next sample).  When there is
+one command per sample, the ``k``-th command answers the ``k``-th sample
+(``order="sequence"``) regardless of that race.  Receive times are
+compared with receive times only: a lock-step run stamps its samples in sim
+time while the recorder logs wall-clock time.
 
 The replay itself lives in ``ipb_control`` (it needs the control laws), which
 depends on ``ipb_sim``; to keep the dependency one way, ``ipb_control``
@@ -105,20 +110,25 @@ class LoopRecording:
             v0 = (self.q[k] - self.q[0]) / (self.t[k] - self.t[0])
         return np.array([self.q[0, 0], self.q[0, 1], v0[0], v0[1]]), "first measured sample"
 
-    def applied_command(self):
-        """Voltage [V] driving the plant from sample ``k`` to ``k + 1`` (NaN before any command).
+    def applied_command(self, order="receive"):
+        """Command [V] answering sample ``k`` (NaN if none).
 
-        The newest command received before sample ``k + 1`` was received; the
-        last sample uses every command received after it.
+        ``order="receive"``: the first command received after sample ``k``;
+        ``"sequence"``: the ``k``-th command received (meaningful with one
+        command per sample).  A controller that answers later shows as a lag
+        of this sequence against its law (``ipb_control.replay.estimate_delay``).
         """
         out = np.full(self.t.size, np.nan)
         if not self.u_cmd.size:
             return out
-        order = np.argsort(self.t_cmd_log, kind="stable")
-        tc, uc = self.t_cmd_log[order], self.u_cmd[order]
-        ends = np.append(self.t_log[1:], np.inf)
-        idx = np.searchsorted(tc, ends, side="left") - 1
-        ok = idx >= 0
+        sort = np.argsort(self.t_cmd_log, kind="stable")
+        tc, uc = self.t_cmd_log[sort], self.u_cmd[sort]
+        if order == "sequence":
+            n = min(uc.size, out.size)
+            out[:n] = uc[:n]
+            return out
+        idx = np.searchsorted(tc, self.t_log, side="right")
+        ok = idx < tc.size
         out[ok] = uc[idx[ok]]
         return out
 
@@ -168,6 +178,24 @@ def load_loop_recording(path):
     except BagError as exc:
         raise LoopRecordingError(str(exc).splitlines()[0]) from None
     return from_bag_data(data, Path(path).name)
+
+
+def save_loop_recording(rec, path):
+    """Write ``rec`` as a bag that :func:`load_loop_recording` reads back (receive times kept)."""
+    from ipb_msgs.bag import BagWriter
+
+    with BagWriter(str(path)) as out:
+        for k in range(rec.t.size):
+            vel = rec.v[k] if np.all(np.isfinite(rec.v[k])) else None
+            out.write_joint_state(contract.JOINT_STATES, rec.t[k], rec.q[k], vel,
+                                  log_time_ns=int(round(rec.t_log[k] * 1e9)))
+            if k == 0 and rec.true_state0 is not None:
+                out.write_joint_state(contract.SIM_TRUE_JOINT_STATES, rec.t[0], rec.true_state0[:2],
+                                      rec.true_state0[2:], log_time_ns=int(round(rec.t_log[0] * 1e9)))
+        for tc, uc in zip(rec.t_cmd_log, rec.u_cmd):
+            out.write_float64(contract.MOTOR_VOLTAGE, tc, uc)
+        for ts, text in rec.statuses:
+            out.write(STATUS_TOPIC, "std_msgs/msg/String", {"data": text}, int(round(ts * 1e9)))
 
 
 def closed_loop_replayer():
