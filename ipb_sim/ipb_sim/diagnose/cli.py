@@ -88,7 +88,8 @@ def summary_lines(diag, rig_out=None, html_path=None):
         lines.append(f"  {tie['effects'][0]} and {tie['effects'][1]} are indistinguishable on this "
                      f"recording; to separate them: {tie['experiment']}")
     hold = fit["holdout"]
-    lines.append(f"FIT on held-out data ({hold['start']:.1f} .. {hold['end']:.1f} s): nominal "
+    t0 = float(diag.rec.t[0])
+    lines.append(f"FIT on held-out data ({hold['start'] - t0:.1f} .. {hold['end'] - t0:.1f} s from the start): nominal "
                  f"{fmt_rms(hold['nominal_rms'])} -> improved {fmt_rms(hold['improved_rms'])} "
                  f"({-100 * hold['improvement']:+.1f} % weighted squared error)")
     if rig_out:

@@ -183,6 +183,8 @@ def load_bag_recording(path, needs_input=True):
     from pathlib import Path
 
     from ipb_msgs import contract
+
+    from .. import loop_recording
     try:
         from ipb_msgs.bag import BagError, joint_state_arrays, read_bag
     except ImportError as exc:
@@ -190,7 +192,7 @@ def load_bag_recording(path, needs_input=True):
     if not Path(path).is_file():
         raise DiagnoseError(f"{path}: no such file")
     try:
-        data = read_bag(str(path), [contract.JOINT_STATES, contract.MOTOR_VOLTAGE])
+        data = read_bag(str(path), list(loop_recording.TOPICS))
         if not data.get(contract.JOINT_STATES):
             raise DiagnoseError(f"{path}: no {contract.JOINT_STATES} messages")
         t, pos, _vel = joint_state_arrays(data[contract.JOINT_STATES])
@@ -205,4 +207,10 @@ def load_bag_recording(path, needs_input=True):
         raise DiagnoseError(f"{path}: cannot decode ({type(exc).__name__}: {exc})".splitlines()[0]) from None
     if needs_input and u.size == 0:
         raise DiagnoseError(f"{path}: no {contract.MOTOR_VOLTAGE} messages (the rig is driven)")
-    return uniform_recording(t, pos, t_u, u, name=Path(path).name)
+    rec = uniform_recording(t, pos, t_u, u, name=Path(path).name)
+    if data.get(loop_recording.STATUS_TOPIC):  # a controlled run: keep what its replay needs
+        try:
+            rec.meta["loop"] = loop_recording.from_bag_data(data, rec.name)
+        except (BagError, loop_recording.LoopRecordingError):
+            pass  # the closed-loop section is then left out; the diagnosis needs none of it
+    return rec

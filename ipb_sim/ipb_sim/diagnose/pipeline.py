@@ -23,6 +23,7 @@ import numpy as np
 from ..terms import registered_names
 from . import catalogue, localise, verdict
 from .candidates import Engine, autocorrelation_time
+from .closed_loop import closed_loop_section
 from .data import MIN_SAMPLES
 from .errors import DiagnoseError
 from .model import MODES
@@ -45,6 +46,8 @@ class Diagnosis:
     weights: np.ndarray
     signals: tuple
     lines: list = field(default_factory=list)
+    #: :func:`~ipb_sim.diagnose.closed_loop.closed_loop_section` (None: not a closed-loop recording).
+    closed_loop: dict = None
 
     def to_json(self):
         """The JSON-contract dict."""
@@ -171,7 +174,12 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
                      win, reg, signals, noise, len(pairs))
     result["fit"]["pairs"] = pairs
     result["fit"]["seconds"] = float(time.monotonic() - t_start)
-    return Diagnosis(result, rec, engine.cut, nominal, improved, improved_rig, engine.weights, signals)
+    closed = closed_loop_section(rec, {"rig file": rig, "nominal (refit)": model_rig(nominal, everything),
+                                       "improved": improved_rig if improved.effects else None})
+    if closed is not None:
+        result["closed_loop"] = closed["json"]
+    return Diagnosis(result, rec, engine.cut, nominal, improved, improved_rig, engine.weights, signals,
+                     closed_loop=closed)
 
 
 #: When no effect alone is a finding, pairs among this many effects are tried (those that

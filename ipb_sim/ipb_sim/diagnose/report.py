@@ -4,7 +4,13 @@ Plots: one open-loop simulation of the nominal and the improved model from
 the first state against the measurement (how ``ipb simulate`` drifts), the
 multiple-shooting prediction (overlay, held-out part shaded), residuals before/after with the located windows, and the residual
 autocorrelation before/after (a model that explains the data leaves white
-residuals).
+residuals).  For a closed-loop recording with its law recorded, the
+recording's law run against the rig file, the nominal refit and the improved
+model (:mod:`ipb_sim.diagnose.closed_loop`).
+
+Times are shown as seconds from the recording's start; the start itself
+(a stamp, often epoch seconds) appears once, in the header.  An absent value
+is shown as an em dash.
 """
 import base64
 import html
@@ -17,6 +23,8 @@ import numpy as np
 from .candidates import autocorrelation
 
 SIGNALS = ("x", "theta")
+#: What the report shows for a value that does not exist.
+ABSENT = "\u2014"
 LABELS = {"x": "cart x [mm]", "theta": "pendulum theta [mrad]"}
 
 
@@ -38,7 +46,7 @@ def figures(diag):
     """``{name: png bytes}`` of the report's plots."""
     plt = _plt()
     rec, cut, sig = diag.rec, diag.cut, diag.signals
-    t = rec.t
+    t = rec.t - rec.t[0]
     pred_nom = rec.q - diag.nominal.holdout_residual
     pred_imp = rec.q - diag.improved.holdout_residual
     out = {}
@@ -78,13 +86,14 @@ def figures(diag):
             ax.plot(t, diag.improved.holdout_residual[:, s] * 1e3, "tab:blue", lw=0.6, label="improved")
         for w in diag.result["mismatch"]["windows"]:
             if w["signal"] == SIGNALS[s]:
-                ax.axvspan(w["start"], w["end"], color="gold", alpha=0.3, zorder=0)
+                ax.axvspan(w["start"] - rec.t[0], w["end"] - rec.t[0], color="gold", alpha=0.3, zorder=0)
         ax.axvline(t[cut], color="k", ls=":", lw=1)
         ax.set_ylabel("residual " + LABELS[SIGNALS[s]])
         ax.legend(loc="upper right", fontsize=8)
     axes[-1, 0].set_xlabel("t [s]  (dotted: start of the held-out part; yellow: located windows)")
     out["residuals"] = _png(fig)
-    lags = np.arange(0, min(int(round(2.0 / rec.dt)), cut // 2))
+    # the held-out part is the shorter one: a lag must stay inside it
+    lags = np.arange(0, min(int(round(2.0 / rec.dt)), cut // 2, rec.t.size - cut - 1))
     fig, axes = plt.subplots(1, len(sig), figsize=(10, 3), squeeze=False)
     for ax, s in zip(axes[0], sig):
         ax.plot(lags * rec.dt, autocorrelation(diag.nominal.holdout_residual[cut:, s], lags), "tab:red",
@@ -97,7 +106,78 @@ def figures(diag):
         ax.set_xlabel("lag [s]")
         ax.legend(fontsize=8)
     out["autocorrelation"] = _png(fig)
+    traces = (diag.closed_loop or {}).get("traces") or {}
+    if traces:
+        out["closed_loop"] = closed_loop_figure(rec, traces, sig)
     return out
+
+
+#: Line style of each replayed model in the closed-loop figure.
+LOOP_STYLE = {"rig file": ("tab:orange", "-"), "nominal (refit)": ("tab:red", "-"),
+              "improved": ("tab:blue", "--")}
+
+
+def closed_loop_figure(rec, traces, sig=(0, 1)):
+    """PNG: measured cart and angle against the closed-loop replay of each model."""
+    plt = _plt()
+    fig, axes = plt.subplots(len(sig), 1, figsize=(10, 3 * len(sig)), squeeze=False)
+    for ax, s in zip(axes[:, 0], sig):
+        first = next(iter(traces.values()))
+        ax.plot(first.t - rec.t[0], first.q_rec[:, s] * 1e3, "k", lw=1.2, label="measured")
+        for label, tr in traces.items():
+            color, ls = LOOP_STYLE.get(label, ("tab:green", "-"))
+            rms = tr.rms[SIGNALS[s]] * 1e3
+            ax.plot(tr.t - rec.t[0], tr.q_sim[:, s] * 1e3, color=color, ls=ls, lw=0.8,
+                    label=f"{label}, closed loop (RMS {rms:.3g} {'mm' if s == 0 else 'mrad'})")
+        ax.set_ylabel(LABELS[SIGNALS[s]])
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("t [s] from the start  (the recording's law against each model, "
+                           "as ipb simulate --closed-loop runs it)")
+    return _png(fig)
+
+
+def fmt_value(value, fmt=".6g"):
+    """``value`` formatted, or :data:`ABSENT` when it is None or not a finite number."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return ABSENT
+    return format(number, fmt) if np.isfinite(number) else ABSENT
+
+
+def fmt_start(t0):
+    """The recording's start for the header: the stamp [s], with its UTC date when it is epoch time."""
+    import datetime
+    text = f"{t0:.3f} s"
+    if t0 > 1e8:  # after 1973: a wall-clock stamp
+        when = datetime.datetime.fromtimestamp(t0, datetime.timezone.utc)
+        text += f" ({when:%Y-%m-%d %H:%M:%S.%f}"[:-3] + " UTC)"
+    return text
+
+
+def closed_loop_html(closed):
+    """The report's closed-loop section (HTML), or "" when the recording is not closed loop."""
+    if not closed:
+        return ""
+    parts = ["<h2>5. Closed-loop simulation (the recording's own law)</h2>"]
+    info = closed["json"]
+    if "skipped" in info:
+        return parts[0] + f"<p>Not run: {html.escape(info['skipped'])}.</p>"
+    traces = closed["traces"]
+    first = next(iter(traces.values()))
+    parts.append(f"<p>Law: <code>{html.escape(first.law)}</code> ({html.escape(first.law_source)}); "
+                 f"from the {html.escape(first.initial_state_source)}; each command applied "
+                 f"{first.command_delay} sample(s) after its state; the law on the recorded "
+                 f"measurements matches the recorded commands to {fmt_value(first.law_match_rms, '.3g')} V "
+                 "RMS. Open loop, a balancing run diverges in any model; this is the "
+                 "comparison that means something.</p>")
+    rows = [(label, f"{tr.rms['x'] * 1e3:.3g} mm", f"{tr.rms['theta'] * 1e3:.3g} mrad",
+             ABSENT if tr.trip is None else f"{tr.trip[1]} at {tr.trip[0] - first.t[0]:.2f} s")
+            for label, tr in traces.items()]
+    parts.append(_table(rows, ["model", "cart RMS sim vs measured", "angle RMS", "simulated trip"]))
+    for note in first.notes:
+        parts.append(f"<p>Note: {html.escape(note)}.</p>")
+    return "".join(parts)
 
 
 def open_loop(score, rec, weights, values=None):
@@ -108,6 +188,10 @@ def open_loop(score, rec, weights, values=None):
     from .shooting import ShootingProblem
     prob = ShootingProblem(score.model, rec, weights, segment_s=rec.duration * 2)
     return prob.predict(score.values if values is None else values, score.states[:1])
+
+
+def _img(name, png):
+    return f'<p><img alt="{name}" src="data:image/png;base64,{base64.b64encode(png).decode()}"></p>'
 
 
 def _table(rows, head):
@@ -130,9 +214,11 @@ def write_report(diag, folder, improved_rig_path=None):
         (folder / f"{name}.png").write_bytes(data)
     (folder / "diagnosis.json").write_text(json.dumps(res, indent=2))
     fit = res["fit"]
+    t0 = float(diag.rec.t[0])
     parts = [f"<h1>ipb diagnose: {html.escape(fit['recording']['name'])}</h1>",
              f"<p>Rig <b>{html.escape(fit['recording']['rig'])}</b> ({html.escape(fit['recording']['mode'])}), "
-             f"{fit['recording']['duration']:.1f} s at {fit['recording']['rate_hz']:.0f} Hz. "
+             f"{fit['recording']['duration']:.1f} s at {fit['recording']['rate_hz']:.0f} Hz, starting at "
+             f"stamp {fmt_start(t0)}; times below are seconds from that start. "
              f"Fitted on the first {100 * diag.cut / diag.rec.t.size:.0f} %, scored on the rest.</p>",
              f"<h2>Verdict</h2><p>{html.escape(fit['verdict'])}</p>"]
     for tie in fit["separating_experiments"]:
@@ -140,7 +226,7 @@ def write_report(diag, folder, improved_rig_path=None):
                      f" To separate them: {html.escape(tie['experiment'])}.</p>")
     parts.append("<h2>1. Where the nominal model fails</h2>")
     win = res["mismatch"]["windows"]
-    parts.append(_table([(f"{w['start']:.2f}", f"{w['end']:.2f}", w["signal"],
+    parts.append(_table([(f"{w['start'] - t0:.2f}", f"{w['end'] - t0:.2f}", w["signal"],
                           f"{w['rms'] * 1e3:.3g} {'mm' if w['signal'] == 'x' else 'mrad'}") for w in win],
                         ["start [s]", "end [s]", "signal", "residual RMS"]) if win
                  else "<p>No window stands out (residual spread evenly).</p>")
@@ -178,18 +264,22 @@ def write_report(diag, folder, improved_rig_path=None):
         parts.append(f"<p>Written to <code>{html.escape(str(improved_rig_path))}</code>; "
                      f"<code>ipb simulate --rig {html.escape(str(improved_rig_path))}</code> uses it.</p>")
     rig_vals = fit["improved"].get("rig_values", fit["nominal"]["rig_values"])
-    parts.append(_table([(k, f"{rig_vals.get(k, float('nan')):.6g}", f"{v:.6g}")
+    parts.append(_table([(k, fmt_value(rig_vals.get(k)), fmt_value(v))
                          for k, v in fit["improved"]["parameters"].items()],
                         ["parameter", "rig file", "fitted"]))
     parts.append("<h2>4. The fit improving (held-out data)</h2>")
     hold = fit["holdout"]
-    parts.append(f"<p>Held out {hold['start']:.1f} .. {hold['end']:.1f} s: nominal {_fmt_rms(hold['nominal_rms'])}; "
+    parts.append(f"<p>Held out {hold['start'] - t0:.1f} .. {hold['end'] - t0:.1f} s: nominal {_fmt_rms(hold['nominal_rms'])}; "
                  f"improved {_fmt_rms(hold['improved_rms'])} (weighted squared error "
                  f"{-100 * hold['improvement']:+.1f} %). Encoder quantisation noise "
                  f"{_fmt_rms(fit['nominal']['noise_rms'])}.</p>")
     for name in ("open_loop", "overlay", "residuals", "autocorrelation"):
-        b64 = base64.b64encode(figs[name]).decode()
-        parts.append(f'<p><img alt="{name}" src="data:image/png;base64,{b64}"></p>')
+        parts.append(_img(name, figs[name]))
+    loop_part = closed_loop_html(diag.closed_loop)
+    if loop_part:
+        parts.append(loop_part)
+        if "closed_loop" in figs:
+            parts.append(_img("closed_loop", figs["closed_loop"]))
     style = ("body{font-family:sans-serif;max-width:1000px;margin:2em auto}table{border-collapse:collapse}"
              "td,th{border:1px solid #bbb;padding:2px 6px;font-size:90%}")
     page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>ipb diagnose</title>"

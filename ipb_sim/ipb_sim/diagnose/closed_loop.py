@@ -1,0 +1,39 @@
+"""The closed-loop simulation of the diagnose report: the recording's own law against each model.
+
+A balancing run cannot be compared with one open-loop simulation (the
+upright plant diverges within a second whatever the physics), so when the
+recording holds the law that ran (``/ipb/control/status``, see
+:mod:`ipb_sim.loop_recording`) the report also closes the loop in the model:
+the rig file as given, the nominal refit and the improved model, each
+started at the recording's initial state with the recorded set-point steps
+and dither (``ipb simulate --closed-loop`` for each).  The replay comes from
+``ipb_control`` through the ``ipb.closed_loop`` entry point.
+"""
+from ..loop_recording import closed_loop_replayer
+
+#: Which models are replayed, in the report's order.
+MODELS = ("rig file", "nominal (refit)", "improved")
+
+
+def closed_loop_section(rec, rigs, replay=None):
+    """Closed-loop replays of ``rec`` against each of ``rigs`` (``{label: Rig}``).
+
+    Returns None when ``rec`` is no closed-loop recording (no
+    ``meta["loop"]``), else ``{"traces": {label: ClosedLoopTraces}, "json": {...}}``
+    or, when it cannot be replayed (no law recorded, ``ipb_control`` missing),
+    ``{"traces": {}, "json": {"skipped": reason}}``.
+    """
+    loop = rec.meta.get("loop") if isinstance(rec.meta, dict) else None
+    if loop is None or not loop.statuses:
+        return None
+    replay = replay or closed_loop_replayer()
+    if replay is None:
+        return {"traces": {}, "json": {"skipped": "ipb_control is not installed (it provides the laws)"}}
+    traces = {}
+    try:
+        for label, rig in rigs.items():
+            if rig is not None:
+                traces[label] = replay(loop, rig)
+    except ValueError as exc:  # no law recorded, or a recorded law that cannot be rebuilt
+        return {"traces": {}, "json": {"skipped": str(exc).splitlines()[0]}}
+    return {"traces": traces, "json": {label: tr.summary() for label, tr in traces.items()}}
