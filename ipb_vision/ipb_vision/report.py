@@ -1,7 +1,9 @@
 """PNG plots and a self-contained HTML report of :func:`ipb_vision.compare.compare`.
 
 matplotlib with the Agg backend (no display).  The HTML embeds the PNGs as
-base64 ``data:`` URIs, so the one file can be mailed or archived.
+base64 ``data:`` URIs, so the one file can be mailed or archived.  Times are
+seconds from the start of the overlap shown (the absolute start once, in the
+header); an absent statistic is an em dash (:mod:`ipb_msgs.report_format`).
 """
 import base64
 import html
@@ -10,6 +12,8 @@ import json
 from pathlib import Path
 
 import numpy as np
+
+from ipb_msgs.report_format import fmt_start, fmt_value
 
 from .compare import ANGLE, CART, REGIONS
 
@@ -46,7 +50,7 @@ def make_plots(summary, series):
         ax.plot(tv - lag, scale(series["pos_v"][:, k]), ".", ms=2, label=f"vision shifted by -{lag * 1e3:.1f} ms")
         ax.set_ylabel(unit)
         ax.legend(loc="upper right", fontsize=8)
-    axes[1].set_xlabel("time [s]")
+    axes[1].set_xlabel("time [s] from the start")
     axes[0].set_title("Encoder and vision (thesis fig. G.1)")
     out["overlay"] = _png(fig)
     plt.close(fig)
@@ -56,7 +60,7 @@ def make_plots(summary, series):
     axes[0].set_ylabel("angle error [deg]")
     axes[1].plot(tv[ok], 1e3 * err[ok, CART], ".", ms=2)
     axes[1].set_ylabel("cart error [mm]")
-    axes[1].set_xlabel("time [s]")
+    axes[1].set_xlabel("time [s] from the start")
     axes[0].set_title(f"Lag-compensated error vs time (lag {lag * 1e3:.1f} ms)")
     out["error_time"] = _png(fig)
     plt.close(fig)
@@ -114,7 +118,8 @@ def _table(summary):
         for case in ("compensated", "uncompensated"):
             s = summary[quantity][case]
             rows.append(f"<tr><td>{quantity.split('_')[0]} ({case})</td><td>{s['n']}</td>"
-                        + "".join(f"<td>{s[k]:.3f}</td>" for k in ("mean", "mean_abs", "rms", "p95", "max"))
+                        + "".join(f"<td>{fmt_value(s[k], '.3f')}</td>"
+                                  for k in ("mean", "mean_abs", "rms", "p95", "max"))
                         + f"<td>{unit}</td></tr>")
     return ("<table><tr><th>error</th><th>n</th><th>mean</th><th>mean |e|</th><th>RMS</th><th>p95 |e|</th>"
             "<th>max |e|</th><th>unit</th></tr>" + "".join(rows) + "</table>")
@@ -131,6 +136,9 @@ def write_report(summary, series, directory, source=""):
 
     (out / "summary.json").write_text(json.dumps(jsonable(summary), indent=2))
     lag = summary["lag_s"]
+    t0 = float(min(series["t_e"][0], series["t_v"][0]))
+    ms = {k: fmt_value(None if lag[k] is None else lag[k] * 1e3, ".2f", "ms")
+          for k in ("used", "cart_xcorr", "angle_min_rms_curve")}
     figures = "".join(f'<h2>{html.escape(name.replace("_", " "))}</h2>'
                       f'<img alt="{name}" src="data:image/png;base64,{base64.b64encode(png).decode()}">'
                       for name, png in plots.items())
@@ -139,9 +147,10 @@ def write_report(summary, series, directory, source=""):
 <style>body{{font-family:sans-serif;max-width:1100px;margin:auto}} td,th{{padding:2px 8px;text-align:right}}
 img{{max-width:100%}}</style></head><body>
 <h1>Vision vs encoder: {html.escape(source)}</h1>
+<p>Recording starts at stamp {fmt_start(t0)}; the plots' times are seconds from that start.</p>
 <p>Lag of vision behind the encoders (cross-correlation of the angle, sub-sample refined):
-<b>{lag['used'] * 1e3:.2f} ms</b>; from the cart: {lag['cart_xcorr'] * 1e3:.2f} ms; minimum of the
-error-vs-latency curve: {lag['angle_min_rms_curve'] * 1e3:.2f} ms.
+<b>{ms['used']}</b>; from the cart: {ms['cart_xcorr']}; minimum of the
+error-vs-latency curve: {ms['angle_min_rms_curve']}.
 Vision rate {summary['counts']['vision_rate_hz']:.1f} Hz, {summary['counts']['vision_samples']} estimates,
 {summary['counts']['vision_gaps']} gaps, {summary['counts']['span_s']:.1f} s overlap.</p>
 {_table(summary)}

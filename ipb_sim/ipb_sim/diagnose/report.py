@@ -20,11 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ipb_msgs.report_format import ABSENT, fmt_start, fmt_value
+
 from .candidates import autocorrelation
 
 SIGNALS = ("x", "theta")
-#: What the report shows for a value that does not exist.
-ABSENT = "\u2014"
 LABELS = {"x": "cart x [mm]", "theta": "pendulum theta [mrad]"}
 
 
@@ -134,25 +134,6 @@ def closed_loop_figure(rec, traces, sig=(0, 1)):
     axes[-1, 0].set_xlabel("t [s] from the start  (the recording's law against each model, "
                            "as ipb simulate --closed-loop runs it)")
     return _png(fig)
-
-
-def fmt_value(value, fmt=".6g"):
-    """``value`` formatted, or :data:`ABSENT` when it is None or not a finite number."""
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        return ABSENT
-    return format(number, fmt) if np.isfinite(number) else ABSENT
-
-
-def fmt_start(t0):
-    """The recording's start for the header: the stamp [s], with its UTC date when it is epoch time."""
-    import datetime
-    text = f"{t0:.3f} s"
-    if t0 > 1e8:  # after 1973: a wall-clock stamp
-        when = datetime.datetime.fromtimestamp(t0, datetime.timezone.utc)
-        text += f" ({when:%Y-%m-%d %H:%M:%S.%f}"[:-3] + " UTC)"
-    return text
 
 
 def closed_loop_html(closed):
