@@ -211,6 +211,7 @@ def closed_loop_replay(recording, rig, law=None, command_delay=None, max_delay=1
             trip = (float(sample.t), str(drive.loop.envelope.latched))
         pending.append(u[k])
         bench.command(pending.pop(0), sample.t)
+        bench.t = t0 + k / rate  # no accumulated rounding: epoch stamps have 0.24 us steps
         sample = bench.advance()
     at = recording.t
 

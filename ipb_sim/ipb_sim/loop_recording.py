@@ -91,8 +91,13 @@ class LoopRecording:
 
     @property
     def dt(self):
-        """Median sample interval [s]."""
-        return float(np.median(np.diff(self.t)))
+        """Sample interval [s]: the span over the number of median intervals in it.
+
+        Epoch stamps are quantised to 0.24 us, so single intervals (and their
+        median) are off by up to 1e-4 of a 2 ms sample; the span is not.
+        """
+        span = float(self.t[-1] - self.t[0])
+        return span / max(1, int(round(span / float(np.median(np.diff(self.t))))))
 
     @property
     def has_velocity(self):
