@@ -9,7 +9,7 @@ from ipb_control.excitation import Excitation
 from ipb_control.replay import (NoLawError, closed_loop_replay, estimate_delay, recording_from_run,
                                 resolve_laws)
 from ipb_sim.loop_recording import LoopRecording
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 from ipb_sim.sensors import Encoders
 
 RIG = load_rig("upgraded")

@@ -8,7 +8,7 @@ import pytest
 from conftest import ipb_command
 from ipb_msgs import bag
 from ipb_sim.loop_recording import load_loop_recording
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 from ipb_sim.sensors import Encoders
 
 pytestmark = pytest.mark.ros

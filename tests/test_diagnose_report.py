@@ -10,7 +10,7 @@ from ipb_control.excitation import Excitation
 from ipb_control.replay import recording_from_run
 from ipb_sim.diagnose import cli
 from ipb_sim.loop_recording import save_loop_recording
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 EPOCH = 1700000000.0
 

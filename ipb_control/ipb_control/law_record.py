@@ -89,7 +89,7 @@ class LawSpec:
     @classmethod
     def from_record(cls, law):
         """Parse the ``"law"`` record of a status message."""
-        from ipb_sim.rig import RigError, rig_from_dict
+        from ipb_msgs.rig import RigError, rig_from_dict
 
         if not isinstance(law, dict) or not law.get("controller"):
             raise LawRecordError("the law record has no controller name")

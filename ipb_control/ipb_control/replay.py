@@ -171,7 +171,7 @@ def closed_loop_replay(recording, rig, law=None, command_delay=None, max_delay=1
     NoLawError
         No law given and none recorded.
     """
-    from ipb_sim.rig import load_rig
+    from ipb_msgs.rig import load_rig
 
     rig = load_rig(rig)
     laws = resolve_laws(recording, law)
