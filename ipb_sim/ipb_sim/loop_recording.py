@@ -24,7 +24,6 @@ registers it in the entry-point group :data:`ENTRY_POINT_GROUP` and
 :func:`closed_loop_replayer` looks it up.
 """
 from dataclasses import dataclass, field
-from importlib import metadata
 
 import numpy as np
 
@@ -208,7 +207,9 @@ def closed_loop_replayer():
 
     Provided by ``ipb_control`` through :data:`ENTRY_POINT_GROUP`.
     """
-    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        if ep.name == "replay":
-            return ep.load()
-    return None
+    from ipb_msgs.plugins import resolve
+
+    try:
+        return resolve("replay", {}, ENTRY_POINT_GROUP, LoopRecordingError, "closed-loop replay")
+    except LoopRecordingError:
+        return None
