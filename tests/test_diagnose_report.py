@@ -50,9 +50,9 @@ def test_closed_loop_section_compares_the_models(report):
     assert "5. Closed-loop simulation (the recording's own law)" in page
     assert page.count("data:image/png;base64,") == 5
     loop = res["closed_loop"]
-    # not exact: the run was made from t = 0 and shifted to epoch stamps afterwards, whose 0.24 us
-    # quantisation then changes the velocity filter's intervals (a live epoch run has it in both)
-    assert loop["rig file"]["rms"]["x"] < 1e-4 and loop["rig file"]["law_match_rms"] < 1e-9
+    # below a count (3.8 um): the bag's nanosecond stamps at epoch size put the recorded stamps a
+    # fraction of a microsecond off the simulated samples, which the comparison interpolates over
+    assert loop["rig file"]["rms"]["x"] < 1e-6 and loop["rig file"]["law_match_rms"] < 1e-9
     assert loop["rig file"]["rms"]["x"] < 0.1 * loop["nominal (refit)"]["rms"]["x"]
     assert loop["rig file"]["law_source"] == "recorded" and "nominal (refit)" in loop
 

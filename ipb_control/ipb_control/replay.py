@@ -35,6 +35,10 @@ from .excitation import Excitation
 from .law_record import LawRecordError, LawSpec, law_timeline
 
 
+#: Stamps below this [s] are sim time (the plant's own clock from 0); above, wall-clock time.
+SIM_TIME_LIMIT = 1e6
+
+
 class NoLawError(LawRecordError):
     """The recording carries no law record and none was given."""
 
@@ -131,9 +135,18 @@ class _Driver:
         return self.loop.tick(t)
 
 
+def sample_rate(recording):
+    """The recording's sample rate [Hz], rounded to 1 mHz.
+
+    The plant node steps ``1 / rate`` with ``rate`` a parameter (500, 150, ...); a rate fitted
+    from the stamps is off in its last bits, which the quantised loop amplifies over seconds.
+    """
+    return round(1.0 / recording.dt, 3)
+
+
 def law_on_recording(recording, laws, rig):
     """The laws' commands [V] for the recorded measurements, one per sample (open loop)."""
-    drive = _Driver(laws, rig, 1.0 / recording.dt, recording.has_velocity)
+    drive = _Driver(laws, rig, sample_rate(recording), recording.has_velocity)
     return np.array([drive(t, q, v) for t, q, v in zip(recording.t, recording.q, recording.v)])
 
 
@@ -151,7 +164,25 @@ def estimate_delay(u_law, u_rec, max_delay=10):
     return best
 
 
-def closed_loop_replay(recording, rig, law=None, command_delay=None, max_delay=10, compiled=True):
+def check_law(recording, laws, rig, command_delay=None, max_delay=10):
+    """``(command_delay, law_match_rms)``: the laws on the recorded measurements against its commands."""
+    u_law = law_on_recording(recording, laws, rig)
+    u_rec = recording.applied_command("receive")
+    delay, match = estimate_delay(u_law, u_rec, max_delay)
+    if abs(recording.u_cmd.size - recording.t.size) <= 0.02 * recording.t.size:
+        # one command per sample: pairing by sequence is immune to the recorder's arrival race
+        # (it says whether the law is the one that ran; the lag comes from the receive times)
+        match = min(match, estimate_delay(u_law, recording.applied_command("sequence"), max_delay)[1])
+    if command_delay is not None:
+        delay = int(command_delay)
+        diff = u_rec[delay:] - u_law[:u_law.size - delay]
+        diff = diff[np.isfinite(diff)]
+        match = float(np.sqrt(np.mean(diff ** 2))) if diff.size else math.nan
+    return delay, match
+
+
+def closed_loop_replay(recording, rig, law=None, command_delay=None, max_delay=10, compiled=True,
+                       law_check=None):
     """Run the recording's law against ``rig`` from its initial state; see the module docstring.
 
     Parameters
@@ -165,6 +196,9 @@ def closed_loop_replay(recording, rig, law=None, command_delay=None, max_delay=1
         Samples between a state and its command; measured (:func:`estimate_delay`) by default.
     compiled : bool
         Use the numba integrator.
+    law_check : tuple, optional
+        ``(command_delay, law_match_rms)`` of an earlier replay of the same recording and law
+        (another model): skips re-running the law on the recording.
 
     Raises
     ------
@@ -175,24 +209,22 @@ def closed_loop_replay(recording, rig, law=None, command_delay=None, max_delay=1
 
     rig = load_rig(rig)
     laws = resolve_laws(recording, law)
-    rate = 1.0 / recording.dt
-    u_law = law_on_recording(recording, laws, rig)
+    rate = sample_rate(recording)
     u_rec = recording.applied_command("receive")
-    delay, match = estimate_delay(u_law, u_rec, max_delay)
-    if abs(recording.u_cmd.size - recording.t.size) <= 0.02 * recording.t.size:
-        # one command per sample: pairing by sequence is immune to the recorder's arrival race
-        # (it says whether the law is the one that ran; the lag comes from the receive times)
-        match = min(match, estimate_delay(u_law, recording.applied_command("sequence"), max_delay)[1])
-    if command_delay is not None:
-        delay = int(command_delay)
-        diff = u_rec[delay:] - u_law[:u_law.size - delay]
-        diff = diff[np.isfinite(diff)]
-        match = float(np.sqrt(np.mean(diff ** 2))) if diff.size else math.nan
+    if law_check is not None:
+        delay, match = int(law_check[0]), float(law_check[1])
+    else:
+        delay, match = check_law(recording, laws, rig, command_delay, max_delay)
     s0, source = recording.initial_state()
     t0 = float(recording.t[0])
     n = int(round((recording.t[-1] - t0) * rate)) + 1
+    # Time as the plant node keeps it: its own clock accumulates whole samples from 0 and a stamp
+    # is its start (0 on sim time, the wall clock otherwise) plus that clock.  A closed loop with
+    # quantised feedback amplifies a last-bit difference in a velocity interval into encoder
+    # counts over tens of seconds, so the replay steps the same way.
+    offset = 0.0 if abs(t0) < SIM_TIME_LIMIT else t0
     bench = SimulatedBench(rig, rate=rate, initial_state=s0, compiled=compiled)
-    bench.t = t0
+    bench.t = t0 - offset
     drive = _Driver(laws, rig, rate, recording.has_velocity)
     t = np.empty(n)
     q = np.empty((n, 2))
@@ -204,14 +236,14 @@ def closed_loop_replay(recording, rig, law=None, command_delay=None, max_delay=1
     pending = [0.0] * delay
     sample = bench._sample(0.0)
     for k in range(n):
-        t[k], q[k], state[k] = sample.t, sample.position, bench.state[:4]
-        u[k] = drive(sample.t, sample.position, sample.velocity, sample.limit_left, sample.limit_right)
+        stamp = offset + sample.t
+        t[k], q[k], state[k] = stamp, sample.position, bench.state[:4]
+        u[k] = drive(stamp, sample.position, sample.velocity, sample.limit_left, sample.limit_right)
         x_ref[k], dither[k] = drive.loop.x_ref, drive.loop.dither
         if trip is None and drive.loop.envelope.latched is not None:
-            trip = (float(sample.t), str(drive.loop.envelope.latched))
+            trip = (float(stamp), str(drive.loop.envelope.latched))
         pending.append(u[k])
         bench.command(pending.pop(0), sample.t)
-        bench.t = t0 + k / rate  # no accumulated rounding: epoch stamps have 0.24 us steps
         sample = bench.advance()
     at = recording.t
 

@@ -29,11 +29,12 @@ def closed_loop_section(rec, rigs, replay=None):
     replay = replay or closed_loop_replayer()
     if replay is None:
         return {"traces": {}, "json": {"skipped": "ipb_control is not installed (it provides the laws)"}}
-    traces = {}
+    traces, check = {}, None
     try:
         for label, rig in rigs.items():
-            if rig is not None:
-                traces[label] = replay(loop, rig)
+            if rig is not None:  # the law's check against the recorded commands is the same for all
+                traces[label] = tr = replay(loop, rig, law_check=check)
+                check = (tr.command_delay, tr.law_match_rms)
     except ValueError as exc:  # no law recorded, or a recorded law that cannot be rebuilt
         return {"traces": {}, "json": {"skipped": str(exc).splitlines()[0]}}
     return {"traces": traces, "json": {label: tr.summary() for label, tr in traces.items()}}
