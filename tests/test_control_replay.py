@@ -45,6 +45,9 @@ def test_known_law_reproduces_the_in_process_run_to_the_encoder_resolution(contr
     assert tr.command_delay == 0 and tr.law_match_rms < 1e-9
     assert tr.initial_state_source == "recorded ground truth" and tr.trip is None
     np.testing.assert_allclose(tr.u_sim, run.u, atol=1e-9)
+    # bit for bit: a last-bit difference (a sample interval fitted from the stamps) grows through
+    # the quantised feedback into whole counts over tens of seconds
+    np.testing.assert_array_equal(tr.state_sim, run.state)
     assert np.ptp(tr.dither) == 2.0 and set(np.round(tr.x_ref, 9)) == {0.05, -0.05}
 
 
@@ -107,3 +110,11 @@ def test_estimate_delay_finds_the_shift(shift):
 def test_recording_must_have_increasing_stamps():
     with pytest.raises(ValueError, match="not increasing"):
         LoopRecording([0.0, 0.0, 1.0], np.zeros((3, 2)), np.zeros((3, 2)), [0.0, 1.0, 2.0])
+
+
+@pytest.mark.slow
+def test_forty_seconds_at_500_hz_are_reproduced_bit_for_bit():
+    ex = Excitation(levels=[0.08, -0.08], hold=3.0, dither=1.5, dither_hold=0.02, seed=0)
+    run = run_closed_loop(RIG, "lqr", {}, theta0_deg=2.0, duration=40.0, excitation=ex, stop_on_trip=False)
+    tr = closed_loop_replay(recording_from_run(run), RIG)
+    np.testing.assert_array_equal(tr.q_sim, run.measured)
