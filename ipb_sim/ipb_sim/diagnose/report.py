@@ -129,10 +129,12 @@ def closed_loop_figure(rec, traces, sig=(0, 1)):
             rms = tr.rms[SIGNALS[s]] * 1e3
             ax.plot(tr.t - rec.t[0], tr.q_sim[:, s] * 1e3, color=color, ls=ls, lw=0.8,
                     label=f"{label}, closed loop (RMS {rms:.3g} {'mm' if s == 0 else 'mrad'})")
+            if tr.trip is not None:  # the simulated envelope stopped the law here (0 V after)
+                ax.axvline(tr.trip[0] - rec.t[0], color=color, ls=":", lw=1)
         ax.set_ylabel(LABELS[SIGNALS[s]])
         ax.legend(loc="upper right", fontsize=8)
-    axes[-1, 0].set_xlabel("t [s] from the start  (the recording's law against each model, "
-                           "as ipb simulate --closed-loop runs it)")
+    axes[-1, 0].set_xlabel("t [s] from the start  (the recording's law against each model, as ipb "
+                           "simulate --closed-loop runs it; dotted: the model's safety trip)")
     return _png(fig)
 
 
