@@ -151,7 +151,7 @@ img{{max-width:100%}}</style></head><body>
 <p>Lag of vision behind the encoders (cross-correlation of the angle, sub-sample refined):
 <b>{ms['used']}</b>; from the cart: {ms['cart_xcorr']}; minimum of the
 error-vs-latency curve: {ms['angle_min_rms_curve']}.
-Vision rate {summary['counts']['vision_rate_hz']:.1f} Hz, {summary['counts']['vision_samples']} estimates,
+Vision rate {fmt_value(summary['counts']['vision_rate_hz'], '.1f', 'Hz')}, {summary['counts']['vision_samples']} estimates,
 {summary['counts']['vision_gaps']} gaps, {summary['counts']['span_s']:.1f} s overlap.</p>
 {_table(summary)}
 {figures}
