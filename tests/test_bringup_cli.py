@@ -55,3 +55,32 @@ def test_bag_info_and_recover_errors(tmp_path, ros_env):
     for args in (["bag", "info", str(junk)], ["bag", "recover", str(junk), str(tmp_path / "o.mcap")]):
         proc = ipb_command(*args, env=ros_env)
         assert proc.returncode == 2 and proc.stderr.startswith("ipb bag: error:")
+
+
+def test_error_line_is_one_line_with_the_file_for_os_errors():
+    exc = FileNotFoundError(2, "No such file or directory", "in.mcap")
+    assert cli.error_line("ipb kpi", exc) == "ipb kpi: error: in.mcap: No such file or directory"
+    assert cli.error_line("ipb rig", ValueError("first\nsecond")) == "ipb rig: error: first"
+
+
+@pytest.mark.parametrize("module", sorted(set(cli.COMMANDS.values()) | {"ipb_bringup.cli_play", "ipb_sim.cli_import"}))
+def test_no_tool_prints_its_own_bad_input_exit(module):
+    """Exit status 2 (bad input) comes from the one handler in ipb_bringup.cli only."""
+    import importlib
+    source = open(importlib.import_module(module).__file__).read()
+    assert "return 2" not in source and "exit(2)" not in source
+
+
+def test_bringup_summarizes_a_bag_its_killed_recorder_left(tmp_path, capsys):
+    from ipb_bringup.cli_bringup import summarize_incomplete
+    from ipb_msgs import bag, contract
+
+    path = tmp_path / "run.mcap"
+    writer = bag.BagWriter(path, chunk_size=256)
+    for k in range(50):
+        writer.write_joint_state(contract.JOINT_STATES, 0.01 * k, [0.0, 3.1])
+    writer._stream.close()  # killed: chunks on disk, no summary or footer
+    text = summarize_incomplete(str(path), -9, "truncated")
+    assert "Encoders:" in text and (tmp_path / "run_recovered.mcap").exists()
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("ipb bringup: error: the recorder (exit -9)")

@@ -1,10 +1,10 @@
 """Feasibility: limits in closed form, the thesis's conclusion, motor scaling and search, the CLI."""
-import argparse
 import math
 
 import pytest
 
-from ipb_control import cli_feasibility, feasibility as fz
+from ipb_bringup.cli import main as ipb_main
+from ipb_control import feasibility as fz
 from ipb_sim.rig import load_rig
 
 
@@ -94,9 +94,8 @@ def test_bad_candidates(thesis, kw):
 
 
 def _cli(argv):
-    parser = argparse.ArgumentParser()
-    cli_feasibility.add_arguments(parser)
-    return cli_feasibility.main(parser.parse_args(argv))
+    """Run ``ipb feasibility`` through the one CLI error handler."""
+    return ipb_main(["feasibility", *argv])
 
 
 def test_cli_reports_the_thesis_conclusion(capsys):

@@ -1,12 +1,12 @@
 """KPIs on signals with closed-form answers, and from an MCAP recording through ``ipb kpi``."""
-import argparse
 import json
 import math
 
 import numpy as np
 import pytest
 
-from ipb_control import cli_kpi, kpi
+from ipb_bringup.cli import main as ipb_main
+from ipb_control import kpi
 from ipb_msgs import bag, contract
 
 TAU = 0.2
@@ -128,9 +128,8 @@ def test_kpis_from_bag(recording, start, settling, duration):
 
 
 def _cli(argv):
-    parser = argparse.ArgumentParser()
-    cli_kpi.add_arguments(parser)
-    return cli_kpi.main(parser.parse_args(argv))
+    """Run ``ipb kpi`` through the one CLI error handler."""
+    return ipb_main(["kpi", *argv])
 
 
 def test_cli_writes_json(recording, tmp_path, capsys):

@@ -2,6 +2,7 @@
 import argparse
 import threading
 
+from ipb_bringup.cli import main as ipb_main
 from ipb_daq import cli_daq_monitor
 from ipb_daq.emulator import FirmwareEmulator
 from ipb_daq.emulator_main import PtyEndpoint, run
@@ -36,7 +37,8 @@ def test_monitor_prints_units_and_flags(tmp_path, capsys):
 
 
 def test_bad_input_exit_2(tmp_path, capsys):
-    assert cli_daq_monitor.main(parse(["--port", str(tmp_path / "none")])) == 2
-    assert cli_daq_monitor.main(parse(["--rig", "nope", "--port", "x"])) == 2
+    assert ipb_main(["daq-monitor", "--port", str(tmp_path / "none")]) == 2
+    assert ipb_main(["daq-monitor", "--rig", "nope", "--port", "x"]) == 2
+    assert ipb_main(["daq-monitor", "--port", "x", "--print-rate", "0"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 2 and all(e.startswith("ipb daq-monitor: error:") for e in err)
+    assert len(err) == 3 and all(e.startswith("ipb daq-monitor: error:") for e in err)

@@ -1,16 +1,9 @@
 """Tests of the ``ipb diagnose`` and ``ipb bench-suite`` command modules: exit codes, outputs."""
-import argparse
 import json
 
 import pytest
 
-from ipb_sim.diagnose import cli, cli_bench_suite
-
-
-def _args(module, argv):
-    parser = argparse.ArgumentParser()
-    module.add_arguments(parser)
-    return parser.parse_args(argv)
+from ipb_bringup.cli import main as ipb_main
 
 
 def _one_error_line(capsys):
@@ -23,7 +16,7 @@ def _one_error_line(capsys):
 def test_corrupt_bag_exits_2_with_one_line(tmp_path, capsys):
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(b"not a bag at all" * 100)
-    assert cli.main(_args(cli, [str(bad), "--quiet"])) == 2
+    assert ipb_main(["diagnose", str(bad), "--quiet"]) == 2
     assert "error" in _one_error_line(capsys)
 
 
@@ -33,7 +26,7 @@ def test_missing_topics_exit_2(tmp_path, capsys):
     path = tmp_path / "empty.mcap"
     with BagWriter(path) as bag:
         bag.write_bool(contract.LIMIT_LEFT, 0.0, False)
-    assert cli.main(_args(cli, [str(path), "--quiet"])) == 2
+    assert ipb_main(["diagnose", str(path), "--quiet"]) == 2
     assert "/ipb/joint_states" in _one_error_line(capsys)
 
 
@@ -41,12 +34,12 @@ def test_missing_topics_exit_2(tmp_path, capsys):
 def test_bad_rig_exits_2(tmp_path, capsys, rig_text):
     rig = tmp_path / "rig.yaml"
     rig.write_text(rig_text)
-    assert cli.main(_args(cli, [str(tmp_path / "x.mcap"), "--rig", str(rig), "--quiet"])) == 2
+    assert ipb_main(["diagnose", str(tmp_path / "x.mcap"), "--rig", str(rig), "--quiet"]) == 2
     assert "rig" in _one_error_line(capsys)
 
 
 def test_bench_suite_bad_rig_exits_2(tmp_path, capsys):
-    assert cli_bench_suite.main(_args(cli_bench_suite, [str(tmp_path), "--rig", "nosuchrig"])) == 2
+    assert ipb_main(["bench-suite", str(tmp_path), "--rig", "nosuchrig"]) == 2
     _one_error_line(capsys)
 
 
@@ -57,8 +50,8 @@ def test_diagnose_writes_json_report_and_rig(tmp_path, capsys):
                       duration=12.0)
     suite.write_case(case, tmp_path)
     out = tmp_path / "out.json"
-    code = cli.main(_args(cli, [str(tmp_path / "cli_case.mcap"), "--json", str(out), "--report",
-                                str(tmp_path / "rep"), "--effects", "pendulum_coulomb_friction", "--quiet"]))
+    code = ipb_main(["diagnose", str(tmp_path / "cli_case.mcap"), "--json", str(out), "--report",
+                                str(tmp_path / "rep"), "--effects", "pendulum_coulomb_friction", "--quiet"])
     assert code == 0
     text = capsys.readouterr().out
     assert "WHERE" in text and "WHAT" in text and "held-out" in text

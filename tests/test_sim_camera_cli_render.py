@@ -1,18 +1,17 @@
 """Tests of ``ipb render`` (ipb_sim.camera.cli_render): video + ground truth CSV."""
-import argparse
 import math
 
 import cv2
 import numpy as np
 import pytest
 
+from ipb_bringup.cli import main as ipb_main
 from ipb_sim.camera import cli_render
 
 
 def _run(argv):
-    parser = argparse.ArgumentParser()
-    cli_render.add_arguments(parser)
-    return cli_render.main(parser.parse_args(argv))
+    """Run ``ipb render`` through the one CLI error handler."""
+    return ipb_main(["render", *argv])
 
 
 def test_video_and_truth(tmp_path):

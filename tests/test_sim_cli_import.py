@@ -1,17 +1,16 @@
 """``ipb bag import`` command module: exit codes, one-line errors, output summary."""
-import argparse
 
 import numpy as np
 import pytest
 
+from ipb_bringup.cli import main as ipb_main
 from ipb_msgs import bag
 from ipb_sim import cli_import
 
 
 def _run(argv):
-    parser = argparse.ArgumentParser(prog="ipb bag import")
-    cli_import.add_arguments(parser)
-    return cli_import.main(parser.parse_args(argv))
+    """Run ``ipb bag import`` through the one CLI error handler."""
+    return ipb_main(["bag", "import", *argv])
 
 
 def test_help_line_is_the_docstrings_first_line():
@@ -55,4 +54,5 @@ def test_unwritable_output_is_exit_2(tmp_path, capsys):
     src = tmp_path / "run.csv"
     src.write_text("t,angle\n0,0\n1,1\n")
     assert _run([str(src), str(tmp_path / "no_dir" / "o.mcap"), "--time", "t", "--theta", "angle"]) == 2
-    assert capsys.readouterr().err.startswith("ipb bag import: error: cannot write")
+    err = capsys.readouterr().err
+    assert err.startswith("ipb bag import: error:") and "cannot write" in err

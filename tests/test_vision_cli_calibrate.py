@@ -1,18 +1,17 @@
 """Tests of ``ipb vision-calibrate`` on rendered calibration frames."""
-import argparse
 
 import cv2
 import numpy as np
 import pytest
 
+from ipb_bringup.cli import main as ipb_main
 from ipb_sim.camera import model, render
-from ipb_vision import cli_calibrate, config
+from ipb_vision import config
 
 
 def _run(argv):
-    parser = argparse.ArgumentParser()
-    cli_calibrate.add_arguments(parser)
-    return cli_calibrate.main(parser.parse_args(argv))
+    """Run ``ipb vision-calibrate`` through the one CLI error handler."""
+    return ipb_main(["vision-calibrate", *argv])
 
 
 @pytest.fixture(scope="module")

@@ -1,15 +1,15 @@
 """``ipb compare`` on a bag whose vision comes from rendered + tracked frames with an injected lag."""
-import argparse
 import json
 import math
 
 import numpy as np
 import pytest
 
+from ipb_bringup.cli import main as ipb_main
 from ipb_msgs.bag import BagWriter
 from ipb_msgs import contract
 from ipb_sim.camera import model, render
-from ipb_vision import cli_compare, config, tracker
+from ipb_vision import config, tracker
 
 LAG = 0.05  # injected: the frame stamped t shows the bench at t - LAG [s]
 FPS = 60.0
@@ -42,9 +42,8 @@ def bag(tmp_path_factory):
 
 
 def _run(argv):
-    parser = argparse.ArgumentParser()
-    cli_compare.add_arguments(parser)
-    return cli_compare.main(parser.parse_args(argv))
+    """Run ``ipb compare`` through the one CLI error handler."""
+    return ipb_main(["compare", *argv])
 
 
 def test_compare_finds_the_injected_lag_and_writes_the_report(bag, tmp_path, capsys):

@@ -1,18 +1,17 @@
 """Tests of ``ipb track``: tracking a rendered video against its ground truth."""
-import argparse
 import json
 
 import numpy as np
 import pytest
 
+from ipb_bringup.cli import main as ipb_main
 from ipb_sim.camera import cli_render
 from ipb_vision import cli_track
 
 
 def _run(module, argv):
-    parser = argparse.ArgumentParser()
-    module.add_arguments(parser)
-    return module.main(parser.parse_args(argv))
+    """Run ``ipb render`` / ``ipb track`` through the one CLI error handler."""
+    return ipb_main([{cli_render: "render", cli_track: "track"}[module], *argv])
 
 
 def test_rendered_video_tracks_within_targets(tmp_path):

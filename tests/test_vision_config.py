@@ -55,5 +55,5 @@ def test_bad_config_raises(data, mutate, message):
 
 def test_unreadable_file_raises(tmp_path):
     (tmp_path / "x.yaml").write_text("camera: [unclosed")
-    with pytest.raises(config.TrackerConfigError, match="not YAML"):
+    with pytest.raises(config.TrackerConfigError, match="not valid YAML"):
         config.load_config(tmp_path / "x.yaml")

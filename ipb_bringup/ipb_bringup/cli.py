@@ -4,10 +4,20 @@ Each subcommand lives in its own module (``add_arguments(parser)`` and
 ``main(args) -> int``; the module docstring's first line is its help) and is
 imported only when used, so ``ipb --help`` stays fast and a tool whose
 optional dependency is missing does not break the others.
+
+Bad input has one path: a tool raises an :class:`ipb_msgs.errors.IpbError`
+subclass (or lets an ``OSError`` through) and :func:`main` prints
+``ipb <tool>: error: <message>`` on one line and exits 2; no tool prints
+its own error line or catches its own tuple of exception types.
 """
 import argparse
 import importlib
 import sys
+
+from ipb_msgs.errors import IpbError
+
+#: what the one handler turns into ``ipb <tool>: error: ...`` and exit status 2.
+BAD_INPUT = (IpbError, OSError)
 
 #: subcommand -> module; the owning package documents each in the README.
 COMMANDS = {
@@ -45,6 +55,31 @@ def build_parser(load_help=True):
     return parser
 
 
+def error_line(prog, exc):
+    """The one-line message for a bad-input exception ``exc`` of tool ``prog``.
+
+    An ``OSError`` names what failed and the file (``Permission denied:
+    out.mcap``); every other message keeps its first line only.
+    """
+    if isinstance(exc, OSError) and exc.strerror:
+        files = [f for f in (exc.filename, exc.filename2) if f is not None]
+        text = (" -> ".join(map(str, files)) + ": " if files else "") + exc.strerror
+    else:
+        text = str(exc).strip() or type(exc).__name__
+    return f"{prog}: error: {text.splitlines()[0]}"
+
+
+def run_tool(prog, module, args):
+    """Run ``module.main(args)``; bad input becomes one line on stderr and exit status 2."""
+    try:
+        return int(module.main(args) or 0)
+    except KeyboardInterrupt:
+        return 130
+    except BAD_INPUT as exc:
+        print(error_line(getattr(args, "prog", None) or prog, exc), file=sys.stderr)
+        return 2
+
+
 def main(argv=None):
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help") or argv[0] not in COMMANDS:
@@ -64,10 +99,7 @@ def main(argv=None):
         args.rest = argv[split:]
     else:
         args = parser.parse_args(argv[1:])
-    try:
-        return int(module.main(args) or 0)
-    except KeyboardInterrupt:
-        return 130
+    return run_tool(f"ipb {argv[0]}", module, args)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,5 @@
 """Bag tools: ``ipb bag info BAG``, ``ipb bag recover BROKEN FIXED``, ``ipb bag import ...``."""
 import importlib
-import sys
 
 from ipb_msgs import bag
 
@@ -22,22 +21,18 @@ def add_arguments(parser):
             continue
         p = sub.add_parser(name, help=(mod.__doc__ or "").strip().splitlines()[0])
         mod.add_arguments(p)
-        p.set_defaults(external=mod)
+        p.set_defaults(external=mod, prog=f"ipb bag {name}")
 
 
 def main(args):
     if getattr(args, "external", None) is not None:
         return args.external.main(args)
-    try:
-        if args.action == "info":
-            counts = bag.topics(args.bag)
-            for topic, n in sorted(counts.items()):
-                print(f"{topic:40s} {n:8d}")
-            print(f"{'total':40s} {sum(counts.values()):8d}")
-        else:
-            n = bag.recover(args.broken, args.fixed)
-            print(f"recovered {n} messages from {args.broken} into {args.fixed}")
-    except bag.BagError as exc:
-        print(f"ipb bag: error: {exc}", file=sys.stderr)
-        return 2
+    if args.action == "info":
+        counts = bag.topics(args.bag)
+        for topic, n in sorted(counts.items()):
+            print(f"{topic:40s} {n:8d}")
+        print(f"{'total':40s} {sum(counts.values()):8d}")
+    else:
+        n = bag.recover(args.broken, args.fixed)
+        print(f"recovered {n} messages from {args.broken} into {args.fixed}")
     return 0

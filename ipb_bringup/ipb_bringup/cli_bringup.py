@@ -13,8 +13,9 @@ import sys
 import threading
 import time
 
-from ipb_msgs import contract
+from ipb_msgs import bag, contract
 from ipb_msgs.dds import apply_loopback_env
+from ipb_msgs.errors import UsageError
 from .graph import Graph, NodeSpec
 
 IMAGE_TOPIC = contract.CAMERA_IMAGE
@@ -59,9 +60,12 @@ def add_arguments(parser):
 
 def initial_state(args):
     if args.initial_state:
-        values = [float(v) for v in args.initial_state.split(",")]
+        try:
+            values = [float(v) for v in args.initial_state.split(",")]
+        except ValueError:
+            values = []
         if len(values) != 4:
-            raise ValueError("--initial-state needs 4 comma-separated numbers")
+            raise UsageError(f"--initial-state {args.initial_state!r}: needs 4 comma-separated numbers")
         return values
     if args.hanging is not None:
         return [0.0, math.radians(args.hanging), 0.0, 0.0]
@@ -76,7 +80,7 @@ def graph_nodes(args, record):
     recorder = {"output": os.path.abspath(record)}
     if args.lockstep:  # each sample answered once, everything on the plant's /clock
         if args.mode != "sim":
-            raise ValueError("--lockstep needs the plant simulator (mode sim)")
+            raise UsageError("--lockstep needs the plant simulator (mode sim)")
         plant.update(lockstep=True, wait_for_command=False)
         control.update(trigger="state", use_sim_time=True)
         control["rate"] = args.rate  # the timer only covers a stale input, in sim time
@@ -92,7 +96,7 @@ def graph_nodes(args, record):
         node, _, kv = item.partition(":")
         key, _, value = kv.partition("=")
         if node not in extra or not key:
-            raise ValueError(f"--param {item!r}: use NODE:KEY=VALUE with NODE one of {', '.join(extra)}")
+            raise UsageError(f"--param {item!r}: use NODE:KEY=VALUE with NODE one of {', '.join(extra)}")
         extra[node][key] = _literal(value)
     if args.mode == "hil":
         return hil_nodes(args, plant, control, recorder)
@@ -175,11 +179,7 @@ class _Monitor:
 def main(args):
     record = args.record or time.strftime(f"out/ipb_{args.mode}_%Y%m%d_%H%M%S.mcap")
     os.makedirs(os.path.dirname(os.path.abspath(record)), exist_ok=True)
-    try:
-        nodes = graph_nodes(args, record)
-    except ValueError as exc:
-        print(f"ipb bringup: error: {exc}", file=sys.stderr)
-        return 2
+    nodes = graph_nodes(args, record)
     apply_loopback_env(args.domain_id)
     log_dir = os.path.splitext(os.path.abspath(record))[0] + "_logs"
     graph = Graph(nodes, domain_id=args.domain_id, log_dir=log_dir).start()
@@ -224,6 +224,27 @@ def main(args):
     if not os.path.exists(record):
         print(f"ipb bringup: error: no bag written ({record})", file=sys.stderr)
         return 1
-    text, _ = summarize(record)
+    try:
+        text, _ = summarize(record)
+    except bag.BagError as exc:  # a killed recorder leaves its last chunk incomplete
+        text, early = summarize_incomplete(record, codes.get("recorder"), exc), early or [None]
     print("\nSummary: " + text)
     return 1 if early else 0
+
+
+def summarize_incomplete(record, recorder_code, exc):
+    """Summary of a bag the recorder did not close: recover it beside ``record`` and summarize that.
+
+    Returns the summary text, or one line saying what is wrong when nothing
+    can be recovered (also printed as ``ipb bringup: error: ...``).
+    """
+    fixed = os.path.splitext(record)[0] + "_recovered.mcap"
+    why = f"the recorder (exit {recorder_code}) did not close {record}"
+    try:
+        n = bag.recover(record, fixed)
+        text, _ = summarize(fixed)
+    except bag.BagError as again:
+        print(f"ipb bringup: error: {why}: {again}", file=sys.stderr)
+        return f"nothing recoverable from {record} ({exc})."
+    print(f"ipb bringup: error: {why}; recovered {n} messages into {fixed}", file=sys.stderr)
+    return text

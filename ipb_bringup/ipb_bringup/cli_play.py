@@ -5,11 +5,11 @@
 log time scaled by ``1/R``, streaming from the file so image bags need not fit
 in memory.  Waits ``--delay`` seconds first so subscribers can match.
 """
-import sys
 import time
 
 from ipb_msgs import bag, contract
 from ipb_msgs.dds import apply_loopback_env
+from ipb_msgs.errors import UsageError
 
 
 def add_arguments(parser):
@@ -35,18 +35,12 @@ def qos_for(topic, msg_type):
 
 def main(args):
     if not args.rate > 0:
-        print("ipb bag play: error: --rate must be positive", file=sys.stderr)
-        return 2
-    try:
-        counts = bag.topics(args.bag)
-    except bag.BagError as exc:
-        print(f"ipb bag play: error: {exc}", file=sys.stderr)
-        return 2
+        raise UsageError("--rate must be positive")
+    counts = bag.topics(args.bag)
     wanted = set(counts) if args.topics is None else set(args.topics)
     total = sum(n for t, n in counts.items() if t in wanted)
     if total == 0:
-        print(f"ipb bag play: error: no messages on {sorted(wanted)} in {args.bag}", file=sys.stderr)
-        return 2
+        raise UsageError(f"no messages on {sorted(wanted)} in {args.bag}")
     apply_loopback_env(args.domain_id)
     import rclpy
 

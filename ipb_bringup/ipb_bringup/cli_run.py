@@ -8,6 +8,7 @@ import sys
 from importlib import metadata
 
 from ipb_msgs.dds import apply_loopback_env
+from ipb_msgs.errors import UsageError
 
 PASS_THROUGH = True
 
@@ -29,13 +30,10 @@ def executables(package):
 def main(args):
     found = executables(args.package)
     if found is None:
-        print(f"ipb run: error: package {args.package!r} not found", file=sys.stderr)
-        return 2
+        raise UsageError(f"package {args.package!r} not found")
     if not args.executable or args.executable not in found:
         what = f"no executable {args.executable!r} in" if args.executable else "executables of"
-        print(f"ipb run: error: {what} {args.package}: {', '.join(sorted(found)) or 'none'}",
-              file=sys.stderr)
-        return 2
+        raise UsageError(f"{what} {args.package}: {', '.join(sorted(found)) or 'none'}")
     apply_loopback_env()
     sys.argv = [f"{args.package}/{args.executable}", *args.rest]
     return found[args.executable].load()() or 0

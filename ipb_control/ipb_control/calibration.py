@@ -14,13 +14,14 @@ import math
 from dataclasses import dataclass
 
 from .calibration_result import CalibrationResult
+from ipb_msgs.errors import IpbError
 
 IDLE, SEEK_LEFT, PAUSE_LEFT, SEEK_RIGHT, PAUSE_RIGHT, CENTRE, DONE, ABORTED = (
     "idle", "seek_left", "pause_left", "seek_right", "pause_right", "centre", "done", "aborted")
 FINISHED = (DONE, ABORTED)
 
 
-class CalibrationError(ValueError):
+class CalibrationError(IpbError, ValueError):
     """Bad homing configuration."""
 
 

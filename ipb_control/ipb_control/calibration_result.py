@@ -12,6 +12,7 @@ centre; ``soft_limits_m`` are in the corrected frame.
 import json
 import math
 from dataclasses import asdict, dataclass
+from ipb_msgs.errors import IpbError
 
 #: Latched std_msgs/String with the JSON result.
 RESULT_TOPIC = "/ipb/calibration/result"
@@ -19,7 +20,7 @@ RESULT_TOPIC = "/ipb/calibration/result"
 STATUS_TOPIC = "/ipb/calibration/status"
 
 
-class CalibrationResultError(ValueError):
+class CalibrationResultError(IpbError, ValueError):
     """A calibration result message is malformed."""
 
 

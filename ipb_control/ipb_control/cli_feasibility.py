@@ -11,9 +11,8 @@ per candidate, and recommends the first motor meeting the KPI targets in
 the most cases.
 """
 import json
-import sys
 
-PROG = "ipb feasibility"
+from ipb_msgs.errors import UsageError
 
 
 def add_arguments(parser):
@@ -36,11 +35,6 @@ def add_arguments(parser):
     parser.add_argument("--json", metavar="OUT", help="also write the results as JSON")
 
 
-def _fail(message):
-    print(f"{PROG}: error: {message}", file=sys.stderr)
-    return 2
-
-
 def _params(pairs):
     import yaml
 
@@ -48,8 +42,11 @@ def _params(pairs):
     for pair in pairs:
         key, sep, value = pair.partition("=")
         if not sep or not key:
-            raise ValueError(f"--param {pair!r}: expected KEY=VALUE")
-        out[key.strip()] = yaml.safe_load(value)
+            raise UsageError(f"--param {pair!r}: expected KEY=VALUE")
+        try:
+            out[key.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            raise UsageError(f"--param {pair!r}: not a YAML value ({exc.problem})") from None
     return out
 
 
@@ -152,34 +149,30 @@ def _search(rig, args, params):
 
 
 def main(args):
-    from ipb_sim.rig import RigError, load_rig
+    from ipb_sim.rig import load_rig
 
     from . import feasibility as fz
-    from .feasibility_bound import BoundError, min_cart_travel
-    from .plugin import ControllerError
+    from .feasibility_bound import min_cart_travel
 
-    try:
-        params = _params(args.param)
-        rig = load_rig(args.rig)
-        if args.duration <= 0 or args.rate <= 0:
-            raise ValueError("--duration and --rate must be positive")
-        if args.write_rig and not args.search:
-            raise ValueError("--write-rig needs --search")
-        report = {"assessment": fz.assess(rig, args.controller, params, args.theta0,
-                                          args.duration, args.rate)}
-        print("\n".join(format_assessment(report["assessment"])))
-        if not args.no_floor and rig.actuator is not None and rig.actuator["type"] == "dc_motor":
-            floor = min_cart_travel(rig, args.theta0)
-            report["floor"] = {"peak_cart_m": floor.peak_cart_m, "peak_speed_mps": floor.peak_speed_mps}
-            print("  floor: " + ("no input within the supply catches the pendulum from this lean"
-                                 if floor.peak_cart_m is None else
-                                 f"any controller needs >= {floor.peak_cart_m:.4f} m of cart travel "
-                                 f"(linear model, |V| <= {floor.voltage_v:g} V)"))
-        if args.search:
-            report["search"] = _search(rig, args, params)
-        if args.json:
-            with open(args.json, "w") as fh:
-                json.dump(report, fh, indent=2, default=float)
-    except (RigError, ControllerError, fz.FeasibilityError, BoundError, ValueError, OSError) as exc:
-        return _fail(str(exc))
+    params = _params(args.param)
+    rig = load_rig(args.rig)
+    if args.duration <= 0 or args.rate <= 0:
+        raise UsageError("--duration and --rate must be positive")
+    if args.write_rig and not args.search:
+        raise UsageError("--write-rig needs --search")
+    report = {"assessment": fz.assess(rig, args.controller, params, args.theta0,
+                                      args.duration, args.rate)}
+    print("\n".join(format_assessment(report["assessment"])))
+    if not args.no_floor and rig.actuator is not None and rig.actuator["type"] == "dc_motor":
+        floor = min_cart_travel(rig, args.theta0)
+        report["floor"] = {"peak_cart_m": floor.peak_cart_m, "peak_speed_mps": floor.peak_speed_mps}
+        print("  floor: " + ("no input within the supply catches the pendulum from this lean"
+                             if floor.peak_cart_m is None else
+                             f"any controller needs >= {floor.peak_cart_m:.4f} m of cart travel "
+                             f"(linear model, |V| <= {floor.voltage_v:g} V)"))
+    if args.search:
+        report["search"] = _search(rig, args, params)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(report, fh, indent=2, default=float)
     return 0

@@ -5,9 +5,6 @@ from its initial deviation (definitions in :mod:`ipb_control.kpi`, after
 thesis section 5.2.1.1) and checks the thesis's section 2.6.2 targets.
 """
 import json
-import sys
-
-PROG = "ipb kpi"
 
 
 def add_arguments(parser):
@@ -37,25 +34,15 @@ def format_kpis(k):
 
 
 def main(args):
-    from ipb_msgs.bag import BagError
+    from .kpi import kpis_from_bag, meets_targets
 
-    from .kpi import KPIError, kpis_from_bag, meets_targets
-
-    try:
-        k = kpis_from_bag(args.bag, args.topic, args.start)
-    except (BagError, KPIError, OSError) as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
+    k = kpis_from_bag(args.bag, args.topic, args.start)
     ok, reasons = meets_targets(k)
     k["targets_met"], k["target_failures"] = ok, reasons
     print(f"{args.bag}: {k['samples']} samples on {k['topic']}")
     print("\n".join(format_kpis(k)))
     print("thesis targets (section 2.6.2): " + ("met" if ok else "NOT met: " + "; ".join(reasons)))
     if args.json:
-        try:
-            with open(args.json, "w") as fh:
-                json.dump(k, fh, indent=2)
-        except OSError as exc:
-            print(f"{PROG}: error: cannot write {args.json} ({exc.strerror})", file=sys.stderr)
-            return 2
+        with open(args.json, "w") as fh:
+            json.dump(k, fh, indent=2)
     return 0

@@ -25,6 +25,7 @@ fires as soon as the cart *could not stop* inside the limits.
 import math
 
 from .plugin import deviation_from_upright
+from ipb_msgs.errors import IpbError
 
 OK = "ok"
 SATURATED = "saturated"
@@ -38,7 +39,7 @@ SOFT_LIMIT = "soft_limit"
 LATCHING = (LIMIT_LEFT, LIMIT_RIGHT, SOFT_LIMIT)
 
 
-class EnvelopeError(ValueError):
+class EnvelopeError(IpbError, ValueError):
     """Bad safety-envelope configuration."""
 
 

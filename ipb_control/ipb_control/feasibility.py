@@ -31,6 +31,7 @@ import numpy as np
 from . import envelope as env
 from .closed_loop import run_closed_loop
 from .kpi import meets_targets, recovery_kpis
+from ipb_msgs.errors import IpbError
 
 #: VNH5019 continuous output current [A] (ST datasheet; Pololu dual VNH5019 shield: 12 A continuous).
 DRIVER_CURRENT_LIMIT = 12.0
@@ -52,7 +53,7 @@ KPI_CASES_DEG = (1.0, 3.0, 5.0, 10.0, 15.0)
 FIRMWARE_EDGE_RATE = 50_000.0
 
 
-class FeasibilityError(ValueError):
+class FeasibilityError(IpbError, ValueError):
     """The rig cannot be assessed (no DC motor, bad arguments)."""
 
 

@@ -38,9 +38,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .laws.lqr import design_model
+from ipb_msgs.errors import IpbError
 
 
-class BoundError(ValueError):
+class BoundError(IpbError, ValueError):
     """Bad arguments for the cart-travel bound."""
 
 

@@ -20,9 +20,10 @@ give-up angle) is reported as fallen, with no settling time.
 import math
 
 import numpy as np
+from ipb_msgs.errors import IpbError
 
 
-class KPIError(ValueError):
+class KPIError(IpbError, ValueError):
     """The signals cannot be evaluated (empty, mismatched, non-finite)."""
 
 

@@ -33,6 +33,7 @@ from importlib import metadata
 import numpy as np
 
 from ipb_msgs.contract import wrap_upright_error
+from ipb_msgs.errors import IpbError
 
 #: Entry-point group through which installed packages add controller names.
 ENTRY_POINT_GROUP = "ipb.controllers"
@@ -47,7 +48,7 @@ BUILTIN = {
 }
 
 
-class ControllerError(ValueError):
+class ControllerError(IpbError, ValueError):
     """A controller name cannot be resolved or its parameters are bad."""
 
 

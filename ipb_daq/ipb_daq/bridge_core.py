@@ -17,6 +17,7 @@ from . import protocol as P
 from .clock import ClockMapper
 from .conversions import WrapCounter
 from ipb_msgs.velocity import FilteredDifference
+from ipb_msgs.errors import IpbError
 
 
 DIAGNOSTICS_TOPIC = "/ipb/daq/diagnostics"   #: diagnostic_msgs/DiagnosticArray, 1 Hz
@@ -28,7 +29,7 @@ TROUBLE_COUNTERS = ("parser_truncated", "parser_bad_crc", "parser_bad_type", "pa
                     "decode_errors_pendulum", "firmware_rx_bad", "port_lost")
 
 
-class BridgeError(ValueError):
+class BridgeError(IpbError, ValueError):
     """Bad bridge parameters."""
 
 

@@ -10,9 +10,12 @@ import time
 
 import serial
 
+from ipb_msgs.errors import UsageError
+
 from . import protocol as P
 from .bridge_core import TelemetryDecoder, flag_names
 from .conversions import CountScale
+from .serial_link import LinkError
 
 
 def add_arguments(parser):
@@ -37,19 +40,13 @@ def format_line(sample, decoder):
 
 def main(args):
     if args.print_rate <= 0 or args.duration < 0:
-        print("ipb daq-monitor: error: --print-rate must be > 0 and --duration >= 0", file=sys.stderr)
-        return 2
-    try:
-        from ipb_sim.rig import RigError, load_rig
-        scale = CountScale.from_rig(load_rig(args.rig))
-    except (RigError, ValueError, OSError) as exc:
-        print(f"ipb daq-monitor: error: {exc}", file=sys.stderr)
-        return 2
+        raise UsageError("--print-rate must be > 0 and --duration >= 0")
+    from ipb_sim.rig import load_rig
+    scale = CountScale.from_rig(load_rig(args.rig))
     try:
         port = serial.Serial(args.port, args.baud, timeout=0.05)
-    except (serial.SerialException, OSError, ValueError) as exc:
-        print(f"ipb daq-monitor: error: cannot open {args.port}: {exc}", file=sys.stderr)
-        return 2
+    except (serial.SerialException, OSError, ValueError) as exc:  # pyserial: ValueError for a bad baud
+        raise LinkError(f"cannot open {args.port}: {exc}") from None
     decoder = TelemetryDecoder(scale)
     start = time.monotonic()
     next_print = start

@@ -12,9 +12,10 @@ stamp is the sample time plus the *minimum* transport delay, never later
 than the arrival.
 """
 import numpy as np
+from ipb_msgs.errors import IpbError
 
 
-class ClockError(ValueError):
+class ClockError(IpbError, ValueError):
     """Bad mapper parameters."""
 
 

@@ -7,9 +7,10 @@ its cell, ``(n + 0.5) * step`` - the same convention as
 """
 import math
 from dataclasses import dataclass
+from ipb_msgs.errors import IpbError
 
 
-class ConversionError(ValueError):
+class ConversionError(IpbError, ValueError):
     """Bad rig values or parameters for the count conversion."""
 
 

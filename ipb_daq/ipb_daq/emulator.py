@@ -22,9 +22,10 @@ from ipb_sim.sensors import Encoders, LimitSwitches
 
 from . import firmware_model as fm
 from . import protocol as P
+from ipb_msgs.errors import IpbError
 
 
-class EmulatorError(ValueError):
+class EmulatorError(IpbError, ValueError):
     """Bad emulator parameters."""
 
 

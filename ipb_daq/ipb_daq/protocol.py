@@ -13,6 +13,7 @@ final xor), which is :func:`binascii.crc_hqx` started at 0xFFFF.
 import binascii
 import struct
 from dataclasses import dataclass, field
+from ipb_msgs.errors import IpbError
 
 CRC_INIT = 0xFFFF
 CRC_LEN = 2
@@ -44,7 +45,7 @@ TELEMETRY_LENGTHS = {MSG_TELEMETRY: TELEMETRY_PAYLOAD_LEN}
 DUTY_MAX = 400  #: VNH5019 full scale in the Pololu library's units
 
 
-class ProtocolError(ValueError):
+class ProtocolError(IpbError, ValueError):
     """A message cannot be encoded (field out of range) or decoded."""
 
 

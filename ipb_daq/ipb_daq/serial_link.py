@@ -9,9 +9,10 @@ import threading
 import time
 
 import serial
+from ipb_msgs.errors import IpbError
 
 
-class LinkError(ValueError):
+class LinkError(IpbError, ValueError):
     """Bad link parameters."""
 
 

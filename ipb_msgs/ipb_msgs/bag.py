@@ -21,9 +21,10 @@ from pathlib import Path
 import numpy as np
 
 from . import contract
+from .errors import IpbError
 
 
-class BagError(ValueError):
+class BagError(IpbError, ValueError):
     """A bag is unreadable, truncated beyond repair or lacks a needed topic."""
 
 
@@ -134,7 +135,10 @@ class BagWriter:
         from mcap.writer import CompressionType, Writer
 
         self.path = str(path)
-        self._stream = _UnbufferedStream(self.path)
+        try:
+            self._stream = _UnbufferedStream(self.path)
+        except OSError as exc:
+            raise BagError(f"{self.path}: cannot write ({exc.strerror})") from None
         self._writer = Writer(self._stream, chunk_size=chunk_size, compression=CompressionType.NONE)
         self._writer.start(profile="ros2", library="ipb")
         self._schemas = {}
@@ -204,11 +208,12 @@ class BagWriter:
         self.close()
 
 
-def _messages(path, lenient=False):
+def _messages(path, lenient=False, stopped=None):
     """Yield ``(channel, schema, message)`` records of a bag in file order.
 
     Unreadable input raises :class:`BagError`; with ``lenient`` a damaged tail
-    (a killed writer's last chunk) just ends the iteration.
+    (a killed writer's last chunk) just ends the iteration, and the reason is
+    appended to the list ``stopped`` if one is given.
     """
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
@@ -227,8 +232,11 @@ def _messages(path, lenient=False):
     except OSError as exc:
         raise BagError(f"{path}: cannot read ({exc.strerror})") from None
     except Exception as exc:  # mcap raises many types for corrupt input
+        reason = f"{type(exc).__name__}: {exc}".rstrip(": ")
         if not lenient:
-            raise BagError(f"{path}: not a readable MCAP bag ({type(exc).__name__}: {exc})") from None
+            raise BagError(f"{path}: not a readable MCAP bag ({reason})") from None
+        if stopped is not None:
+            stopped.append(reason)
 
 
 def _iter_decoded(path, topics=None):
@@ -325,17 +333,31 @@ def recover(broken, fixed):
 
     Returns the number of messages recovered.  Reading stops at the first
     damaged record (a killed writer leaves its last chunk incomplete).
+    ``fixed`` must not be ``broken`` (it is written while ``broken`` is read);
+    a file that holds no complete message (not an MCAP, or the MCAP magic
+    followed by garbage) raises :class:`BagError` and leaves no ``fixed``.
     """
-    n = 0
-    with BagWriter(fixed) as out:
-        for ch, schema, record in _messages(broken, lenient=True):
-            out.write_raw(ch.topic, schema.name, record.data, record.log_time,
-                          record.publish_time, schema_text=schema.data.decode())
-            n += 1
-    if n == 0:
-        with open(broken, "rb") as f:
-            if f.read(8) != b"\x89MCAP0\r\n":  # an MCAP with no message yet is fine
-                raise BagError(f"{broken}: nothing recoverable (not an MCAP bag?)")
+    try:
+        if os.path.samefile(broken, fixed):
+            raise BagError(f"{fixed}: the output is the input bag; write the recovered bag elsewhere")
+    except FileNotFoundError:
+        pass  # fixed does not exist yet (or broken does not: opening it reports that below)
+    with open(broken, "rb") as f:
+        if f.read(8) != b"\x89MCAP0\r\n":
+            raise BagError(f"{broken}: nothing recoverable (no MCAP magic: not an MCAP bag)")
+    n, stopped = 0, []
+    try:
+        with BagWriter(fixed) as out:
+            for ch, schema, record in _messages(broken, lenient=True, stopped=stopped):
+                out.write_raw(ch.topic, schema.name, record.data, record.log_time,
+                              record.publish_time, schema_text=schema.data.decode())
+                n += 1
+            if n == 0 and stopped:
+                raise BagError(f"{broken}: nothing recoverable (no complete message after the "
+                               f"MCAP magic; reading stopped at {stopped[0]})")
+    except BagError:
+        os.remove(fixed)
+        raise
     return n
 
 

@@ -9,9 +9,10 @@ import numpy as np
 
 from .contract import JOINT_NAMES
 from .units import seconds_to_stamp, stamp_to_seconds
+from .errors import IpbError
 
 
-class ContractError(ValueError):
+class ContractError(IpbError, ValueError):
     """A message does not follow the ipb interface contract."""
 
 

@@ -14,9 +14,10 @@ one count per sample of noise (0.63 rad/s for 10000 counts/rev at 1 kHz).
 import math
 
 import numpy as np
+from .errors import IpbError
 
 
-class VelocityError(ValueError):
+class VelocityError(IpbError, ValueError):
     """Bad filter parameters."""
 
 

@@ -10,11 +10,7 @@ Examples::
 Column expressions, segments and the angle convention are described in
 :mod:`ipb_sim.importers`.
 """
-import sys
-
 from . import importers
-
-_NAME = "ipb bag import"
 
 
 def add_arguments(parser):
@@ -53,21 +49,14 @@ def _segments(text):
 
 
 def main(args):
-    try:
-        table = importers.read_table(args.source, args.delimiter)
-        spec = importers.ColumnSpec(
-            theta=args.theta, time=args.time, rate=args.rate, x=args.x, theta_dot=args.theta_dot,
-            x_dot=args.x_dot, voltage=args.voltage, theta_zero=args.theta_zero,
-            theta_sign=args.theta_sign, theta_unit=args.theta_unit, x_scale=args.x_scale,
-            time_scale=args.time_scale, segments=_segments(args.segments), every=args.every)
-        rec = importers.build_recording(table, spec)
-        count = importers.write_bag(args.output, rec)
-    except importers.ImportSpecError as exc:
-        print(f"{_NAME}: error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"{_NAME}: error: cannot write {args.output} ({exc.strerror})", file=sys.stderr)
-        return 2
+    table = importers.read_table(args.source, args.delimiter)
+    spec = importers.ColumnSpec(
+        theta=args.theta, time=args.time, rate=args.rate, x=args.x, theta_dot=args.theta_dot,
+        x_dot=args.x_dot, voltage=args.voltage, theta_zero=args.theta_zero,
+        theta_sign=args.theta_sign, theta_unit=args.theta_unit, x_scale=args.x_scale,
+        time_scale=args.time_scale, segments=_segments(args.segments), every=args.every)
+    rec = importers.build_recording(table, spec)
+    count = importers.write_bag(args.output, rec)
     for note in rec.notes:
         print(f"note: {note}")
     duration = rec.t[-1] - rec.t[0]

@@ -1,11 +1,8 @@
 """Show or check rig descriptions: ``ipb rig list | show NAME | check FILE``."""
-import sys
-
 import yaml
 
 from .plant import Plant
-from .rig import RigError, load_rig, preset_names
-from .terms import TermError
+from .rig import load_rig, preset_names
 
 
 def add_arguments(parser):
@@ -17,12 +14,8 @@ def main(args):
     if args.action == "list":
         print("\n".join(preset_names()))
         return 0
-    try:
-        rig = load_rig(args.rig)
-        plant = Plant(rig)
-    except (RigError, TermError) as exc:
-        print(f"ipb rig: error: {exc}", file=sys.stderr)
-        return 2
+    rig = load_rig(args.rig)
+    plant = Plant(rig)
     if args.action == "show":
         print(yaml.safe_dump(rig.to_dict(), sort_keys=False), end="")
     print(f"# {rig.name}: {len(plant.terms)} terms "

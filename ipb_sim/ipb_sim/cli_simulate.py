@@ -5,14 +5,13 @@ with /ipb/motor/voltage of REC (zero-order hold at the recorded times) from
 the first recorded state and writes /ipb/joint_states at the same stamps,
 plus /ipb/sim/true_joint_states and the input voltage, to SIM.
 """
-import sys
 import time
 
 import numpy as np
 
 from ipb_msgs import contract
-from .replay import ReplayError, replay
-from .rig import RigError, load_rig
+from .replay import replay
+from .rig import load_rig
 
 
 def add_arguments(parser):
@@ -24,20 +23,16 @@ def add_arguments(parser):
 def main(args):
     from ipb_msgs import bag
 
-    try:
-        rig = load_rig(args.rig)
-        t, pos, vel = bag.read_joint_states(args.input)
-        counts = bag.topics(args.input)
-        if counts.get(contract.MOTOR_VOLTAGE):
-            t_cmd, u_cmd = bag.read_float64(args.input)
-        else:
-            t_cmd, u_cmd = np.array([]), np.array([])
-        start = time.perf_counter()
-        t, pos, q, states = replay(rig, t, pos, vel, t_cmd, u_cmd)
-        wall = time.perf_counter() - start
-    except (RigError, bag.BagError, ReplayError) as exc:
-        print(f"ipb simulate: error: {exc}", file=sys.stderr)
-        return 2
+    rig = load_rig(args.rig)
+    t, pos, vel = bag.read_joint_states(args.input)
+    counts = bag.topics(args.input)
+    if counts.get(contract.MOTOR_VOLTAGE):
+        t_cmd, u_cmd = bag.read_float64(args.input)
+    else:
+        t_cmd, u_cmd = np.array([]), np.array([])
+    start = time.perf_counter()
+    t, pos, q, states = replay(rig, t, pos, vel, t_cmd, u_cmd)
+    wall = time.perf_counter() - start
     with bag.BagWriter(args.out) as out:
         for k in range(len(t)):
             out.write_joint_state(contract.JOINT_STATES, t[k], q[k])

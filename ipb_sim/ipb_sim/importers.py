@@ -38,9 +38,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from ipb_msgs.errors import IpbError
 
 
-class ImportSpecError(ValueError):
+class ImportSpecError(IpbError, ValueError):
     """The source file is unreadable or the column mapping does not fit it."""
 
 

@@ -29,6 +29,7 @@ import numpy as np
 from . import dynamics, integrator
 from .rig import load_rig
 from .terms import nominal_terms
+from ipb_msgs.errors import IpbError
 
 STATE_NAMES = ("x", "theta", "x_dot", "theta_dot")
 #: Extra states of a compliant (belt) drive.
@@ -39,7 +40,7 @@ BELT_STATE_NAMES = ("x_motor", "x_motor_dot")
 COMPILE_THRESHOLD = 20_000
 
 
-class PlantError(ValueError):
+class PlantError(IpbError, ValueError):
     """Bad input to the plant (wrong shapes, non-finite or unsorted times)."""
 
 

@@ -9,9 +9,10 @@ import numpy as np
 
 from .plant import Plant
 from .sensors import Encoders
+from ipb_msgs.errors import IpbError
 
 
-class ReplayError(ValueError):
+class ReplayError(IpbError, ValueError):
     """The recording cannot be replayed (too short, no overlap of input and states)."""
 
 

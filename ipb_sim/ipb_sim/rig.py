@@ -29,9 +29,11 @@ from importlib import resources
 from pathlib import Path
 
 import yaml
+from ipb_msgs.errors import IpbError
+from ipb_msgs.safe_yaml import YamlFileError, parse_yaml, read_yaml
 
 
-class RigError(ValueError):
+class RigError(IpbError, ValueError):
     """A rig file is missing, unreadable or holds a bad value."""
 
 
@@ -212,22 +214,23 @@ def preset_names():
 
 
 def load_rig(name_or_path="thesis"):
-    """Load a preset by name or a rig YAML by path; raises :class:`RigError`."""
+    """Load a preset by name or a rig YAML by path; raises :class:`RigError`.
+
+    A file is read with :func:`ipb_msgs.safe_yaml.read_yaml`: at most 1 MiB of
+    UTF-8 text, no YAML aliases.
+    """
     if isinstance(name_or_path, Rig):
         return name_or_path
     text_source = str(name_or_path)
     path = Path(text_source)
-    if not path.suffix and not path.exists():
-        if text_source not in preset_names():
-            raise RigError(f"rig {text_source!r}: no such preset (have: {', '.join(preset_names())})")
-        text = resources.files("ipb_sim").joinpath(f"rigs/{text_source}.yaml").read_text()
-    else:
-        try:
-            text = path.read_text()
-        except OSError as exc:
-            raise RigError(f"rig {text_source}: cannot read ({exc.strerror})") from None
     try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise RigError(f"rig {text_source}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        if not path.suffix and not path.exists():
+            if text_source not in preset_names():
+                raise RigError(f"rig {text_source!r}: no such preset (have: {', '.join(preset_names())})")
+            data = parse_yaml(resources.files("ipb_sim").joinpath(f"rigs/{text_source}.yaml").read_text(),
+                              text_source)
+        else:
+            data = read_yaml(path)
+    except YamlFileError as exc:
+        raise RigError(f"rig {exc}") from None
     return rig_from_dict(data, source=text_source)

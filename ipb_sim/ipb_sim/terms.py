@@ -19,9 +19,10 @@ Register it with :func:`register` so rig files can name it.
 import math
 
 import numpy as np
+from ipb_msgs.errors import IpbError
 
 
-class TermError(ValueError):
+class TermError(IpbError, ValueError):
     """A term was given unknown, missing or non-finite parameters."""
 
 

@@ -9,12 +9,13 @@ measured positions (6 points; 4 non-collinear are the minimum).
 """
 import cv2
 import numpy as np
+from ipb_msgs.errors import IpbError
 
 #: Iterative undistortion to 1e-10 (the default 5 iterations leave ~0.05 px at the ZED 2's corners).
 UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-10)
 
 
-class CalibrationError(ValueError):
+class CalibrationError(IpbError, ValueError):
     """Too few, degenerate or inconsistent calibration points."""
 
 

@@ -8,12 +8,12 @@ Two images are the minimum, three spread along the track are better.
 ``--points CSV`` adds rows ``u,v,X,Y`` (distorted pixels, plane metres).
 Writes the input config with the new ``plane.homography`` to ``--out``.
 """
-import sys
+
 
 import numpy as np
 
 from .calibration import CalibrationError, calibrate_plane
-from .config import TrackerConfigError, load_config, save_config
+from .config import load_config, save_config
 
 
 def add_arguments(parser):
@@ -81,16 +81,12 @@ def collect_points(cfg, images, points_csv):
 
 
 def main(args):
-    try:
-        cfg = load_config(args.config)
-        pixels, plane = collect_points(cfg, args.image, args.points)
-        homography, rms = calibrate_plane(cfg, pixels, plane)
-        sources = ", ".join(f"{p} at x={x}" for p, x in args.image) or args.points
-        save_config(cfg.with_homography(homography), args.out,
-                    header=f"plane.homography fitted by ipb vision-calibrate from {len(plane)} points "
-                           f"({sources}); RMS residual {rms * 1e3:.3f} mm")
-    except (CalibrationError, TrackerConfigError, OSError) as exc:
-        print(f"ipb vision-calibrate: error: {exc}", file=sys.stderr)
-        return 2
+    cfg = load_config(args.config)
+    pixels, plane = collect_points(cfg, args.image, args.points)
+    homography, rms = calibrate_plane(cfg, pixels, plane)
+    sources = ", ".join(f"{p} at x={x}" for p, x in args.image) or args.points
+    save_config(cfg.with_homography(homography), args.out,
+                header=f"plane.homography fitted by ipb vision-calibrate from {len(plane)} points "
+                       f"({sources}); RMS residual {rms * 1e3:.3f} mm")
     print(f"ipb vision-calibrate: {len(plane)} points, RMS residual {rms * 1e3:.3f} mm -> {args.out}")
     return 0

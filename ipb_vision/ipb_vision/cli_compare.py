@@ -8,16 +8,15 @@ region.  ``--json`` writes them; ``--report DIR`` writes PNG plots and an HTML
 page with the plots embedded.
 """
 import json
-import sys
-
-import numpy as np
 
 from ipb_msgs import contract
+from ipb_msgs.errors import IpbError
 
 from .compare import CompareError, compare
+from .strict_json import jsonable
 
 
-class BagReadError(ValueError):
+class BagReadError(IpbError, ValueError):
     """The bag cannot be read or lacks a topic."""
 
 
@@ -45,17 +44,6 @@ def read_joint_states(path, topic):
     return t, pos
 
 
-def jsonable(value):
-    """``value`` with NaN/inf replaced by None (strict JSON has no NaN)."""
-    if isinstance(value, dict):
-        return {k: jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
-    return value
-
-
 def _print_summary(s):
     lag = s["lag_s"]
     print(f"lag of vision behind encoders: {lag['used'] * 1e3:.2f} ms (angle xcorr), "
@@ -76,23 +64,19 @@ def _print_summary(s):
 
 
 def main(args):
-    try:
-        if not args.max_lag > 0 or not args.region_half_width > 0:
-            raise CompareError("--max-lag and --region-half-width must be positive")
-        t_e, pos_e = read_joint_states(args.bag, args.encoder_topic)
-        t_v, pos_v = read_joint_states(args.bag, args.vision_topic)
-        summary, series = compare(t_e, pos_e, t_v, pos_v, max_lag=args.max_lag,
-                                  region_half_width=args.region_half_width)
-        _print_summary(summary)
-        if args.json:
-            with open(args.json, "w") as fh:
-                json.dump(jsonable(summary), fh, indent=2)
-        if args.report:
-            from .report import write_report
+    if not args.max_lag > 0 or not args.region_half_width > 0:
+        raise CompareError("--max-lag and --region-half-width must be positive")
+    t_e, pos_e = read_joint_states(args.bag, args.encoder_topic)
+    t_v, pos_v = read_joint_states(args.bag, args.vision_topic)
+    summary, series = compare(t_e, pos_e, t_v, pos_v, max_lag=args.max_lag,
+                              region_half_width=args.region_half_width)
+    _print_summary(summary)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(jsonable(summary), fh, indent=2)
+    if args.report:
+        from .report import write_report
 
-            page = write_report(summary, series, args.report, source=str(args.bag))
-            print(f"report: {page}")
-    except (BagReadError, CompareError, OSError) as exc:
-        print(f"ipb compare: error: {exc}", file=sys.stderr)
-        return 2
+        page = write_report(summary, series, args.report, source=str(args.bag))
+        print(f"report: {page}")
     return 0

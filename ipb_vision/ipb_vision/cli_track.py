@@ -10,11 +10,11 @@ render`` writes) the angle and cart errors are printed (and written with
 import csv
 import json
 import math
-import sys
+
 
 import numpy as np
 
-from .config import TrackerConfigError, load_config
+from .config import load_config
 from .tracker import BadFrameError, MarkerTracker
 
 COLUMNS = ("frame", "t", "ok", "x", "theta", "coupler_u", "coupler_v", "bob_u", "bob_v", "reason")
@@ -88,11 +88,7 @@ def track_video(args):
 
 
 def main(args):
-    try:
-        summary, out = track_video(args)
-    except (BadFrameError, TrackerConfigError, OSError) as exc:
-        print(f"ipb track: error: {exc}", file=sys.stderr)
-        return 2
+    summary, out = track_video(args)
     print(f"ipb track: {summary['frames']} frames, {summary['lost']} without estimate -> {out}")
     if summary["angle_error_deg"]:
         a, c = summary["angle_error_deg"], summary["cart_error_mm"]

@@ -18,6 +18,7 @@ series: the encoders ``(t_e, [x, theta])`` and the vision estimate
 import math
 
 import numpy as np
+from ipb_msgs.errors import IpbError
 
 CART, ANGLE = 0, 1
 REGIONS = ("left", "centre", "right")
@@ -26,7 +27,7 @@ MIN_ANGLE_RANGE = 0.02
 MIN_CART_RANGE = 0.01
 
 
-class CompareError(ValueError):
+class CompareError(IpbError, ValueError):
     """The two series cannot be compared (too short, no overlap, not finite)."""
 
 

@@ -23,9 +23,11 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+from ipb_msgs.errors import IpbError
+from ipb_msgs.safe_yaml import YamlFileError, read_yaml
 
 
-class TrackerConfigError(ValueError):
+class TrackerConfigError(IpbError, ValueError):
     """The tracker YAML is missing a field or has an impossible value."""
 
 
@@ -123,11 +125,9 @@ def load_config(path=None):
     """Read a tracker YAML (default: the synthetic ZED 2 camera)."""
     path = default_config_path() if path is None else Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise TrackerConfigError(f"cannot read {path}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise TrackerConfigError(f"{path}: not YAML ({exc})") from None
+        data = read_yaml(path)
+    except YamlFileError as exc:
+        raise TrackerConfigError(str(exc)) from None
     return config_from_dict(data)
 
 

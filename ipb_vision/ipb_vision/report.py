@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .compare import ANGLE, CART, REGIONS
+from .strict_json import jsonable
 
 PLOTS = ("overlay", "error_time", "histogram", "latency_curve", "xcorr", "regions")
 
@@ -127,8 +128,6 @@ def write_report(summary, series, directory, source=""):
     plots = make_plots(summary, series)
     for name, png in plots.items():
         (out / f"{name}.png").write_bytes(png)
-    from .cli_compare import jsonable
-
     (out / "summary.json").write_text(json.dumps(jsonable(summary), indent=2))
     lag = summary["lag_s"]
     figures = "".join(f'<h2>{html.escape(name.replace("_", " "))}</h2>'

@@ -37,6 +37,7 @@ import cv2
 import numpy as np
 
 from .calibration import apply_homography, undistort_pixels
+from ipb_msgs.errors import IpbError
 
 #: sensor_msgs/Image encoding of YUYV 4:2:2 (Y0 U Y1 V per pixel pair).
 YUYV = "yuv422_yuy2"
@@ -51,7 +52,7 @@ MAX_SEEDS = 12
 UNWRAP_MAX_FRAMES = 10
 
 
-class BadFrameError(ValueError):
+class BadFrameError(IpbError, ValueError):
     """The frame cannot be processed (empty, wrong size, wrong encoding or dtype)."""
 
 

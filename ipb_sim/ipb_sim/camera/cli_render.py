@@ -11,19 +11,20 @@ theta_dot, and the distorted pixel centres of the coupler and bob markers.
 """
 import csv
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 
-from .model import CameraConfigError, load_setup
+from ipb_msgs.errors import IpbError
+
+from .model import load_setup
 from .render import BenchRenderer
 
 _FOURCC = {".mkv": "FFV1", ".avi": "FFV1", ".mp4": "mp4v"}
 TRUTH_COLUMNS = ("frame", "t", "x", "theta", "x_dot", "theta_dot", "coupler_u", "coupler_v", "bob_u", "bob_v")
 
 
-class RenderInputError(ValueError):
+class RenderInputError(IpbError, ValueError):
     """Bad command-line input of ``ipb render``."""
 
 
@@ -118,10 +119,6 @@ def render_files(args):
 
 
 def main(args):
-    try:
-        n = render_files(args)
-    except (RenderInputError, CameraConfigError, OSError) as exc:
-        print(f"ipb render: error: {exc}", file=sys.stderr)
-        return 2
+    n = render_files(args)
     print(f"ipb render: {n} frames -> {args.out}")
     return 0

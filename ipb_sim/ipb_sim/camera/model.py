@@ -19,10 +19,11 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import yaml
+from ipb_msgs.errors import IpbError
+from ipb_msgs.safe_yaml import YamlFileError, read_yaml
 
 
-class CameraConfigError(ValueError):
+class CameraConfigError(IpbError, ValueError):
     """A camera/scene description is missing a field or has an impossible value."""
 
 
@@ -165,11 +166,9 @@ def load_setup(path=None):
     """Read a camera/scene YAML (default: the shipped ZED 2 bench)."""
     path = default_config_path() if path is None else Path(path)
     try:
-        data = yaml.safe_load(Path(path).read_text())
-    except OSError as exc:
-        raise CameraConfigError(f"cannot read {path}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise CameraConfigError(f"{path}: not YAML ({exc})") from None
+        data = read_yaml(path)
+    except YamlFileError as exc:
+        raise CameraConfigError(str(exc)) from None
     return setup_from_dict(data)
 
 

@@ -10,9 +10,10 @@ import math
 from collections import deque
 
 import numpy as np
+from ipb_msgs.errors import IpbError
 
 
-class CameraTimingError(ValueError):
+class CameraTimingError(IpbError, ValueError):
     """Impossible frame rate, lag or history length."""
 
 

@@ -25,44 +25,32 @@ def add_arguments(parser):
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
-def _error(msg):
-    print(f"ipb diagnose: error: {msg}", file=sys.stderr)
-    return 2
-
-
 def main(args):
     """Run the diagnosis; see the module docstring."""
-    from ..plant import PlantError
-    from ..rig import RigError, load_rig
-    from ..terms import TermError
+    from ipb_msgs.errors import UsageError
+
+    from ..rig import load_rig
     from .data import load_bag_recording
-    from .errors import DiagnoseError
 
     if not 0.3 <= args.fit_fraction <= 0.9:
-        return _error("--fit-fraction must be between 0.3 and 0.9")
+        raise UsageError("--fit-fraction must be between 0.3 and 0.9")
     say = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
-    try:
-        rig = load_rig(args.rig)
-        needs_input = rig.actuator is not None and not rig.cart_fixed
-        rec = load_bag_recording(args.bag, needs_input=needs_input)
-        from .pipeline import diagnose
-        diag = diagnose(rec, rig, progress=say, fit_fraction=args.fit_fraction, effects=args.effects)
-    except (RigError, DiagnoseError, TermError, PlantError) as exc:
-        return _error(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+    rig = load_rig(args.rig)
+    needs_input = rig.actuator is not None and not rig.cart_fixed
+    rec = load_bag_recording(args.bag, needs_input=needs_input)
+    from .pipeline import diagnose
+    diag = diagnose(rec, rig, progress=say, fit_fraction=args.fit_fraction, effects=args.effects)
     rig_out = args.rig_out or (str(Path(args.report) / "improved.yaml") if args.report else None)
-    try:
-        if rig_out:
-            Path(rig_out).parent.mkdir(parents=True, exist_ok=True)
-            diag.improved_rig.save(rig_out, header=f"improved by ipb diagnose from {rec.name}\n"
-                                   f"{diag.result['fit']['verdict']}")
-        if args.json_out:
-            Path(args.json_out).write_text(json.dumps(diag.result, indent=2))
-        html_path = None
-        if args.report:
-            from .report import write_report
-            html_path = write_report(diag, args.report, rig_out)
-    except OSError as exc:
-        return _error(f"cannot write output ({exc.strerror}: {exc.filename})")
+    if rig_out:
+        Path(rig_out).parent.mkdir(parents=True, exist_ok=True)
+        diag.improved_rig.save(rig_out, header=f"improved by ipb diagnose from {rec.name}\n"
+                               f"{diag.result['fit']['verdict']}")
+    if args.json_out:
+        Path(args.json_out).write_text(json.dumps(diag.result, indent=2))
+    html_path = None
+    if args.report:
+        from .report import write_report
+        html_path = write_report(diag, args.report, rig_out)
     for line in summary_lines(diag, rig_out, html_path):
         print(line)
     return 0

@@ -18,19 +18,11 @@ def add_arguments(parser):
 
 def main(args):
     """Write the suite; see the module docstring."""
-    from ..plant import PlantError
-    from ..rig import RigError, load_rig
-    from ..terms import TermError
+    from ..rig import load_rig
     from .suite import write_suite
-    try:
-        load_rig(args.rig)
-        manifest = write_suite(args.out_dir, args.rig, args.seed, args.only,
-                               progress=lambda m: print(m, file=sys.stderr, flush=True))
-    except (RigError, TermError, PlantError) as exc:
-        print(f"ipb bench-suite: error: {str(exc).splitlines()[0]}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"ipb bench-suite: error: cannot write {exc.filename} ({exc.strerror})", file=sys.stderr)
-        return 2
+
+    load_rig(args.rig)
+    manifest = write_suite(args.out_dir, args.rig, args.seed, args.only,
+                           progress=lambda m: print(m, file=sys.stderr, flush=True))
     print(f"wrote {len(manifest['cases'])} recordings and manifest.json to {args.out_dir}")
     return 0
