@@ -13,8 +13,10 @@ its own error line or catches its own tuple of exception types.
 import argparse
 import importlib
 import sys
+import warnings
 
 from ipb_msgs.errors import IpbError
+from ipb_msgs.finite import DataWarning
 
 #: what the one handler turns into ``ipb <tool>: error: ...`` and exit status 2.
 BAD_INPUT = (IpbError, OSError)
@@ -70,14 +72,31 @@ def error_line(prog, exc):
 
 
 def run_tool(prog, module, args):
-    """Run ``module.main(args)``; bad input becomes one line on stderr and exit status 2."""
-    try:
-        return int(module.main(args) or 0)
-    except KeyboardInterrupt:
-        return 130
-    except BAD_INPUT as exc:
-        print(error_line(getattr(args, "prog", None) or prog, exc), file=sys.stderr)
-        return 2
+    """Run ``module.main(args)``; bad input becomes one line on stderr and exit status 2.
+
+    A :class:`ipb_msgs.finite.DataWarning` (input repaired, e.g. NaN samples
+    skipped) is printed as ``ipb <tool>: warning: ...``, once per message.
+    """
+    prog = getattr(args, "prog", None) or prog
+
+    default_show = warnings.showwarning
+
+    def show(message, category, *rest, **kwargs):
+        if issubclass(category, DataWarning):
+            print(f"{prog}: warning: {message}", file=sys.stderr)
+        else:
+            default_show(message, category, *rest, **kwargs)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("default", DataWarning)
+        warnings.showwarning = show
+        try:
+            return int(module.main(args) or 0)
+        except KeyboardInterrupt:
+            return 130
+        except BAD_INPUT as exc:
+            print(error_line(prog, exc), file=sys.stderr)
+            return 2
 
 
 def main(argv=None):

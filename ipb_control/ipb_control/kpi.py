@@ -196,6 +196,7 @@ def kpis_from_bag(path, topic=None, start=None):
     KPI times use the JointState stamps.
     """
     from ipb_msgs import bag, contract
+    from ipb_msgs.finite import finite_rows
 
     topic = topic or contract.JOINT_STATES
     data = bag.read_bag(path, [topic, contract.MOTOR_VOLTAGE])
@@ -203,9 +204,14 @@ def kpis_from_bag(path, topic=None, start=None):
         raise KPIError(f"{path}: no messages on {topic} (topics: {', '.join(sorted(data)) or 'none'})")
     log_js = np.array([m[0] for m in data[topic]])
     t, pos, _ = bag.joint_state_arrays(data[topic])
+    keep = finite_rows(t, pos, what=f"{path} {topic}")
+    log_js, t, pos = log_js[keep], t[keep], pos[keep]
     volts = data.get(contract.MOTOR_VOLTAGE, [])
     log_u = np.array([m[0] for m in volts])
     u = np.array([m[1].data for m in volts], dtype=float)
+    if u.size:
+        keep = finite_rows(log_u, u, what=f"{path} {contract.MOTOR_VOLTAGE}", minimum=0)
+        log_u, u = log_u[keep], u[keep]
     t_start = log_js[0] + (0.0 if start is None else float(start))
     keep = log_js >= t_start
     if keep.sum() < 2:

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from . import contract
+from .finite import finite_rows
 from .errors import IpbError
 
 
@@ -310,16 +311,25 @@ def joint_state_arrays(messages, names=contract.JOINT_NAMES):
 
 
 def read_joint_states(path, topic=contract.JOINT_STATES):
-    """``(t, position, velocity)`` of one JointState topic, in stamp order."""
+    """``(t, position, velocity)`` of one JointState topic, in stamp order.
+
+    Samples whose stamp or position is NaN/inf are skipped with a
+    :class:`~ipb_msgs.finite.DataWarning` (fewer than 2 finite ones:
+    :class:`~ipb_msgs.finite.NonFiniteError`); velocity may be NaN (absent).
+    """
     t, pos, vel = joint_state_arrays(_require(read_bag(path, [topic]), topic, path))
+    keep = finite_rows(t, pos, what=f"{path} {topic}")
+    t, pos, vel = t[keep], pos[keep], vel[keep]
     order = np.argsort(t, kind="stable")
     return t[order], pos[order], vel[order]
 
 
 def read_float64(path, topic=contract.MOTOR_VOLTAGE):
-    """``(log_time s, value)`` arrays of a Float64 topic."""
+    """``(log_time s, value)`` arrays of a Float64 topic (NaN/inf values skipped with a warning)."""
     msgs = _require(read_bag(path, [topic]), topic, path)
-    return np.array([m[0] for m in msgs]), np.array([m[1].data for m in msgs], dtype=float)
+    t, value = np.array([m[0] for m in msgs]), np.array([m[1].data for m in msgs], dtype=float)
+    keep = finite_rows(t, value, what=f"{path} {topic}", minimum=1)
+    return t[keep], value[keep]
 
 
 def read_bool(path, topic):

@@ -8,8 +8,6 @@ Two images are the minimum, three spread along the track are better.
 ``--points CSV`` adds rows ``u,v,X,Y`` (distorted pixels, plane metres).
 Writes the input config with the new ``plane.homography`` to ``--out``.
 """
-
-
 import numpy as np
 
 from .calibration import CalibrationError, calibrate_plane

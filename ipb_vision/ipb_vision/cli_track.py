@@ -7,10 +7,12 @@ reason for frames without an estimate.  With ``--truth`` (the CSV ``ipb
 render`` writes) the angle and cart errors are printed (and written with
 ``--json``).
 """
+import contextlib
 import csv
 import json
 import math
-
+import os
+import sys
 
 import numpy as np
 
@@ -37,7 +39,26 @@ def _truth(path):
     if not {"frame", "x", "theta"} <= set(data.dtype.names or ()):
         raise BadFrameError(f"{path}: need columns frame,x,theta")
     data = np.atleast_1d(data)
+    for name in ("frame", "x", "theta"):
+        bad = np.flatnonzero(~np.isfinite(data[name].astype(float)))
+        if bad.size:
+            raise BadFrameError(f"{path}: column {name} of data row {bad[0] + 1} is not a number "
+                                f"({bad.size} such rows)")
     return {int(f): (x, th) for f, x, th in zip(data["frame"], data["x"], data["theta"])}
+
+
+@contextlib.contextmanager
+def quiet_stderr():
+    """Send file descriptor 2 (C libraries' stderr: FFmpeg, OpenCV) to /dev/null meanwhile."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
 
 
 def _summary(errors, frames, lost):
@@ -55,7 +76,8 @@ def track_video(args):
 
     cfg = load_config(args.config)
     truth = _truth(args.truth) if args.truth else None
-    cap = cv2.VideoCapture(args.video)
+    with quiet_stderr():  # FFmpeg prints its own complaint about a broken file before ours
+        cap = cv2.VideoCapture(args.video)
     if not cap.isOpened():
         raise BadFrameError(f"cannot open video {args.video}")
     fps = args.fps or cap.get(cv2.CAP_PROP_FPS) or 60.0

@@ -37,6 +37,8 @@ def _check(t, pos, what):
     if len(t) < 3:
         raise CompareError(f"{what}: need at least 3 samples, got {len(t)}")
     keep = np.isfinite(t) & np.all(np.isfinite(pos[:, :2]), axis=1)
+    if keep.sum() < 3:
+        raise CompareError(f"{what}: only {int(keep.sum())} of {len(t)} samples are finite (NaN/inf)")
     t, pos = t[keep], pos[keep, :2]
     order = np.argsort(t, kind="stable")
     t, pos = t[order], pos[order]

@@ -90,6 +90,8 @@ def config_from_dict(data):
     """Validate the YAML structure and build a :class:`TrackerConfig`."""
     cam, markers, plane = (_section(data, k) for k in ("camera", "markers", "plane"))
     tracking = data.get("tracking", {}) or {}
+    if not isinstance(tracking, dict) or not isinstance(cam.get("distortion", {}) or {}, dict):
+        raise TrackerConfigError("tracking and camera.distortion must be mappings")
     try:
         width, height = (int(v) for v in cam["image_size"])
         kmat = np.array([[float(cam["fx"]), 0.0, float(cam["cx"])], [0.0, float(cam["fy"]), float(cam["cy"])],
@@ -104,8 +106,12 @@ def config_from_dict(data):
                             float(markers.get("length_tolerance", 0.15)), int(tracking.get("roi_size", 100)),
                             homography, float(plane.get("track_half_length", 1.0)), float(cam.get("fps", 60.0)),
                             float(cam.get("readout_time", 0.0)))
-    except (KeyError, TypeError, ValueError) as exc:
+    except (KeyError, TypeError, ValueError, OverflowError) as exc:
         raise TrackerConfigError(f"bad or missing value: {exc}") from None
+    numbers = (kmat, dcoef, cfg.pendulum_length, cfg.length_tolerance, cfg.fps, cfg.readout_time,
+               cfg.track_half_length)
+    if not all(np.all(np.isfinite(v)) for v in numbers):
+        raise TrackerConfigError("camera, markers and plane values must be finite (no .nan/.inf)")
     if width <= 0 or height <= 0 or kmat[0, 0] <= 0 or kmat[1, 1] <= 0:
         raise TrackerConfigError("image size and focal lengths must be positive")
     if not cfg.fps > 0 or not 0 <= cfg.readout_time < 1.0 / cfg.fps:

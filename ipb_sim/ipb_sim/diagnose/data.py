@@ -183,6 +183,7 @@ def load_bag_recording(path, needs_input=True):
     from pathlib import Path
 
     from ipb_msgs import contract
+    from ipb_msgs.finite import finite_rows
     try:
         from ipb_msgs.bag import BagError, joint_state_arrays, read_bag
     except ImportError as exc:
@@ -205,4 +206,9 @@ def load_bag_recording(path, needs_input=True):
         raise DiagnoseError(f"{path}: cannot decode ({type(exc).__name__}: {exc})".splitlines()[0]) from None
     if needs_input and u.size == 0:
         raise DiagnoseError(f"{path}: no {contract.MOTOR_VOLTAGE} messages (the rig is driven)")
+    keep = finite_rows(t, pos, what=f"{path} {contract.JOINT_STATES}")
+    t, pos = t[keep], pos[keep]
+    if u.size:
+        keep = finite_rows(t_u, u, what=f"{path} {contract.MOTOR_VOLTAGE}", minimum=1 if needs_input else 0)
+        t_u, u = t_u[keep], u[keep]
     return uniform_recording(t, pos, t_u, u, name=Path(path).name)
