@@ -29,6 +29,15 @@ class Broken(Controller):
         raise RuntimeError("boom")
 
 
+class Flaky(Controller):
+    """Raises ``math domain error`` while ``Flaky.fail`` is set, else 1 V."""
+    name = "flaky"
+    fail = True
+
+    def update(self, t, state):
+        return math.sqrt(-1.0) if Flaky.fail else 1.0
+
+
 @pytest.fixture(scope="module")
 def rig():
     return load_rig("upgraded")
@@ -142,3 +151,14 @@ def test_velocity_filter_is_first_order():
     est.update(0.0, [0.0, 0.0], [math.nan] * 2)
     state = est.update(0.01, [0.01, 0.0], [math.nan] * 2)
     assert state[2] == pytest.approx(1.0 * (1 - math.exp(-2 * math.pi * 10.0 * 0.01)))
+
+
+def test_error_clears_once_the_law_recovers(rig):
+    loop = ControlLoop(rig, f"{__name__}:Flaky", {}, RATE)
+    Flaky.fail = True
+    feed(loop, 0.0)
+    assert loop.tick(0.0) == 0.0 and loop.last_error == "ValueError: math domain error"
+    Flaky.fail = False
+    feed(loop, DT)
+    assert loop.tick(DT) == 1.0
+    assert loop.reason == env.OK and loop.last_error == ""

@@ -101,3 +101,18 @@ def test_diagnostics_warns_on_counter_increase_only():
     judge = DiagnosticsJudge()
     assert judge.judge(dict(connected=True, parser_bad_crc=3))[0] == 1
     assert judge.judge(dict(connected=True, parser_bad_crc=3))[0] == 0
+
+
+def test_diagnostics_error_when_the_open_port_goes_silent():
+    judge = DiagnosticsJudge(silence_timeout=0.5)
+    frames = [(0.0, 10), (1.0, 1010), (2.0, 1010), (3.0, 1010), (4.0, 1010), (5.0, 2010)]
+    report = [judge.judge(dict(connected=True, parser_frames_ok=n), now) for now, n in frames]
+    assert [level for level, _ in report] == [0, 0, 2, 2, 2, 0]
+    assert report[4][1] == "DAQ port open but silent: no telemetry for 3.0 s"
+
+
+def test_diagnostics_silence_restarts_at_reconnect():
+    judge = DiagnosticsJudge(silence_timeout=0.5)
+    judge.judge(dict(connected=True, parser_frames_ok=5), 0.0)
+    assert judge.judge(dict(connected=False, parser_frames_ok=5), 1.0) == (2, "DAQ not connected")
+    assert judge.judge(dict(connected=True, parser_frames_ok=5), 1.2)[0] == 0

@@ -139,6 +139,7 @@ class ControlLoop:
                     self._start(t)
                 u = self.controller.update(t, self.state.copy())
                 self.u_law = u
+                self.last_error = ""  # recovered: the status must not keep an old error
             except Exception as exc:  # a user's plug-in must not take the node down
                 self.last_error = f"{type(exc).__name__}: {exc}"
                 self.u_last, self.reason = 0.0, CONTROLLER_ERROR

@@ -124,19 +124,46 @@ class TelemetryDecoder:
 
 
 class DiagnosticsJudge:
-    """Level of a diagnostics report: 0 OK, 1 WARN, 2 ERROR (diagnostic_msgs values)."""
+    """Level of a diagnostics report: 0 OK, 1 WARN, 2 ERROR (diagnostic_msgs values).
 
-    def __init__(self):
+    Parameters
+    ----------
+    silence_timeout : float
+        A connected port that delivered no telemetry frame for longer than
+        this [s] is an ERROR (the firmware streams at 1 kHz; a hung board or
+        a pty nobody writes to keeps the port open but silent).
+    """
+
+    def __init__(self, silence_timeout=0.5):
         self._previous = {}
+        self.silence_timeout = float(silence_timeout)
+        self._frames = None
+        self._progress_at = None
 
-    def judge(self, values):
-        """``(level, message)`` for the dict of :meth:`TelemetryDecoder.diagnostics` plus link state."""
+    def _silent_for(self, values, now):
+        """Seconds without a new frame (0 while frames arrive); needs ``parser_frames_ok`` and ``now``."""
+        frames = values.get("parser_frames_ok")
+        if now is None or frames is None:
+            return 0.0
+        if self._progress_at is None or frames != self._frames or not values.get("connected", False):
+            self._frames, self._progress_at = frames, now
+            return 0.0
+        return now - self._progress_at
+
+    def judge(self, values, now=None):
+        """``(level, message)`` for the dict of :meth:`TelemetryDecoder.diagnostics` plus link state.
+
+        ``now`` [s] (any monotonic clock) enables the silence check.
+        """
         grew = [k for k in TROUBLE_COUNTERS
                 if k in values and values[k] > self._previous.get(k, 0)]
         self._previous = {k: values[k] for k in TROUBLE_COUNTERS if k in values}
         flags = str(values.get("flags", "")).split(",")
+        silent = self._silent_for(values, now)
         if not values.get("connected", False):
             return 2, "DAQ not connected"
+        if silent > self.silence_timeout:
+            return 2, f"DAQ port open but silent: no telemetry for {silent:.1f} s"
         if "driver_fault" in flags:
             return 2, "motor driver fault"
         problems = [f"{k} +" for k in grew]

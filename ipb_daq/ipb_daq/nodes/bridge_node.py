@@ -87,7 +87,7 @@ class BridgeNode(Node):
         values = self.decoder.diagnostics()
         values.update(connected=self.link.connected.is_set(), commands_stale=self.policy.stale,
                       commands_sent=self.policy.sent_commands, port_lost=self.link.lost_count)
-        level, text = self.judge.judge(values)
+        level, text = self.judge.judge(values, self.now_s())
         status = DiagnosticStatus(level=bytes([level]), name="ipb_daq: bridge", message=text,
                                   hardware_id=self.link.port,
                                   values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
