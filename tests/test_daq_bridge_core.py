@@ -116,3 +116,16 @@ def test_diagnostics_silence_restarts_at_reconnect():
     judge.judge(dict(connected=True, parser_frames_ok=5), 0.0)
     assert judge.judge(dict(connected=False, parser_frames_ok=5), 1.0) == (2, "DAQ not connected")
     assert judge.judge(dict(connected=True, parser_frames_ok=5), 1.2)[0] == 0
+
+
+def test_brake_sends_one_brake_and_then_silence():
+    from ipb_daq import protocol as P
+    policy = CommandPolicy(12.0)
+    policy.on_voltage(3.0, 0.0)
+    assert policy.brake(0.001) == P.pack_command(P.brake())
+    assert policy.stale and all(policy.on_tick(0.001 + 0.01 * k) is None for k in range(10))
+
+
+def test_diagnostics_error_names_the_commanders():
+    level, text = DiagnosticsJudge().judge(dict(connected=True, commanders="2 commanders on /v: /c x2"))
+    assert (level, text) == (2, "2 commanders on /v: /c x2: braked")

@@ -166,6 +166,8 @@ class DiagnosticsJudge:
             return 2, f"DAQ port open but silent: no telemetry for {silent:.1f} s"
         if "driver_fault" in flags:
             return 2, "motor driver fault"
+        if values.get("commanders"):
+            return 2, f"{values['commanders']}: braked"
         problems = [f"{k} +" for k in grew]
         if "latch_left" in flags or "latch_right" in flags:
             problems.append("limit latched (call " + CLEAR_LATCH_SERVICE + ")")
@@ -218,6 +220,13 @@ class CommandPolicy:
         self._received = now
         self.stale = False
         return self._voltage_frame(now)
+
+    def brake(self, now):
+        """Brake now and stay silent until the next voltage (the firmware watchdog holds the brake)."""
+        self.stale = True
+        self._received = -math.inf
+        self.sent_commands += 1
+        return P.pack_command(P.brake())
 
     def on_tick(self, now):
         """Periodic call; returns a frame to send, or None."""

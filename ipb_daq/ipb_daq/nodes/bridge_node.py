@@ -19,6 +19,7 @@ from ipb_daq.bridge_core import (CLEAR_LATCH_SERVICE, DIAGNOSTICS_TOPIC, Command
 from ipb_daq.conversions import CountScale
 from ipb_daq.serial_link import SerialLink
 from ipb_msgs import contract, qos
+from ipb_msgs.commanders import CommanderGuard, endpoint_names
 from ipb_msgs.convert import make_joint_state
 from ipb_msgs.node_main import run
 from ipb_sim.rig import load_rig
@@ -51,6 +52,8 @@ class BridgeNode(Node):
                                on_connect=self.on_connect, reconnect_period=p["reconnect_period"])
         self.create_timer(self.policy.keepalive / 2, self.on_tick)
         self.create_timer(1.0, self.on_diagnostics)
+        self.commanders = CommanderGuard()  # two controllers must not fight: brake and say who
+        self.create_timer(0.2, self.check_commanders)
         self.link.start()
 
     def now_s(self):
@@ -70,7 +73,18 @@ class BridgeNode(Node):
             if self.on_publish is not None:
                 self.on_publish(s, arrival, self.now_s())
 
+    def check_commanders(self):
+        text = self.commanders.update(endpoint_names(self.get_publishers_info_by_topic(contract.MOTOR_VOLTAGE)))
+        if text and self.commanders.conflict:
+            self.get_logger().error(text)
+        elif text:
+            self.get_logger().info(text)
+        if text and self.commanders.conflict:
+            self.link.write(self.policy.brake(self.now_s()))
+
     def on_voltage(self, msg):
+        if self.commanders.conflict:
+            return  # braked; the firmware watchdog keeps it so
         self.link.write(self.policy.on_voltage(msg.data, self.now_s()))
 
     def on_tick(self):
@@ -86,7 +100,8 @@ class BridgeNode(Node):
     def on_diagnostics(self):
         values = self.decoder.diagnostics()
         values.update(connected=self.link.connected.is_set(), commands_stale=self.policy.stale,
-                      commands_sent=self.policy.sent_commands, port_lost=self.link.lost_count)
+                      commands_sent=self.policy.sent_commands, port_lost=self.link.lost_count,
+                      commanders=self.commanders.message())
         level, text = self.judge.judge(values, self.now_s())
         status = DiagnosticStatus(level=bytes([level]), name="ipb_daq: bridge", message=text,
                                   hardware_id=self.link.port,

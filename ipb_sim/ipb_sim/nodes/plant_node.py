@@ -21,6 +21,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
 from ipb_msgs import contract, qos
+from ipb_msgs.commanders import CommanderGuard, endpoint_names
 from ipb_msgs.convert import make_joint_state
 from ipb_msgs.node_main import run
 from ipb_msgs.units import seconds_to_stamp
@@ -63,12 +64,23 @@ class PlantNode(Node):
             self.wait_for = max(self.wait_for, 1)  # someone to answer
         self.started = not (self.wait_for or self.wait_for_truth or self.wait_command)
         self.create_timer(self.bench.dt / self.time_scale, self.on_tick)
+        self.commanders = CommanderGuard()  # two controllers must not fight: brake and say who
+        self.create_timer(0.2, self.check_commanders)
         self.get_logger().info(f"plant: rig {self.bench.plant.rig.name}, {rate:g} Hz, "
                                f"initial state {list(initial)}")
 
+    def check_commanders(self):
+        text = self.commanders.update(endpoint_names(self.get_publishers_info_by_topic(contract.MOTOR_VOLTAGE)))
+        if text and self.commanders.conflict:
+            self.get_logger().error(text)
+        elif text:
+            self.get_logger().info(text)
+        if self.commanders.conflict:
+            self.bench.command(0.0, self.bench.t)  # 0 V across the motor: it brakes
+
     def on_voltage(self, msg):
         self.got_command = self.answered = True
-        self.bench.command(msg.data, self.bench.t)
+        self.bench.command(0.0 if self.commanders.conflict else msg.data, self.bench.t)
         if self.lockstep and self.started:
             self.step_lockstep()  # the next sample at once (if due) instead of at the next tick
 
