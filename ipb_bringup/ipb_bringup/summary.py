@@ -6,6 +6,8 @@ import numpy as np
 from ipb_msgs import contract
 from ipb_msgs import bag
 
+from .gaps import gap_text, sample_gaps
+
 
 def summarize(path):
     """Return ``(text, facts)`` describing the bag at ``path``."""
@@ -27,6 +29,10 @@ def summarize(path):
                      f"[{pos[:, 0].min():+.4f}, {pos[:, 0].max():+.4f}] m; pendulum angle from "
                      f"upright {err[0]:+.2f}° at the start, {err[-1]:+.2f}° at the end "
                      f"(largest |deviation| {np.abs(err).max():.2f}°).")
+        gaps = sample_gaps(t)
+        facts.update(missing_samples=gaps["missing"], gaps=gaps["gaps"], longest_gap=gaps["longest_s"])
+        if gaps["missing"]:
+            parts.append(gap_text("Encoders", t, t0=t[0]))
     if counts.get(contract.MOTOR_VOLTAGE):
         v = np.array([m.data for _, m in data[contract.MOTOR_VOLTAGE]], dtype=float)
         facts.update(peak_voltage=float(np.abs(v).max()), rms_voltage=float(np.sqrt(np.mean(v ** 2))))
