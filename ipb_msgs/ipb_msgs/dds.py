@@ -8,8 +8,10 @@ reads ``FASTRTPS_DEFAULT_PROFILES_FILE`` (it ignores the ``FASTDDS_`` name).
 Do not combine it with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``: that
 reopens sockets on other interfaces.
 
-For a multi-machine graph set ``IPB_DDS_PROFILE=off``; then ipb leaves the
-DDS environment as the user set it.
+For a multi-machine graph set ``IPB_DDS_PROFILE`` to the shipped
+``config/fastdds_multimachine.xml`` (:func:`multimachine_profile_path`; UDPv4
+on the bench network's interfaces only, edit its addresses) or to your own
+profile; ``IPB_DDS_PROFILE=off`` leaves the DDS environment as the user set it.
 """
 import os
 from importlib import resources
@@ -21,6 +23,11 @@ SWITCH_ENV = "IPB_DDS_PROFILE"
 def profile_path():
     """Absolute path of the shipped loopback Fast DDS profile."""
     return str(resources.files("ipb_msgs").joinpath("config/fastdds_loopback.xml"))
+
+
+def multimachine_profile_path():
+    """Absolute path of the shipped multi-machine Fast DDS profile (edit its addresses)."""
+    return str(resources.files("ipb_msgs").joinpath("config/fastdds_multimachine.xml"))
 
 
 def loopback_env(env=None, domain_id=None):
