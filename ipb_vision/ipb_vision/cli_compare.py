@@ -37,8 +37,8 @@ def read_joint_states(path, topic):
 
     try:
         t, pos, _ = bag.read_joint_states(path, topic)
-    except bag.BagError as exc:
-        raise BagReadError(str(exc)) from None
+    except IpbError:  # BagError, NonFiniteError: already one line naming the file
+        raise
     except Exception as exc:  # mcap raises a variety of types for damaged or foreign files
         raise BagReadError(f"cannot read {path}: {exc}") from None
     return t, pos
@@ -59,6 +59,9 @@ def _print_summary(s):
                   + "".join(f"{st[k]:9.3f}" for k in ("mean", "mean_abs", "rms", "p95", "max")))
     for name, r in s["regions"].items():
         a, x = r["angle_error_deg"], r["cart_error_mm"]
+        if not a["n"]:
+            print(f"region {name:7s}: no samples")
+            continue
         print(f"region {name:7s}: n={a['n']:5d}  angle mean|e| {a['mean_abs']:.3f} deg p95 {a['p95']:.3f}; "
               f"cart mean|e| {x['mean_abs']:.2f} mm p95 {x['p95']:.2f}")
 
