@@ -201,11 +201,11 @@ def bringup_recorder_killed(folder, duration=6.0):
     except subprocess.TimeoutExpired:
         proc.kill()
         out, err = proc.communicate()
-    lines = [line for line in err.splitlines() if line.strip() and "[" not in line[:1]]
-    first = next(iter(lines), "")
+    errors = [line for line in err.splitlines() if ": error: " in line]
+    first = next(iter(errors), "")
     if not killed:
         return False, "recorder not found/killed", proc.returncode, first, time.monotonic() - start
-    ok = "Traceback" not in err and "recovered" in first and "Summary:" in out
+    ok = "Traceback" not in err and len(errors) == 1 and "recovered" in out and "Summary:" in out
     return ok, "" if ok else "no one-line report", proc.returncode, first, time.monotonic() - start
 
 

@@ -71,7 +71,7 @@ def test_no_tool_prints_its_own_bad_input_exit(module):
     assert "return 2" not in source and "exit(2)" not in source
 
 
-def test_bringup_summarizes_a_bag_its_killed_recorder_left(tmp_path, capsys):
+def test_bringup_summarizes_a_bag_its_killed_recorder_left(tmp_path):
     from ipb_bringup.cli_bringup import summarize_incomplete
     from ipb_msgs import bag, contract
 
@@ -81,6 +81,7 @@ def test_bringup_summarizes_a_bag_its_killed_recorder_left(tmp_path, capsys):
         writer.write_joint_state(contract.JOINT_STATES, 0.01 * k, [0.0, 3.1])
     writer._stream.close()  # killed: chunks on disk, no summary or footer
     text = summarize_incomplete(str(path), -9, "truncated")
-    assert "Encoders:" in text and (tmp_path / "run_recovered.mcap").exists()
-    err = capsys.readouterr().err.splitlines()
-    assert len(err) == 1 and err[0].startswith("ipb bringup: error: the recorder (exit -9)")
+    assert text.startswith(f"The recorder (exit -9) did not close {path}; recovered ")
+    n = int(text.split("; recovered ")[1].split()[0])
+    assert 30 <= n < 50  # the torn last chunk is lost
+    assert f"Encoders: {n} samples" in text and (tmp_path / "run_recovered.mcap").exists()

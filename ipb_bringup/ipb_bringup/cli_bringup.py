@@ -227,7 +227,11 @@ def main(args):
     try:
         text, _ = summarize(record)
     except bag.BagError as exc:  # a killed recorder leaves its last chunk incomplete
-        text, early = summarize_incomplete(record, codes.get("recorder"), exc), early or [None]
+        text = summarize_incomplete(record, codes.get("recorder"), exc)
+        if not early:  # else the early exit was already reported in one line
+            print(f"ipb bringup: error: the recorder (exit {codes.get('recorder')}) did not close {record}",
+                  file=sys.stderr)
+            early = [None]
     print("\nSummary: " + text)
     return 1 if early else 0
 
@@ -235,16 +239,14 @@ def main(args):
 def summarize_incomplete(record, recorder_code, exc):
     """Summary of a bag the recorder did not close: recover it beside ``record`` and summarize that.
 
-    Returns the summary text, or one line saying what is wrong when nothing
-    can be recovered (also printed as ``ipb bringup: error: ...``).
+    Returns the summary text, saying first what was recovered (or that
+    nothing could be, and why).
     """
     fixed = os.path.splitext(record)[0] + "_recovered.mcap"
-    why = f"the recorder (exit {recorder_code}) did not close {record}"
+    why = f"The recorder (exit {recorder_code}) did not close {record}"
     try:
         n = bag.recover(record, fixed)
         text, _ = summarize(fixed)
     except bag.BagError as again:
-        print(f"ipb bringup: error: {why}: {again}", file=sys.stderr)
-        return f"nothing recoverable from {record} ({exc})."
-    print(f"ipb bringup: error: {why}; recovered {n} messages into {fixed}", file=sys.stderr)
-    return text
+        return f"{why} and nothing is recoverable ({again}; reading it: {exc})."
+    return f"{why}; recovered {n} messages into {fixed}. {text}"
