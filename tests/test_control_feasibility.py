@@ -5,7 +5,7 @@ import pytest
 
 from ipb_bringup.cli import main as ipb_main
 from ipb_control import feasibility as fz
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 
 @pytest.fixture(scope="module")

@@ -149,7 +149,7 @@ def _search(rig, args, params):
 
 
 def main(args):
-    from ipb_sim.rig import load_rig
+    from ipb_msgs.rig import load_rig
 
     from . import feasibility as fz
     from .feasibility_bound import min_cart_travel

@@ -41,7 +41,7 @@ def format_line(sample, decoder):
 def main(args):
     if args.print_rate <= 0 or args.duration < 0:
         raise UsageError("--print-rate must be > 0 and --duration >= 0")
-    from ipb_sim.rig import load_rig
+    from ipb_msgs.rig import load_rig
     scale = CountScale.from_rig(load_rig(args.rig))
     try:
         port = serial.Serial(args.port, args.baud, timeout=0.05)

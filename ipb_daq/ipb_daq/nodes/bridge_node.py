@@ -22,7 +22,7 @@ from ipb_msgs import contract, qos
 from ipb_msgs.commanders import CommanderGuard, endpoint_names
 from ipb_msgs.convert import make_joint_state
 from ipb_msgs.node_main import run
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 
 class BridgeNode(Node):
