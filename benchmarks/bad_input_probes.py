@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-RIG = ROOT / "ipb_sim" / "ipb_sim" / "rigs" / "thesis.yaml"
+RIG = ROOT / "ipb_msgs" / "ipb_msgs" / "rigs" / "thesis.yaml"
 
 #: (name, argv with {placeholders} for make_inputs paths, expected "error" or "warning")
 PROBES = [

@@ -24,7 +24,8 @@ def _error_classes():
     for name in _modules():
         module = importlib.import_module(name)
         for _, obj in inspect.getmembers(module, inspect.isclass):
-            if obj.__module__ == name and issubclass(obj, Exception) and obj is not IpbError:
+            if (obj.__module__ == name and issubclass(obj, Exception) and not issubclass(obj, Warning)
+                    and obj is not IpbError):
                 found.append(obj)
     return found
 
