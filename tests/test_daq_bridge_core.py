@@ -129,3 +129,10 @@ def test_brake_sends_one_brake_and_then_silence():
 def test_diagnostics_error_names_the_commanders():
     level, text = DiagnosticsJudge().judge(dict(connected=True, commanders="2 commanders on /v: /c x2"))
     assert (level, text) == (2, "2 commanders on /v: /c x2: braked")
+
+
+def test_diagnostics_error_before_the_first_frame():
+    judge = DiagnosticsJudge()
+    assert judge.judge(dict(connected=True, parser_frames_ok=0), 0.0) == (
+        2, "DAQ port open but silent: no telemetry yet")
+    assert judge.judge(dict(connected=True, parser_frames_ok=7), 0.2)[0] == 0

@@ -164,6 +164,8 @@ class DiagnosticsJudge:
             return 2, "DAQ not connected"
         if silent > self.silence_timeout:
             return 2, f"DAQ port open but silent: no telemetry for {silent:.1f} s"
+        if now is not None and values.get("parser_frames_ok") == 0:
+            return 2, "DAQ port open but silent: no telemetry yet"
         if "driver_fault" in flags:
             return 2, "motor driver fault"
         if values.get("commanders"):
