@@ -83,7 +83,7 @@ def test_implausible_track_aborts():
 
 @pytest.mark.parametrize("field", ["seek_voltage", "pause", "soft_margin"])
 def test_bad_config(field):
-    with pytest.raises(cal.CalibrationError):
+    with pytest.raises(cal.HomingError):
         HomingConfig(**{field: -1.0})
 
 

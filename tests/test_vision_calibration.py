@@ -45,7 +45,7 @@ def test_inconsistent_points_raise(setup, cfg):
     px = model.project(setup, model.plane_points(setup, KNOWN))
     wrong = KNOWN.copy()
     wrong[0] += (0.1, 0.0)  # a mistyped cart position
-    with pytest.raises(calibration.CalibrationError, match="disagree"):
+    with pytest.raises(calibration.PlaneCalibrationError, match="disagree"):
         calibration.calibrate_plane(cfg, px, wrong)
 
 
@@ -64,5 +64,5 @@ def test_noisy_points_give_mm_level_residual(setup, cfg):
     (np.full((4, 2), np.nan), KNOWN[:4], "finite"),
 ])
 def test_bad_points_raise(cfg, pixels, plane, message):
-    with pytest.raises(calibration.CalibrationError, match=message):
+    with pytest.raises(calibration.PlaneCalibrationError, match=message):
         calibration.calibrate_plane(cfg, pixels, plane)

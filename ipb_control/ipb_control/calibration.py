@@ -21,7 +21,7 @@ IDLE, SEEK_LEFT, PAUSE_LEFT, SEEK_RIGHT, PAUSE_RIGHT, CENTRE, DONE, ABORTED = (
 FINISHED = (DONE, ABORTED)
 
 
-class CalibrationError(IpbError, ValueError):
+class HomingError(IpbError, ValueError):
     """Bad homing configuration."""
 
 
@@ -59,7 +59,7 @@ class HomingConfig:
     def __post_init__(self):
         for key, value in vars(self).items():
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise CalibrationError(f"homing {key} must be a positive number, got {value!r}")
+                raise HomingError(f"homing {key} must be a positive number, got {value!r}")
 
 
 def config_for_rig(rig, seek_voltage=None, seek_speed=0.1, **overrides):

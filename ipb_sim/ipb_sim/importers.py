@@ -86,7 +86,7 @@ class ColumnSpec:
 
 
 @dataclass
-class Recording:
+class ImportedRecording:
     """Contract arrays: ``t`` (n,) [s], ``position`` (n, 2) [x m, theta rad],
     ``velocity`` (n, 2) or None [m/s, rad/s], ``voltage`` (n,) [V]."""
 
@@ -254,7 +254,7 @@ def _conform(label, value, lengths):
 
 
 def build_recording(table, spec):
-    """Apply a :class:`ColumnSpec` to a :class:`Table`; returns a :class:`Recording`."""
+    """Apply a :class:`ColumnSpec` to a :class:`Table`; returns a :class:`ImportedRecording`."""
     if spec.theta_zero not in ("hanging", "upright"):
         raise ImportSpecError(f"theta zero must be hanging or upright, got {spec.theta_zero!r}")
     if spec.theta_sign not in (1.0, -1.0, 1, -1):
@@ -317,12 +317,12 @@ def build_recording(table, spec):
             x_dot = np.zeros(t.size) if spec.x is None or _constant(spec.x) is not None \
                 else np.full(t.size, np.nan)
         velocity = np.stack([x_dot, theta_dot], axis=1)
-    return Recording(t=t, position=np.stack([x, theta], axis=1), velocity=velocity,
+    return ImportedRecording(t=t, position=np.stack([x, theta], axis=1), velocity=velocity,
                      voltage=joined["voltage"], notes=notes)
 
 
 def write_bag(path, recording):
-    """Write a :class:`Recording` as an MCAP bag with ``/ipb/joint_states`` and ``/ipb/motor/voltage``.
+    """Write a :class:`ImportedRecording` as an MCAP bag with ``/ipb/joint_states`` and ``/ipb/motor/voltage``.
 
     Each sample becomes one JointState stamped (and logged) at ``t`` and one
     Float64 logged at ``t``.  Returns the number of messages written.

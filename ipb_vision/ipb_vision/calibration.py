@@ -15,7 +15,7 @@ from ipb_msgs.errors import IpbError
 UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 1e-10)
 
 
-class CalibrationError(IpbError, ValueError):
+class PlaneCalibrationError(IpbError, ValueError):
     """Too few, degenerate or inconsistent calibration points."""
 
 
@@ -51,7 +51,7 @@ def calibrate_plane(cfg, pixels, plane_xy, max_rms=0.01):
         Their known pendulum-plane positions [m].
     max_rms : float
         Largest acceptable RMS residual [m]; above it the points disagree
-        (a wrong blob, a mistyped position) and :class:`CalibrationError` is raised.
+        (a wrong blob, a mistyped position) and :class:`PlaneCalibrationError` is raised.
 
     Returns
     -------
@@ -63,20 +63,20 @@ def calibrate_plane(cfg, pixels, plane_xy, max_rms=0.01):
     px = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
     xy = np.asarray(plane_xy, dtype=np.float64).reshape(-1, 2)
     if len(px) != len(xy):
-        raise CalibrationError(f"{len(px)} pixels but {len(xy)} plane points")
+        raise PlaneCalibrationError(f"{len(px)} pixels but {len(xy)} plane points")
     if len(px) < 4:
-        raise CalibrationError(f"need at least 4 points, got {len(px)}")
+        raise PlaneCalibrationError(f"need at least 4 points, got {len(px)}")
     if not (np.all(np.isfinite(px)) and np.all(np.isfinite(xy))):
-        raise CalibrationError("points must be finite")
+        raise PlaneCalibrationError("points must be finite")
     centred = xy - xy.mean(axis=0)
     if np.linalg.matrix_rank(centred, tol=1e-6) < 2:
-        raise CalibrationError("plane points are collinear; add points off the line (e.g. the hanging bob)")
+        raise PlaneCalibrationError("plane points are collinear; add points off the line (e.g. the hanging bob)")
     norm = undistort_pixels(cfg, px)
     h, _ = cv2.findHomography(norm, xy, 0)
     if h is None:
-        raise CalibrationError("homography fit failed (degenerate points)")
+        raise PlaneCalibrationError("homography fit failed (degenerate points)")
     h = h / h[2, 2]
     rms = float(np.sqrt(np.mean(np.sum((apply_homography(h, norm) - xy) ** 2, axis=1))))
     if not rms <= max_rms:
-        raise CalibrationError(f"points disagree: RMS residual {rms * 1e3:.1f} mm > {max_rms * 1e3:.1f} mm")
+        raise PlaneCalibrationError(f"points disagree: RMS residual {rms * 1e3:.1f} mm > {max_rms * 1e3:.1f} mm")
     return h, rms

@@ -10,7 +10,7 @@ Writes the input config with the new ``plane.homography`` to ``--out``.
 """
 import numpy as np
 
-from .calibration import CalibrationError, calibrate_plane
+from .calibration import PlaneCalibrationError, calibrate_plane
 from .config import load_config, save_config
 
 
@@ -33,7 +33,7 @@ def hanging_markers(cfg, frame):
     import cv2
 
     if frame is None or frame.ndim != 3:
-        raise CalibrationError("unreadable image")
+        raise PlaneCalibrationError("unreadable image")
     if frame.shape[1] == 2 * cfg.width:
         frame = frame[:, :cfg.width]  # ZED side by side: left image
     mask = cv2.inRange(cv2.cvtColor(frame, cv2.COLOR_BGR2HSV), np.array(cfg.hsv_low, np.uint8),
@@ -48,7 +48,7 @@ def hanging_markers(cfg, frame):
             if dv > 10.0 and abs(du) < 0.2 * dv and dv < best_dv:
                 best, best_dv = (upper, lower), dv
     if best is None:
-        raise CalibrationError(f"no hanging coupler/bob pair among {len(blobs)} marker blobs")
+        raise PlaneCalibrationError(f"no hanging coupler/bob pair among {len(blobs)} marker blobs")
     return best
 
 
@@ -61,7 +61,7 @@ def collect_points(cfg, images, points_csv):
         try:
             x = float(x)
         except ValueError:
-            raise CalibrationError(f"cart position {x!r} is not a number") from None
+            raise PlaneCalibrationError(f"cart position {x!r} is not a number") from None
         coupler, bob = hanging_markers(cfg, cv2.imread(path, cv2.IMREAD_COLOR))
         pixels += [coupler, bob]
         plane += [(x, 0.0), (x, -cfg.pendulum_length)]
@@ -69,9 +69,9 @@ def collect_points(cfg, images, points_csv):
         try:
             data = np.genfromtxt(points_csv, delimiter=",", names=True)
         except (OSError, ValueError) as exc:
-            raise CalibrationError(f"cannot read {points_csv}: {exc}") from None
+            raise PlaneCalibrationError(f"cannot read {points_csv}: {exc}") from None
         if not {"u", "v", "X", "Y"} <= set(data.dtype.names or ()):
-            raise CalibrationError(f"{points_csv}: need columns u,v,X,Y")
+            raise PlaneCalibrationError(f"{points_csv}: need columns u,v,X,Y")
         data = np.atleast_1d(data)
         pixels += list(np.column_stack([data["u"], data["v"]]))
         plane += list(np.column_stack([data["X"], data["Y"]]))
