@@ -14,13 +14,14 @@ import math
 from dataclasses import dataclass
 
 from .calibration_result import CalibrationResult
+from ipb_msgs.errors import IpbError
 
 IDLE, SEEK_LEFT, PAUSE_LEFT, SEEK_RIGHT, PAUSE_RIGHT, CENTRE, DONE, ABORTED = (
     "idle", "seek_left", "pause_left", "seek_right", "pause_right", "centre", "done", "aborted")
 FINISHED = (DONE, ABORTED)
 
 
-class CalibrationError(ValueError):
+class HomingError(IpbError, ValueError):
     """Bad homing configuration."""
 
 
@@ -58,7 +59,7 @@ class HomingConfig:
     def __post_init__(self):
         for key, value in vars(self).items():
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise CalibrationError(f"homing {key} must be a positive number, got {value!r}")
+                raise HomingError(f"homing {key} must be a positive number, got {value!r}")
 
 
 def config_for_rig(rig, seek_voltage=None, seek_speed=0.1, **overrides):

@@ -173,6 +173,7 @@ class ControlLoop:
                 seen[0] -= self.x_ref
                 u = self.controller.update(t, seen) + self.dither
                 self.u_law = u
+                self.last_error = ""  # recovered: the status must not keep an old error
             except Exception as exc:  # a user's plug-in must not take the node down
                 self.last_error = f"{type(exc).__name__}: {exc}"
                 self.u_last, self.reason = 0.0, CONTROLLER_ERROR

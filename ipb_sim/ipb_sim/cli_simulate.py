@@ -12,14 +12,14 @@ set-point steps and dither come from what the controller node recorded on
 /ipb/control/status, or from ``--controller``.  SIM then holds the simulated
 measurement, truth and commands of the closed loop.
 """
-import sys
 import time
 
 import numpy as np
 
 from ipb_msgs import contract
-from .replay import ReplayError, replay
-from .rig import RigError, load_rig
+from ipb_msgs.errors import UsageError
+from .replay import replay
+from .rig import load_rig
 
 
 def add_arguments(parser):
@@ -37,33 +37,25 @@ def add_arguments(parser):
     parser.add_argument("--out", required=True, help="simulated bag to write")
 
 
-def _error(msg):
-    print(f"ipb simulate: error: {msg}", file=sys.stderr)
-    return 2
-
-
 def main(args):
     from ipb_msgs import bag
 
     if bool(args.input) == bool(args.closed_loop):
-        return _error("give exactly one of --input REC.mcap (open loop) and --closed-loop REC.mcap")
+        raise UsageError("give exactly one of --input REC.mcap (open loop) and --closed-loop REC.mcap")
     if args.closed_loop:
         return closed_loop_main(args)
     if args.controller or args.law_param or args.command_delay is not None:
-        return _error("--controller, --law-param and --command-delay need --closed-loop")
-    try:
-        rig = load_rig(args.rig)
-        t, pos, vel = bag.read_joint_states(args.input)
-        counts = bag.topics(args.input)
-        if counts.get(contract.MOTOR_VOLTAGE):
-            t_cmd, u_cmd = bag.read_float64(args.input)
-        else:
-            t_cmd, u_cmd = np.array([]), np.array([])
-        start = time.perf_counter()
-        t, pos, q, states = replay(rig, t, pos, vel, t_cmd, u_cmd)
-        wall = time.perf_counter() - start
-    except (RigError, bag.BagError, ReplayError) as exc:
-        return _error(exc)
+        raise UsageError("--controller, --law-param and --command-delay need --closed-loop")
+    rig = load_rig(args.rig)
+    t, pos, vel = bag.read_joint_states(args.input)
+    counts = bag.topics(args.input)
+    if counts.get(contract.MOTOR_VOLTAGE):
+        t_cmd, u_cmd = bag.read_float64(args.input)
+    else:
+        t_cmd, u_cmd = np.array([]), np.array([])
+    start = time.perf_counter()
+    t, pos, q, states = replay(rig, t, pos, vel, t_cmd, u_cmd)
+    wall = time.perf_counter() - start
     with bag.BagWriter(args.out) as out:
         for k in range(len(t)):
             out.write_joint_state(contract.JOINT_STATES, t[k], q[k])
@@ -85,11 +77,11 @@ def parse_law_params(items):
     for item in items or ():
         key, sep, value = str(item).partition("=")
         if not sep or not key.strip():
-            raise ValueError(f"--law-param {item!r}: use KEY=VALUE")
+            raise UsageError(f"--law-param {item!r}: use KEY=VALUE")
         try:
             out[key.strip()] = yaml.safe_load(value)
         except yaml.YAMLError:
-            raise ValueError(f"--law-param {item!r}: cannot read the value") from None
+            raise UsageError(f"--law-param {item!r}: cannot read the value") from None
     return out
 
 
@@ -101,20 +93,17 @@ def closed_loop_main(args):
 
     replay_fn = closed_loop_replayer()
     if replay_fn is None:
-        return _error("--closed-loop needs ipb_control installed (it provides the control laws)")
-    try:
-        rig = load_rig(args.rig)
-        rec = load_loop_recording(args.closed_loop)
-        law = None
-        if args.controller:
-            law = {"controller": args.controller, "params": parse_law_params(args.law_param)}
-        elif args.law_param:
-            return _error("--law-param needs --controller")
-        start = time.perf_counter()
-        tr = replay_fn(rec, rig, law, command_delay=args.command_delay)
-        wall = time.perf_counter() - start
-    except ValueError as exc:  # rig, bag, law and parameter errors are all ValueErrors
-        return _error(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+        raise UsageError("--closed-loop needs ipb_control installed (it provides the control laws)")
+    if args.law_param and not args.controller:
+        raise UsageError("--law-param needs --controller")
+    rig = load_rig(args.rig)
+    rec = load_loop_recording(args.closed_loop)
+    law = None
+    if args.controller:
+        law = {"controller": args.controller, "params": parse_law_params(args.law_param)}
+    start = time.perf_counter()
+    tr = replay_fn(rec, rig, law, command_delay=args.command_delay)  # raises IpbErrors on bad input
+    wall = time.perf_counter() - start
     with bag.BagWriter(args.out) as out:
         for k in range(tr.t.size):
             out.write_joint_state(contract.JOINT_STATES, tr.t[k], tr.q_sim[k])

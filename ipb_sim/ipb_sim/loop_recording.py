@@ -28,13 +28,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ipb_msgs import contract
+from ipb_msgs.errors import IpbError
 
 #: Entry-point group through which ``ipb_control`` provides ``closed_loop_replay``.
 ENTRY_POINT_GROUP = "ipb.closed_loop"
 STATUS_TOPIC = "/ipb/control/status"
 
 
-class LoopRecordingError(ValueError):
+class LoopRecordingError(IpbError, ValueError):
     """The bag cannot be used for a closed-loop replay."""
 
 

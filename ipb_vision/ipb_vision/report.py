@@ -16,6 +16,7 @@ import numpy as np
 from ipb_msgs.report_format import fmt_start, fmt_value
 
 from .compare import ANGLE, CART, REGIONS
+from .strict_json import jsonable
 
 PLOTS = ("overlay", "error_time", "histogram", "latency_curve", "xcorr", "regions")
 
@@ -132,8 +133,6 @@ def write_report(summary, series, directory, source=""):
     plots = make_plots(summary, series)
     for name, png in plots.items():
         (out / f"{name}.png").write_bytes(png)
-    from .cli_compare import jsonable
-
     (out / "summary.json").write_text(json.dumps(jsonable(summary), indent=2))
     lag = summary["lag_s"]
     t0 = float(min(series["t_e"][0], series["t_v"][0]))

@@ -9,6 +9,8 @@ started at the recording's initial state with the recorded set-point steps
 and dither (``ipb simulate --closed-loop`` for each).  The replay comes from
 ``ipb_control`` through the ``ipb.closed_loop`` entry point.
 """
+from ipb_msgs.errors import IpbError
+
 from ..loop_recording import closed_loop_replayer
 
 #: Which models are replayed, in the report's order.
@@ -35,6 +37,6 @@ def closed_loop_section(rec, rigs, replay=None):
             if rig is not None:  # the law's check against the recorded commands is the same for all
                 traces[label] = tr = replay(loop, rig, law_check=check)
                 check = (tr.command_delay, tr.law_match_rms)
-    except ValueError as exc:  # no law recorded, or a recorded law that cannot be rebuilt
+    except IpbError as exc:  # no law recorded, or a recorded law that cannot be rebuilt
         return {"traces": {}, "json": {"skipped": str(exc).splitlines()[0]}}
     return {"traces": traces, "json": {label: tr.summary() for label, tr in traces.items()}}
