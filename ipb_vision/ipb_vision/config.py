@@ -7,7 +7,7 @@ The YAML layout (see ``config/zed2_synthetic.yaml``)::
     markers:  {hsv_low: [H, S, V], hsv_high: [H, S, V], min_area_px, max_area_px,
                pendulum_length, length_tolerance}
     tracking: {roi_size}
-    plane:    {homography: 3x3, track_half_length}
+    plane:    {homography: 3x3, track_half_length, track_tolerance}
 
 ``plane.homography`` maps undistorted normalised image coordinates
 (``cv2.undistortPoints`` output) to the pendulum plane ``(X, Y)`` [m], X along
@@ -15,7 +15,9 @@ the track to the right seen from the camera, Y up, origin at the pivot height
 at the track centre.  It is written by ``ipb vision-calibrate``.
 ``camera.readout_time`` [s] is the rolling-shutter readout (first to last
 row; 0 for a global shutter) the tracker compensates; ``camera.fps`` is the
-frame rate assumed when frames come without stamps.
+frame rate assumed when frames come without stamps.  ``plane.track_tolerance``
+[m] is how far from the track line (``Y = 0``) the coupler marker may be seen:
+it identifies the coupler and is checked on every frame (default 5 mm).
 """
 from dataclasses import dataclass, replace
 from importlib import resources
@@ -48,6 +50,7 @@ class TrackerConfig:
     track_half_length: float
     fps: float = 60.0
     readout_time: float = 0.0
+    track_tolerance: float = 0.005
 
     def with_homography(self, homography):
         """Copy with another normalised-image -> plane homography."""
@@ -68,7 +71,7 @@ class TrackerConfig:
                         "pendulum_length": self.pendulum_length, "length_tolerance": self.length_tolerance},
             "tracking": {"roi_size": self.roi_size},
             "plane": {"homography": [[float(v) for v in row] for row in self.homography],
-                      "track_half_length": self.track_half_length},
+                      "track_half_length": self.track_half_length, "track_tolerance": self.track_tolerance},
         }
 
 
@@ -101,7 +104,7 @@ def config_from_dict(data):
                             int(markers.get("max_area_px", 4000)), float(markers["pendulum_length"]),
                             float(markers.get("length_tolerance", 0.15)), int(tracking.get("roi_size", 100)),
                             homography, float(plane.get("track_half_length", 1.0)), float(cam.get("fps", 60.0)),
-                            float(cam.get("readout_time", 0.0)))
+                            float(cam.get("readout_time", 0.0)), float(plane.get("track_tolerance", 0.005)))
     except (KeyError, TypeError, ValueError) as exc:
         raise TrackerConfigError(f"bad or missing value: {exc}") from None
     if width <= 0 or height <= 0 or kmat[0, 0] <= 0 or kmat[1, 1] <= 0:
@@ -114,6 +117,8 @@ def config_from_dict(data):
         raise TrackerConfigError("plane.homography must be an invertible 3x3 matrix")
     if cfg.pendulum_length <= 0 or not 0 < cfg.length_tolerance < 1:
         raise TrackerConfigError("pendulum_length must be > 0 and 0 < length_tolerance < 1")
+    if not 0 < cfg.track_tolerance < cfg.pendulum_length:
+        raise TrackerConfigError("plane.track_tolerance must be > 0 m and below pendulum_length")
     if cfg.roi_size < 16 or cfg.min_area_px < 1 or cfg.max_area_px <= cfg.min_area_px:
         raise TrackerConfigError("roi_size >= 16 and 1 <= min_area_px < max_area_px required")
     return cfg.with_homography(homography)

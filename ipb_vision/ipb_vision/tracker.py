@@ -18,8 +18,16 @@ Method (thesis section 6.2, made sub-pixel and cheap):
    recent, else in ``[-pi/2, 3pi/2)``.
 4. With a rolling shutter (``camera.readout_time`` > 0) each centroid is
    first moved back along its pixel velocity to the middle row's time.
-5. The marker distance must match the pendulum length within
-   ``length_tolerance``, or the frame yields nothing.
+5. Identity: the coupler is bolted to the cart, so it is the marker on the
+   track line (``|Y| <= plane.track_tolerance``; never "the higher one"), and
+   the bob is the marker at ``pendulum_length`` from it (within
+   ``length_tolerance``).  Acquisition picks the pair by that rule; with the
+   rod along the track both fit, and no estimate is given until a frame
+   tells them apart (the marker that stays on the line is the coupler).
+   Every frame is checked: a tracked pair with the coupler off the line or
+   the wrong distance is a swap or a wrong blob, so the frame is searched
+   again from scratch (:attr:`MarkerTracker.reacquisitions`); a pair that
+   fails is never returned as an estimate.
 
 A missing marker yields ``ok=False`` and a reason, never a guessed angle.
 All image buffers (window and half-resolution HSV, mask, labels) are allocated once.
@@ -63,6 +71,8 @@ class TrackResult:
     image, before any rolling-shutter compensation) are set.
     ``ok`` False: they are None and ``reason`` says why.  ``search`` names the
     window that found each marker: ``"roi"``, ``"ahead"``, ``"full"`` or ``"lost"``.
+    ``reacquired``, when not empty, is why the tracked markers were dropped and
+    searched for again in this frame (a swap or a wrong blob).
     """
 
     ok: bool
@@ -72,6 +82,7 @@ class TrackResult:
     bob_px: np.ndarray = None
     reason: str = ""
     search: tuple = ("lost", "lost")
+    reacquired: str = ""
 
 
 def check_frame(frame, encoding, width, height):
@@ -144,12 +155,15 @@ class MarkerTracker:
         self._prev_stamp = None
         self.unwrap_gap = float(unwrap_gap)
         self.full_searches = 0
+        self.reacquisitions = 0
+        self._provisional = False  # identities acquired with both markers on the track, not yet confirmed
 
     def reset(self):
         """Forget both markers (next frame searches the whole image)."""
         for m in self._markers:
             m.lose()
         self._theta = None
+        self._provisional = False
 
     # -- blob search ----------------------------------------------------------------------------
     def _components(self, image, enc, hsv, mask, labels):
@@ -218,31 +232,55 @@ class MarkerTracker:
         return np.array(cents, float).reshape(-1, 2), np.array(areas, float)
 
     def _full_search(self, image, enc, known):
-        """Find the missing markers in the whole frame; ``known`` holds centroids already found."""
+        """Find the missing markers in the whole frame; ``known`` holds centroids already found.
+
+        Acquisition rule: the coupler is a blob on the track line (``|Y| <=
+        track_tolerance`` in the plane, within the track's length), the bob a
+        blob at ``pendulum_length`` from it; the pair with the smallest
+        ``|distance - length| + |Y_coupler|`` wins.  Returns ``(found,
+        ambiguous)``: ``ambiguous`` is True when the bob lies on the track
+        too (the rod along it), so the swapped pair fits as well and the
+        identities wait for a frame that tells them apart.
+        """
         self.full_searches += 1
         cents, area = self._full_frame_blobs(image, enc)
         if len(cents) == 0:
-            return known
+            return known, False
         plane = apply_homography(self.cfg.homography, undistort_pixels(self.cfg, cents))
         length, tol = self.cfg.pendulum_length, self.cfg.length_tolerance * self.cfg.pendulum_length
-        on_track = (np.abs(plane[:, 1]) < tol) & (np.abs(plane[:, 0]) < self.cfg.track_half_length + tol)
-        best, best_cost = None, math.inf
-        for c in range(len(cents)):
+        on_line = np.abs(plane[:, 1]) <= self.cfg.track_tolerance
+        on_track = on_line & (np.abs(plane[:, 0]) < self.cfg.track_half_length + tol)
+        best, best_cost, ambiguous = None, math.inf, False
+        for c in np.flatnonzero(on_track):
             if known[COUPLER] is not None and np.hypot(*(cents[c] - known[COUPLER])) > 1.0:
-                continue
-            if known[COUPLER] is None and not on_track[c]:
                 continue
             for b in range(len(cents)):
                 if b == c or (known[BOB] is not None and np.hypot(*(cents[b] - known[BOB])) > 1.0):
                     continue
                 miss = abs(np.hypot(*(plane[b] - plane[c])) - length)
-                if miss > tol:
-                    continue
-                # The bob is painted larger than the coupler: breaks the tie when the rod is horizontal.
-                cost = miss + abs(plane[c, 1]) + (0.5 * tol if area[c] > area[b] else 0.0)
-                if cost < best_cost:
-                    best, best_cost = (cents[c], cents[b]), cost
-        return list(best) if best is not None else known
+                cost = miss + abs(plane[c, 1])
+                if miss <= tol and cost < best_cost:
+                    best, best_cost, ambiguous = (cents[c], cents[b]), cost, bool(on_track[b])
+        if best is None:
+            return known, False
+        return list(best), ambiguous and known[COUPLER] is None
+
+    def _acquire(self, image, enc, found, search):
+        """Full-frame search for the markers ``found`` lacks (all of them if the partial search fails)."""
+        if enc == YUYV:  # the whole frame is searched in colour
+            if self._bgr_full is None:
+                self._bgr_full = np.empty(image.shape[:2] + (3,), np.uint8)
+            image, enc = cv2.cvtColor(image, cv2.COLOR_YUV2BGR_YUYV, dst=self._bgr_full), "bgr8"
+        kept = list(found)
+        new, ambiguous = self._full_search(image, enc, kept)
+        if (new[COUPLER] is None or new[BOB] is None) and any(f is not None for f in kept):
+            kept = [None, None]  # a kept marker may itself be a wrong blob: search for both
+            new, ambiguous = self._full_search(image, enc, kept)
+        if ambiguous:
+            self._provisional = True
+        search = [search[k] if kept[k] is not None else ("full" if new[k] is not None else "lost")
+                  for k in (COUPLER, BOB)]
+        return new, search
 
     def _frame_period(self, stamp):
         """Time since the previous frame [s]: from the stamps, else the configured frame rate."""
@@ -269,11 +307,37 @@ class MarkerTracker:
         return pts
 
     # -- per frame ----------------------------------------------------------------------------
+    def _to_plane(self, found, search, period):
+        return apply_homography(self.cfg.homography,
+                                undistort_pixels(self.cfg, self._at_capture_time(found, search, period)))
+
+    def _check(self, plane):
+        """Why this coupler/bob pair cannot be an estimate ("" if it can)."""
+        off = abs(plane[COUPLER, 1])
+        if off > self.cfg.track_tolerance:
+            return f"coupler {off * 1e3:.1f} mm off the track line"
+        dist = math.hypot(*(plane[BOB] - plane[COUPLER]))
+        if abs(dist - self.cfg.pendulum_length) > self.cfg.length_tolerance * self.cfg.pendulum_length:
+            return f"marker distance {dist:.3f} m does not match pendulum length {self.cfg.pendulum_length:.3f} m"
+        return ""
+
+    def _commit(self, found, search):
+        for k, marker in enumerate(self._markers):
+            if found[k] is None:
+                marker.lose()
+            else:
+                marker.found(np.asarray(found[k], float), consecutive=search[k] != "full")
+
     def process(self, frame, encoding="bgr8", stamp=None):
         """Track one frame; returns a :class:`TrackResult` (never raises on bad frames).
 
         ``stamp`` [s], the capture time, lets the angle unwrapping notice
-        frames that never reached the tracker.
+        frames that never reached the tracker.  Every pair is checked: a
+        coupler off the track line or a wrong marker distance from tracked
+        windows means a swap or a wrong blob; the frame is then searched
+        again from scratch (counted in :attr:`reacquisitions`, named in
+        ``TrackResult.reacquired``), and an estimate is only returned for a
+        pair that passes.
         """
         self._frame += 1
         period = self._frame_period(stamp)
@@ -288,29 +352,38 @@ class MarkerTracker:
         for k, marker in enumerate(self._markers):
             found[k], search[k] = self._track_marker(image, enc, marker)
         if found[COUPLER] is None or found[BOB] is None:
-            before = list(found)
-            if enc == YUYV:  # the whole frame is searched in colour
-                if self._bgr_full is None:
-                    self._bgr_full = np.empty(image.shape[:2] + (3,), np.uint8)
-                image, enc = cv2.cvtColor(image, cv2.COLOR_YUV2BGR_YUYV, dst=self._bgr_full), "bgr8"
-            found = self._full_search(image, enc, found)
-            search = ["full" if before[k] is None and found[k] is not None else search[k] for k in (0, 1)]
-        for k, marker in enumerate(self._markers):
-            if found[k] is None:
-                marker.lose()
-            else:
-                marker.found(np.asarray(found[k], float), consecutive=search[k] != "full")
+            found, search = self._acquire(image, enc, found, search)
+        problem, reacquired, plane = "", "", None
+        if found[COUPLER] is not None and found[BOB] is not None:
+            plane = self._to_plane(found, search, period)
+            problem = self._check(plane)
+            if problem and self._provisional and abs(plane[BOB, 1]) <= self.cfg.track_tolerance:
+                # Acquired with the rod along the track: the marker that stayed on it is the coupler.
+                found, search, plane = found[::-1], search[::-1], plane[::-1]
+                self._markers = self._markers[::-1]
+                problem = self._check(plane)
+            if problem and tuple(search) != ("full", "full"):
+                reacquired = problem  # a tracked window took a wrong blob, or the identities are swapped
+                self.reacquisitions += 1
+                self.reset()
+                found, search = self._acquire(image, enc, [None, None], ["lost", "lost"])
+                if found[COUPLER] is not None and found[BOB] is not None:
+                    plane = self._to_plane(found, search, period)
+                    problem = self._check(plane)
+        if problem:
+            self.reset()
+            return TrackResult(False, reason=problem, search=tuple(search), reacquired=reacquired)
+        self._commit(found, search)
         if found[COUPLER] is None or found[BOB] is None:
             missing = [n for n, f in zip(("coupler", "bob"), found) if f is None]
-            return TrackResult(False, reason=f"marker lost: {' and '.join(missing)}", search=tuple(search))
-        plane = apply_homography(self.cfg.homography,
-                                 undistort_pixels(self.cfg, self._at_capture_time(found, search, period)))
+            return TrackResult(False, reason=f"marker lost: {' and '.join(missing)}", search=tuple(search),
+                               reacquired=reacquired)
+        if self._provisional:
+            if abs(plane[BOB, 1]) <= self.cfg.track_tolerance:
+                return TrackResult(False, reason="ambiguous: both markers on the track line, coupler not yet "
+                                                 "identified", search=tuple(search), reacquired=reacquired)
+            self._provisional = False
         d = plane[BOB] - plane[COUPLER]
-        dist = math.hypot(d[0], d[1])
-        if abs(dist - self.cfg.pendulum_length) > self.cfg.length_tolerance * self.cfg.pendulum_length:
-            self.reset()
-            return TrackResult(False, reason=f"marker distance {dist:.3f} m does not match pendulum length "
-                                             f"{self.cfg.pendulum_length:.3f} m", search=tuple(search))
         theta = math.atan2(d[0], -d[1])
         gap_frames = self._frame - self._last_ok_frame
         gap_s = None if stamp is None or self._last_ok_stamp is None else stamp - self._last_ok_stamp
@@ -321,5 +394,5 @@ class MarkerTracker:
             # whose cut (rod horizontal to the left) is away from both hanging (0) and upright (pi).
             theta = (theta + 0.5 * math.pi) % (2.0 * math.pi) - 0.5 * math.pi
         self._theta, self._last_ok_frame, self._last_ok_stamp = theta, self._frame, stamp
-        return TrackResult(True, float(plane[COUPLER, 0]), theta, found[COUPLER].copy(), found[BOB].copy(),
-                           search=tuple(search))
+        return TrackResult(True, float(plane[COUPLER, 0]), theta, np.array(found[COUPLER], float),
+                           np.array(found[BOB], float), search=tuple(search), reacquired=reacquired)

@@ -52,3 +52,4 @@ plane:
     - -0.05267037226194797
     - 1.0
   track_half_length: 0.905
+  track_tolerance: 0.005

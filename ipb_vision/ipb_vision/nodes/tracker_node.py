@@ -10,12 +10,14 @@ buffers unconverted (the ZED 2's UVC format): the tracker converts only its
 windows to colour.
 Estimates are stamped with the frame's capture time; /ipb/vision/latency is
 publish time minus capture time [s]; a lost marker or bad frame publishes no
-estimate and a diagnostic on /diagnostics.  ``overlay_every`` N > 0 publishes
+estimate and a diagnostic on /diagnostics; so does a re-acquisition (the tracked
+coupler left the track line: a swap or a wrong blob), with the running count
+``reacquisitions`` among the status values.  ``overlay_every`` N > 0 publishes
 every Nth frame annotated (windows, centroids, estimate) on /ipb/vision/overlay.
 """
 import threading
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import Float64
@@ -88,6 +90,8 @@ class TrackerNode(Node):
     def track(self, frame, encoding, stamp):
         res = self.tracker.process(frame, encoding, stamp)
         self.counts["frames"] += 1
+        if res.reacquired:  # a swap or a wrong blob: the markers were searched for again (issue 15)
+            self.diagnose(f"re-acquired: {res.reacquired}", DiagnosticStatus.WARN)
         if self.pub_overlay is not None and self.counts["frames"] % self.overlay_every == 0 \
                 and not res.reason.startswith("bad frame"):
             overlay = draw_overlay(as_bgr(frame, encoding), res, self.tracker.cfg.roi_size)
@@ -104,7 +108,9 @@ class TrackerNode(Node):
         self.counts[key] = self.counts.get(key, 0) + 1
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
-        array.status = [DiagnosticStatus(level=level, name="ipb_vision/tracker", message=reason)]
+        values = [KeyValue(key=k, value=str(v)) for k, v in self.counts.items()]
+        values.append(KeyValue(key="reacquisitions", value=str(self.tracker.reacquisitions)))
+        array.status = [DiagnosticStatus(level=level, name="ipb_vision/tracker", message=reason, values=values)]
         self.pub_diag.publish(array)
 
 
