@@ -14,7 +14,7 @@ setup(
     version="0.1.0",
     packages=find_packages(exclude=["test", "tests"]),
     include_package_data=True,
-    package_data={PACKAGE: ["**/*.yaml", "**/*.xml", "**/*.msg"]},
+    package_data={PACKAGE: ["**/*.yaml", "**/*.xml", "**/*.msg", "**/*.html"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
@@ -27,5 +27,5 @@ setup(
     maintainer_email="ipb@example.org",
     description=_DESCRIPTION,
     license="MIT",
-    entry_points={"console_scripts": ['recorder = ipb_bringup.nodes.recorder_node:main', 'ipb = ipb_bringup.cli:main']},
+    entry_points={"console_scripts": ['recorder = ipb_bringup.nodes.recorder_node:main', 'viewer = ipb_bringup.nodes.viewer_node:main', 'ipb = ipb_bringup.cli:main']},
 )

@@ -25,6 +25,7 @@ COMMANDS = {
     "compare": "ipb_vision.cli_compare",
     "vision-calibrate": "ipb_vision.cli_calibrate",
     "daq-monitor": "ipb_daq.cli_daq_monitor",
+    "view": "ipb_bringup.cli_view",
 }
 
 

@@ -1,0 +1,66 @@
+"""``ros2 run ipb_bringup viewer``: the bench live in Foxglove and in a self-contained page.
+
+Subscribes to the contract topics (best effort for streams, so a slow viewer
+never holds up a publisher; latched QoS for switches and status, so a viewer
+started after the graph still gets them), turns each message into channel
+payloads with :class:`ipb_bringup.viewer.feed.Feed` and serves them with the
+Foxglove SDK's WebSocket server (``host``:``port``, 127.0.0.1:8765) and the page
+on ``host``:``http_port`` (8766).  The scene is decimated to ``scene_rate``
+(60 Hz); camera frames (the tracker's overlay, or the raw image with
+``raw_camera:=true``) to ``image_rate`` (10 Hz), JPEG only while a client
+subscribes.
+"""
+from rclpy.node import Node
+from sensor_msgs.msg import Image, JointState
+from std_msgs.msg import Bool, Float64, String
+
+from ipb_msgs import contract, qos
+from ipb_msgs.node_main import run
+from ipb_msgs.rig import load_rig
+
+from ..viewer import feed
+from ..viewer.scene import BenchGeometry
+from ..viewer.server import ViewerServer
+
+STREAMS = [(t, JointState) for t in feed.JOINT_TOPICS] + [(contract.MOTOR_VOLTAGE, Float64),
+                                                          (contract.VISION_LATENCY, Float64),
+                                                          (contract.VISION_OVERLAY, Image)]
+FACTS = [(contract.LIMIT_LEFT, Bool), (contract.LIMIT_RIGHT, Bool), (feed.CONTROL_STATUS, String),
+         (feed.CALIBRATION_RESULT, String), (feed.CALIBRATION_STATUS, String)]
+
+
+class ViewerNode(Node):
+    def __init__(self):
+        super().__init__("viewer")
+        host = self.declare_parameter("host", "127.0.0.1").value
+        port = self.declare_parameter("port", 8765).value
+        http_port = self.declare_parameter("http_port", 8766).value
+        rig = self.declare_parameter("rig", "thesis").value
+        scene_rate = self.declare_parameter("scene_rate", 60.0).value
+        image_rate = self.declare_parameter("image_rate", 10.0).value
+        raw_camera = self.declare_parameter("raw_camera", False).value
+        geom = BenchGeometry.from_rig(load_rig(rig))
+        self.feed = feed.Feed(geom, scene_rate, image_rate)
+        self.server = ViewerServer(host, port, http_port, geometry=geom)
+        streams = STREAMS + ([(contract.CAMERA_IMAGE, Image)] if raw_camera else [])
+        for topics, profile in ((streams, qos.SENSOR), (FACTS, qos.LATCHED)):
+            for topic, mtype in topics:
+                self.create_subscription(mtype, topic, lambda m, t=topic: self.on_message(t, m), profile)
+        self.create_timer(0.25, self.server.tick)
+        self.get_logger().info(f"viewer: Foxglove ws://{host}:{self.server.port}, page {self.server.page_url}")
+
+    def on_message(self, topic, msg):
+        now = self.get_clock().now().nanoseconds
+        self.server.publish(self.feed.handle(topic, msg, now * 1e-9), log_time_ns=now)
+
+    def close(self):
+        """Stop both servers (called by ipb_msgs.node_main before the node is destroyed)."""
+        self.server.close()
+
+
+def main():
+    run(ViewerNode)
+
+
+if __name__ == "__main__":
+    main()
