@@ -125,7 +125,7 @@ class _PageHandler(BaseHTTPRequestHandler):
         return self._send(200, json.dumps(owner.control.state()), "application/json")
 
 
-class _Listener:
+class _Listener(foxglove.ServerListener):
     """Notes new subscriptions, so latched facts (switches, status) are sent again to a late client."""
 
     def __init__(self):
