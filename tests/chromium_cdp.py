@@ -13,7 +13,7 @@ from websockets.sync.client import connect
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-         "--disable-component-update", "--disable-sync", "--no-first-run", "--window-size=960,860"]
+         "--disable-component-update", "--disable-sync", "--no-first-run", "--window-size=960,1120"]
 
 
 class Browser:

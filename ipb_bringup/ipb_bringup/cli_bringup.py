@@ -48,6 +48,8 @@ def add_arguments(parser):
                         help="with --vision: extra camera latency to inject [s] (default 0)")
     parser.add_argument("--record-images", action="store_true",
                         help="with --vision: record the camera images too (~165 MB/s)")
+    parser.add_argument("--view", action="store_true",
+                        help="also run the viewer: Foxglove on ws://127.0.0.1:8765, the page on http://127.0.0.1:8766/")
     parser.add_argument("--lockstep", action="store_true",
                         help="sim: the plant waits for the command answering each sample and runs on "
                              "sim time (repeatable runs on a loaded machine; --duration is sim time)")
@@ -80,23 +82,29 @@ def graph_nodes(args, record):
         plant.update(lockstep=True, wait_for_command=False)
         control.update(trigger="state", use_sim_time=True)
         control["rate"] = args.rate  # the timer only covers a stale input, in sim time
+    if getattr(args, "view", False):  # the viewer subscribes too: time starts once the others listen as well
+        plant["wait_for_subscribers"] += 1
     if args.vision:  # the camera renders from the ground truth: start once it listens
         plant["wait_for_truth_subscribers"] = 2
     if args.vision and not args.record_images:
         recorder["exclude"] = [IMAGE_TOPIC]
     camera = {"lag": args.camera_lag}
     tracker = {"source": "topic", "image_topic": IMAGE_TOPIC}
+    viewer = {"rig": args.rig}
+    if getattr(args, "view", False) and args.vision:
+        tracker["overlay_every"] = 6  # 10 Hz of annotated frames for the viewer's camera panel
     extra = {"plant": plant, "controller": control, "recorder": recorder, "camera": camera,
-             "tracker": tracker}
+             "tracker": tracker, "viewer": viewer}
     for item in args.param:
         node, _, kv = item.partition(":")
         key, _, value = kv.partition("=")
         if node not in extra or not key:
             raise ValueError(f"--param {item!r}: use NODE:KEY=VALUE with NODE one of {', '.join(extra)}")
         extra[node][key] = _literal(value)
+    views = [NodeSpec("ipb_bringup", "viewer", viewer)] if getattr(args, "view", False) else []
     if args.mode == "hil":
-        return hil_nodes(args, plant, control, recorder)
-    nodes = [NodeSpec("ipb_sim", "plant", plant), NodeSpec("ipb_control", "controller", control),
+        return hil_nodes(args, plant, control, recorder) + views
+    nodes = views + [NodeSpec("ipb_sim", "plant", plant), NodeSpec("ipb_control", "controller", control),
              NodeSpec("ipb_bringup", "recorder", recorder)]
     if args.vision:
         nodes += [NodeSpec("ipb_sim", "camera", camera), NodeSpec("ipb_vision", "tracker", tracker)]
