@@ -141,3 +141,33 @@ def test_malformed_messages_are_skipped_and_counted(topic, msg):
     fd = feed.Feed(GEOM)
     assert fd.handle(topic, msg) == []
     assert fd.counts.get("malformed", 0) == (0 if topic.startswith("/not") else 1)
+
+
+def _kv(**values):
+    return [types.SimpleNamespace(key=k, value=v) for k, v in values.items()]
+
+
+@pytest.mark.parametrize("msg,latched", [
+    (types.SimpleNamespace(data=json.dumps({"controller": "pid", "reason": "soft_limit", "latched": "soft_limit"})),
+     True),
+    (types.SimpleNamespace(level=b"\x02", message="soft_limit", name="controller",
+                           values=_kv(controller="pid", reason="soft_limit", latched="soft_limit", error="")), True),
+    (types.SimpleNamespace(level=0, message="ok", name="controller",
+                           values=_kv(controller="pid", reason="ok", latched="None", error="")), False),
+])
+def test_status_as_json_string_or_diagnostic_status_in_words(msg, latched):
+    (channel, data), = feed.Feed(GEOM).handle(feed.CONTROL_STATUS, msg)
+    assert data["controller"] == "pid"
+    assert ("TRIP LATCHED" in data["words"]) == latched
+    assert ("soft track limit" in data["words"]) == latched
+
+
+def test_diagnostics_are_served_as_plain_json():
+    array = types.SimpleNamespace(status=[types.SimpleNamespace(
+        name="ipb_vision/tracker", level=b"\x01", message="re-acquired: coupler 12.0 mm off the track line",
+        values=_kv(reacquisitions="1"))])
+    (channel, data), = feed.Feed(GEOM).handle(feed.DIAGNOSTICS, array)
+    assert data["status"][0] == {"name": "ipb_vision/tracker", "level": 1,
+                                 "message": "re-acquired: coupler 12.0 mm off the track line",
+                                 "values": {"reacquisitions": "1"}}
+    json.dumps(data)

@@ -10,6 +10,8 @@ on ``host``:``http_port`` (8766).  The scene is decimated to ``scene_rate``
 ``raw_camera:=true``) to ``image_rate`` (10 Hz), JPEG only while a client
 subscribes.
 """
+import importlib
+
 from rclpy.node import Node
 from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import Bool, Float64, String
@@ -22,10 +24,34 @@ from ..viewer import feed
 from ..viewer.scene import BenchGeometry
 from ..viewer.server import ViewerServer
 
+
+
+def contract_type(topic, default):
+    """The message class the contract names for ``topic`` (``default`` if it names none)."""
+    name = next((mtype for t, mtype, _ in contract.TOPICS if t == topic), None)
+    if name is None:
+        return default
+    pkg, _, cls = name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), cls)
+
+
+def _internals():
+    from diagnostic_msgs.msg import DiagnosticArray
+    from std_msgs.msg import UInt8
+
+    out = [(feed.DIAGNOSTICS, DiagnosticArray)]
+    if feed.CONTROL_LAW_DEMAND:
+        out.append((feed.CONTROL_LAW_DEMAND, Float64))
+    if feed.CONTROL_ENVELOPE_REASON:
+        out.append((feed.CONTROL_ENVELOPE_REASON, UInt8))
+    return out
+
+
 STREAMS = [(t, JointState) for t in feed.JOINT_TOPICS] + [(contract.MOTOR_VOLTAGE, Float64),
                                                           (contract.VISION_LATENCY, Float64),
-                                                          (contract.VISION_OVERLAY, Image)]
-FACTS = [(contract.LIMIT_LEFT, Bool), (contract.LIMIT_RIGHT, Bool), (feed.CONTROL_STATUS, String),
+                                                          (contract.VISION_OVERLAY, Image)] + _internals()
+FACTS = [(contract.LIMIT_LEFT, Bool), (contract.LIMIT_RIGHT, Bool),
+         (feed.CONTROL_STATUS, contract_type(feed.CONTROL_STATUS, String)),
          (feed.CALIBRATION_RESULT, String), (feed.CALIBRATION_STATUS, String)]
 
 

@@ -18,8 +18,15 @@ from ipb_msgs import contract
 from .decimate import Decimator
 from .scene import scene
 
-#: Topics the controller and calibration nodes publish (ipb_control; JSON in std_msgs/String).
-CONTROL_STATUS = "/ipb/control/status"
+#: Topics the controller and calibration nodes publish (ipb_control).  The status is JSON in a
+#: std_msgs/String or a diagnostic_msgs/DiagnosticStatus with key/values (issue 12's typed form).
+CONTROL_STATUS = getattr(contract, "CONTROL_STATUS", "/ipb/control/status")
+#: Typed controller internals, served when the contract has them (issue 12).
+CONTROL_LAW_DEMAND = getattr(contract, "CONTROL_LAW_DEMAND", None)
+CONTROL_ENVELOPE_REASON = getattr(contract, "CONTROL_ENVELOPE_REASON", None)
+CONTROL_STATE_ESTIMATE = getattr(contract, "CONTROL_STATE_ESTIMATE", None)
+ENVELOPE_REASONS = getattr(contract, "ENVELOPE_REASONS", ())
+DIAGNOSTICS = getattr(contract, "DIAGNOSTICS", "/diagnostics")
 CALIBRATION_RESULT = "/ipb/calibration/result"
 CALIBRATION_STATUS = "/ipb/calibration/status"
 #: Channels the viewer adds (computed here).
@@ -30,6 +37,8 @@ IMAGE = "/ipb/viewer/camera/compressed"
 
 JOINT_TOPICS = {contract.JOINT_STATES: "measured", contract.SIM_TRUE_JOINT_STATES: "sim truth",
                 contract.VISION_JOINT_STATES: "vision"}
+if CONTROL_STATE_ESTIMATE:
+    JOINT_TOPICS[CONTROL_STATE_ESTIMATE] = "controller estimate"
 
 #: What the safety reasons of ipb_control's envelope mean, for people.
 REASON_WORDS = {
@@ -60,7 +69,7 @@ def status_words(status):
     head = reason.split(":")[0].strip()
     words = REASON_WORDS.get(head, reason)
     text = f"law {status.get('controller', '?')}: {words}"
-    if status.get("latched"):
+    if status.get("latched") not in (None, False, "", "None", "none", "False", "false"):
         text += f" - TRIP LATCHED ({reason}); reset the controller to run again"
     if status.get("error"):
         text += f" - law error: {status['error']}"
@@ -84,6 +93,21 @@ def image_to_bgr(msg):
     except ValueError:  # size does not match the header
         return None
     return None
+
+
+def _level(level):
+    return level[0] if isinstance(level, (bytes, bytearray)) else int(level)
+
+
+def _status_dict(msg):
+    """A status as a dict: a DiagnosticStatus's key/values, or the JSON object in a String."""
+    if hasattr(msg, "values"):
+        data = {kv.key: kv.value for kv in msg.values}
+        data.setdefault("reason", msg.message)
+        data["level"] = _level(msg.level)
+        return data
+    data = json.loads(msg.data)
+    return data if isinstance(data, dict) else {"value": data}
 
 
 class Feed:
@@ -126,12 +150,19 @@ class Feed:
             self._limits[topic] = bool(msg.data)
             return [(topic, {"pressed": bool(msg.data)})]
         if topic in (CONTROL_STATUS, CALIBRATION_RESULT, CALIBRATION_STATUS):
-            data = json.loads(msg.data)
-            if not isinstance(data, dict):
-                data = {"value": data}
+            data = _status_dict(msg)
             if topic == CONTROL_STATUS:
                 data["words"] = status_words(data)
             return [(topic, data)]
+        if topic == CONTROL_LAW_DEMAND:
+            return [(topic, {"timestamp": _ts(log_time or 0.0), "law_demand": float(msg.data)})]
+        if topic == CONTROL_ENVELOPE_REASON:
+            code = int(msg.data)
+            name = ENVELOPE_REASONS[code] if code < len(ENVELOPE_REASONS) else str(code)
+            return [(topic, {"timestamp": _ts(log_time or 0.0), "code": code, "reason": name})]
+        if topic == DIAGNOSTICS:
+            return [(topic, {"status": [{"name": st.name, "level": _level(st.level), "message": st.message,
+                                         "values": {kv.key: kv.value for kv in st.values}} for st in msg.status]})]
         if topic == contract.VISION_LATENCY:
             return [(topic, {"latency_s": float(msg.data)})]
         if topic in (contract.VISION_OVERLAY, contract.CAMERA_IMAGE):

@@ -42,6 +42,15 @@ SCHEMAS = {
     feed.VISION_ERROR: {"title": "ipb.VisionError", "type": "object", "properties": {
         "timestamp": _TIME, "x_error": _NUM, "theta_error_deg": _NUM, "encoder_age_s": _NUM}},
 }
+if feed.CONTROL_LAW_DEMAND:
+    SCHEMAS[feed.CONTROL_LAW_DEMAND] = {"title": "ipb.LawDemand", "type": "object",
+                                        "properties": {"timestamp": _TIME, "law_demand": _NUM}}
+if feed.CONTROL_ENVELOPE_REASON:
+    SCHEMAS[feed.CONTROL_ENVELOPE_REASON] = {"title": "ipb.EnvelopeReason", "type": "object", "properties": {
+        "timestamp": _TIME, "code": {"type": "integer"}, "reason": {"type": "string"}}}
+if feed.CONTROL_STATE_ESTIMATE:
+    SCHEMAS[feed.CONTROL_STATE_ESTIMATE] = JOINT_SCHEMA
+SCHEMAS[feed.DIAGNOSTICS] = {"title": "ipb.Diagnostics", "type": "object", "properties": {"status": {"type": "array"}}}
 
 
 #: Channels whose last message a client subscribing later still needs (QoS LATCHED in the graph).
