@@ -1,6 +1,10 @@
 """Screenshot of the viewer page during a simulated balance, and the 3-D scene's data at that instant.
 
-Simulates the default LQR balance on the upgraded rig released 5 deg off upright
+``--live`` (the README's picture): runs ``ipb bringup sim --view --lockstep`` (the default LQR
+balance on the upgraded rig after a 5 deg disturbance, on sim time so a loaded machine cannot
+tip it over) and photographs the page in Debian's headless chromium 5 s into the run.
+
+Without it: simulates the default LQR balance on the upgraded rig released 5 deg off upright
 (ipb_control.closed_loop, in process), writes it as a contract bag, plays it into the
 viewer (``ipb view``'s player) and photographs the page in Debian's headless chromium at 2.5 s.
 
@@ -42,11 +46,35 @@ def write_balance(path, rig):
     return run
 
 
+def live(out_png, at=5.0):
+    import signal
+    import subprocess
+
+    with tempfile.TemporaryDirectory() as tmp:
+        graph = subprocess.Popen([sys.executable, "-m", "ipb_bringup.cli", "bringup", "sim", "--view", "--lockstep",
+                                  "--duration", "20", "--quiet", "--record", str(Path(tmp) / "run.mcap")],
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(3.0)
+        browser = Browser("http://127.0.0.1:8766/", free_port())
+        try:
+            assert browser.wait_for("window.ipb && ipb.connected && ipb.x !== null", 90), "no data on the page"
+            assert browser.wait_for(f"ipb.stamp - ipb.t0 > {at}", 120)
+            browser.screenshot(out_png)
+            print(f"{out_png}: {browser.evaluate('JSON.stringify({t: ipb.stamp - ipb.t0, x: ipb.x, theta: ipb.theta})')}")
+        finally:
+            browser.close()
+            graph.send_signal(signal.SIGINT)  # ipb bringup's Ctrl-C: stops the graph, finishes the bag
+            graph.wait(timeout=120)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out-png", default="docs/img/viewer_page.png")
     ap.add_argument("--out-scene", default="docs/viewer/scene_sample.json")
+    ap.add_argument("--live", action="store_true", help="photograph a running ipb bringup sim --view --lockstep")
     args = ap.parse_args()
+    if args.live:
+        return live(args.out_png)
     rig = load_rig("upgraded")
     geom = scene.BenchGeometry.from_rig(rig)
     with tempfile.TemporaryDirectory() as tmp:

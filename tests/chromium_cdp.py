@@ -56,8 +56,11 @@ class Browser:
     def wait_for(self, expression, timeout=30.0):
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if self.evaluate(expression):
-                return True
+            try:
+                if self.evaluate(expression):
+                    return True
+            except RuntimeError:  # the page is still loading (no execution context yet)
+                pass
             time.sleep(0.05)
         return False
 

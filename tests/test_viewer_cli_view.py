@@ -115,3 +115,15 @@ def test_bringup_view_adds_the_viewer_node():
     assert next(n for n in viewed if n.executable == "tracker").parameters["overlay_every"] == 6
     hil = cli_bringup.graph_nodes(parser.parse_args(["hil", "--view"]), "out/x.mcap")
     assert "viewer" in [n.executable for n in hil]
+
+
+def test_bringup_view_refuses_a_busy_port_before_starting_anything():
+    import socket
+
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        with pytest.raises(ValueError, match=f"127.0.0.1:{port} is in use"):
+            cli_bringup.check_ports_free("127.0.0.1", [port])
+    cli_bringup.check_ports_free("127.0.0.1", [port])  # free again

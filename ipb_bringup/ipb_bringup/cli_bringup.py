@@ -127,6 +127,24 @@ def hil_nodes(args, plant, control, recorder):
     return nodes
 
 
+def check_ports_free(host, ports):
+    """Raise ValueError naming the first of ``ports`` on ``host`` that something already listens on.
+
+    With ``--view`` a busy port (another viewer still running) would stop the
+    whole graph once the viewer exits; this says so before anything starts.
+    """
+    import socket
+
+    for port in ports:
+        with socket.socket() as s:
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the servers do: TIME_WAIT is no conflict
+            try:
+                s.bind((host, int(port)))
+            except OSError:
+                raise ValueError(f"--view: {host}:{port} is in use (another viewer?); choose others with "
+                                 f"--param viewer:port=N --param viewer:http_port=M") from None
+
+
 def _literal(text):
     for cast in (int, float):
         try:
@@ -185,6 +203,10 @@ def main(args):
     os.makedirs(os.path.dirname(os.path.abspath(record)), exist_ok=True)
     try:
         nodes = graph_nodes(args, record)
+        for spec in nodes:
+            if spec.executable == "viewer":
+                check_ports_free(spec.parameters.get("host", "127.0.0.1"),
+                                 [spec.parameters.get("port", 8765), spec.parameters.get("http_port", 8766)])
     except ValueError as exc:
         print(f"ipb bringup: error: {exc}", file=sys.stderr)
         return 2
