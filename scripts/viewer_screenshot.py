@@ -1,4 +1,4 @@
-"""Screenshot of the viewer page during a simulated balance, and the 3-D scene's data at that instant.
+"""Screenshot of the viewer page during a simulated balance.
 
 ``--live`` (the README's picture): runs ``ipb bringup sim --view --lockstep`` (the default LQR
 balance on the upgraded rig after a 5 deg disturbance, on sim time so a loaded machine cannot
@@ -8,7 +8,7 @@ Without it: simulates the default LQR balance on the upgraded rig released 5 deg
 (ipb_control.closed_loop, in process), writes it as a contract bag, plays it into the
 viewer (``ipb view``'s player) and photographs the page in Debian's headless chromium at 2.5 s.
 
-    python scripts/viewer_screenshot.py [--out-png docs/img/viewer_page.png] [--out-scene docs/viewer/scene_sample.json]
+    python scripts/viewer_screenshot.py [--out-png docs/img/viewer_page.png]
 """
 import argparse
 import json
@@ -70,7 +70,6 @@ def live(out_png, at=5.0):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out-png", default="docs/img/viewer_page.png")
-    ap.add_argument("--out-scene", default="docs/viewer/scene_sample.json")
     ap.add_argument("--live", action="store_true", help="photograph a running ipb bringup sim --view --lockstep")
     args = ap.parse_args()
     if args.live:
@@ -97,10 +96,6 @@ def main():
             time.sleep(0.5)
             browser.screenshot(args.out_png)
             k = int(np.searchsorted(run.t, player.state()["position"]))
-            entities, tf = scene.scene(geom, float(run.measured[k, 0]), float(run.measured[k, 1]))
-            Path(args.out_scene).write_text(json.dumps(
-                {"t_s": float(run.t[k]), "x_m": float(run.measured[k, 0]), "theta_rad": float(run.measured[k, 1]),
-                 "frame_transform": tf, "scene_entities": entities}, indent=1) + "\n")
             print(f"{args.out_png}: page at t = {run.t[k]:.2f} s (x {run.measured[k, 0]:+.4f} m, theta "
                   f"{np.degrees(run.measured[k, 1]):.2f} deg); page state {browser.evaluate('JSON.stringify(ipb.drawn)')}")
         finally:
