@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Set up everything ipb needs in ./.venv (idempotent; re-runs pip only when
 # requirements.txt or a package's setup.py changed).  Options:
-#   --firmware   also install the Debian AVR toolchain (gcc-avr, avr-libc) via apt-get
+#   --firmware   also install the Debian AVR toolchain (gcc-avr, avr-libc) and, for the viewer's
+#                real-browser tests, Debian's chromium, via apt-get
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${IPB_VENV:-$ROOT/.venv}"
@@ -19,16 +20,17 @@ pick_python() {
 }
 
 if [ "${1:-}" = "--firmware" ]; then
-  # firmware build (gcc-avr, avr-libc, arduino-core-avr) and the simavr harness (libsimavr-dev)
+  # firmware build (gcc-avr, avr-libc, arduino-core-avr), the simavr harness (libsimavr-dev) and
+  # chromium (headless, for tests/test_viewer_browser.py)
   need=()
-  for pkg in gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev libelf-dev; do
+  for pkg in gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev libelf-dev chromium; do
     dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
   done
   if [ ${#need[@]} -gt 0 ]; then
     echo "ipb setup: installing ${need[*]} (apt-get)"
     SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
     { $SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need[@]}"; } >/dev/null 2>&1 \
-      || echo "ipb setup: warning: could not install ${need[*]}; firmware build tests will be skipped" >&2
+      || echo "ipb setup: warning: could not install ${need[*]}; firmware build / browser tests will be skipped" >&2
   fi
 fi
 
