@@ -22,6 +22,7 @@ def test_rendered_video_tracks_within_targets(tmp_path):
     assert _run(cli_track, [str(video), "--truth", str(tmp_path / "swing.csv"), "--json", str(summary_path)]) == 0
     summary = json.loads(summary_path.read_text())
     assert summary["frames"] == 18 and summary["lost"] == 0 and summary["compared"] == 18
+    assert summary["reacquisitions"] == 0
     assert summary["angle_error_deg"]["mean"] < 0.3 and summary["angle_error_deg"]["p95"] < 0.8
     rows = np.genfromtxt(tmp_path / "swing.track.csv", delimiter=",", names=True, dtype=None, encoding=None)
     assert len(rows) == 18 and np.all(rows["ok"] == 1)

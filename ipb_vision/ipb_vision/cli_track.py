@@ -84,7 +84,9 @@ def track_video(args):
     cap.release()
     if k == 0:
         raise BadFrameError(f"{args.video}: no frames")
-    return _summary(errors, k, lost), out
+    summary = _summary(errors, k, lost)
+    summary["reacquisitions"] = trk.reacquisitions
+    return summary, out
 
 
 def main(args):
@@ -93,7 +95,8 @@ def main(args):
     except (BadFrameError, TrackerConfigError, OSError) as exc:
         print(f"ipb track: error: {exc}", file=sys.stderr)
         return 2
-    print(f"ipb track: {summary['frames']} frames, {summary['lost']} without estimate -> {out}")
+    print(f"ipb track: {summary['frames']} frames, {summary['lost']} without estimate, "
+          f"{summary['reacquisitions']} re-acquisitions (a swap or a wrong blob caught) -> {out}")
     if summary["angle_error_deg"]:
         a, c = summary["angle_error_deg"], summary["cart_error_mm"]
         print(f"angle error mean {a['mean']:.3f} p95 {a['p95']:.3f} max {a['max']:.3f} deg; "
