@@ -6,16 +6,16 @@ Open the printed page URL in a browser (its slider, play/pause and rate drive
 the playback), or connect Foxglove to the WebSocket.  Topics the bag lacks are
 simply not shown.  Ctrl-C stops.
 """
-import sys
 import threading
 import time
 
-from ipb_msgs.bag import BagError, read_bag
-from ipb_msgs.rig import RigError, load_rig
+from ipb_msgs.bag import read_bag
+from ipb_msgs.errors import UsageError
+from ipb_msgs.rig import load_rig
 
 from .nodes.viewer_node import FACTS, STREAMS
 from .viewer.feed import Feed
-from .viewer.playback import Playback, PlaybackError
+from .viewer.playback import Playback
 from .viewer.scene import BenchGeometry
 from .viewer.server import ViewerServer
 
@@ -79,20 +79,16 @@ def load_messages(path):
 
 
 def main(args):
-    try:
-        if not args.rate > 0:
-            raise PlaybackError("--rate must be positive")
-        geom = BenchGeometry.from_rig(load_rig(args.rig))
-        player = BagPlayer(load_messages(args.bag), args.rate)
-    except (BagError, RigError, PlaybackError, OSError) as exc:
-        print(f"ipb view: error: {exc}", file=sys.stderr)
-        return 2
+    """Bad input (bag, rig, rate, a busy port) raises an IpbError/OSError: ipb's one error line."""
+    if not args.rate > 0:
+        raise UsageError(f"--rate must be positive, got {args.rate}")
+    geom = BenchGeometry.from_rig(load_rig(args.rig))
+    player = BagPlayer(load_messages(args.bag), args.rate)
     feed = Feed(geom)
     try:
         server = ViewerServer(args.host, args.port, args.http_port, control=player, geometry=geom)
-    except (OSError, RuntimeError) as exc:
-        print(f"ipb view: error: cannot serve on {args.host}: {exc}", file=sys.stderr)
-        return 2
+    except RuntimeError as exc:  # the SDK's bind failure (FoxgloveError)
+        raise UsageError(f"cannot serve on {args.host}:{args.port}: {exc}") from None
     print(f"ipb view: {len(player.messages)} messages, {player.playback.end - player.playback.start:.2f} s; "
           f"page {server.page_url}  Foxglove ws://{args.host}:{server.port}", flush=True)
     if not args.paused:

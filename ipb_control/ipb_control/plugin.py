@@ -30,6 +30,7 @@ A law is named by
 import numpy as np
 
 from ipb_msgs.contract import wrap_upright_error
+from ipb_msgs.errors import IpbError
 from ipb_msgs.plugins import plugin_names, resolve
 
 #: Entry-point group through which installed packages add controller names.
@@ -45,7 +46,7 @@ BUILTIN = {
 }
 
 
-class ControllerError(ValueError):
+class ControllerError(IpbError, ValueError):
     """A controller name cannot be resolved or its parameters are bad."""
 
 

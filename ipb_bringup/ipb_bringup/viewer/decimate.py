@@ -6,8 +6,10 @@ fast or slow it arrives, and a bag played at any rate is decimated the same.
 """
 import math
 
+from ipb_msgs.errors import IpbError
 
-class DecimateError(ValueError):
+
+class DecimateError(IpbError, ValueError):
     """A non-positive rate."""
 
 

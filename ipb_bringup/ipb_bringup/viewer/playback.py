@@ -8,8 +8,10 @@ backwards restarts the range there.
 """
 import bisect
 
+from ipb_msgs.errors import IpbError
 
-class PlaybackError(ValueError):
+
+class PlaybackError(IpbError, ValueError):
     """A bad rate, an empty bag or unsorted stamps."""
 
 
