@@ -24,24 +24,15 @@ def add_arguments(parser):
 
 def main(args):
     """Write the suite; see the module docstring."""
-    from ..plant import PlantError
-    from ..rig import RigError, load_rig
-    from ..terms import TermError
-    from .errors import DiagnoseError
+    from ..rig import load_rig
     from .suite import write_suite
-    try:
-        say = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
-        if getattr(args, "closed_loop", False):
-            from .suite_closed_loop import write_suite as write_closed
-            manifest = write_closed(args.out_dir, args.seed, args.only, progress=say, duration=args.duration)
-        else:
-            load_rig(args.rig)
-            manifest = write_suite(args.out_dir, args.rig, args.seed, args.only, progress=say)
-    except (RigError, TermError, PlantError, DiagnoseError) as exc:
-        print(f"ipb bench-suite: error: {str(exc).splitlines()[0]}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"ipb bench-suite: error: cannot write {exc.filename} ({exc.strerror})", file=sys.stderr)
-        return 2
+
+    say = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
+    if getattr(args, "closed_loop", False):
+        from .suite_closed_loop import write_suite as write_closed
+        manifest = write_closed(args.out_dir, args.seed, args.only, progress=say, duration=args.duration)
+    else:
+        load_rig(args.rig)
+        manifest = write_suite(args.out_dir, args.rig, args.seed, args.only, progress=say)
     print(f"wrote {len(manifest['cases'])} recordings and manifest.json to {args.out_dir}")
     return 0

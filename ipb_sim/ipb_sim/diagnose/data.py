@@ -183,6 +183,9 @@ def load_bag_recording(path, needs_input=True):
     from pathlib import Path
 
     from ipb_msgs import contract
+    from ipb_msgs.finite import finite_rows
+
+    from .. import loop_recording
     try:
         from ipb_msgs.bag import BagError, joint_state_arrays, read_bag
     except ImportError as exc:
@@ -190,7 +193,7 @@ def load_bag_recording(path, needs_input=True):
     if not Path(path).is_file():
         raise DiagnoseError(f"{path}: no such file")
     try:
-        data = read_bag(str(path), [contract.JOINT_STATES, contract.MOTOR_VOLTAGE])
+        data = read_bag(str(path), list(loop_recording.TOPICS))
         if not data.get(contract.JOINT_STATES):
             raise DiagnoseError(f"{path}: no {contract.JOINT_STATES} messages")
         t, pos, _vel = joint_state_arrays(data[contract.JOINT_STATES])
@@ -205,4 +208,15 @@ def load_bag_recording(path, needs_input=True):
         raise DiagnoseError(f"{path}: cannot decode ({type(exc).__name__}: {exc})".splitlines()[0]) from None
     if needs_input and u.size == 0:
         raise DiagnoseError(f"{path}: no {contract.MOTOR_VOLTAGE} messages (the rig is driven)")
-    return uniform_recording(t, pos, t_u, u, name=Path(path).name)
+    keep = finite_rows(t, pos, what=f"{path} {contract.JOINT_STATES}")
+    t, pos = t[keep], pos[keep]
+    if u.size:
+        keep = finite_rows(t_u, u, what=f"{path} {contract.MOTOR_VOLTAGE}", minimum=1 if needs_input else 0)
+        t_u, u = t_u[keep], u[keep]
+    rec = uniform_recording(t, pos, t_u, u, name=Path(path).name)
+    if data.get(loop_recording.STATUS_TOPIC):  # a controlled run: keep what its replay needs
+        try:
+            rec.meta["loop"] = loop_recording.from_bag_data(data, rec.name)
+        except (BagError, loop_recording.LoopRecordingError):
+            pass  # the closed-loop section is then left out; the diagnosis needs none of it
+    return rec
