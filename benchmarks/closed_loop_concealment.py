@@ -55,7 +55,7 @@ def concealment(case, twin_rig=None):
     from dataclasses import replace
 
     from ipb_sim.diagnose.suite import RATE_HZ
-    from ipb_sim.diagnose.suite_closed_loop import reference, simulate_case
+    from ipb_control.suite_closed_loop import reference, simulate_case
     _, q, t, u, _ = simulate_case(case)
     twin = replace(case, effects=[], perturb=dict(case.perturb))
     _, q2, _, u2, _ = simulate_case(twin, plant_rig=twin_rig)

@@ -25,7 +25,7 @@ import numpy as np
 def _recording(duration, loop):
     from ipb_sim.diagnose.data import uniform_recording
     if loop == "closed":
-        from ipb_sim.diagnose.suite_closed_loop import ClosedLoopCase, simulate_case
+        from ipb_control.suite_closed_loop import ClosedLoopCase, simulate_case
         case = ClosedLoopCase("scaling", [], "steps", 11, duration)
         st, q, tu, u, _ = simulate_case(case)
         return uniform_recording(st, q, tu, u, name=f"closed {duration:.0f} s"), "upgraded"

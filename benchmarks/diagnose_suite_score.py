@@ -42,7 +42,7 @@ def _closed_loop_concealment(entry, diag, residual_ratio):
     """
     from closed_loop_concealment import Z_TOLERANCE, concealment
     from ipb_sim.diagnose.result import model_rig
-    from ipb_sim.diagnose.suite_closed_loop import ClosedLoopCase
+    from ipb_control.suite_closed_loop import ClosedLoopCase
     case = ClosedLoopCase(**{k: v for k, v in entry.items() if k != "bag"})
     by_true = concealment(case)
     by_refit = concealment(case, twin_rig=model_rig(diag.nominal, {}))

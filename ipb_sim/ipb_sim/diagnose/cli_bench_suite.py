@@ -4,7 +4,7 @@
 every case of :mod:`ipb_sim.diagnose.suite` (each catalogue effect alone at
 three sizes, pairs, null cases) and a ``manifest.json`` with the truth; score
 it with ``benchmarks/diagnose_suite_score.py OUT_DIR``.  ``--closed-loop``
-writes the closed-loop half instead (:mod:`ipb_sim.diagnose.suite_closed_loop`:
+writes the closed-loop half instead (:mod:`ipb_control.suite_closed_loop`, found by entry point:
 the ``upgraded`` rig balanced by the real LQR / PID / swing-up laws;
 ``--duration`` seconds per case).
 """
@@ -29,7 +29,11 @@ def main(args):
 
     say = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
     if getattr(args, "closed_loop", False):
-        from .suite_closed_loop import write_suite as write_closed
+        from ipb_msgs.plugins import resolve
+
+        from .errors import DiagnoseError
+        # In ipb_control (it runs the laws; ipb_sim must not import ipb_control).
+        write_closed = resolve("write_suite", {}, "ipb.closed_loop", DiagnoseError, "closed-loop suite")
         manifest = write_closed(args.out_dir, args.seed, args.only, progress=say, duration=args.duration)
     else:
         load_rig(args.rig)

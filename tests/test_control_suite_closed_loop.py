@@ -1,10 +1,10 @@
-"""Tests of ipb_sim.diagnose.suite_closed_loop: the closed-loop half of the concealed-effect suite."""
+"""Tests of ipb_control.suite_closed_loop: the closed-loop half of the concealed-effect suite."""
 import math
 
 import numpy as np
 import pytest
 
-from ipb_sim.diagnose import suite_closed_loop as scl
+from ipb_control import suite_closed_loop as scl
 
 
 def test_the_suite_has_every_excitable_effect_at_three_sizes_pairs_and_nulls():
@@ -46,3 +46,20 @@ def test_the_reference_is_the_schedule_the_law_followed():
     t = np.arange(0, 8.0, 1 / scl.RATE_HZ)
     ref = scl.reference(case, t)
     assert set(np.round(np.unique(ref), 3)) <= {-0.08, 0.0, 0.08} and np.all(ref[t < 1.0] == 0.0)
+
+
+def test_bench_suite_closed_loop_writes_bags_and_the_manifest(tmp_path):
+    # ipb_sim's CLI finds the writer through the ipb.closed_loop entry point (no ipb_control import).
+    import argparse
+    import json
+
+    from ipb_sim.diagnose import cli_bench_suite
+    parser = argparse.ArgumentParser()
+    cli_bench_suite.add_arguments(parser)
+    args = parser.parse_args([str(tmp_path), "--closed-loop", "--only", "cl_null_1_", "--duration", "1.0"])
+    assert cli_bench_suite.main(args) == 0
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    assert manifest["loop"] == "closed" and manifest["rig"] == "upgraded"
+    assert [c["name"] for c in manifest["cases"]] == ["cl_null_1_steps"]
+    assert (tmp_path / "cl_null_1_steps.mcap").stat().st_size > 0
+    assert set(manifest["not_excitable"]) == set(scl.NOT_EXCITABLE)

@@ -24,9 +24,9 @@ Excitations (``Case.excitation``):
 The control law and its gains are not part of what the diagnoser gets: it
 sees the joint states and the commanded voltage only.
 
-Importing :mod:`ipb_control` happens inside :func:`simulate_case` (``ipb_sim``
-does not depend on ``ipb_control``; the suite generator is a benchmark tool
-that needs both installed, as ``scripts/setup.sh`` does).
+It lives in ``ipb_control`` because it runs the laws (``ipb_sim`` must not
+import ``ipb_control``); ``ipb bench-suite --closed-loop`` finds
+:func:`write_suite` through the ``ipb.closed_loop`` entry-point group.
 """
 import json
 import math
@@ -36,9 +36,12 @@ from pathlib import Path
 import numpy as np
 
 from ipb_msgs.rig import load_rig
-from ..sensors import Encoders
-from .errors import DiagnoseError
-from .suite import JITTER_S, RATE_HZ, true_rig, write_case
+from ipb_sim.diagnose.errors import DiagnoseError
+from ipb_sim.diagnose.suite import JITTER_S, RATE_HZ, true_rig, write_case
+from ipb_sim.plant import Plant
+from ipb_sim.sensors import Encoders
+
+from .loop import ControlLoop
 
 BASE_RIG = "upgraded"
 #: LQR weights of the balancing runs (Bryson x_max 0.1 m, theta_max 0.05 rad on 12 V): the
@@ -111,9 +114,6 @@ def simulate_case(case, base=BASE_RIG, plant_rig=None):
     controller is); the plant is the case's true rig, or ``plant_rig`` (a
     twin run of another model with the same law, schedule and seed).
     """
-    from ipb_control.loop import ControlLoop
-
-    from ..plant import Plant
     design_rig = load_rig(base)
     rng = np.random.default_rng(case.seed)
     drawn = perturbation(rng)  # always drawn: the schedule's draws follow (twin runs match)
@@ -165,7 +165,7 @@ HISTORY = 64
 
 def input_transforms(plant):
     """The plant's terms that transform the input (delays, dead zones), in order."""
-    from ..terms import Term
+    from ipb_sim.terms import Term
     return [term for term in plant.terms if type(term).transform_input is not Term.transform_input]
 
 
