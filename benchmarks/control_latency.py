@@ -25,7 +25,6 @@ import argparse
 import math
 import os
 import sys
-import threading
 import time
 
 import numpy as np
@@ -56,14 +55,14 @@ def decode(volts):
 
 def measure(rate, duration, domain_id, trigger="timer"):
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
 
     from ipb_bringup.graph import Graph, NodeSpec
     from ipb_msgs import contract, qos
-    from ipb_msgs.convert import make_joint_state
+    from ipb_msgs.cdr import JointStateEncoder, decode_float64
     from ipb_msgs.dds import apply_loopback_env
+    from ipb_msgs.fast_loop import FastLoop
 
     apply_loopback_env(domain_id)
     here = os.path.dirname(os.path.abspath(__file__))
@@ -79,23 +78,25 @@ def measure(rate, duration, domain_id, trigger="timer"):
         controller = psutil.Process(graph.pids[0])
         rclpy.init()
         node = rclpy.create_node("ipb_latency_bench")
-        node.create_subscription(Float64, contract.MOTOR_VOLTAGE,
-                                 lambda m: arrivals.append((time.perf_counter(), decode(m.data))),
-                                 qos.COMMAND)
+        # This side must cost less than the node it measures: raw bytes, a wait-set loop
+        # (ipb_msgs.fast_loop), no executor; stopped before the node is destroyed.
+        receiver = FastLoop(node, "latency-bench-receiver")
+        receiver.subscribe(Float64, contract.MOTOR_VOLTAGE,
+                           lambda data: arrivals.append((time.perf_counter(),
+                                                         decode(decode_float64(data)))),
+                           qos.COMMAND)
         pub = node.create_publisher(JointState, contract.JOINT_STATES, qos.SENSOR)
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
+        encoder = JointStateEncoder()
         import gc
         gc.collect()
         gc.freeze()  # the same as the nodes do (ipb_msgs.node_main): no full-collection stalls
         # The publishing loop and the receiving executor thread share the GIL; with the default
         # 5 ms switch interval a waking publisher can wait that long for it (a late publish).
         sys.setswitchinterval(1e-4)
-        spin = threading.Thread(target=executor.spin, daemon=True)
-        spin.start()
+        receiver.start()
         deadline = time.monotonic() + 30.0
         while not arrivals and time.monotonic() < deadline:  # wait for the node to come up
-            pub.publish(make_joint_state(0.0, [0.0, math.pi], [0.0, 0.0]))
+            pub.publish(encoder.encode(0.0, (0.0, math.pi), (0.0, 0.0)))
             time.sleep(0.05)
         if not arrivals:
             raise RuntimeError("the controller node never answered")
@@ -114,7 +115,7 @@ def measure(rate, duration, domain_id, trigger="timer"):
             if left > 0:  # plain sleep: a busy wait would hold the GIL from the receiving thread
                 time.sleep(left)
             seq = k % SEQ_MODULUS
-            msg = make_joint_state(k * period, [seq * X_PER_SEQ, math.pi], [0.0, 0.0])
+            msg = encoder.encode(k * period, (seq * X_PER_SEQ, math.pi), (0.0, 0.0))
             now = time.perf_counter()
             pub.publish(msg)
             publish_times[k] = now
@@ -123,7 +124,7 @@ def measure(rate, duration, domain_id, trigger="timer"):
         cpu_percent = 100.0 * ((cpu1.user + cpu1.system) - (cpu0.user + cpu0.system)) \
             / (time.perf_counter() - wall0)
         time.sleep(0.2)
-        executor.shutdown(timeout_sec=1.0)
+        receiver.stop()
         node.destroy_node()
         rclpy.try_shutdown()
     # match each sample k to the first arrival after its publish carrying its sequence number

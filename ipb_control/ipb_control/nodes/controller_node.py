@@ -13,6 +13,10 @@ and publishes on each JointState arrival instead of on the timer (lower
 latency when the DAQ's sample clock is the loop's clock); the timer then
 only publishes the 0 V of a stale input, and the law's time is the state's
 stamp (the sample clock), so a PID's dt is the sampling interval.
+The JointState subscription and the control timer are served by an
+:class:`ipb_msgs.fast_loop.FastLoop` thread on raw CDR bytes (issue 11: the
+executor and message objects cost most of a core at 1 kHz); the executor
+serves the rest under the loop's lock.
 """
 import json
 
@@ -24,7 +28,8 @@ from std_srvs.srv import Trigger
 from sensor_msgs.msg import JointState
 
 from ipb_msgs import contract, qos
-from ipb_msgs.convert import ContractError, joint_state_to_arrays
+from ipb_msgs.cdr import CdrError, JointStateDecoder, encode_float64
+from ipb_msgs.fast_loop import FastLoop
 from ipb_msgs.node_main import run
 from ipb_sim.rig import load_rig
 
@@ -62,19 +67,23 @@ class ControllerNode(Node):
         quiet_sub = {"event_callbacks": SubscriptionEventCallbacks(use_default_callbacks=False)}
         self.pub = self.create_publisher(Float64, contract.MOTOR_VOLTAGE, qos.COMMAND, **quiet_pub)
         self.status_pub = self.create_publisher(String, STATUS_TOPIC, qos.LATCHED, **quiet_pub)
-        self.create_subscription(JointState, contract.JOINT_STATES, self.on_state, qos.SENSOR, **quiet_sub)
-        self.create_subscription(Bool, contract.LIMIT_LEFT, lambda m: self.loop.on_limits(left=m.data),
+        self.fast = FastLoop(self, "ipb-controller-loop")
+        self.decoder = JointStateDecoder()
+        self.fast.subscribe(JointState, contract.JOINT_STATES, self.on_state, qos.SENSOR)
+        locked = self.fast.locked  # executor-side callbacks share the loop's state
+        self.create_subscription(Bool, contract.LIMIT_LEFT, locked(lambda m: self.loop.on_limits(left=m.data)),
                                  qos.LATCHED, **quiet_sub)
-        self.create_subscription(Bool, contract.LIMIT_RIGHT, lambda m: self.loop.on_limits(right=m.data),
+        self.create_subscription(Bool, contract.LIMIT_RIGHT, locked(lambda m: self.loop.on_limits(right=m.data)),
                                  qos.LATCHED, **quiet_sub)
-        self.create_subscription(String, RESULT_TOPIC, self.on_calibration, qos.LATCHED, **quiet_sub)
-        self.create_subscription(Empty, RESET_TOPIC, lambda _m: self.reset(), 10, **quiet_sub)
-        self.create_service(Trigger, RESET_TOPIC, self.on_reset_service)
-        self.add_on_set_parameters_callback(self.on_parameters)
+        self.create_subscription(String, RESULT_TOPIC, locked(self.on_calibration), qos.LATCHED, **quiet_sub)
+        self.create_subscription(Empty, RESET_TOPIC, locked(lambda _m: self.reset()), 10, **quiet_sub)
+        self.create_service(Trigger, RESET_TOPIC, locked(self.on_reset_service))
+        self.add_on_set_parameters_callback(locked(self.on_parameters))
         self.last_status = None
-        self.create_timer(1.0 / p["rate"], self.on_timer)
+        self.fast.timer(1.0 / p["rate"], self.on_timer)
         self.get_logger().info(f"controller {p['controller']} on rig {rig.name} at {p['rate']:g} Hz: "
                                f"{self.loop.controller.describe()}")
+        self.fast.start()
 
     def _declare(self, name, default):
         if not self.has_parameter(name):
@@ -95,10 +104,10 @@ class ControllerNode(Node):
             return self.t_state
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def on_state(self, msg):
+    def on_state(self, data):
         try:
-            t, pos, vel = joint_state_to_arrays(msg)
-        except ContractError as exc:
+            t, pos, vel = self.decoder.decode(data)
+        except CdrError as exc:
             self.get_logger().warning(str(exc), throttle_duration_sec=5.0)
             return
         self.loop.on_state(t, pos, vel)
@@ -129,7 +138,7 @@ class ControllerNode(Node):
     def publish_command(self, timer=True):
         if not self.calibrated:
             return
-        self.pub.publish(Float64(data=float(self.loop.tick(self.now(), timer=timer))))
+        self.pub.publish(encode_float64(float(self.loop.tick(self.now(), timer=timer))))
         # Saturation comes and goes every few cycles; the status reports safety states only.
         reason = "ok" if self.loop.reason == "saturated" else self.loop.reason
         status = (self.loop.controller_name, reason, self.loop.envelope.latched)
@@ -163,6 +172,11 @@ class ControllerNode(Node):
         except ControllerError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
+
+
+    def close(self):
+        """Stop the loop thread before the node's handles go (``ipb_msgs.node_main``)."""
+        self.fast.stop()
 
 
 def main():
