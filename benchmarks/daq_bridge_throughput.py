@@ -16,7 +16,7 @@ is the latency from sample to publish (emulator write lateness included; the
 emulator reports its own lateness separately so the bridge's share is
 visible), and the bridge's own share, from the moment its reader thread got
 the bytes to the end of ``publish()``.  Drops: sequence numbers the bridge never saw, rejected chunks,
-samples the emulator skipped, bytes it could not write into a full pty.
+how far the emulator's clock slipped behind the wall clock, bytes it could not write into a full pty.
 The first ``--warmup`` seconds are not counted.
 """
 import argparse
@@ -150,7 +150,8 @@ def main():
     delta = {k: stats_after[k] - stats_before[k] for k in stats_after}
     lat = np.array(lat_us, dtype=float)
     blat = np.array(bridge_us, dtype=float)
-    m = re.search(r"(\d+) frames, (\d+) skipped, (\d+) bytes dropped.*p50 (\d+) us p99 (\d+) us", out)
+    m = re.search(r"(\d+) frames, ran at ([\d.]+)x real time \((\d+) stalls.*?([\d.]+) s slipped\), "
+                  r"(\d+) bytes dropped.*p50 (\d+) us p99 (\d+) us", out)
     result = {
         "duration_s": args.duration, "rate_hz": args.rate, "command_rate_hz": args.command_rate,
         "frames_published": len(lat_us), "frames_per_s": len(lat_us) / args.duration,
@@ -162,10 +163,12 @@ def main():
         "frames_lost": delta["frames_lost"], "seq_gaps": delta["seq_gaps"],
         "rejected_chunks": sum(delta[k] for k in ("truncated", "bad_crc", "bad_type", "bad_length",
                                                   "oversize")),
-        "emulator_skipped_total": int(m.group(2)) if m else None,
-        "emulator_bytes_dropped_total": int(m.group(3)) if m else None,
-        "emulator_write_lateness_p50_us": int(m.group(4)) if m else None,
-        "emulator_write_lateness_p99_us": int(m.group(5)) if m else None,
+        "emulator_realtime_factor": float(m.group(2)) if m else None,
+        "emulator_stalls": int(m.group(3)) if m else None,
+        "emulator_slipped_s": float(m.group(4)) if m else None,
+        "emulator_bytes_dropped_total": int(m.group(5)) if m else None,
+        "emulator_write_lateness_p50_us": int(m.group(6)) if m else None,
+        "emulator_write_lateness_p99_us": int(m.group(7)) if m else None,
         "cpu_count": os.cpu_count(), "load_avg_1min": os.getloadavg()[0],
     }
     for k, v in result.items():

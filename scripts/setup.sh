@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Set up everything ipb needs in ./.venv (idempotent; re-runs pip only when
 # requirements.txt or a package's setup.py changed).  Options:
-#   --firmware   also install the Debian AVR toolchain (gcc-avr, avr-libc) via apt-get
+#   --firmware   also install the Debian AVR toolchain (gcc-avr, avr-libc) and the test
+#                tools (stress-ng: scripts/stress_suite.sh) via apt-get
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${IPB_VENV:-$ROOT/.venv}"
@@ -19,9 +20,10 @@ pick_python() {
 }
 
 if [ "${1:-}" = "--firmware" ]; then
-  # firmware build (gcc-avr, avr-libc, arduino-core-avr) and the simavr harness (libsimavr-dev)
+  # firmware build (gcc-avr, avr-libc, arduino-core-avr), the simavr harness (libsimavr-dev)
+  # and stress-ng, the load generator of scripts/stress_suite.sh (the suite under CPU load)
   need=()
-  for pkg in gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev libelf-dev; do
+  for pkg in gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev libelf-dev stress-ng; do
     dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
   done
   if [ ${#need[@]} -gt 0 ]; then

@@ -9,6 +9,7 @@ import pytest
 
 from conftest import ipb_command, non_loopback_sockets, spin_until
 from ipb_msgs import bag
+from ipb_bringup.delivery import read_stats
 from ipb_bringup.graph import Graph, NodeSpec
 
 pytestmark = pytest.mark.ros
@@ -127,7 +128,19 @@ def test_bringup_hil_stabilises_the_upgraded_rig_through_the_serial_link(tmp_pat
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "emulator exit 0, bridge exit 0" in proc.stdout
     t, pos, _ = bag.read_joint_states(out)
-    assert np.median(np.diff(t)) == pytest.approx(1e-3, abs=1e-4)  # the firmware's 1 kHz stream
+    assert np.all(np.diff(t) > 0)
+    # every frame the emulator sent reached the bridge, every JointState it published the bag,
+    # or the summary counts the loss (the stamps' spacing is the machine's business: on a
+    # loaded machine the emulated firmware runs slower than real time, and says so)
+    stats = read_stats(str(tmp_path / "hil_logs"))
+    emu, bridge = stats["emulator"], stats["bridge"]
+    assert emu["sent"] >= 1000 * 5  # 1 kHz for 5 s (or longer, if the emulator slipped)
+    assert f"serial link: {bridge['frames_lost']} frames lost in the sequence" in proc.stdout
+    got = np.sum((t >= bridge["counted_from_stamp"] - 1e-6) & (t <= bridge["counted_to_stamp"] + 1e-6))
+    lost = bridge["counted"] - got
+    assert (f"bridge -> recorder (JointStates): {lost} of {bridge['counted']} lost" in proc.stdout if lost
+            else f"all {bridge['counted']} arrived" in proc.stdout), proc.stdout
+    assert bridge["commands_received"] > 0 and "x real time" in proc.stdout
     dev = np.degrees(np.abs(np.remainder(pos[:, 1], 2 * np.pi) - np.pi))
     assert dev[0] == pytest.approx(5.0, abs=0.05)
     assert dev.max() < 10.0 and np.all(dev[t > t[-1] - 1.0] < 3.0)

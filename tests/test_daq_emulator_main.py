@@ -32,7 +32,7 @@ def test_run_writes_paced_frames_and_reads_commands(tmp_path):
         os.write(host, P.pack_command(P.set_voltage(3.0, 12.0)))
         late = Lateness()
         t0 = time.monotonic()
-        sent, skipped = run(emu, ep, rate=1000.0, duration=0.2, lateness=late)
+        stats = run(emu, ep, rate=1000.0, duration=0.2, lateness=late)
         elapsed = time.monotonic() - t0
         data = b""
         while True:
@@ -47,23 +47,27 @@ def test_run_writes_paced_frames_and_reads_commands(tmp_path):
         os.close(host)
         ep.close()
     frames = [P.unpack_telemetry(p) for p in P.FrameParser().feed(b"\x00" + data)]
-    assert sent + skipped == 200 and len(frames) == sent and elapsed >= 0.19
-    assert frames[-1].seq == sent + skipped - 1     # skipped samples leave sequence gaps
-    assert {b.t_us - a.t_us for a, b in zip(frames, frames[1:]) if b.seq == a.seq + 1} <= {999, 1000, 1001}
+    assert stats.sent == 200 and len(frames) == 200 and elapsed >= 0.19
+    assert [f.seq for f in frames] == list(range(200))  # none skipped, even after a stall
+    assert {b.t_us - a.t_us for a, b in zip(frames, frames[1:])} <= {999, 1000, 1001}
     assert frames[5].duty == 100                    # the command arrived through the pty ...
     assert frames[-1].has(P.FLAG_WATCHDOG)          # ... and was not repeated: watchdog brake
-    assert late.n == sent and late.percentile(50) >= 0
+    assert late.n == 200 and late.percentile(50) >= 0
     assert not os.path.exists(link)                 # the link is removed on close
 
 
 class _StallingEndpoint:
-    """Collects frames; the ``stall_at``-th write stalls this process for ``stall_s``."""
+    """Collects frames; the ``stall_at``-th write stalls this process for ``stall_s``.
 
-    def __init__(self, stall_at, stall_s):
+    ``commands`` maps a frame count to bytes the host "writes" once that many frames went out.
+    """
+
+    def __init__(self, stall_at, stall_s, commands=None):
         self.frames, self.stall_at, self.stall_s = [], stall_at, stall_s
+        self.commands = dict(commands or {})
 
     def read(self):
-        return b""
+        return self.commands.pop(len(self.frames), b"")
 
     def write(self, data):
         self.frames.append(data)
@@ -73,5 +77,28 @@ class _StallingEndpoint:
 
 def test_burst_after_a_stall_stops_at_the_duration():
     ep = _StallingEndpoint(stall_at=190, stall_s=0.05)  # 50 samples due, only 10 left
-    sent, skipped = run(FirmwareEmulator("thesis", [0.0, 0.2, 0.0, 0.0]), ep, rate=1000.0, duration=0.2)
-    assert sent + skipped == 200 and len(ep.frames) == sent
+    stats = run(FirmwareEmulator("thesis", [0.0, 0.2, 0.0, 0.0]), ep, rate=1000.0, duration=0.2)
+    assert stats.sent == 200 and len(ep.frames) == 200
+
+
+def test_a_long_stall_slips_the_clock_instead_of_skipping_samples():
+    """A 150 ms stall: 20 ms are caught up in a burst, 130 ms slip; no frame skipped."""
+    ep = _StallingEndpoint(stall_at=50, stall_s=0.15)
+    stats = run(FirmwareEmulator("thesis", [0.0, 0.2, 0.0, 0.0]), ep, rate=1000.0, duration=0.3,
+                max_burst_s=0.02)
+    frames = [P.unpack_telemetry(p) for p in P.FrameParser().feed(b"\x00" + b"".join(ep.frames))]
+    assert [f.seq for f in frames] == list(range(300))
+    assert {b.t_us - a.t_us for a, b in zip(frames, frames[1:])} <= {999, 1000, 1001}
+    assert stats.slips >= 1 and stats.slipped_s >= 0.1
+    assert stats.realtime_factor < 0.8  # 0.3 s of firmware time took >= 0.43 s
+
+
+def test_commands_are_read_before_every_sample_of_a_burst():
+    """The watchdog (50 ms) must not trip inside a catch-up burst while the host commands."""
+    cmd = P.pack_command(P.set_voltage(3.0, 12.0))
+    # a stall at frame 20, then (as the host keeps writing) a command before every burst sample
+    ep = _StallingEndpoint(stall_at=20, stall_s=0.2, commands={k: cmd for k in range(0, 200)})
+    run(FirmwareEmulator("thesis", [0.0, 0.2, 0.0, 0.0]), ep, rate=1000.0, duration=0.2,
+        max_burst_s=0.04)
+    frames = [P.unpack_telemetry(p) for p in P.FrameParser().feed(b"\x00" + b"".join(ep.frames))]
+    assert not any(f.has(P.FLAG_WATCHDOG) for f in frames[1:])

@@ -6,15 +6,26 @@ bridge, a controller and the recorder, so the serial link is in the loop
 (``--port /dev/ttyACM0`` drives the real bench instead of the emulator).
 Prints a live status line, stops after ``--duration`` seconds (SIGINT, then
 SIGTERM) and prints a summary of the recorded bag.
+
+``ipb bringup sim`` runs in lockstep by default (each sample waits for the
+command answering it, paced to the wall clock and slowing down uniformly
+when the machine cannot keep up, so a run is repeatable and its
+``--duration`` is sim time); ``--free-run`` gives the wall-clock-paced plant
+for timing studies.  The status line and the summary say how fast the run
+was ("0.62x real time") and where samples or commands were lost
+(:mod:`ipb_bringup.delivery`).  The run's clock starts at the first
+command: a run in which no command reached the graph fails (exit 1).
 """
+import collections
 import math
 import os
 import sys
 import threading
 import time
 
-from ipb_msgs import contract
+from ipb_msgs import bag, contract
 from ipb_msgs.dds import apply_loopback_env
+from .delivery import delivery_report, read_stats, stats_path
 from .graph import Graph, NodeSpec
 
 IMAGE_TOPIC = contract.CAMERA_IMAGE
@@ -48,13 +59,19 @@ def add_arguments(parser):
                         help="with --vision: extra camera latency to inject [s] (default 0)")
     parser.add_argument("--record-images", action="store_true",
                         help="with --vision: record the camera images too (~165 MB/s)")
-    parser.add_argument("--lockstep", action="store_true",
-                        help="sim: the plant waits for the command answering each sample and runs on "
-                             "sim time (repeatable runs on a loaded machine; --duration is sim time)")
+    parser.add_argument("--lockstep", action="store_true", default=None,
+                        help="sim (the default): the plant waits for the command answering each sample "
+                             "and runs on sim time, paced to the wall clock (repeatable on a loaded "
+                             "machine; --duration is sim time)")
+    parser.add_argument("--free-run", action="store_true",
+                        help="sim: the plant runs on the wall clock and the controller on its timer "
+                             "(timing studies); a machine that cannot keep up slows the plant's clock")
     parser.add_argument("--param", action="append", default=[], metavar="NODE:KEY=VALUE",
                         help="extra node parameter, e.g. controller:q_theta=100 (repeatable)")
     parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: inherited or 0)")
     parser.add_argument("--quiet", action="store_true", help="no live status")
+    parser.add_argument("--start-timeout", type=float, default=60.0, metavar="S",
+                        help="longest wait for the first sample and the first command (default %(default)s)")
 
 
 def initial_state(args):
@@ -68,15 +85,27 @@ def initial_state(args):
     return [0.0, math.pi + math.radians(args.theta0), 0.0, 0.0]
 
 
-def graph_nodes(args, record):
+def lockstep(args):
+    """Whether this run is in lockstep: the default of ``sim`` unless --free-run."""
+    if args.free_run and args.lockstep:
+        raise ValueError("--lockstep and --free-run exclude each other")
+    if args.mode != "sim":
+        if args.lockstep:
+            raise ValueError("--lockstep needs the plant simulator (mode sim)")
+        return False
+    return not args.free_run
+
+
+def graph_nodes(args, record, log_dir=None):
     # Time starts once controller, recorder and the status monitor listen.
     plant = {"rig": args.rig, "rate": args.rate, "initial_state": initial_state(args),
              "wait_for_subscribers": 3, "wait_for_command": True, "wait_timeout": 60.0}
     control = {"rig": args.rig, "controller": args.controller, "rate": args.controller_rate}
     recorder = {"output": os.path.abspath(record)}
-    if args.lockstep:  # each sample answered once, everything on the plant's /clock
-        if args.mode != "sim":
-            raise ValueError("--lockstep needs the plant simulator (mode sim)")
+    if log_dir:  # each node says what it sent and received (the delivery summary)
+        plant["stats_file"] = stats_path(log_dir, "plant")
+        recorder["stats_file"] = stats_path(log_dir, "recorder")
+    if lockstep(args):  # each sample answered once, everything on the plant's /clock
         plant.update(lockstep=True, wait_for_command=False)
         control.update(trigger="state", use_sim_time=True)
         control["rate"] = args.rate  # the timer only covers a stale input, in sim time
@@ -95,7 +124,7 @@ def graph_nodes(args, record):
             raise ValueError(f"--param {item!r}: use NODE:KEY=VALUE with NODE one of {', '.join(extra)}")
         extra[node][key] = _literal(value)
     if args.mode == "hil":
-        return hil_nodes(args, plant, control, recorder)
+        return hil_nodes(args, plant, control, recorder, log_dir)
     nodes = [NodeSpec("ipb_sim", "plant", plant), NodeSpec("ipb_control", "controller", control),
              NodeSpec("ipb_bringup", "recorder", recorder)]
     if args.vision:
@@ -103,7 +132,7 @@ def graph_nodes(args, record):
     return nodes
 
 
-def hil_nodes(args, plant, control, recorder):
+def hil_nodes(args, plant, control, recorder, log_dir=None):
     """Emulator (unless --port) + DAQ bridge + controller + recorder."""
     nodes = []
     port = args.port
@@ -113,7 +142,12 @@ def hil_nodes(args, plant, control, recorder):
         nodes.append(NodeSpec("ipb_daq", "emulator", {
             "link": port, "rig": args.rig, "initial_state": plant["initial_state"],
             "hold_until_command": True}))
-    nodes += [NodeSpec("ipb_daq", "bridge", {"port": port, "rig": args.rig, "reconnect_period": 0.2}),
+        if log_dir:
+            nodes[-1].parameters["stats_file"] = stats_path(log_dir, "emulator")
+    bridge = {"port": port, "rig": args.rig, "reconnect_period": 0.2}
+    if log_dir:
+        bridge["stats_file"] = stats_path(log_dir, "bridge")
+    nodes += [NodeSpec("ipb_daq", "bridge", bridge),
               NodeSpec("ipb_control", "controller", control),
               NodeSpec("ipb_bringup", "recorder", recorder)]
     return nodes
@@ -144,6 +178,8 @@ class _Monitor:
         self.node = rclpy.create_node("ipb_bringup_monitor")
         self.state = None
         self.volts = float("nan")
+        self.commands = 0
+        self.marks = collections.deque(maxlen=64)  # (wall, sample time) twice a second
         self.node.create_subscription(JointState, contract.JOINT_STATES, self._on_js, qos.SENSOR)
         self.node.create_subscription(Float64, contract.MOTOR_VOLTAGE, self._on_v, qos.COMMAND)
         # A spinning thread keeps up with 500 Hz; a spin_once loop would not.
@@ -158,6 +194,17 @@ class _Monitor:
 
     def _on_v(self, msg):
         self.volts = msg.data
+        self.commands += 1
+
+    def factor(self):
+        """Sample seconds per wall second over the last ~2 s (nan until known)."""
+        now = time.monotonic()
+        if self.state is not None and (not self.marks or now - self.marks[-1][0] >= 0.25):
+            self.marks.append((now, self.state[0]))
+        recent = [m for m in self.marks if now - m[0] <= 2.0]
+        if len(recent) < 2 or recent[-1][0] <= recent[0][0]:
+            return float("nan")
+        return (recent[-1][1] - recent[0][1]) / (recent[-1][0] - recent[0][0])
 
     def _spin(self):
         try:
@@ -175,55 +222,82 @@ class _Monitor:
 def main(args):
     record = args.record or time.strftime(f"out/ipb_{args.mode}_%Y%m%d_%H%M%S.mcap")
     os.makedirs(os.path.dirname(os.path.abspath(record)), exist_ok=True)
+    log_dir = os.path.splitext(os.path.abspath(record))[0] + "_logs"
     try:
-        nodes = graph_nodes(args, record)
+        in_lockstep = lockstep(args)
+        nodes = graph_nodes(args, record, log_dir)
     except ValueError as exc:
         print(f"ipb bringup: error: {exc}", file=sys.stderr)
         return 2
+    os.makedirs(log_dir, exist_ok=True)
+    for node in ("plant", "emulator", "bridge", "recorder"):  # no stale counts from an earlier run
+        if os.path.exists(stats_path(log_dir, node)):
+            os.unlink(stats_path(log_dir, node))
     apply_loopback_env(args.domain_id)
-    log_dir = os.path.splitext(os.path.abspath(record))[0] + "_logs"
     graph = Graph(nodes, domain_id=args.domain_id, log_dir=log_dir).start()
-    print(f"ipb bringup {args.mode}: rig {args.rig}, controller {args.controller}, {args.duration:g} s, "
-          f"recording {record} (node logs in {log_dir})", flush=True)
+    mode = "lockstep" if in_lockstep else ("free-running" if args.mode == "sim" else "serial link")
+    print(f"ipb bringup {args.mode} ({mode}): rig {args.rig}, controller {args.controller}, "
+          f"{args.duration:g} s, recording {record} (node logs in {log_dir})", flush=True)
     monitor = _Monitor()
     t_first = None
-    early = []
+    failure = None
+    start = wall_end = time.monotonic()
+    t_last = None
     try:
-        # The run's clock starts with the plant's first sample (node start-up takes ~1 s).
-        deadline = time.monotonic() + 60.0
-        while monitor.state is None and time.monotonic() < deadline and not graph.failed():
+        # The run's clock starts with the first command answering a sample: node start-up
+        # takes seconds on a loaded machine, and a run that never commanded is no run.
+        deadline = time.monotonic() + args.start_timeout
+        while (monitor.state is None or not monitor.commands) and time.monotonic() < deadline \
+                and not graph.failed():
             time.sleep(0.05)
         start = time.monotonic()
         # lockstep: --duration is sim time; the wall-clock cap only stops a stuck graph
-        wall_limit = 20.0 * args.duration + 60.0 if args.lockstep else args.duration
+        wall_limit = 20.0 * args.duration + 60.0 if in_lockstep else args.duration
         next_print = start
         while time.monotonic() - start < wall_limit:
             early = graph.failed()
-            if early or monitor.state is None:
-                what = (f"node {early[0][0].executable} exited early (code {early[0][1]})" if early
-                        else "no /ipb/joint_states within 60 s")
-                print(f"ipb bringup: error: {what}; see {log_dir}", file=sys.stderr)
-                early = early or [None]
+            if early or monitor.state is None or not monitor.commands:
+                failure = (f"node {early[0][0].executable} exited early (code {early[0][1]})" if early
+                           else f"no /ipb/joint_states within {args.start_timeout:g} s" if monitor.state is None
+                           else f"no command on /ipb/motor/voltage within {args.start_timeout:g} s "
+                                "(see controller.log)")
                 break
             t, x, th = monitor.state
             t_first = t if t_first is None else t_first
-            if args.lockstep and t - t_first >= args.duration:
+            t_last = t
+            if in_lockstep and t - t_first >= args.duration:
                 break
             if not args.quiet and time.monotonic() >= next_print:
                 next_print += 0.5
                 dev = math.degrees(contract.wrap_upright_error(th))
+                factor = monitor.factor()
+                speed = f"  ({factor:.2f}x real time)" if math.isfinite(factor) else ""
                 print(f"  t={t - t_first:6.2f} s  x={x:+.4f} m  theta={math.degrees(th):+8.2f}° "
-                      f"(from upright {dev:+7.2f}°)  V={monitor.volts:+6.2f}", flush=True)
+                      f"(from upright {dev:+7.2f}°)  V={monitor.volts:+6.2f}{speed}", flush=True)
             time.sleep(min(0.05, max(0.0, wall_limit - (time.monotonic() - start))))
     finally:
+        wall_end = time.monotonic()
+        commands = monitor.commands
         try:
             monitor.close()
         finally:
-            codes = graph.stop()
+            codes = graph.stop(first=("plant", "emulator", "bridge"))
     print(f"stopped: {', '.join(f'{k} exit {v}' for k, v in codes.items())}")
+    if failure:
+        print(f"ipb bringup: error: {failure}; see {log_dir}", file=sys.stderr)
     if not os.path.exists(record):
         print(f"ipb bringup: error: no bag written ({record})", file=sys.stderr)
         return 1
     text, _ = summarize(record)
-    print("\nSummary: " + text)
-    return 1 if early else 0
+    sim_s = (t_last - t_first) if t_first is not None and t_last is not None else None
+    try:
+        stamps = bag.read_joint_states(record)[0]
+    except bag.BagError:
+        stamps = None
+    delivery, _ = delivery_report(read_stats(log_dir), wall_s=wall_end - start, sim_s=sim_s,
+                                  recorded_stamps=stamps)
+    print("\nSummary: " + text + (" " + delivery if delivery else ""))
+    if not failure and commands == 0:
+        failure = "no command reached the graph"
+        print(f"ipb bringup: error: {failure}; see {log_dir}", file=sys.stderr)
+    return 1 if failure else 0

@@ -83,10 +83,30 @@ class Graph:
         """Specs of processes that have already exited, with their return codes."""
         return [(spec, p.returncode) for spec, p, _ in self.procs if p.poll() is not None]
 
-    def stop(self, grace=5.0):
-        """SIGINT, then SIGTERM, then SIGKILL; returns ``{executable: returncode}``."""
+    def stop(self, grace=5.0, first=(), settle=0.5):
+        """SIGINT, then SIGTERM, then SIGKILL; returns ``{executable: returncode}``.
+
+        Processes whose executable is in ``first`` (the data sources) are
+        stopped before the others, which get ``settle`` seconds to take what
+        is still queued (so the recorder records the last samples).
+        """
+        early = [p for spec, p, _ in self.procs if spec.executable in first]
+        if early:
+            self._signal_all(early, grace)
+            time.sleep(settle)
+        self._signal_all([p for _, p, _ in self.procs], grace)
+        codes = {}
+        for spec, p, out in self.procs:
+            p.wait(timeout=5)
+            codes[spec.executable] = p.returncode
+            if out:
+                out.close()
+        return codes
+
+    @staticmethod
+    def _signal_all(procs, grace):
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-            alive = [p for _, p, _ in self.procs if p.poll() is None]
+            alive = [p for p in procs if p.poll() is None]
             if not alive:
                 break
             for p in alive:
@@ -97,13 +117,6 @@ class Graph:
             deadline = time.monotonic() + grace
             while time.monotonic() < deadline and any(p.poll() is None for p in alive):
                 time.sleep(0.05)
-        codes = {}
-        for spec, p, out in self.procs:
-            p.wait(timeout=5)
-            codes[spec.executable] = p.returncode
-            if out:
-                out.close()
-        return codes
 
     def __enter__(self):
         return self.start()

@@ -127,6 +127,8 @@ class DiagnosticsJudge:
 
     def __init__(self):
         self._previous = {}
+        #: Reports that found the firmware watchdog tripped while fresh commands were flowing.
+        self.watchdog_trips = 0
 
     def judge(self, values):
         """``(level, message)`` for the dict of :meth:`TelemetryDecoder.diagnostics` plus link state."""
@@ -142,6 +144,7 @@ class DiagnosticsJudge:
         if "latch_left" in flags or "latch_right" in flags:
             problems.append("limit latched (call " + CLEAR_LATCH_SERVICE + ")")
         if "watchdog" in flags and not values.get("commands_stale", True):
+            self.watchdog_trips += 1
             problems.append("firmware watchdog tripped while commanding")
         if problems:
             return 1, "; ".join(problems)
@@ -176,6 +179,7 @@ class CommandPolicy:
         self._sent = -math.inf
         self.stale = True
         self.sent_commands = 0
+        self.received_commands = 0
 
     def _voltage_frame(self, now):
         self._sent = now
@@ -188,6 +192,7 @@ class CommandPolicy:
             volts = 0.0  # a NaN/inf command must not drive; 0 V coasts, the watchdog still runs
         self._volts = float(volts)
         self._received = now
+        self.received_commands += 1
         self.stale = False
         return self._voltage_frame(now)
 

@@ -16,12 +16,14 @@ SIGINT/SIGTERM).
     ros2 run ipb_daq bridge --ros-args -p port:=/tmp/ipb_daq
 """
 import argparse
+import json
 import math
 import os
 import signal
 import sys
 import time
 import tty
+from dataclasses import asdict, dataclass
 
 from .emulator import EmulatorError, FirmwareEmulator
 
@@ -103,50 +105,77 @@ class Lateness:
         return self.BINS * self.BIN
 
 
-def run(emulator, endpoint, rate=1000.0, duration=0.0, stop=lambda: False, max_burst_s=0.2,
+@dataclass
+class RunStats:
+    """What :func:`run` did: frames sent and how far the emulated clock fell behind the wall clock."""
+
+    rate: float
+    sent: int = 0            #: frames written, one per sample (none skipped)
+    slips: int = 0           #: stalls longer than the catch-up burst, after which the clock slipped
+    slipped_s: float = 0.0   #: wall time the emulated clock (firmware time and physics) stood still [s]
+    wall_s: float = 0.0      #: wall time of the run [s]
+
+    @property
+    def realtime_factor(self):
+        """Emulated seconds per wall second (1.0: kept up; nan before the first frame)."""
+        return self.sent / self.rate / self.wall_s if self.wall_s > 0 else float("nan")
+
+    def describe(self):
+        return (f"{self.sent} frames, ran at {self.realtime_factor:.2f}x real time "
+                f"({self.slips} stalls longer than the catch-up burst, {self.slipped_s:.3f} s slipped)")
+
+
+def run(emulator, endpoint, rate=1000.0, duration=0.0, stop=lambda: False, max_burst_s=0.02,
         lateness=None):
     """Serve ``emulator`` on ``endpoint`` until ``duration`` [s] (0: forever) or ``stop()``.
 
-    Sample ``i`` is stamped ``t0 + i / rate`` on the emulator's firmware clock
-    (wall-clock microseconds), like the firmware's timer-paced samples.  After
-    a stall of this process (CPU contention) the missed samples are sent in a
-    burst, up to ``max_burst_s`` of them; older ones are skipped and show up
-    as a sequence gap, as skipped slots do on the firmware.  Returns
-    ``(frames sent, samples skipped)``.
+    Sample ``i`` is stamped ``t0 + i / rate`` on the emulator's firmware clock,
+    like the firmware's timer-paced samples.  After a stall of this process
+    (CPU contention) the missed samples are sent in a burst of at most
+    ``max_burst_s`` of them, reading the host's commands before every sample;
+    a longer stall slips the emulated clock (firmware time and physics stop
+    together, the samples are late but none is skipped and no sequence gap
+    appears).  A burst used to be 200 ms of physics with only the commands
+    queued before it: the firmware watchdog (50 ms) tripped inside the burst
+    while the bridge was commanding (issue 11).  Returns a :class:`RunStats`.
     """
     period = 1.0 / rate
-    start = time.monotonic()
+    stats = RunStats(rate=float(rate))
+    start = wall_start = time.monotonic()
     t0_us = wall_us()
     emulator.rebase(t0_us)
     index = 0
-    skipped = 0
     max_burst = max(1, int(max_burst_s * rate))
-    while not stop() and (duration <= 0 or index * period < duration):
-        wake = start + index * period
-        now = time.monotonic()
-        if now < wake:
-            time.sleep(wake - now)
+    end_index = math.ceil(duration * rate - 1e-9) if duration > 0 else None
+    try:
+        while not stop() and (end_index is None or index < end_index):
+            wake = start + index * period
             now = time.monotonic()
-        due = int((now - start) / period) + 1 - index
-        if due > max_burst:
-            lost = due - max_burst
-            emulator.seq = (emulator.seq + lost) & 0xFFFF
-            index += lost
-            skipped += lost
-            due = max_burst
-        if duration > 0:  # a burst after a stall must not run past the end
-            due = min(due, math.ceil(duration * rate - 1e-9) - index)
-        data = endpoint.read()
-        for _ in range(due):
-            t_us = (t0_us + round(index * period * 1e6)) & 0xFFFFFFFF
-            if data:
-                emulator.receive(data, t_us)
-                data = b""
-            endpoint.write(emulator.step(t_us))
-            if lateness is not None:
-                lateness.add(time.monotonic() - (start + index * period))
-            index += 1
-    return index - skipped, skipped
+            if now < wake:
+                time.sleep(wake - now)
+                now = time.monotonic()
+            due = int((now - start) / period) + 1 - index
+            if due > max_burst:  # slip: the clock stands still for what a burst cannot catch up
+                slip = (due - max_burst) * period
+                start += slip
+                stats.slips += 1
+                stats.slipped_s += slip
+                due = max_burst
+            if end_index is not None:  # a burst after a stall must not run past the end
+                due = min(due, end_index - index)
+            for _ in range(due):
+                t_us = (t0_us + round(index * period * 1e6)) & 0xFFFFFFFF
+                data = endpoint.read()
+                if data:
+                    emulator.receive(data, t_us)
+                endpoint.write(emulator.step(t_us))
+                if lateness is not None:
+                    lateness.add(time.monotonic() - (start + index * period))
+                index += 1
+                stats.sent += 1
+    finally:
+        stats.wall_s = time.monotonic() - wall_start
+    return stats
 
 
 def ros_parameters(rest):
@@ -178,6 +207,7 @@ def parse_args(argv):
                     help="edges/s each decoder serves (0: unlimited)")
     ap.add_argument("--hold-until-command", action="store_true",
                     help="freeze the plant until the first SET_VOLTAGE (pendulum held by hand)")
+    ap.add_argument("--stats-file", default="", help="write the run's counts here as JSON at exit")
     ap.add_argument("--ros-args", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     for name, value in ros_parameters(args.ros_args).items():
@@ -217,13 +247,18 @@ def main(argv=None):
           + (f" (link {args.link})" if args.link else ""), flush=True)
     late = Lateness()
     try:
-        frames, skipped = run(emu, endpoint, args.rate, args.duration, stop=lambda: bool(stopping),
-                              lateness=late)
+        stats = run(emu, endpoint, args.rate, args.duration, stop=lambda: bool(stopping), lateness=late)
     finally:
         endpoint.close()
-    print(f"ipb_daq emulator: {frames} frames, {skipped} skipped, {endpoint.dropped_bytes} bytes "
-          f"dropped, {emu.rx.stats.frames_ok} commands, rx_bad {emu.rx_bad}, write lateness "
+    print(f"ipb_daq emulator: {stats.describe()}, {endpoint.dropped_bytes} bytes dropped, "
+          f"{emu.rx.stats.frames_ok} commands, rx_bad {emu.rx_bad}, write lateness "
           f"p50 {late.percentile(50) * 1e6:.0f} us p99 {late.percentile(99) * 1e6:.0f} us", flush=True)
+    if args.stats_file:  # read by `ipb bringup` for its delivery summary
+        facts = dict(asdict(stats), realtime_factor=stats.realtime_factor, commands=emu.rx.stats.frames_ok,
+                     dropped_bytes=endpoint.dropped_bytes, rx_bad=emu.rx_bad,
+                     lateness_p99_s=late.percentile(99))
+        with open(args.stats_file, "w") as f:
+            json.dump(facts, f)
     return 0
 
 

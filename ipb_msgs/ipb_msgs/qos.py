@@ -16,7 +16,12 @@ COMMAND = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: What the recorder subscribes with: reliable would refuse best-effort publishers.
-RECORD = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+#: What the recorder subscribes best-effort streams with (reliable would refuse a
+#: best-effort publisher); a deep queue, so a recorder stall of a few seconds loses nothing.
+RECORD = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                     reliability=ReliabilityPolicy.BEST_EFFORT,
                     durability=DurabilityPolicy.VOLATILE)
+#: ... and topics whose publishers are all reliable (the motor command): nothing dropped.
+RECORD_RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)

@@ -65,6 +65,8 @@ class SimulatedBench:
         self.t = 0.0
         self._u = 0.0
         self._u_time = -np.inf
+        #: Samples that got 0 V because the last command was older than ``command_timeout``.
+        self.timeouts = 0
 
     def command(self, volts, t):
         """A voltage command received at sim time ``t`` [s]."""
@@ -80,6 +82,9 @@ class SimulatedBench:
     def advance(self):
         """Step one sample period and return the new :class:`Sample`."""
         u = self.applied_voltage()
+        if u == 0.0 and np.isfinite(self._u_time) and self._u != 0.0 \
+                and self.t - self._u_time > self.command_timeout + 1e-9:
+            self.timeouts += 1
         self.state = self.plant.step(self.state, u, self.dt)
         self.t += self.dt
         return self._sample(u)

@@ -5,8 +5,14 @@ and /ipb/daq/diagnostics; subscribes /ipb/motor/voltage and keeps the firmware's
 watchdog fed while the voltages are fresh; /ipb/daq/clear_latch releases the
 limit latches.  Parameters: port, baud, rig, supply_voltage (0 = the rig's
 voltage limit), command_timeout, velocity_cutoff_hz, cart_zero_counts,
-cart_sign, pendulum_sign, reconnect_period.
+cart_sign, pendulum_sign, reconnect_period, stats_file (counts as JSON at exit).
+The voltage subscription and the keep-alive timer run in an
+:class:`ipb_msgs.fast_loop.FastLoop` thread on raw CDR bytes, and JointStates
+are published as CDR bytes from the serial reader thread (issue 11: a busy
+executor delayed the keep-alive past the firmware's 50 ms watchdog).
 """
+import json
+
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -19,7 +25,8 @@ from ipb_daq.bridge_core import (CLEAR_LATCH_SERVICE, DIAGNOSTICS_TOPIC, Command
 from ipb_daq.conversions import CountScale
 from ipb_daq.serial_link import SerialLink
 from ipb_msgs import contract, qos
-from ipb_msgs.convert import make_joint_state
+from ipb_msgs.cdr import JointStateEncoder, decode_float64
+from ipb_msgs.fast_loop import FastLoop
 from ipb_msgs.node_main import run
 from ipb_sim.rig import load_rig
 
@@ -32,7 +39,8 @@ class BridgeNode(Node):
         p = {name: self.declare_parameter(name, default).value for name, default in (
             ("port", "/dev/ttyACM0"), ("baud", 1000000), ("rig", "thesis"), ("supply_voltage", 0.0),
             ("command_timeout", 0.1), ("velocity_cutoff_hz", 50.0), ("cart_zero_counts", 0),
-            ("cart_sign", 1), ("pendulum_sign", 1), ("reconnect_period", 1.0))}
+            ("cart_sign", 1), ("pendulum_sign", 1), ("reconnect_period", 1.0), ("stats_file", ""))}
+        self.stats_file = p["stats_file"]
         rig = load_rig(p["rig"])
         scale = CountScale.from_rig(rig, cart_zero=p["cart_zero_counts"], cart_sign=p["cart_sign"],
                                     pendulum_sign=p["pendulum_sign"])
@@ -42,15 +50,22 @@ class BridgeNode(Node):
         self.pub_left = self.create_publisher(Bool, contract.LIMIT_LEFT, qos.LATCHED)
         self.pub_right = self.create_publisher(Bool, contract.LIMIT_RIGHT, qos.LATCHED)
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
-        self.create_subscription(Float64, contract.MOTOR_VOLTAGE, self.on_voltage, qos.COMMAND)
+        self.fast = FastLoop(self, "ipb-bridge-commands")
+        self.fast.subscribe(Float64, contract.MOTOR_VOLTAGE, self.on_voltage, qos.COMMAND)
+        self.encoder = JointStateEncoder()
+        self.published = 0
+        # JointStates published from the first command on (when a bringup's run starts),
+        # with their first and last stamps: the summary finds the same interval in the bag
+        self.counted, self.counted_from, self.counted_to = 0, None, None
         self.create_service(Trigger, CLEAR_LATCH_SERVICE, self.on_clear_latch)
         self.judge = DiagnosticsJudge()
         self.limits = None
         self.on_publish = None  # hook(sample, arrival, publish_time) for benchmarks
         self.link = SerialLink(p["port"], p["baud"], self.on_data, self.now_s, self.get_logger().info,
                                on_connect=self.on_connect, reconnect_period=p["reconnect_period"])
-        self.create_timer(self.policy.keepalive / 2, self.on_tick)
+        self.fast.timer(self.policy.keepalive / 2, self.on_tick)
         self.create_timer(1.0, self.on_diagnostics)
+        self.fast.start()
         self.link.start()
 
     def now_s(self):
@@ -61,8 +76,16 @@ class BridgeNode(Node):
         self.limits = None
 
     def on_data(self, data, arrival):
+        if not self.context.ok():  # shutting down: the publishers' context is gone
+            return
         for s in self.decoder.feed(data, arrival):
-            self.pub_js.publish(make_joint_state(s.stamp, s.position, s.velocity))
+            self.pub_js.publish(self.encoder.encode(s.stamp, s.position, s.velocity))
+            self.published += 1
+            if self.policy.received_commands:
+                self.counted += 1
+                self.counted_to = s.stamp
+                if self.counted_from is None:
+                    self.counted_from = s.stamp
             if (s.limit_left, s.limit_right) != self.limits:
                 self.limits = (s.limit_left, s.limit_right)
                 self.pub_left.publish(Bool(data=s.limit_left))
@@ -70,8 +93,8 @@ class BridgeNode(Node):
             if self.on_publish is not None:
                 self.on_publish(s, arrival, self.now_s())
 
-    def on_voltage(self, msg):
-        self.link.write(self.policy.on_voltage(msg.data, self.now_s()))
+    def on_voltage(self, data):
+        self.link.write(self.policy.on_voltage(decode_float64(data), self.now_s()))
 
     def on_tick(self):
         frame = self.policy.on_tick(self.now_s())
@@ -96,7 +119,19 @@ class BridgeNode(Node):
         self.pub_diag.publish(msg)
 
     def close(self):
+        self.fast.stop()
         self.link.stop()
+        values = self.decoder.diagnostics()
+        facts = {"joint_states_published": self.published, "counted": self.counted,
+                 "counted_from_stamp": self.counted_from, "counted_to_stamp": self.counted_to,
+                 "commands_received": self.policy.received_commands,
+                 "commands_sent": self.policy.sent_commands, "frames_ok": values.get("parser_frames_ok", 0),
+                 "frames_lost": values.get("parser_frames_lost", 0), "port_lost": self.link.lost_count,
+                 "watchdog_trips_while_commanding": self.judge.watchdog_trips}
+        self.get_logger().info("bridge: " + ", ".join(f"{k} {v}" for k, v in facts.items()))
+        if self.stats_file:
+            with open(self.stats_file, "w") as f:
+                json.dump(facts, f)
 
 
 def main():

@@ -12,7 +12,15 @@ seconds, then the hold rule applies) and the plant never catches up after a
 stall; sim time is published on /clock.  Pair it with the controller's
 ``trigger:=state`` and ``use_sim_time:=true``.  The command computed from
 the sample at t is applied from t to t + 1/rate (no transport delay).
+
+When the machine cannot keep up, the clock slows uniformly
+(:class:`ipb_sim.pacing.Pacer`): a backlog of up to ``max_lag`` s is caught
+up, anything more slips; no physics is skipped.  At exit the node logs how
+fast it ran ("ran at 0.62x real time"), the samples that left late and the
+samples that got 0 V because the command was older than ``command_timeout``;
+``stats_file`` (a path) gets the same as JSON.
 """
+import json
 import time
 
 from rclpy.node import Node
@@ -21,10 +29,12 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
 from ipb_msgs import contract, qos
-from ipb_msgs.convert import make_joint_state
+from ipb_msgs.cdr import JointStateEncoder, decode_float64
+from ipb_msgs.fast_loop import FastLoop
 from ipb_msgs.node_main import run
 from ipb_msgs.units import seconds_to_stamp
 from ipb_sim.bench import SimulatedBench
+from ipb_sim.pacing import Pacer
 
 
 class PlantNode(Node):
@@ -39,6 +49,8 @@ class PlantNode(Node):
         self.time_scale = self.declare_parameter("time_scale", 1.0).value
         self.lockstep = self.declare_parameter("lockstep", False).value
         self.lockstep_timeout = self.declare_parameter("lockstep_timeout", 1.0).value
+        max_lag = self.declare_parameter("max_lag", 0.02).value
+        self.stats_file = self.declare_parameter("stats_file", "").value
         self.publish_clock = self.declare_parameter("publish_clock", False).value or self.lockstep
         # Hold time at 0 until this many nodes listen (the recorder sees the start).
         self.wait_for = self.declare_parameter("wait_for_subscribers", 0).value
@@ -48,34 +60,54 @@ class PlantNode(Node):
         self.got_command = False
         self.wait_until = time.monotonic() + self.declare_parameter("wait_timeout", 10.0).value
         self.bench = SimulatedBench(rig, rate, list(initial), timeout)
+        self.pacer = Pacer(self.bench.dt, self.time_scale, max_lag)
+        self.published = self.commands = 0
+        self.first_stamp = self.last_stamp = None
         self.pub_meas = self.create_publisher(JointState, contract.JOINT_STATES, qos.SENSOR)
         self.pub_true = self.create_publisher(JointState, contract.SIM_TRUE_JOINT_STATES, qos.SENSOR)
         self.pub_left = self.create_publisher(Bool, contract.LIMIT_LEFT, qos.LATCHED)
         self.pub_right = self.create_publisher(Bool, contract.LIMIT_RIGHT, qos.LATCHED)
         self.pub_clock = self.create_publisher(Clock, "/clock", 10) if self.publish_clock else None
-        self.sub_voltage = self.create_subscription(Float64, contract.MOTOR_VOLTAGE, self.on_voltage,
-                                                    qos.COMMAND)
-        self.t0_wall = time.monotonic()
+        # the sample timer and the command arrive in one wait-set thread, as raw CDR bytes
+        self.fast = FastLoop(self, "ipb-plant-loop")
+        self.encoder = JointStateEncoder()
+        self.sub_voltage = self.fast.subscribe(Float64, contract.MOTOR_VOLTAGE, self.on_voltage, qos.COMMAND)
         self.t0_stamp = 0.0 if self.publish_clock else time.time()
         self.limits = None
         self.answered, self.sent_wall, self.lockstep_timeouts = True, 0.0, 0
         if self.lockstep:
             self.wait_for = max(self.wait_for, 1)  # someone to answer
         self.started = not (self.wait_for or self.wait_for_truth or self.wait_command)
-        self.create_timer(self.bench.dt / self.time_scale, self.on_tick)
+        self.fast.timer(self.bench.dt / self.time_scale, self.on_tick)
+        self.fast.start()
         self.get_logger().info(f"plant: rig {self.bench.plant.rig.name}, {rate:g} Hz, "
                                f"initial state {list(initial)}")
 
-    def on_voltage(self, msg):
+    def on_voltage(self, data):
         self.got_command = self.answered = True
-        self.bench.command(msg.data, self.bench.t)
+        self.commands += 1
+        self.bench.command(decode_float64(data), self.bench.t)
         if self.lockstep and self.started:
             self.step_lockstep()  # the next sample at once (if due) instead of at the next tick
 
     def close(self):
+        self.fast.stop()
         if self.lockstep_timeouts:
             self.get_logger().warning(f"lockstep: {self.lockstep_timeouts} samples got no answer "
                                       f"within {self.lockstep_timeout:g} s")
+        facts = {"samples_published": self.published, "counted": self.published,
+                 "counted_from_stamp": self.first_stamp, "counted_to_stamp": self.last_stamp,
+                 "commands_received": self.commands,
+                 "realtime_factor": self.pacer.realtime_factor, "sim_time_s": self.pacer.sim_t,
+                 "slips": self.pacer.slips, "slipped_wall_s": self.pacer.slipped_wall,
+                 "late_samples": self.pacer.late, "stale_command_samples": self.bench.timeouts,
+                 "lockstep_timeouts": self.lockstep_timeouts, "lockstep": self.lockstep}
+        self.get_logger().info(f"plant: {self.published} samples, {self.commands} commands, "
+                               f"{self.pacer.describe()}, {self.bench.timeouts} samples with the "
+                               f"command older than {self.bench.command_timeout:g} s (0 V)")
+        if self.stats_file:
+            with open(self.stats_file, "w") as f:
+                json.dump(facts, f)
 
     def on_tick(self):
         if self.wait_for or self.wait_for_truth or self.wait_command:
@@ -94,15 +126,12 @@ class PlantNode(Node):
             self.get_logger().info(f"{self.pub_meas.get_subscription_count()} subscribers: starting")
             self.wait_for, self.wait_for_truth, self.wait_command = 0, 0, False
             self.started = True
-            self.t0_wall = time.monotonic()
+            self.pacer.start(time.monotonic())
             self.t0_stamp = 0.0 if self.publish_clock else time.time()
         if self.lockstep:
             self.step_lockstep()
             return
-        due = (time.monotonic() - self.t0_wall) * self.time_scale
-        for _ in range(50):  # catch up after a late tick, bounded
-            if self.bench.t + self.bench.dt > due + 1e-9:
-                break
+        for _ in range(self.pacer.due(time.monotonic())):  # a bounded catch-up, then a slower clock
             self.publish(self.bench.advance())
 
     def step_lockstep(self):
@@ -114,7 +143,7 @@ class PlantNode(Node):
             self.lockstep_timeouts += 1
             self.get_logger().warning("lockstep: no command answered the last sample in time",
                                       throttle_duration_sec=5.0)
-        elif self.bench.t + self.bench.dt > (now - self.t0_wall) * self.time_scale + 1e-9:
+        if not self.pacer.due(now, limit=1):
             return  # not due: never faster than time_scale x real time
         self.answered = False
         self.sent_wall = now
@@ -127,8 +156,12 @@ class PlantNode(Node):
             clock = Clock()
             clock.clock.sec, clock.clock.nanosec = seconds_to_stamp(stamp)
             self.pub_clock.publish(clock)
-        self.pub_meas.publish(make_joint_state(stamp, s.position, s.velocity))
-        self.pub_true.publish(make_joint_state(stamp, s.true_position, s.true_velocity))
+        self.published += 1
+        self.last_stamp = stamp
+        if self.first_stamp is None:
+            self.first_stamp = stamp
+        self.pub_meas.publish(self.encoder.encode(stamp, s.position, s.velocity))
+        self.pub_true.publish(self.encoder.encode(stamp, s.true_position, s.true_velocity))
         if (s.limit_left, s.limit_right) != self.limits:
             self.limits = (s.limit_left, s.limit_right)
             self.pub_left.publish(Bool(data=s.limit_left))
