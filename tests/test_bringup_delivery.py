@@ -1,17 +1,20 @@
 """ipb_bringup.delivery: every node's counts side by side, each loss counted and placed."""
 import json
 
+import numpy as np
 import pytest
 
+from array import array
+
 from ipb_bringup.delivery import delivery_report, read_stats, stats_path
+from ipb_msgs.stamps import write_stamps
 
 PLANT = {"samples_published": 5000, "commands_received": 4990, "realtime_factor": 0.62,
          "sim_time_s": 10.0, "slips": 3, "slipped_wall_s": 6.1, "late_samples": 40,
          "stale_command_samples": 2, "lockstep_timeouts": 0, "lockstep": True}
 EMULATOR = {"sent": 10000, "slips": 2, "slipped_s": 0.5, "realtime_factor": 0.95, "commands": 4000,
             "dropped_bytes": 0}
-BRIDGE = {"joint_states_published": 9990, "counted": 5, "counted_from_stamp": 10.001,
-          "counted_to_stamp": 10.005, "commands_received": 4100, "commands_sent": 4500,
+BRIDGE = {"joint_states_published": 9990, "commands_received": 4100, "commands_sent": 4500,
           "frames_ok": 9990, "frames_lost": 0, "watchdog_trips_while_commanding": 1}
 
 
@@ -25,13 +28,17 @@ def test_sim_run_reports_speed_and_the_lost_samples():
 
 
 def test_hil_run_places_the_loss_on_the_serial_link_and_before_the_recorder():
-    stamps = [10.0, 10.001, 10.002, 10.004, 10.005, 10.006]  # 10.003 missing; 10.0/10.006 outside
-    text, facts = delivery_report({"emulator": EMULATOR, "bridge": BRIDGE,
-                                   "recorder": {"topics": {"/ipb/joint_states": 6}}},
-                                  recorded_stamps=stamps)
+    sent = np.round(np.arange(0.998, 1.0105, 0.001), 6)  # 0.998 .. 1.010
+    recorded = [t for t in sent if t >= 1.0 and not 1.003 <= t <= 1.005 and t != 1.008]
+    bridge = dict(BRIDGE, stamps=sent)
+    text, facts = delivery_report({"emulator": EMULATOR, "bridge": bridge,
+                                   "recorder": {"topics": {"/ipb/joint_states": len(recorded)}}},
+                                  recorded_stamps=recorded)
     assert "serial link: 0 frames lost in the sequence, 10 sent while the bridge had the port closed" in text
-    assert "bridge -> recorder (JointStates): 1 of 5 lost (20.0 %)" in text
-    assert facts["joint_states_lost"] == 1
+    # 1.003-1.005 (3 samples, 2 ms from first to last) and 1.008 missing; 1.000 recorded first
+    assert "bridge -> recorder (JointStates): 4 of 11 lost in 2 gaps (longest 2 ms, 0.003 s after" in text
+    assert "2 published before the recorder subscribed" in text
+    assert facts["joint_states"]["lost"] == 4 and facts["joint_states"]["longest_gap_at_s"] == pytest.approx(0.003)
     assert "watchdog tripped while commanding in 1 reports" in text
     assert "Ran at 0.95x real time" in text
 
@@ -45,5 +52,7 @@ def test_without_node_counts_the_monitor_measures_the_speed():
 def test_stats_files_are_read_from_the_log_dir(tmp_path):
     (tmp_path / "plant.stats.json").write_text(json.dumps(PLANT))
     (tmp_path / "bridge.stats.json").write_text("{not json")
-    assert read_stats(str(tmp_path)) == {"plant": PLANT}
+    write_stamps(str(tmp_path / "plant.stats.json"), array("d", [0.002, 0.004]))
+    stats = read_stats(str(tmp_path))
+    assert list(stats) == ["plant"] and stats["plant"]["stamps"].tolist() == [0.002, 0.004]
     assert stats_path(str(tmp_path), "recorder").endswith("recorder.stats.json")

@@ -9,7 +9,7 @@ import pytest
 
 from conftest import ipb_command, non_loopback_sockets, spin_until
 from ipb_msgs import bag
-from ipb_bringup.delivery import read_stats
+from ipb_bringup.delivery import compare_stamps, read_stats
 from ipb_bringup.graph import Graph, NodeSpec
 
 pytestmark = pytest.mark.ros
@@ -136,10 +136,10 @@ def test_bringup_hil_stabilises_the_upgraded_rig_through_the_serial_link(tmp_pat
     emu, bridge = stats["emulator"], stats["bridge"]
     assert emu["sent"] >= 1000 * 5  # 1 kHz for 5 s (or longer, if the emulator slipped)
     assert f"serial link: {bridge['frames_lost']} frames lost in the sequence" in proc.stdout
-    got = np.sum((t >= bridge["counted_from_stamp"] - 1e-6) & (t <= bridge["counted_to_stamp"] + 1e-6))
-    lost = bridge["counted"] - got
-    assert (f"bridge -> recorder (JointStates): {lost} of {bridge['counted']} lost" in proc.stdout if lost
-            else f"all {bridge['counted']} arrived" in proc.stdout), proc.stdout
+    c = compare_stamps(bridge["stamps"], t)  # what the summary must have counted
+    assert f"bridge -> recorder (JointStates): {c['lost']} of {c['sent'] - c['before_recording']} lost" \
+        in proc.stdout, proc.stdout
+    assert c["lost"] <= 0.05 * c["sent"]  # the recorder keeps up (a 10 000-sample queue)
     assert bridge["commands_received"] > 0 and "x real time" in proc.stdout
     dev = np.degrees(np.abs(np.remainder(pos[:, 1], 2 * np.pi) - np.pi))
     assert dev[0] == pytest.approx(5.0, abs=0.05)

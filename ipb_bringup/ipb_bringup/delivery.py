@@ -11,7 +11,10 @@ import json
 import math
 import os
 
+import numpy as np
+
 from ipb_msgs import contract
+from ipb_msgs.stamps import stamps_path
 
 #: Node names whose ``<name>.stats.json`` files the report reads.
 NODES = ("plant", "emulator", "bridge", "recorder")
@@ -20,6 +23,31 @@ NODES = ("plant", "emulator", "bridge", "recorder")
 def stats_path(log_dir, node):
     """Where ``node`` writes its counts in a bringup's log directory."""
     return os.path.join(log_dir, f"{node}.stats.json")
+
+
+def compare_stamps(sent, recorded):
+    """``dict`` of what the recorder missed of ``sent`` (stamps [s], 1 us resolution).
+
+    Samples published before the recorder's first one are ``before_recording`` (it had not
+    subscribed yet); after it, each missing stamp is ``lost`` and runs of them are gaps.
+    """
+    sent = np.unique(np.round(np.asarray(sent, dtype=float) * 1e6).astype(np.int64))
+    got = np.unique(np.round(np.asarray(recorded, dtype=float) * 1e6).astype(np.int64))
+    if not len(sent):
+        return {"sent": 0, "before_recording": 0, "lost": 0, "gaps": 0, "longest_gap_s": 0.0}
+    first = got[0] if len(got) else sent[-1] + 1
+    before = int(np.sum(sent < first))
+    after = sent[sent >= first]
+    missing = ~np.isin(after, got)
+    # a gap: a run of consecutive missing samples
+    starts = np.flatnonzero(missing & ~np.concatenate([[False], missing[:-1]]))
+    ends = np.flatnonzero(missing & ~np.concatenate([missing[1:], [False]]))
+    spans = [(after[e] - after[s]) * 1e-6 for s, e in zip(starts, ends)]
+    where = [after[s] * 1e-6 - after[0] * 1e-6 for s in starts]
+    longest = int(np.argmax([e - s for s, e in zip(starts, ends)])) if len(starts) else None
+    return {"sent": int(len(sent)), "before_recording": before, "lost": int(missing.sum()),
+            "gaps": int(len(starts)), "longest_gap_s": float(max(spans)) if spans else 0.0,
+            "longest_gap_at_s": float(where[longest]) if longest is not None else None}
 
 
 def read_stats(log_dir):
@@ -31,6 +59,10 @@ def read_stats(log_dir):
                 out[node] = json.load(f)
         except (OSError, ValueError):
             continue
+        try:
+            out[node]["stamps"] = np.fromfile(stamps_path(stats_path(log_dir, node)), dtype=np.float64)
+        except (OSError, ValueError):
+            pass
     return out
 
 
@@ -41,11 +73,6 @@ def _lost(label, sent, got):
     if lost <= 0:
         return f"{label}: all {sent} arrived"
     return f"{label}: {lost} of {sent} lost ({100.0 * lost / sent:.1f} %)"
-
-
-def _in_interval(stamps, lo, hi):
-    """How many distinct stamps lie in [lo, hi] (1 us tolerance)."""
-    return len({round(t, 6) for t in stamps if lo - 1e-6 <= t <= hi + 1e-6})
 
 
 def delivery_report(stats, wall_s=None, sim_s=None, recorded_stamps=None):
@@ -59,9 +86,8 @@ def delivery_report(stats, wall_s=None, sim_s=None, recorded_stamps=None):
         Wall time the run took and the sample time it covered [s], as the
         bringup's own monitor saw them (used when the plant reports nothing).
     recorded_stamps : sequence of float, optional
-        Stamps of the JointStates in the bag [s].  A source counts what it
-        published between two stamps (the bridge: from the first command
-        on); the bag's JointStates between the same stamps are what arrived.
+        Stamps of the JointStates in the bag [s], compared with the stamps
+        the source (plant or bridge) wrote of every JointState it published.
     """
     facts, parts = {}, []
     plant, emu, bridge = stats.get("plant"), stats.get("emulator"), stats.get("bridge")
@@ -108,10 +134,17 @@ def delivery_report(stats, wall_s=None, sim_s=None, recorded_stamps=None):
     if recorded is not None:
         source, src = ("plant", plant) if plant else ("bridge", bridge) if bridge else (None, None)
         hops = []
-        if src and src.get("counted_from_stamp") is not None and recorded_stamps is not None:
-            got = _in_interval(recorded_stamps, src["counted_from_stamp"], src["counted_to_stamp"])
-            hops.append(_lost(f"{source} -> recorder (JointStates)", src["counted"], got))
-            facts["joint_states_lost"] = src["counted"] - got
+        if src and src.get("stamps") is not None and recorded_stamps is not None:
+            c = compare_stamps(src["stamps"], recorded_stamps)
+            facts["joint_states"] = c
+            text = (f"{source} -> recorder (JointStates): {c['lost']} of "
+                    f"{c['sent'] - c['before_recording']} lost")
+            if c["lost"]:
+                text += (f" in {c['gaps']} gaps (longest {c['longest_gap_s'] * 1e3:.0f} ms, "
+                         f"{c['longest_gap_at_s']:.3f} s after the first recorded one)")
+            if c["before_recording"]:
+                text += f", {c['before_recording']} published before the recorder subscribed"
+            hops.append(text)
         elif src:
             sent = src.get("samples_published", src.get("joint_states_published"))
             hops.append(_lost(f"{source} -> recorder (JointStates)", sent,

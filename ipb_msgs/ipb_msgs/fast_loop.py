@@ -70,49 +70,50 @@ class FastLoop:
 
     Attributes
     ----------
-    lock : threading.Lock
+    lock : threading.RLock
         Held while a loop callback runs; take it in executor callbacks that
         touch the same state (or wrap them with :attr:`locked`).
     batches : int
         Wake-ups that handled at least one message.
-    superseded : int
-        Messages of a ``newest_only`` subscription dropped because a newer
-        one was already queued behind them.
     """
 
     def __init__(self, node, name="ipb-fast-loop"):
         self.node = node
         self.name = name
-        self.lock = threading.Lock()
+        self.lock = threading.RLock()
         self.locked = LockedCallbacks(self.lock)
         self._group = _NeverInExecutor()
-        self._subs = []    # (subscription, callback(bytes), newest_only)
+        self._subs = []    # (subscription, callback(bytes))
         self._timers = []  # (timer, callback())
         self._guard = GuardCondition(None, None, context=node.context)
+        self._version = 0  # bumped by each subscribe/timer: the loop rebuilds its wait set
         self._stopping = False
         self._thread = None
         self.batches = 0
-        self.superseded = 0
         self.error = None
 
-    def subscribe(self, msg_type, topic, callback, qos, newest_only=False):
+    def subscribe(self, msg_type, topic, callback, qos):
         """Subscribe ``topic``; ``callback(data: bytes)`` gets each serialized message.
 
-        With ``newest_only`` the callback gets only the newest of the
-        messages queued at a wake-up (the older ones are counted in
-        :attr:`superseded`): for a command computed from a state, an older
-        state is worthless once a newer one arrived.
+        May be called while the loop runs (the recorder discovers topics);
+        the loop rebuilds its wait set at its next wake-up.
         """
         quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
         sub = self.node.create_subscription(msg_type, topic, _never_called, qos, raw=True,
                                             callback_group=self._group, event_callbacks=quiet)
-        self._subs.append((sub, callback, newest_only))
+        with self.lock:
+            self._subs.append((sub, callback))
+            self._version += 1
+        self._wake()
         return sub
 
     def timer(self, period, callback):
         """A ROS timer of ``period`` [s] on the node's clock (sim time if the node uses it)."""
         tmr = self.node.create_timer(period, _never_called, callback_group=self._group)
-        self._timers.append((tmr, callback))
+        with self.lock:
+            self._timers.append((tmr, callback))
+            self._version += 1
+        self._wake()
         return tmr
 
     def start(self):
@@ -121,28 +122,37 @@ class FastLoop:
         self._thread.start()
         return self
 
-    def stop(self, timeout=2.0):
-        """Stop and join the loop thread; idempotent."""
-        self._stopping = True
+    def _wake(self):
+        if self._thread is None:
+            return
         try:
             self._guard.trigger()
         except Exception:  # the context is already gone: the loop sees it within MAX_WAIT_S
             pass
+
+    def stop(self, timeout=2.0):
+        """Stop and join the loop thread; idempotent."""
+        self._stopping = True
+        self._wake()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout)
         self._thread = None
 
     def _run(self):
         context = self.node.context
-        subs = [(s, s.handle, s.msg_type, cb, newest) for s, cb, newest in self._subs]
-        timers = [(t.handle, cb) for t, cb in self._timers]
+        built = None
         try:
-            with context.handle:
-                wait_set = _rclpy.WaitSet(len(subs), 1, len(timers), 0, 0, 0, context.handle)
             while not self._stopping and context.ok():
+                if built != self._version:  # (re)build for the current entities
+                    with self.lock:
+                        built = self._version
+                        subs = [(s.handle, s.msg_type, cb) for s, cb in self._subs]
+                        timers = [(t.handle, cb) for t, cb in self._timers]
+                    with context.handle:
+                        wait_set = _rclpy.WaitSet(len(subs), 1, len(timers), 0, 0, 0, context.handle)
                 with context.handle:
                     wait_set.clear_entities()
-                    for _, handle, _, _, _ in subs:
+                    for handle, _, _ in subs:
                         wait_set.add_subscription(handle)
                     for handle, _ in timers:
                         wait_set.add_timer(handle)
@@ -160,31 +170,23 @@ class FastLoop:
                                 cb()
                 if ready_subs:
                     self.batches += 1
-                    for _, handle, msg_type, cb, newest in subs:
+                    for handle, msg_type, cb in subs:
                         if handle.pointer in ready_subs:
-                            self._drain(handle, msg_type, cb, newest)
+                            self._drain(handle, msg_type, cb)
         except Exception as exc:  # noqa: BLE001 - decided below
             if context.ok() and not self._stopping:
                 self.error = exc
                 raise
             # shutdown raced a publish or a take ("context is invalid"): a clean stop
 
-    def _drain(self, handle, msg_type, cb, newest):
-        last = None
+    def _drain(self, handle, msg_type, cb):
+        """Every message queued on one subscription, oldest first."""
         while True:
             got = handle.take_message(msg_type, True)
             if got is None:
-                break
-            if newest:
-                if last is not None:
-                    self.superseded += 1
-                last = got[0]
-            else:
-                with self.lock:
-                    cb(got[0])
-        if last is not None:
+                return
             with self.lock:
-                cb(last)
+                cb(got[0])
 
 
 def _never_called(*_args):

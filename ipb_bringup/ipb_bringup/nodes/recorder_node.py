@@ -18,6 +18,7 @@ from rclpy.node import Node
 
 from ipb_msgs.bag import BagWriter
 from ipb_msgs import qos
+from ipb_msgs.fast_loop import FastLoop
 from ipb_msgs.node_main import run
 
 
@@ -43,6 +44,9 @@ class RecorderNode(Node):
         self.subs = {}
         self.counts = collections.Counter()
         self.reliable = set()
+        # the subscriptions are served by a wait-set thread on raw bytes (ipb_msgs.fast_loop);
+        # discovery stays on the executor
+        self.fast = FastLoop(self, "ipb-recorder-loop").start()
         self.create_timer(period, self.discover)
         self.discover()
         self.get_logger().info(f"recording {self.prefixes} to {self.output}")
@@ -55,10 +59,10 @@ class RecorderNode(Node):
             if not self.get_publishers_info_by_topic(topic):
                 continue  # only subscribers so far: their QoS says nothing of the publishers'
             mtype = types[0]
-            self.subs[topic] = self.create_subscription(
+            self.subs[topic] = self.fast.subscribe(
                 message_class(mtype), topic,
                 lambda data, topic=topic, mtype=mtype: self.write(topic, mtype, data),
-                self.qos_for(topic), raw=True)
+                self.qos_for(topic))
             self.get_logger().info(f"recording {topic} [{mtype}]")
 
     def write(self, topic, mtype, data):
@@ -81,6 +85,7 @@ class RecorderNode(Node):
 
     def close(self):
         """Finish the bag (summary and index); called on shutdown."""
+        self.fast.stop()
         self.bag.close()
         print(f"recorder: wrote {self.bag.count} messages to {self.output}", flush=True)
         if self.stats_file:

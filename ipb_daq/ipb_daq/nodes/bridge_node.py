@@ -12,6 +12,7 @@ are published as CDR bytes from the serial reader thread (issue 11: a busy
 executor delayed the keep-alive past the firmware's 50 ms watchdog).
 """
 import json
+from array import array
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
@@ -27,6 +28,7 @@ from ipb_daq.serial_link import SerialLink
 from ipb_msgs import contract, qos
 from ipb_msgs.cdr import JointStateEncoder, decode_float64
 from ipb_msgs.fast_loop import FastLoop
+from ipb_msgs.stamps import write_stamps
 from ipb_msgs.node_main import run
 from ipb_sim.rig import load_rig
 
@@ -54,9 +56,7 @@ class BridgeNode(Node):
         self.fast.subscribe(Float64, contract.MOTOR_VOLTAGE, self.on_voltage, qos.COMMAND)
         self.encoder = JointStateEncoder()
         self.published = 0
-        # JointStates published from the first command on (when a bringup's run starts),
-        # with their first and last stamps: the summary finds the same interval in the bag
-        self.counted, self.counted_from, self.counted_to = 0, None, None
+        self.stamps = array("d")  # of every JointState published: the summary finds them in the bag
         self.create_service(Trigger, CLEAR_LATCH_SERVICE, self.on_clear_latch)
         self.judge = DiagnosticsJudge()
         self.limits = None
@@ -81,11 +81,7 @@ class BridgeNode(Node):
         for s in self.decoder.feed(data, arrival):
             self.pub_js.publish(self.encoder.encode(s.stamp, s.position, s.velocity))
             self.published += 1
-            if self.policy.received_commands:
-                self.counted += 1
-                self.counted_to = s.stamp
-                if self.counted_from is None:
-                    self.counted_from = s.stamp
+            self.stamps.append(s.stamp)
             if (s.limit_left, s.limit_right) != self.limits:
                 self.limits = (s.limit_left, s.limit_right)
                 self.pub_left.publish(Bool(data=s.limit_left))
@@ -122,9 +118,7 @@ class BridgeNode(Node):
         self.fast.stop()
         self.link.stop()
         values = self.decoder.diagnostics()
-        facts = {"joint_states_published": self.published, "counted": self.counted,
-                 "counted_from_stamp": self.counted_from, "counted_to_stamp": self.counted_to,
-                 "commands_received": self.policy.received_commands,
+        facts = {"joint_states_published": self.published, "commands_received": self.policy.received_commands,
                  "commands_sent": self.policy.sent_commands, "frames_ok": values.get("parser_frames_ok", 0),
                  "frames_lost": values.get("parser_frames_lost", 0), "port_lost": self.link.lost_count,
                  "watchdog_trips_while_commanding": self.judge.watchdog_trips}
@@ -132,6 +126,7 @@ class BridgeNode(Node):
         if self.stats_file:
             with open(self.stats_file, "w") as f:
                 json.dump(facts, f)
+            write_stamps(self.stats_file, self.stamps)
 
 
 def main():

@@ -21,6 +21,7 @@ samples that got 0 V because the command was older than ``command_timeout``;
 ``stats_file`` (a path) gets the same as JSON.
 """
 import json
+from array import array
 import time
 
 from rclpy.node import Node
@@ -31,6 +32,7 @@ from std_msgs.msg import Bool, Float64
 from ipb_msgs import contract, qos
 from ipb_msgs.cdr import JointStateEncoder, decode_float64
 from ipb_msgs.fast_loop import FastLoop
+from ipb_msgs.stamps import write_stamps
 from ipb_msgs.node_main import run
 from ipb_msgs.units import seconds_to_stamp
 from ipb_sim.bench import SimulatedBench
@@ -62,7 +64,7 @@ class PlantNode(Node):
         self.bench = SimulatedBench(rig, rate, list(initial), timeout)
         self.pacer = Pacer(self.bench.dt, self.time_scale, max_lag)
         self.published = self.commands = 0
-        self.first_stamp = self.last_stamp = None
+        self.stamps = array("d")  # of every JointState published: the summary finds them in the bag
         self.pub_meas = self.create_publisher(JointState, contract.JOINT_STATES, qos.SENSOR)
         self.pub_true = self.create_publisher(JointState, contract.SIM_TRUE_JOINT_STATES, qos.SENSOR)
         self.pub_left = self.create_publisher(Bool, contract.LIMIT_LEFT, qos.LATCHED)
@@ -95,9 +97,7 @@ class PlantNode(Node):
         if self.lockstep_timeouts:
             self.get_logger().warning(f"lockstep: {self.lockstep_timeouts} samples got no answer "
                                       f"within {self.lockstep_timeout:g} s")
-        facts = {"samples_published": self.published, "counted": self.published,
-                 "counted_from_stamp": self.first_stamp, "counted_to_stamp": self.last_stamp,
-                 "commands_received": self.commands,
+        facts = {"samples_published": self.published, "commands_received": self.commands,
                  "realtime_factor": self.pacer.realtime_factor, "sim_time_s": self.pacer.sim_t,
                  "slips": self.pacer.slips, "slipped_wall_s": self.pacer.slipped_wall,
                  "late_samples": self.pacer.late, "stale_command_samples": self.bench.timeouts,
@@ -108,6 +108,7 @@ class PlantNode(Node):
         if self.stats_file:
             with open(self.stats_file, "w") as f:
                 json.dump(facts, f)
+            write_stamps(self.stats_file, self.stamps)
 
     def on_tick(self):
         if self.wait_for or self.wait_for_truth or self.wait_command:
@@ -157,9 +158,7 @@ class PlantNode(Node):
             clock.clock.sec, clock.clock.nanosec = seconds_to_stamp(stamp)
             self.pub_clock.publish(clock)
         self.published += 1
-        self.last_stamp = stamp
-        if self.first_stamp is None:
-            self.first_stamp = stamp
+        self.stamps.append(stamp)
         self.pub_meas.publish(self.encoder.encode(stamp, s.position, s.velocity))
         self.pub_true.publish(self.encoder.encode(stamp, s.true_position, s.true_velocity))
         if (s.limit_left, s.limit_right) != self.limits:
