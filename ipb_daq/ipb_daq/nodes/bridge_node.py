@@ -76,7 +76,17 @@ class BridgeNode(Node):
         self.limits = None
 
     def on_data(self, data, arrival):
-        if not self.context.ok():  # shutting down: the publishers' context is gone
+        """Serial reader thread: decode and publish (quietly nothing once shutdown began)."""
+        try:
+            self._publish_samples(data, arrival)
+        except Exception:
+            if self.context.ok():
+                raise
+            # SIGINT shut the context down under the reader thread: "publisher's context is
+            # invalid" is the end of the run, not an error (issue 11)
+
+    def _publish_samples(self, data, arrival):
+        if not self.context.ok():
             return
         for s in self.decoder.feed(data, arrival):
             self.pub_js.publish(self.encoder.encode(s.stamp, s.position, s.velocity))
