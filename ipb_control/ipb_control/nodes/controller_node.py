@@ -31,7 +31,7 @@ from ipb_msgs import contract, qos
 from ipb_msgs.cdr import CdrError, JointStateDecoder, encode_float64
 from ipb_msgs.fast_loop import FastLoop
 from ipb_msgs.node_main import run
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 from ..calibration_result import RESULT_TOPIC, CalibrationResult, CalibrationResultError
 from ..loop import ControlLoop

@@ -30,7 +30,7 @@ from ipb_msgs.cdr import JointStateEncoder, decode_float64
 from ipb_msgs.fast_loop import FastLoop
 from ipb_msgs.stamps import write_stamps
 from ipb_msgs.node_main import run
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 
 class BridgeNode(Node):
