@@ -31,6 +31,8 @@ def main(argv=None):
     ap.add_argument("--cpu", type=int, default=2, help="stress-ng --cpu workers (0: none)")
     ap.add_argument("--out", default="out/hil_under_load.mcap")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--domain-id", type=int, default=150 + os.getpid() % 60,
+                    help="ROS_DOMAIN_ID of the run (default: from the PID, clear of 0)")
     args = ap.parse_args(argv)
     from ipb_bringup.delivery import compare_stamps, read_stats
     from ipb_msgs import bag
@@ -53,7 +55,8 @@ def main(argv=None):
         t0 = time.monotonic()
         proc = subprocess.run([sys.executable, "-m", "ipb_bringup.cli", "bringup", "hil", "--controller",
                                "lqr", "--rig", "upgraded", "--theta0", "3", "--duration",
-                               str(args.duration), "--record", args.out, "--quiet"],
+                               str(args.duration), "--record", args.out, "--quiet", "--domain-id",
+                               str(args.domain_id)],
                               capture_output=True, text=True, timeout=args.duration + 300)
         wall = time.monotonic() - t0
     finally:

@@ -38,9 +38,13 @@ def test_hil_run_places_the_loss_on_the_serial_link_and_before_the_recorder():
     # 1.003-1.005 (3 samples, 2 ms from first to last) and 1.008 missing; 1.000 recorded first
     assert "bridge -> recorder (JointStates): 4 of 11 lost in 2 gaps (longest 2 ms, 0.003 s after" in text
     assert "2 published before the recorder subscribed" in text
-    assert facts["joint_states"]["lost"] == 4 and facts["joint_states"]["longest_gap_at_s"] == pytest.approx(0.003)
+    assert facts["joint_states"]["lost"] == 4 and facts["joint_states"]["duplicate_stamps"] == 0
+    assert facts["joint_states"]["longest_gap_at_s"] == pytest.approx(0.003)
     assert "watchdog tripped while commanding in 1 reports" in text
-    assert "Ran at 0.95x real time" in text
+    assert "Ran at 0.95x real time (the emulated firmware clock)" in text
+    text, _ = delivery_report({"bridge": dict(BRIDGE, stamps=np.concatenate([sent, sent[-2:]])),
+                               "recorder": {"topics": {}}}, recorded_stamps=recorded)
+    assert "2 published with a stamp an earlier one had" in text
 
 
 def test_without_node_counts_the_monitor_measures_the_speed():

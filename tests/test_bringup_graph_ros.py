@@ -80,10 +80,16 @@ def test_bringup_sim_runs_the_main_job(tmp_path, ros_env):
                        "--rig", "thesis", "--hanging", "30", env=ros_env, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "t=" in proc.stdout and "Summary:" in proc.stdout
-    counts = bag.topics(out)
-    assert counts["/ipb/joint_states"] > 800 and counts["/ipb/motor/voltage"] > 500
     t, pos, _ = bag.read_joint_states(out)
     assert pos[0, 1] == pytest.approx(np.radians(30.0), abs=0.01)  # the run starts at its start
+    # lockstep by default: 2 s of sim time at 500 Hz whatever the load, each sample answered,
+    # and every sample the plant published is in the bag or counted lost in the summary
+    assert t[-1] - t[0] >= 2.0 - 0.01 and "x real time" in proc.stdout
+    plant = read_stats(str(tmp_path / "run_logs"))["plant"]
+    c = compare_stamps(plant["stamps"], t)
+    assert c["sent"] == plant["samples_published"] >= 1000 and c["before_recording"] == 0
+    assert f"plant -> recorder (JointStates): {c['lost']} of {c['sent']} lost" in proc.stdout
+    assert plant["commands_received"] >= plant["samples_published"] - 1 - plant["lockstep_timeouts"]
 
 
 def test_default_main_job_holds_the_pendulum_up(tmp_path, ros_env):
@@ -144,6 +150,19 @@ def test_bringup_hil_stabilises_the_upgraded_rig_through_the_serial_link(tmp_pat
     dev = np.degrees(np.abs(np.remainder(pos[:, 1], 2 * np.pi) - np.pi))
     assert dev[0] == pytest.approx(5.0, abs=0.05)
     assert dev.max() < 10.0 and np.all(dev[t > t[-1] - 1.0] < 3.0)
+
+
+def test_a_hil_run_in_which_no_command_arrives_fails(tmp_path, ros_env):
+    """Issue 11: an 8 s run delivered 0 commands and exited 0; now it is an error, said once."""
+    out = tmp_path / "silent.mcap"
+    proc = ipb_command("bringup", "hil", "--duration", "2", "--start-timeout", "6", "--record", str(out),
+                       "--quiet", "--param", "controller:wait_for_calibration=true", env=ros_env,
+                       timeout=180)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("ipb bringup: error:")]
+    assert len(errors) == 1 and "no command on /ipb/motor/voltage" in errors[0], proc.stderr
+    assert "Summary:" in proc.stdout  # the bag is still summarised
+    assert "Traceback" not in proc.stderr and "RCLError" not in (tmp_path / "silent_logs" / "bridge.log").read_text()
 
 
 @pytest.mark.slow  # ~35 s: two slow seeks across the track

@@ -30,11 +30,15 @@ def compare_stamps(sent, recorded):
 
     Samples published before the recorder's first one are ``before_recording`` (it had not
     subscribed yet); after it, each missing stamp is ``lost`` and runs of them are gaps.
+    Stamps published twice count once in ``sent`` and are counted in ``duplicate_stamps``.
     """
-    sent = np.unique(np.round(np.asarray(sent, dtype=float) * 1e6).astype(np.int64))
+    raw = np.round(np.asarray(sent, dtype=float) * 1e6).astype(np.int64)
+    sent = np.unique(raw)
+    duplicates = int(len(raw) - len(sent))
     got = np.unique(np.round(np.asarray(recorded, dtype=float) * 1e6).astype(np.int64))
     if not len(sent):
-        return {"sent": 0, "before_recording": 0, "lost": 0, "gaps": 0, "longest_gap_s": 0.0}
+        return {"sent": 0, "before_recording": 0, "lost": 0, "gaps": 0, "longest_gap_s": 0.0,
+                "duplicate_stamps": 0}
     first = got[0] if len(got) else sent[-1] + 1
     before = int(np.sum(sent < first))
     after = sent[sent >= first]
@@ -45,7 +49,8 @@ def compare_stamps(sent, recorded):
     spans = [(after[e] - after[s]) * 1e-6 for s, e in zip(starts, ends)]
     where = [after[s] * 1e-6 - after[0] * 1e-6 for s in starts]
     longest = int(np.argmax([e - s for s, e in zip(starts, ends)])) if len(starts) else None
-    return {"sent": int(len(sent)), "before_recording": before, "lost": int(missing.sum()),
+    return {"sent": int(len(sent)), "duplicate_stamps": duplicates, "before_recording": before,
+            "lost": int(missing.sum()),
             "gaps": int(len(starts)), "longest_gap_s": float(max(spans)) if spans else 0.0,
             "longest_gap_at_s": float(where[longest]) if longest is not None else None}
 
@@ -92,16 +97,15 @@ def delivery_report(stats, wall_s=None, sim_s=None, recorded_stamps=None):
     facts, parts = {}, []
     plant, emu, bridge = stats.get("plant"), stats.get("emulator"), stats.get("bridge")
     recorded = (stats.get("recorder") or {}).get("topics")
-    factor = math.nan
-    for source in (plant, emu):
+    factor, basis = math.nan, ""
+    for name, source in (("plant's sim clock", plant), ("emulated firmware clock", emu)):
         if source and source.get("realtime_factor") is not None:
-            factor = float(source["realtime_factor"])
+            factor, basis = float(source["realtime_factor"]), f" (the {name})"
     if not math.isfinite(factor) and wall_s and sim_s is not None:
-        factor = sim_s / wall_s
+        factor, basis = sim_s / wall_s, f" ({sim_s:.2f} s of sample time in {wall_s:.2f} s)"
     if math.isfinite(factor):
         facts["realtime_factor"] = factor
-        parts.append(f"Ran at {factor:.2f}x real time" + (
-            f" ({sim_s:.2f} s of sample time in {wall_s:.2f} s)." if wall_s and sim_s is not None else "."))
+        parts.append(f"Ran at {factor:.2f}x real time{basis}.")
     if plant:
         facts["plant"] = plant
         parts.append(f"Plant: {plant.get('samples_published')} samples published, "
@@ -144,6 +148,8 @@ def delivery_report(stats, wall_s=None, sim_s=None, recorded_stamps=None):
                          f"{c['longest_gap_at_s']:.3f} s after the first recorded one)")
             if c["before_recording"]:
                 text += f", {c['before_recording']} published before the recorder subscribed"
+            if c["duplicate_stamps"]:  # the bag cannot tell these apart: not counted above
+                text += f", {c['duplicate_stamps']} published with a stamp an earlier one had"
             hops.append(text)
         elif src:
             sent = src.get("samples_published", src.get("joint_states_published"))
