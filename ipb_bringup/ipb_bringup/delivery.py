@@ -157,8 +157,9 @@ def delivery_report(stats, wall_s=None, sim_s=None, recorded_stamps=None):
                               recorded.get(contract.JOINT_STATES, 0)))
         if plant and plant.get("commands_received") is not None:
             # the recorder records the voltage itself; the plant counts what reached it
-            hops.append(f"commands recorded {recorded.get(contract.MOTOR_VOLTAGE, 0)}, "
-                        f"reached the plant {plant['commands_received']}")
+            hops.append(f"commands recorded {recorded.get(contract.MOTOR_VOLTAGE, 0)}, taken by the "
+                        f"plant {plant['commands_received']} (its queue holds one: a newer command "
+                        f"replaces one not yet taken)")
         facts["recorded"] = recorded
         hops = [h for h in hops if h]
         if hops:
