@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Set up everything ipb needs in ./.venv (idempotent; re-runs pip only when
 # requirements.txt or a package's setup.py changed).  Options:
-#   --firmware   also install the Debian AVR toolchain (gcc-avr, avr-libc) and the test
-#                tools (stress-ng: scripts/stress_suite.sh) via apt-get
+#   --firmware   also install the Debian AVR toolchain (gcc-avr, avr-libc), for the
+#                multi-machine test iproute2 + nftables, and stress-ng (scripts/stress_suite.sh)
+#                via apt-get
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${IPB_VENV:-$ROOT/.venv}"
@@ -20,10 +21,11 @@ pick_python() {
 }
 
 if [ "${1:-}" = "--firmware" ]; then
-  # firmware build (gcc-avr, avr-libc, arduino-core-avr), the simavr harness (libsimavr-dev)
-  # and stress-ng, the load generator of scripts/stress_suite.sh (the suite under CPU load)
+  # firmware build (gcc-avr, avr-libc, arduino-core-avr) and the simavr harness (libsimavr-dev);
+  # iproute2 + nftables for the multi-machine test (network namespaces, fault injection);
+  # stress-ng, the load generator of scripts/stress_suite.sh (the suite under CPU load)
   need=()
-  for pkg in gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev libelf-dev stress-ng; do
+  for pkg in gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev libelf-dev iproute2 nftables stress-ng; do
     dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
   done
   if [ ${#need[@]} -gt 0 ]; then

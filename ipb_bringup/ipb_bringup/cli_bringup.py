@@ -25,6 +25,7 @@ import time
 
 from ipb_msgs import bag, contract
 from ipb_msgs.dds import apply_loopback_env
+from ipb_msgs.errors import UsageError
 from .delivery import delivery_report, read_stats, stats_path
 from .graph import Graph, NodeSpec
 
@@ -76,9 +77,12 @@ def add_arguments(parser):
 
 def initial_state(args):
     if args.initial_state:
-        values = [float(v) for v in args.initial_state.split(",")]
+        try:
+            values = [float(v) for v in args.initial_state.split(",")]
+        except ValueError:
+            values = []
         if len(values) != 4:
-            raise ValueError("--initial-state needs 4 comma-separated numbers")
+            raise UsageError(f"--initial-state {args.initial_state!r}: needs 4 comma-separated numbers")
         return values
     if args.hanging is not None:
         return [0.0, math.radians(args.hanging), 0.0, 0.0]
@@ -88,10 +92,10 @@ def initial_state(args):
 def lockstep(args):
     """Whether this run is in lockstep: the default of ``sim`` unless --free-run."""
     if args.free_run and args.lockstep:
-        raise ValueError("--lockstep and --free-run exclude each other")
+        raise UsageError("--lockstep and --free-run exclude each other")
     if args.mode != "sim":
         if args.lockstep:
-            raise ValueError("--lockstep needs the plant simulator (mode sim)")
+            raise UsageError("--lockstep needs the plant simulator (mode sim)")
         return False
     return not args.free_run
 
@@ -121,7 +125,7 @@ def graph_nodes(args, record, log_dir=None):
         node, _, kv = item.partition(":")
         key, _, value = kv.partition("=")
         if node not in extra or not key:
-            raise ValueError(f"--param {item!r}: use NODE:KEY=VALUE with NODE one of {', '.join(extra)}")
+            raise UsageError(f"--param {item!r}: use NODE:KEY=VALUE with NODE one of {', '.join(extra)}")
         extra[node][key] = _literal(value)
     if args.mode == "hil":
         return hil_nodes(args, plant, control, recorder, log_dir)
@@ -223,12 +227,8 @@ def main(args):
     record = args.record or time.strftime(f"out/ipb_{args.mode}_%Y%m%d_%H%M%S.mcap")
     os.makedirs(os.path.dirname(os.path.abspath(record)), exist_ok=True)
     log_dir = os.path.splitext(os.path.abspath(record))[0] + "_logs"
-    try:
-        in_lockstep = lockstep(args)
-        nodes = graph_nodes(args, record, log_dir)
-    except ValueError as exc:
-        print(f"ipb bringup: error: {exc}", file=sys.stderr)
-        return 2
+    in_lockstep = lockstep(args)  # UsageError: the CLI's one-line error, exit 2
+    nodes = graph_nodes(args, record, log_dir)
     os.makedirs(log_dir, exist_ok=True)
     for node in ("plant", "emulator", "bridge", "recorder"):  # no stale counts from an earlier run
         if os.path.exists(stats_path(log_dir, node)):
@@ -288,7 +288,13 @@ def main(args):
     if not os.path.exists(record):
         print(f"ipb bringup: error: no bag written ({record})", file=sys.stderr)
         return 1
-    text, _ = summarize(record)
+    try:
+        text, _ = summarize(record)
+    except bag.BagError as exc:  # a killed recorder leaves its last chunk incomplete
+        text = summarize_incomplete(record, codes.get("recorder"), exc)
+        if not failure:  # else the early exit was already reported in one line
+            failure = f"the recorder (exit {codes.get('recorder')}) did not close {record}"
+            print(f"ipb bringup: error: {failure}", file=sys.stderr)
     sim_s = (t_last - t_first) if t_first is not None and t_last is not None else None
     try:
         stamps = bag.read_joint_states(record)[0]

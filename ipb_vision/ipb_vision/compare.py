@@ -18,6 +18,7 @@ series: the encoders ``(t_e, [x, theta])`` and the vision estimate
 import math
 
 import numpy as np
+from ipb_msgs.errors import IpbError
 
 CART, ANGLE = 0, 1
 REGIONS = ("left", "centre", "right")
@@ -26,7 +27,7 @@ MIN_ANGLE_RANGE = 0.02
 MIN_CART_RANGE = 0.01
 
 
-class CompareError(ValueError):
+class CompareError(IpbError, ValueError):
     """The two series cannot be compared (too short, no overlap, not finite)."""
 
 
@@ -36,6 +37,8 @@ def _check(t, pos, what):
     if len(t) < 3:
         raise CompareError(f"{what}: need at least 3 samples, got {len(t)}")
     keep = np.isfinite(t) & np.all(np.isfinite(pos[:, :2]), axis=1)
+    if keep.sum() < 3:
+        raise CompareError(f"{what}: only {int(keep.sum())} of {len(t)} samples are finite (NaN/inf)")
     t, pos = t[keep], pos[keep, :2]
     order = np.argsort(t, kind="stable")
     t, pos = t[order], pos[order]

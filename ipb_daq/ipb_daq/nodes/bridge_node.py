@@ -27,6 +27,7 @@ from ipb_daq.conversions import CountScale
 from ipb_daq.serial_link import SerialLink
 from ipb_msgs import contract, qos
 from ipb_msgs.cdr import JointStateEncoder, decode_float64
+from ipb_msgs.commanders import CommanderGuard, endpoint_names
 from ipb_msgs.fast_loop import FastLoop
 from ipb_msgs.stamps import write_stamps
 from ipb_msgs.node_main import run
@@ -65,6 +66,8 @@ class BridgeNode(Node):
                                on_connect=self.on_connect, reconnect_period=p["reconnect_period"])
         self.fast.timer(self.policy.keepalive / 2, self.on_tick)
         self.create_timer(1.0, self.on_diagnostics)
+        self.commanders = CommanderGuard()  # two controllers must not fight: brake and say who
+        self.create_timer(0.2, self.fast.locked(self.check_commanders))
         self.fast.start()
         self.link.start()
 
@@ -99,7 +102,18 @@ class BridgeNode(Node):
             if self.on_publish is not None:
                 self.on_publish(s, arrival, self.now_s())
 
+    def check_commanders(self):
+        text = self.commanders.update(endpoint_names(self.get_publishers_info_by_topic(contract.MOTOR_VOLTAGE)))
+        if text and self.commanders.conflict:
+            self.get_logger().error(text)
+        elif text:
+            self.get_logger().info(text)
+        if text and self.commanders.conflict:
+            self.link.write(self.policy.brake(self.now_s()))
+
     def on_voltage(self, data):
+        if self.commanders.conflict:
+            return  # braked; the firmware watchdog keeps it so
         self.link.write(self.policy.on_voltage(decode_float64(data), self.now_s()))
 
     def on_tick(self):
@@ -115,8 +129,9 @@ class BridgeNode(Node):
     def on_diagnostics(self):
         values = self.decoder.diagnostics()
         values.update(connected=self.link.connected.is_set(), commands_stale=self.policy.stale,
-                      commands_sent=self.policy.sent_commands, port_lost=self.link.lost_count)
-        level, text = self.judge.judge(values)
+                      commands_sent=self.policy.sent_commands, port_lost=self.link.lost_count,
+                      commanders=self.commanders.message())
+        level, text = self.judge.judge(values, self.now_s())
         status = DiagnosticStatus(level=bytes([level]), name="ipb_daq: bridge", message=text,
                                   hardware_id=self.link.port,
                                   values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
