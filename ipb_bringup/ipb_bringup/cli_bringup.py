@@ -307,3 +307,19 @@ def main(args):
         failure = "no command reached the graph"
         print(f"ipb bringup: error: {failure}; see {log_dir}", file=sys.stderr)
     return 1 if failure else 0
+
+
+def summarize_incomplete(record, recorder_code, exc):
+    """Summary of a bag the recorder did not close: recover it beside ``record`` and summarize that.
+
+    Returns the summary text, saying first what was recovered (or that
+    nothing could be, and why).
+    """
+    fixed = os.path.splitext(record)[0] + "_recovered.mcap"
+    why = f"The recorder (exit {recorder_code}) did not close {record}"
+    try:
+        n = bag.recover(record, fixed)
+        text, _ = summarize(fixed)
+    except bag.BagError as again:
+        return f"{why} and nothing is recoverable ({again}; reading it: {exc})."
+    return f"{why}; recovered {n} messages into {fixed}. {text}"
