@@ -20,6 +20,7 @@ import math
 import struct
 
 from .contract import JOINT_NAMES
+from .errors import IpbError
 
 #: CDR little-endian encapsulation (representation identifier 0x0001, options 0).
 ENCAPSULATION_LE = b"\x00\x01\x00\x00"
@@ -29,7 +30,7 @@ _F64 = struct.Struct("<d")
 _NS = 1_000_000_000
 
 
-class CdrError(ValueError):
+class CdrError(IpbError, ValueError):
     """Bytes that are not a CDR message of the expected type."""
 
 
