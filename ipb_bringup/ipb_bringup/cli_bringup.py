@@ -60,6 +60,8 @@ def add_arguments(parser):
                         help="with --vision: extra camera latency to inject [s] (default 0)")
     parser.add_argument("--record-images", action="store_true",
                         help="with --vision: record the camera images too (~165 MB/s)")
+    parser.add_argument("--view", action="store_true",
+                        help="also run the viewer: Foxglove on ws://127.0.0.1:8765, the page on http://127.0.0.1:8766/")
     parser.add_argument("--lockstep", action="store_true", default=None,
                         help="sim (the default): the plant waits for the command answering each sample "
                              "and runs on sim time, paced to the wall clock (repeatable on a loaded "
@@ -113,23 +115,29 @@ def graph_nodes(args, record, log_dir=None):
         plant.update(lockstep=True, wait_for_command=False)
         control.update(trigger="state", use_sim_time=True)
         control["rate"] = args.rate  # the timer only covers a stale input, in sim time
+    if getattr(args, "view", False):  # the viewer subscribes too: time starts once the others listen as well
+        plant["wait_for_subscribers"] += 1
     if args.vision:  # the camera renders from the ground truth: start once it listens
         plant["wait_for_truth_subscribers"] = 2
     if args.vision and not args.record_images:
         recorder["exclude"] = [IMAGE_TOPIC]
     camera = {"lag": args.camera_lag}
     tracker = {"source": "topic", "image_topic": IMAGE_TOPIC}
+    viewer = {"rig": args.rig}
+    if getattr(args, "view", False) and args.vision:
+        tracker["overlay_every"] = 6  # 10 Hz of annotated frames for the viewer's camera panel
     extra = {"plant": plant, "controller": control, "recorder": recorder, "camera": camera,
-             "tracker": tracker}
+             "tracker": tracker, "viewer": viewer}
     for item in args.param:
         node, _, kv = item.partition(":")
         key, _, value = kv.partition("=")
         if node not in extra or not key:
             raise UsageError(f"--param {item!r}: use NODE:KEY=VALUE with NODE one of {', '.join(extra)}")
         extra[node][key] = _literal(value)
+    views = [NodeSpec("ipb_bringup", "viewer", viewer)] if getattr(args, "view", False) else []
     if args.mode == "hil":
-        return hil_nodes(args, plant, control, recorder, log_dir)
-    nodes = [NodeSpec("ipb_sim", "plant", plant), NodeSpec("ipb_control", "controller", control),
+        return hil_nodes(args, plant, control, recorder, log_dir) + views
+    nodes = views + [NodeSpec("ipb_sim", "plant", plant), NodeSpec("ipb_control", "controller", control),
              NodeSpec("ipb_bringup", "recorder", recorder)]
     if args.vision:
         nodes += [NodeSpec("ipb_sim", "camera", camera), NodeSpec("ipb_vision", "tracker", tracker)]
@@ -157,7 +165,31 @@ def hil_nodes(args, plant, control, recorder, log_dir=None):
     return nodes
 
 
+def check_ports_free(host, ports):
+    """Raise UsageError naming the first of ``ports`` on ``host`` that something already listens on.
+
+    With ``--view`` a busy port (another viewer still running) would stop the
+    whole graph once the viewer exits; this says so before anything starts.
+    """
+    import socket
+
+    for port in ports:
+        with socket.socket() as s:
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the servers do: TIME_WAIT is no conflict
+            try:
+                s.bind((host, int(port)))
+            except OSError:
+                raise UsageError(f"--view: {host}:{port} is in use (another viewer?); choose others with "
+                                 f"--param viewer:port=N --param viewer:http_port=M") from None
+
+
 def _literal(text):
+    if text.strip().startswith("["):  # a list, e.g. controller:excitation.levels=[0.08,-0.08]
+        import yaml
+        try:
+            return yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise ValueError(f"--param value {text!r}: not a valid list") from None
     for cast in (int, float):
         try:
             return cast(text)
@@ -229,6 +261,10 @@ def main(args):
     log_dir = os.path.splitext(os.path.abspath(record))[0] + "_logs"
     in_lockstep = lockstep(args)  # UsageError: the CLI's one-line error, exit 2
     nodes = graph_nodes(args, record, log_dir)
+    for spec in nodes:
+        if spec.executable == "viewer":
+            check_ports_free(spec.parameters.get("host", "127.0.0.1"),
+                             [spec.parameters.get("port", 8765), spec.parameters.get("http_port", 8766)])
     os.makedirs(log_dir, exist_ok=True)
     for node in ("plant", "emulator", "bridge", "recorder"):  # no stale counts from an earlier run
         if os.path.exists(stats_path(log_dir, node)):
