@@ -4,7 +4,7 @@ Usage::
 
     python benchmarks/daq_bridge_throughput.py [--duration 10] [--rate 1000] [--json out.json]
 
-The firmware emulator (``ipb_daq.emulator_main``) runs in a subprocess on a
+The firmware emulator (``ipb_sim.daq_emulator_main``) runs in a subprocess on a
 pty; the bridge node runs in this process on its own ``ROS_DOMAIN_ID`` with
 loopback DDS, spun by a single-threaded executor as ``ros2 run`` does, and
 a separate process publishes /ipb/motor/voltage at ``--command-rate`` Hz
@@ -74,7 +74,7 @@ def main():
     tmp = Path(tempfile.mkdtemp(prefix="ipb_daq_bench"))
     link = str(tmp / "daq")
     total = args.warmup + args.duration
-    emu = subprocess.Popen([sys.executable, "-m", "ipb_daq.emulator_main", "--link", link,
+    emu = subprocess.Popen([sys.executable, "-m", "ipb_sim.daq_emulator_main", "--link", link,
                             "--rate", str(args.rate), "--duration", str(total + 30),
                             "--initial-state", "0", "0.3", "0", "0"],
                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

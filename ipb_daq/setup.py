@@ -27,5 +27,5 @@ setup(
     maintainer_email="ipb@example.org",
     description=_DESCRIPTION,
     license="MIT",
-    entry_points={"console_scripts": ['bridge = ipb_daq.nodes.bridge_node:main', 'emulator = ipb_daq.emulator_main:main']},
+    entry_points={"console_scripts": ['bridge = ipb_daq.nodes.bridge_node:main']},
 )

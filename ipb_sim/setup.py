@@ -27,5 +27,5 @@ setup(
     maintainer_email="ipb@example.org",
     description=_DESCRIPTION,
     license="MIT",
-    entry_points={"console_scripts": ['plant = ipb_sim.nodes.plant_node:main', 'camera = ipb_sim.camera.camera_node:main']},
+    entry_points={"console_scripts": ['plant = ipb_sim.nodes.plant_node:main', 'camera = ipb_sim.camera.camera_node:main', 'emulator = ipb_sim.daq_emulator_main:main']},
 )

@@ -177,7 +177,7 @@ def test_calibration_homes_through_the_daq_latch(tmp_path, ros_env, ros_node):
     ros_node.create_subscription(String, "/ipb/calibration/result",
                                  lambda m: results.append(json.loads(m.data)), qos.LATCHED)
     link = str(tmp_path / "daq")
-    nodes = [NodeSpec("ipb_daq", "emulator", {"link": link, "rig": "upgraded",
+    nodes = [NodeSpec("ipb_sim", "emulator", {"link": link, "rig": "upgraded",
                                               "initial_state": [0.3, 0.0, 0.0, 0.0]}),
              NodeSpec("ipb_daq", "bridge", {"port": link, "rig": "upgraded", "reconnect_period": 0.2}),
              NodeSpec("ipb_control", "calibration", {"rig": "upgraded"})]

@@ -8,7 +8,7 @@ from ipb_daq import protocol as P
 from ipb_daq.bridge_core import (BridgeError, CommandPolicy, DiagnosticsJudge, TelemetryDecoder,
                                  flag_names)
 from ipb_daq.conversions import CountScale
-from ipb_daq.emulator import FirmwareEmulator
+from ipb_sim.daq_emulator import FirmwareEmulator
 from ipb_msgs.rig import load_rig
 
 

@@ -4,8 +4,8 @@ import threading
 
 from ipb_bringup.cli import main as ipb_main
 from ipb_daq import cli_daq_monitor
-from ipb_daq.emulator import FirmwareEmulator
-from ipb_daq.emulator_main import PtyEndpoint, run
+from ipb_sim.daq_emulator import FirmwareEmulator
+from ipb_sim.daq_emulator_main import PtyEndpoint, run
 
 
 def parse(argv):

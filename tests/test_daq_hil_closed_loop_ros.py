@@ -33,7 +33,7 @@ def test_lqr_keeps_the_upgraded_rig_upright_through_the_serial_link(tmp_path, ro
                                  lambda m: states.append((time.monotonic(), *m.position)), qos.SENSOR)
     ros_node.create_subscription(Float64, contract.MOTOR_VOLTAGE,
                                  lambda m: volts.append(time.monotonic()), qos.COMMAND)
-    procs = [subprocess.Popen([sys.executable, "-m", "ipb_daq.emulator_main", "--link", link,
+    procs = [subprocess.Popen([sys.executable, "-m", "ipb_sim.daq_emulator_main", "--link", link,
                                "--rig", "upgraded", "--initial-state", "0", str(math.pi - 0.05), "0", "0",
                                "--hold-until-command", "--duration", "120"],
                               env=ros_env, stdout=logs["emulator"], stderr=subprocess.STDOUT)]

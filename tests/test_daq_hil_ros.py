@@ -14,7 +14,7 @@ pytestmark = pytest.mark.ros
 
 
 def start_emulator(link, env, log, initial=("0", "0.3", "0", "0")):
-    proc = subprocess.Popen([sys.executable, "-m", "ipb_daq.emulator_main", "--link", link,
+    proc = subprocess.Popen([sys.executable, "-m", "ipb_sim.daq_emulator_main", "--link", link,
                              "--initial-state", *initial, "--duration", "60"],
                             env=env, stdout=log, stderr=subprocess.STDOUT)
     end = time.monotonic() + 20

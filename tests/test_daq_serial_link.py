@@ -4,7 +4,7 @@ import time
 
 import pytest
 
-from ipb_daq.emulator_main import PtyEndpoint
+from ipb_sim.daq_emulator_main import PtyEndpoint
 from ipb_daq.serial_link import LinkError, SerialLink
 
 

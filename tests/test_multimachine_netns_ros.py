@@ -74,7 +74,7 @@ def test_three_machines_survive_loss_and_a_cut(tmp_path, ros_env):
         netem = lab.netem_error("ctl")
         procs = []
         try:
-            procs.append(start(lab, "bench", NodeSpec("ipb_daq", "emulator", {"link": link, "rig": "thesis"}),
+            procs.append(start(lab, "bench", NodeSpec("ipb_sim", "emulator", {"link": link, "rig": "thesis"}),
                                env, logs["emulator"]))
             procs.append(start(lab, "bench", NodeSpec("ipb_daq", "bridge", {
                 "port": link, "rig": "thesis", "reconnect_period": 0.2}), env, logs["bridge"]))

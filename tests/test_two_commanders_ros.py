@@ -59,7 +59,7 @@ def test_bridge_brakes_and_its_diagnostics_name_both_controllers(tmp_path, ros_e
     from diagnostic_msgs.msg import DiagnosticArray
 
     link = str(tmp_path / "daq")
-    emulator = NodeSpec("ipb_daq", "emulator", {"link": link, "rig": "thesis"})
+    emulator = NodeSpec("ipb_sim", "emulator", {"link": link, "rig": "thesis"})
     bridge = NodeSpec("ipb_daq", "bridge", {"port": link, "rig": "thesis", "reconnect_period": 0.2})
     diags = []
     ros_node.create_subscription(DiagnosticArray, "/ipb/daq/diagnostics",

@@ -151,7 +151,7 @@ def hil_nodes(args, plant, control, recorder, log_dir=None):
     if port is None:
         port = os.path.splitext(recorder["output"])[0] + "_daq.pty"
         # the emulator holds the plant still until the controller's first command
-        nodes.append(NodeSpec("ipb_daq", "emulator", {
+        nodes.append(NodeSpec("ipb_sim", "emulator", {
             "link": port, "rig": args.rig, "initial_state": plant["initial_state"],
             "hold_until_command": True}))
         if log_dir:

@@ -5,7 +5,7 @@ bench: commands are parsed like ``ipb_rx_feed`` does and applied through the
 same safety rules (:mod:`ipb_daq.firmware_model`, checked against the C code),
 the plant (:class:`ipb_sim.plant.Plant`) is driven by the voltage the VNH5019
 would apply, the encoders are decoded edge by edge by the x4 table, and every
-:meth:`step` returns one telemetry frame.  ``ipb_daq.emulator_main`` runs it at
+:meth:`step` returns one telemetry frame.  ``ipb_sim.daq_emulator_main`` runs it at
 1 kHz on a pseudo-terminal.
 
 Driver model (VNH5019, average over a PWM period): drive = duty/400 x supply;
@@ -17,11 +17,11 @@ import math
 
 import numpy as np
 
-from ipb_sim.plant import Plant
-from ipb_sim.sensors import Encoders, LimitSwitches
+from .plant import Plant
+from .sensors import Encoders, LimitSwitches
 
-from . import firmware_model as fm
-from . import protocol as P
+from ipb_daq import firmware_model as fm
+from ipb_daq import protocol as P
 from ipb_msgs.errors import IpbError
 
 

@@ -5,8 +5,8 @@ import time
 import pytest
 
 from ipb_daq import protocol as P
-from ipb_daq.emulator import FirmwareEmulator
-from ipb_daq.emulator_main import Lateness, PtyEndpoint, main, parse_args, run
+from ipb_sim.daq_emulator import FirmwareEmulator
+from ipb_sim.daq_emulator_main import Lateness, PtyEndpoint, main, parse_args, run
 
 
 def test_ros_parameters_override_options():
@@ -20,7 +20,7 @@ def test_ros_parameters_override_options():
 def test_bad_input_is_one_line_and_exit_code_2(argv, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("ipb_daq emulator: error:")
+    assert len(err) == 1 and err[0].startswith("ipb_sim emulator: error:")
 
 
 def test_run_writes_paced_frames_and_reads_commands(tmp_path):

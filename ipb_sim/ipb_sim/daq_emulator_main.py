@@ -1,4 +1,4 @@
-"""``ros2 run ipb_daq emulator`` / ``python -m ipb_daq.emulator_main``: the firmware on a pty.
+"""``ros2 run ipb_sim emulator`` / ``python -m ipb_sim.daq_emulator_main``: the firmware on a pty.
 
 Options come as ``--name value`` or, so that ``ipb run``/launch graphs can start
 it like a node, as ROS parameters ``--ros-args -p name:=value`` (names with
@@ -7,12 +7,12 @@ underscores: ``link``, ``rig``, ``initial_state``, ``rate``, ``duration``,
 
 Opens a pseudo-terminal, prints its path, optionally links it at ``--link``
 (a stable path for the bridge's ``port`` parameter) and runs a
-:class:`~ipb_daq.emulator.FirmwareEmulator` against the wall clock at
+:class:`~ipb_sim.daq_emulator.FirmwareEmulator` against the wall clock at
 ``--rate`` Hz, reading commands and writing telemetry like the Mega 2560
 does.  No ROS needed.  Stops after ``--duration`` seconds (0 = until
 SIGINT/SIGTERM).
 
-    python -m ipb_daq.emulator_main --link /tmp/ipb_daq --rig thesis --initial-state 0 0.2 0 0
+    python -m ipb_sim.daq_emulator_main --link /tmp/ipb_daq --rig thesis --initial-state 0 0.2 0 0
     ros2 run ipb_daq bridge --ros-args -p port:=/tmp/ipb_daq
 """
 import argparse
@@ -25,7 +25,7 @@ import time
 import tty
 from dataclasses import asdict, dataclass
 
-from .emulator import EmulatorError, FirmwareEmulator
+from .daq_emulator import EmulatorError, FirmwareEmulator
 
 
 class PtyEndpoint:
@@ -195,7 +195,7 @@ def ros_parameters(rest):
 
 
 def parse_args(argv):
-    ap = argparse.ArgumentParser(prog="ipb_daq emulator", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="ipb_sim emulator", description=__doc__.splitlines()[0])
     ap.add_argument("--link", default="", help="create a symlink to the pty at this path")
     ap.add_argument("--rig", default="thesis", help="rig preset or YAML path")
     ap.add_argument("--initial-state", type=float, nargs=4, default=[0.0, 0.0, 0.0, 0.0],
@@ -227,30 +227,30 @@ def main(argv=None):
     try:
         args = parse_args(sys.argv[1:] if argv is None else argv)
     except EmulatorError as exc:
-        print(f"ipb_daq emulator: error: {exc}", file=sys.stderr)
+        print(f"ipb_sim emulator: error: {exc}", file=sys.stderr)
         return 2
     if not 0 < args.rate <= 5000:
-        print("ipb_daq emulator: error: --rate must be in (0, 5000] Hz", file=sys.stderr)
+        print("ipb_sim emulator: error: --rate must be in (0, 5000] Hz", file=sys.stderr)
         return 2
     try:
         emu = FirmwareEmulator(args.rig, args.initial_state, args.supply_voltage or None,
                                edge_capacity=args.edge_capacity or None, now_us=wall_us(),
                                hold_until_command=args.hold_until_command)
     except (EmulatorError, ValueError, OSError) as exc:
-        print(f"ipb_daq emulator: error: {exc}", file=sys.stderr)
+        print(f"ipb_sim emulator: error: {exc}", file=sys.stderr)
         return 2
     stopping = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stopping.append(True))
     endpoint = PtyEndpoint(args.link or None)
-    print(f"ipb_daq emulator: rig {emu.rig.name}, {args.rate:g} Hz on {endpoint.path}"
+    print(f"ipb_sim emulator: rig {emu.rig.name}, {args.rate:g} Hz on {endpoint.path}"
           + (f" (link {args.link})" if args.link else ""), flush=True)
     late = Lateness()
     try:
         stats = run(emu, endpoint, args.rate, args.duration, stop=lambda: bool(stopping), lateness=late)
     finally:
         endpoint.close()
-    print(f"ipb_daq emulator: {stats.describe()}, {endpoint.dropped_bytes} bytes dropped, "
+    print(f"ipb_sim emulator: {stats.describe()}, {endpoint.dropped_bytes} bytes dropped, "
           f"{emu.rx.stats.frames_ok} commands, rx_bad {emu.rx_bad}, write lateness "
           f"p50 {late.percentile(50) * 1e6:.0f} us p99 {late.percentile(99) * 1e6:.0f} us", flush=True)
     if args.stats_file:  # read by `ipb bringup` for its delivery summary

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from ipb_daq import protocol as P
-from ipb_daq.emulator import EdgeBudget, EdgeDecoder, FirmwareEmulator
+from ipb_sim.daq_emulator import EdgeBudget, EdgeDecoder, FirmwareEmulator
 from ipb_daq import firmware_model as fm
 
 
