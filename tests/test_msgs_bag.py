@@ -80,3 +80,61 @@ def test_missing_topic(tmp_path):
     path = write_sample(tmp_path / "d.mcap", n=5)
     with pytest.raises(bag.BagError, match="no messages on /ipb/vision/joint_states"):
         bag.read_joint_states(path, "/ipb/vision/joint_states")
+
+
+def test_commands_stay_on_the_recorder_clock_when_the_stamps_are_on_it():
+    from ipb_msgs.bag import commands_on_stamp_clock
+    stamps = 1.7e9 + np.arange(5) * 0.002
+    logs = stamps + 0.0004
+    cmd = logs + 0.0003
+    assert np.array_equal(commands_on_stamp_clock(stamps, logs, cmd), cmd)
+
+
+def _lockstep_logs(n, late=(), drained=None):
+    """Sim-time stamps (from 0, 2 ms) and wall-clock logs (4 ms apart: paced at 0.5x); command k
+    is logged 1 ms after sample k, after sample k + 1 when ``k in late``, and the commands of a
+    ``drained`` range only after all its samples (a recorder stall)."""
+    stamps = np.arange(n) * 0.002
+    logs = 1.7e9 + np.arange(n) * 0.004
+    cmd = logs + 0.001
+    for k in late:
+        cmd[k] = logs[k + 1] + 0.0005
+    if drained is not None:
+        a, b = drained
+        logs[a:b] = logs[a] + np.arange(b - a) * 1e-6
+        cmd[a:b] = logs[b - 1] + (1 + np.arange(b - a)) * 1e-6
+    return stamps, logs, cmd
+
+
+@pytest.mark.parametrize("late, drained", [((), None), ((3,), None), ((2, 3, 7), None),
+                                           ((), (2, 10)), ((11,), (3, 9))])
+def test_lockstep_commands_take_the_stamp_of_the_sample_they_answer(late, drained):
+    from ipb_msgs.bag import commands_on_stamp_clock
+    stamps, logs, cmd = _lockstep_logs(14, late, drained)
+    order = np.argsort(cmd, kind="stable")
+    out = commands_on_stamp_clock(stamps, logs, cmd[order])
+    assert np.array_equal(out, stamps[order])
+
+
+def test_with_commands_missing_each_takes_the_last_sample_logged_before_it():
+    from ipb_msgs.bag import commands_on_stamp_clock
+    from ipb_msgs.finite import DataWarning
+    stamps, logs, cmd = _lockstep_logs(20)
+    keep = np.r_[0:5, 11:20]  # commands 5..10 never reached the bag
+    with pytest.warns(DataWarning, match="14 commands for 20 samples"):
+        out = commands_on_stamp_clock(stamps, logs, cmd[keep])
+    assert np.array_equal(out, stamps[keep])
+
+
+def test_read_commands_puts_a_lockstep_bag_on_sim_time(tmp_path):
+    from ipb_msgs import contract
+    from ipb_msgs.bag import BagWriter, read_commands
+    path = tmp_path / "lockstep.mcap"
+    wall0 = 1_700_000_000_000_000_000
+    with BagWriter(path) as out:
+        for k in range(4):
+            log = wall0 + k * 4_000_000
+            out.write_joint_state(contract.JOINT_STATES, k * 0.002, [0.0, 3.1], log_time_ns=log)
+            out.write_float64(contract.MOTOR_VOLTAGE, (log + 1_000_000) * 1e-9, float(k))
+    t, u = read_commands(str(path))
+    assert np.allclose(t, [0.0, 0.002, 0.004, 0.006]) and list(u) == [0.0, 1.0, 2.0, 3.0]

@@ -18,10 +18,12 @@ import sys
 import time
 from pathlib import Path
 
+import warnings
+
 import numpy as np
 
 from . import contract
-from .finite import finite_rows
+from .finite import DataWarning, finite_rows
 from .errors import IpbError
 
 
@@ -330,6 +332,70 @@ def read_float64(path, topic=contract.MOTOR_VOLTAGE):
     t, value = np.array([m[0] for m in msgs]), np.array([m[1].data for m in msgs], dtype=float)
     keep = finite_rows(t, value, what=f"{path} {topic}", minimum=1)
     return t[keep], value[keep]
+
+
+#: Largest |log time - stamp| [s] for which a bag's stamps count as being on the recorder's clock.
+SAME_CLOCK_S = 1.0
+
+
+def commands_on_stamp_clock(state_stamps, state_logs, command_logs):
+    """Command times [s] on the clock of the samples' ``header.stamp``.
+
+    A ``std_msgs/Float64`` command has no stamp: a bag only knows when the
+    recorder received it (its log time, the recorder's wall clock).  When the
+    samples are stamped on that clock too (the real bench, a free-running
+    simulator) the log times are returned as they are.  When they are not -
+    a lockstep simulation stamps samples with its own sim time, which starts
+    at 0 and runs slower or faster than the wall - each command is given the
+    stamp of the sample it answers, applied from that stamp on.  In lockstep
+    samples and commands alternate (the plant publishes the next sample only
+    once it has the command), so with every sample and command in the bag the
+    j-th command answers the j-th sample.  The recorder's log order cannot
+    say more: after a stall it drains one topic's queue, then the other's
+    (runs of a dozen samples, then a dozen commands, were seen).  When the
+    counts differ by more than one (something is missing), a command gets the
+    stamp of the last sample logged before it, which is as exact as the
+    recorder's stalls allow (a ``DataWarning`` says so).
+
+    Parameters
+    ----------
+    state_stamps, state_logs : array_like (n,)
+        The samples' stamps and log times [s], in log-time order.
+    command_logs : array_like (m,)
+        The commands' log times [s].
+    """
+    stamps = np.asarray(state_stamps, dtype=float)
+    logs = np.asarray(state_logs, dtype=float)
+    cmd = np.asarray(command_logs, dtype=float)
+    if stamps.size == 0 or cmd.size == 0:
+        return cmd
+    lag = logs - stamps
+    if np.median(np.abs(lag)) < SAME_CLOCK_S and np.ptp(lag) < SAME_CLOCK_S:
+        return cmd
+    order = np.argsort(logs, kind="stable")
+    stamps, logs = stamps[order], logs[order]
+    if abs(cmd.size - stamps.size) <= 1:  # nothing lost: the j-th command answers the j-th sample
+        step = np.median(np.diff(stamps)) if stamps.size > 1 else 0.0
+        return np.concatenate([stamps, [stamps[-1] + step]])[:cmd.size]
+    warnings.warn(DataWarning(
+        f"{cmd.size} commands for {stamps.size} samples stamped on another clock (sim time): "
+        "each command is timed by the last sample the recorder logged before it"), stacklevel=2)
+    latest = np.searchsorted(logs, cmd, side="right") - 1
+    return stamps[np.clip(latest, 0, stamps.size - 1)]
+
+
+def read_commands(path, states=contract.JOINT_STATES, topic=contract.MOTOR_VOLTAGE):
+    """``(t s, value)`` of the commands, on the stamp clock of ``states`` (see
+    :func:`commands_on_stamp_clock`); NaN/inf values skipped with a warning."""
+    data = read_bag(path, [states, topic])
+    msgs = _require(data, topic, path)
+    t, value = np.array([m[0] for m in msgs]), np.array([m[1].data for m in msgs], dtype=float)
+    keep = finite_rows(t, value, what=f"{path} {topic}", minimum=1)
+    t, value = t[keep], value[keep]
+    if data.get(states):
+        stamps, _, _ = joint_state_arrays(data[states])
+        t = commands_on_stamp_clock(stamps, [m[0] for m in data[states]], t)
+    return t, value
 
 
 def read_bool(path, topic):

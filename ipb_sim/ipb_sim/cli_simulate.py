@@ -50,7 +50,7 @@ def main(args):
     t, pos, vel = bag.read_joint_states(args.input)
     counts = bag.topics(args.input)
     if counts.get(contract.MOTOR_VOLTAGE):
-        t_cmd, u_cmd = bag.read_float64(args.input)
+        t_cmd, u_cmd = bag.read_commands(args.input)
     else:
         t_cmd, u_cmd = np.array([]), np.array([])
     start = time.perf_counter()

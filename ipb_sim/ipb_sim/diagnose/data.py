@@ -187,7 +187,7 @@ def load_bag_recording(path, needs_input=True):
 
     from .. import loop_recording
     try:
-        from ipb_msgs.bag import BagError, joint_state_arrays, read_bag
+        from ipb_msgs.bag import BagError, commands_on_stamp_clock, joint_state_arrays, read_bag
     except ImportError as exc:
         raise DiagnoseError(f"cannot read bags: {exc}") from None
     if not Path(path).is_file():
@@ -199,6 +199,8 @@ def load_bag_recording(path, needs_input=True):
         t, pos, _vel = joint_state_arrays(data[contract.JOINT_STATES])
         volt = data.get(contract.MOTOR_VOLTAGE) or []
         t_u = np.array([m[0] for m in volt], dtype=float)
+        # a lockstep bag stamps samples in sim time: put the commands on that clock
+        t_u = commands_on_stamp_clock(t, [m[0] for m in data[contract.JOINT_STATES]], t_u)
         u = np.array([m[1].data for m in volt], dtype=float)
     except BagError as exc:
         raise DiagnoseError(str(exc).splitlines()[0]) from None
