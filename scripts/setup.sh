@@ -2,7 +2,8 @@
 # Set up everything ipb needs in ./.venv (idempotent; re-runs pip only when
 # requirements.txt or a package's setup.py changed).  Options:
 #   --firmware   also install the Debian AVR toolchain (gcc-avr, avr-libc), for the multi-machine
-#                test iproute2 + nftables, and for the viewer's real-browser tests Debian's chromium,
+#                test iproute2 + nftables, for the viewer's real-browser tests Debian's chromium,
+#                and stress-ng (scripts/stress_suite.sh)
 #                via apt-get
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -23,9 +24,10 @@ pick_python() {
 if [ "${1:-}" = "--firmware" ]; then
   # firmware build (gcc-avr, avr-libc, arduino-core-avr) and the simavr harness (libsimavr-dev);
   # iproute2 + nftables for the multi-machine test (network namespaces, fault injection);
-  # chromium (headless) for tests/test_viewer_browser.py
+  # chromium (headless) for tests/test_viewer_browser.py; stress-ng, the load generator of
+  # scripts/stress_suite.sh (the suite under CPU load)
   need=()
-  for pkg in gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev libelf-dev iproute2 nftables chromium; do
+  for pkg in gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev libelf-dev iproute2 nftables chromium stress-ng; do
     dpkg -s "$pkg" >/dev/null 2>&1 || need+=("$pkg")
   done
   if [ ${#need[@]} -gt 0 ]; then

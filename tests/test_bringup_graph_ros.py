@@ -9,6 +9,7 @@ import pytest
 
 from conftest import ipb_command, non_loopback_sockets, spin_until
 from ipb_msgs import bag
+from ipb_bringup.delivery import compare_stamps, read_stats
 from ipb_bringup.graph import Graph, NodeSpec
 
 pytestmark = pytest.mark.ros
@@ -79,10 +80,16 @@ def test_bringup_sim_runs_the_main_job(tmp_path, ros_env):
                        "--rig", "thesis", "--hanging", "30", env=ros_env, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "t=" in proc.stdout and "Summary:" in proc.stdout
-    counts = bag.topics(out)
-    assert counts["/ipb/joint_states"] > 800 and counts["/ipb/motor/voltage"] > 500
     t, pos, _ = bag.read_joint_states(out)
     assert pos[0, 1] == pytest.approx(np.radians(30.0), abs=0.01)  # the run starts at its start
+    # lockstep by default: 2 s of sim time at 500 Hz whatever the load, each sample answered,
+    # and every sample the plant published is in the bag or counted lost in the summary
+    assert t[-1] - t[0] >= 2.0 - 0.01 and "x real time" in proc.stdout
+    plant = read_stats(str(tmp_path / "run_logs"))["plant"]
+    c = compare_stamps(plant["stamps"], t)
+    assert c["sent"] == plant["samples_published"] >= 1000 and c["before_recording"] == 0
+    assert f"plant -> recorder (JointStates): {c['lost']} of {c['sent']} lost" in proc.stdout
+    assert plant["commands_received"] >= plant["samples_published"] - 1 - plant["lockstep_timeouts"]
 
 
 def test_default_main_job_holds_the_pendulum_up(tmp_path, ros_env):
@@ -127,10 +134,35 @@ def test_bringup_hil_stabilises_the_upgraded_rig_through_the_serial_link(tmp_pat
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "emulator exit 0, bridge exit 0" in proc.stdout
     t, pos, _ = bag.read_joint_states(out)
-    assert np.median(np.diff(t)) == pytest.approx(1e-3, abs=1e-4)  # the firmware's 1 kHz stream
+    assert np.all(np.diff(t) > 0)
+    # every frame the emulator sent reached the bridge, every JointState it published the bag,
+    # or the summary counts the loss (the stamps' spacing is the machine's business: on a
+    # loaded machine the emulated firmware runs slower than real time, and says so)
+    stats = read_stats(str(tmp_path / "hil_logs"))
+    emu, bridge = stats["emulator"], stats["bridge"]
+    assert emu["sent"] >= 1000 * 5  # 1 kHz for 5 s (or longer, if the emulator slipped)
+    assert f"serial link: {bridge['frames_lost']} frames lost in the sequence" in proc.stdout
+    c = compare_stamps(bridge["stamps"], t)  # what the summary must have counted
+    assert f"bridge -> recorder (JointStates): {c['lost']} of {c['sent'] - c['before_recording']} lost" \
+        in proc.stdout, proc.stdout
+    assert c["lost"] <= 0.05 * c["sent"]  # the recorder keeps up (a 10 000-sample queue)
+    assert bridge["commands_received"] > 0 and "x real time" in proc.stdout
     dev = np.degrees(np.abs(np.remainder(pos[:, 1], 2 * np.pi) - np.pi))
     assert dev[0] == pytest.approx(5.0, abs=0.05)
     assert dev.max() < 10.0 and np.all(dev[t > t[-1] - 1.0] < 3.0)
+
+
+def test_a_hil_run_in_which_no_command_arrives_fails(tmp_path, ros_env):
+    """Issue 11: an 8 s run delivered 0 commands and exited 0; now it is an error, said once."""
+    out = tmp_path / "silent.mcap"
+    proc = ipb_command("bringup", "hil", "--duration", "2", "--start-timeout", "6", "--record", str(out),
+                       "--quiet", "--param", "controller:wait_for_calibration=true", env=ros_env,
+                       timeout=180)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("ipb bringup: error:")]
+    assert len(errors) == 1 and "no command on /ipb/motor/voltage" in errors[0], proc.stderr
+    assert "Summary:" in proc.stdout  # the bag is still summarised
+    assert "Traceback" not in proc.stderr and "RCLError" not in (tmp_path / "silent_logs" / "bridge.log").read_text()
 
 
 @pytest.mark.slow  # ~35 s: two slow seeks across the track
@@ -145,7 +177,7 @@ def test_calibration_homes_through_the_daq_latch(tmp_path, ros_env, ros_node):
     ros_node.create_subscription(String, "/ipb/calibration/result",
                                  lambda m: results.append(json.loads(m.data)), qos.LATCHED)
     link = str(tmp_path / "daq")
-    nodes = [NodeSpec("ipb_daq", "emulator", {"link": link, "rig": "upgraded",
+    nodes = [NodeSpec("ipb_sim", "emulator", {"link": link, "rig": "upgraded",
                                               "initial_state": [0.3, 0.0, 0.0, 0.0]}),
              NodeSpec("ipb_daq", "bridge", {"port": link, "rig": "upgraded", "reconnect_period": 0.2}),
              NodeSpec("ipb_control", "calibration", {"rig": "upgraded"})]
