@@ -36,6 +36,28 @@ VISION_OVERLAY = "/ipb/vision/overlay"
 #: std_srvs/Trigger of the DAQ bridge: release the firmware's limit-switch latch.
 DAQ_CLEAR_LATCH = "/ipb/daq/clear_latch"
 
+#: Controller internals (typed, plottable; published by ``ipb_control controller``).
+#: Status on change, latched, diagnostic_msgs/DiagnosticStatus: ``message`` = envelope reason,
+#: ``values`` controller / reason / latched / error.
+CONTROL_STATUS = "/ipb/control/status"
+#: The law's own output before the safety envelope, std_msgs/Float64 [V] (NaN: the law did not run).
+CONTROL_LAW_DEMAND = "/ipb/control/law_demand"
+#: The envelope's reason each cycle, std_msgs/UInt8, index into :data:`ENVELOPE_REASONS`.
+CONTROL_ENVELOPE_REASON = "/ipb/control/envelope_reason"
+#: The state the law used, sensor_msgs/JointState: position [x m (calibrated), theta rad],
+#: velocity [x_dot m/s, theta_dot rad/s] (estimated when the input carries none).
+CONTROL_STATE_ESTIMATE = "/ipb/control/state_estimate"
+#: std_srvs/Trigger (and std_msgs/Empty topic) of the controller: clear a latched trip.
+CONTROL_RESET = "/ipb/control/reset"
+#: diagnostic_msgs/DiagnosticArray from every node (absolute: what rqt_robot_monitor and
+#: Foxglove's diagnostics panel read); each status is named ``<node fully qualified name>: ...``.
+DIAGNOSTICS = "/diagnostics"
+
+#: Codes of :data:`CONTROL_ENVELOPE_REASON` (the index), the reasons of
+#: :mod:`ipb_control.envelope` plus ``controller_error`` (the law raised).
+ENVELOPE_REASONS = ("ok", "saturated", "stale_state", "deviation_cutoff", "limit_left",
+                    "limit_right", "soft_limit", "nonfinite_output", "controller_error")
+
 CART = "cart"
 PENDULUM = "pendulum"
 #: Order of ``JointState.name``, ``position`` and ``velocity``.
@@ -55,7 +77,27 @@ TOPICS = (
      "camera estimate, stamped with the frame's capture time"),
     (CAMERA_IMAGE, "sensor_msgs/msg/Image", "camera frame (left image), stamped with capture time"),
     (VISION_LATENCY, "std_msgs/msg/Float64", "tracker processing latency, capture stamp to publish [s]"),
+    (CONTROL_STATUS, "diagnostic_msgs/msg/DiagnosticStatus",
+     "controller status on change (latched): message = envelope reason; values controller, reason, latched, error"),
+    (CONTROL_LAW_DEMAND, "std_msgs/msg/Float64", "the law's output before the safety envelope [V] (NaN: law not run)"),
+    (CONTROL_ENVELOPE_REASON, "std_msgs/msg/UInt8", "envelope reason each cycle, index into contract.ENVELOPE_REASONS"),
+    (CONTROL_STATE_ESTIMATE, "sensor_msgs/msg/JointState",
+     "state the law used: position [x m calibrated, theta rad], velocity [m/s, rad/s]"),
 )
+
+
+
+def relative(topic):
+    """A contract name relative to the node's namespace: ``/ipb/joint_states`` -> ``joint_states``.
+
+    Nodes are created in :data:`NAMESPACE` and use these relative names, so
+    ``--ros-args -r __ns:=/bench2`` moves a whole bench (``/bench2/joint_states``,
+    ...) while the default graph keeps the absolute names of :data:`TOPICS`.
+    Names outside the namespace (``/diagnostics``, ``/clock``) stay absolute.
+    """
+    prefix = NAMESPACE + "/"
+    return topic[len(prefix):] if topic.startswith(prefix) else topic
+
 
 THETA_HANGING = 0.0
 THETA_UPRIGHT = 3.141592653589793
