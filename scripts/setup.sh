@@ -2,6 +2,8 @@
 # Set up everything ipb needs in ./.venv (idempotent; re-runs pip only when
 # requirements.txt or a package's setup.py changed).  Options:
 #   --firmware   also install the Debian AVR toolchain (gcc-avr, avr-libc) via apt-get
+#   --runtime    only the runtime dependencies (requirements.txt), not the test and
+#                benchmark tools of requirements-test.txt (installed by default: test.sh needs them)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${IPB_VENV:-$ROOT/.venv}"
@@ -18,7 +20,12 @@ pick_python() {
   return 1
 }
 
-if [ "${1:-}" = "--firmware" ]; then
+REQUIREMENTS="$ROOT/requirements-test.txt"
+for arg in "$@"; do
+  [ "$arg" = "--runtime" ] && REQUIREMENTS="$ROOT/requirements.txt"
+done
+
+if [[ " $* " == *" --firmware "* ]]; then
   # firmware build (gcc-avr, avr-libc, arduino-core-avr) and the simavr harness (libsimavr-dev)
   need=()
   for pkg in gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev libelf-dev; do
@@ -38,7 +45,7 @@ if [ ! -x "$VENV/bin/python" ]; then
   "$PY" -m venv "$VENV"
 fi
 STAMP="$VENV/.ipb-setup-stamp"
-files=("$ROOT/requirements.txt"); for p in "${PACKAGES[@]}"; do files+=("$ROOT/$p/setup.py"); done
+files=("$ROOT/requirements.txt" "$REQUIREMENTS"); for p in "${PACKAGES[@]}"; do files+=("$ROOT/$p/setup.py"); done
 HASH="$(cat "${files[@]}" | sha256sum | cut -d' ' -f1)"
 if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$HASH" ]; then
   echo "ipb setup: installing Python dependencies (first run downloads ~400 MB, a few minutes; log: $VENV/setup.log)"
@@ -46,7 +53,7 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$HASH" ]; then
   args=(); for p in "${PACKAGES[@]}"; do args+=(-e "$ROOT/$p"); done
   # compat mode: a .pth path entry, so the real package beats the same-named
   # top-level folder (a namespace package) when the repo root is on sys.path.
-  if ! { "$VENV/bin/python" -m pip install -r "$ROOT/requirements.txt" \
+  if ! { "$VENV/bin/python" -m pip install -r "$REQUIREMENTS" \
          && "$VENV/bin/python" -m pip install --no-deps --config-settings editable_mode=compat "${args[@]}"; } >"$log" 2>&1; then
     tail -30 "$log" >&2
     echo "ipb setup: error: pip failed (full log: $log)" >&2

@@ -8,12 +8,12 @@ in memory.  Waits ``--delay`` seconds first so subscribers can match.
 import sys
 import time
 
-from ipb_msgs import bag, contract
+from ipb_msgs import bag
 from ipb_msgs.dds import apply_loopback_env
 
 
 def add_arguments(parser):
-    parser.add_argument("bag", help="MCAP bag to play")
+    parser.add_argument("bag", help="MCAP bag (file or rosbag2 directory) to play")
     parser.add_argument("--rate", type=float, default=1.0, help="speed factor (default %(default)s)")
     parser.add_argument("--topics", nargs="*", default=None, help="only these topics (default all)")
     parser.add_argument("--delay", type=float, default=1.0,
@@ -21,16 +21,6 @@ def add_arguments(parser):
     parser.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
                         help="before playing, wait (up to 30 s) until every topic has N subscribers")
     parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: inherited)")
-
-
-def qos_for(topic, msg_type):
-    from ipb_msgs import qos
-
-    if topic in (contract.LIMIT_LEFT, contract.LIMIT_RIGHT):
-        return qos.LATCHED
-    if msg_type in ("sensor_msgs/msg/JointState", "sensor_msgs/msg/Image"):
-        return qos.SENSOR
-    return qos.COMMAND
 
 
 def main(args):
@@ -50,11 +40,14 @@ def main(args):
     apply_loopback_env(args.domain_id)
     import rclpy
 
-    from .nodes.recorder_node import message_class
+    from ipb_msgs import qos
+    from ipb_msgs.msgdef import message_class
 
+    offered = bag.topic_qos(args.bag)
     rclpy.init()
     node = rclpy.create_node("ipb_bag_play")
-    pubs = {topic: node.create_publisher(message_class(mtype), topic, qos_for(topic, mtype))
+    # Each topic with the QoS its publishers offered when recorded: a latched topic replays latched.
+    pubs = {topic: node.create_publisher(message_class(mtype), topic, qos.for_replay(offered.get(topic)))
             for topic, mtype in bag.topic_types(args.bag).items() if topic in wanted}
     deadline = time.monotonic() + 30.0
     while args.wait_for_subscribers and time.monotonic() < deadline and any(

@@ -1,7 +1,8 @@
 """MCAP bags as rosbag2 writes them (profile ``ros2``, ``ros2msg`` schemas, ``cdr``).
 
-Pure Python (mcap + mcap-ros2-support): no ROS installation needed to read,
-write or repair a bag.  Schemas carry the full message definition (the type's
+Pure Python (mcap + mcap-ros2-support to read; the ROS message packages'
+classes and rclpy's serialiser to write, :mod:`ipb_msgs.msgdef`): no ROS
+installation beyond the pip wheels is needed to read, write or repair a bag.  Schemas carry the full message definition (the type's
 ``.msg`` text then each dependency after a ``MSG: pkg/Type`` separator), so
 any MCAP/rosbag2 tool can decode them.
 
@@ -10,76 +11,78 @@ any MCAP/rosbag2 tool can decode them.
   killed writer loses at most its last chunk.
 * :func:`read_bag`, :func:`read_joint_states`, :func:`read_float64`,
   :func:`read_bool` — decode topics into numpy arrays.
+* :func:`topics`, :func:`topic_types`, :func:`topic_qos` — counts, types and
+  offered QoS from the MCAP summary (no message is read).
+* A bag is an ``.mcap`` file or a rosbag2 directory (``metadata.yaml`` plus
+  its storage files, read in order: :func:`storage_files`).
 * :func:`recover` — rewrite the readable part of a truncated bag as a
   complete one (what ``mcap recover`` / ``ros2 bag reindex`` do).
 """
 import os
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 from . import contract
+from .msgdef import full_definition, serializer  # noqa: F401  (full_definition: public re-export)
 
 
 class BagError(ValueError):
     """A bag is unreadable, truncated beyond repair or lacks a needed topic."""
 
 
-_PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-               "int32", "uint32", "int64", "uint64", "string", "wstring"}
-_SEPARATOR = "=" * 80 + "\n"
-
 #: Message types of the contract's topics.
 TOPIC_TYPES = {topic: mtype for topic, mtype, _ in contract.TOPICS}
 
-
-def _share_dirs():
-    dirs = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
-    dirs.append(sys.prefix)
-    return [Path(d) / "share" for d in dirs]
-
-
-def _msg_text(pkg, name):
-    for share in _share_dirs():
-        path = share / pkg / "msg" / f"{name}.msg"
-        if path.is_file():
-            return path.read_text()
-    raise BagError(f"no definition of {pkg}/msg/{name} under AMENT_PREFIX_PATH or {sys.prefix}/share")
+#: Topics whose publishers are latched (reliable, transient-local) in the contract.
+LATCHED_TOPICS = frozenset({contract.LIMIT_LEFT, contract.LIMIT_RIGHT, contract.CONTROL_STATUS,
+                            "/ipb/calibration/result", "/ipb/calibration/status"})
+_SENSOR_TYPES = ("sensor_msgs/msg/JointState", "sensor_msgs/msg/Image")
 
 
-def _field_types(text, pkg):
-    """Non-primitive field types ``(pkg, Name)`` of a .msg text (constants are primitive)."""
-    for line in text.splitlines():
-        parts = line.split("#", 1)[0].split()
-        if len(parts) < 2:
-            continue
-        base = parts[0].split("[", 1)[0].split("<=", 1)[0]
-        if base in _PRIMITIVES:
-            continue
-        if base == "Header":
-            yield "std_msgs", "Header"
-        elif "/" in base:
-            yield base.split("/")[0], base.split("/")[-1]
-        else:
-            yield pkg, base
+def contract_qos(topic, msg_type):
+    """The QoS the contract's publisher of ``topic`` offers, as a rosbag2 QoS dict.
+
+    What a writer that has no live publisher to ask uses (generators,
+    importers, ``ipb simulate``): latched facts reliable + transient-local
+    depth 1, sensor streams best-effort depth 10, commands reliable depth 1
+    (see :mod:`ipb_msgs.qos`).
+    """
+    if topic in LATCHED_TOPICS:
+        return {"history": "keep_last", "depth": 1, "reliability": "reliable",
+                "durability": "transient_local"}
+    if msg_type in _SENSOR_TYPES:
+        return {"history": "keep_last", "depth": 10, "reliability": "best_effort",
+                "durability": "volatile"}
+    return {"history": "keep_last", "depth": 1, "reliability": "reliable", "durability": "volatile"}
 
 
-def full_definition(msg_type):
-    """rosbag2-style full text of ``pkg/msg/Name`` with every nested type appended."""
-    pkg, _, name = msg_type.split("/")
-    text = _msg_text(pkg, name)
-    out, seen, queue = [text], {(pkg, name)}, list(_field_types(text, pkg))
-    while queue:
-        dep = queue.pop(0)
-        if dep in seen:
-            continue
-        seen.add(dep)
-        dep_text = _msg_text(*dep)
-        out.append(f"{_SEPARATOR}MSG: {dep[0]}/{dep[1]}\n{dep_text}")
-        queue.extend(_field_types(dep_text, dep[0]))
-    return "\n".join(t.rstrip("\n") for t in out) + "\n"
+def qos_yaml(profiles):
+    """rosbag2's ``offered_qos_profiles`` channel metadata (Jazzy field set) for QoS dicts."""
+    infinite = "    sec: 2147483647\n    nsec: 4294967295\n"
+    return "".join(
+        f"- history: {q.get('history', 'keep_last')}\n  depth: {int(q.get('depth', 1))}\n"
+        f"  reliability: {q['reliability']}\n  durability: {q['durability']}\n"
+        f"  deadline:\n{infinite}  lifespan:\n{infinite}"
+        f"  liveliness: automatic\n  liveliness_lease_duration:\n{infinite}"
+        "  avoid_ros_namespace_conventions: false\n" for q in profiles)
+
+
+def parse_qos_yaml(text):
+    """QoS dicts from ``offered_qos_profiles`` metadata ([] when absent or unreadable)."""
+    import yaml
+
+    try:
+        profiles = yaml.safe_load(text) if text else []
+    except yaml.YAMLError:
+        return []
+    out = []
+    for q in profiles if isinstance(profiles, list) else []:
+        if isinstance(q, dict) and "reliability" in q and "durability" in q:
+            out.append({"history": str(q.get("history", "keep_last")), "depth": int(q.get("depth", 1)),
+                        "reliability": str(q["reliability"]), "durability": str(q["durability"])})
+    return out
 
 
 class _UnbufferedStream:
@@ -107,18 +110,6 @@ class _UnbufferedStream:
         os.close(self._fd)
 
 
-def _qos_yaml(reliability, depth):
-    # rosbag2's "offered_qos_profiles" channel metadata (Jazzy field set).
-    infinite = "    sec: 2147483647\n    nsec: 4294967295\n"
-    return (f"- history: keep_last\n  depth: {depth}\n  reliability: {reliability}\n"
-            f"  durability: volatile\n  deadline:\n{infinite}  lifespan:\n{infinite}"
-            f"  liveliness: automatic\n  liveliness_lease_duration:\n{infinite}"
-            "  avoid_ros_namespace_conventions: false\n")
-
-
-_QOS_METADATA = {"sensor": _qos_yaml("best_effort", 10), "reliable": _qos_yaml("reliable", 1)}
-
-
 class BagWriter:
     """Write an MCAP bag the way rosbag2 does.
 
@@ -143,22 +134,30 @@ class BagWriter:
         self.count = 0
         self._closed = False
 
-    def _channel(self, topic, msg_type, schema_text=None):
+    def _channel(self, topic, msg_type, schema_text=None, qos=None):
         if topic not in self._channels:
             if msg_type not in self._schemas:
                 text = schema_text if schema_text is not None else full_definition(msg_type)
                 self._schemas[msg_type] = (self._writer.register_schema(
                     name=msg_type, encoding="ros2msg", data=text.encode()), text)
-            qos = "sensor" if msg_type == "sensor_msgs/msg/JointState" else "reliable"
+            if qos is None:
+                qos = [contract_qos(topic, msg_type)]
+            metadata = qos if isinstance(qos, str) else qos_yaml(qos)
             self._channels[topic] = (self._writer.register_channel(
                 topic=topic, message_encoding="cdr", schema_id=self._schemas[msg_type][0],
-                metadata={"offered_qos_profiles": _QOS_METADATA[qos]}), msg_type)
+                metadata={"offered_qos_profiles": metadata}), msg_type)
         return self._channels[topic][0]
 
     def write_raw(self, topic, msg_type, data, log_time_ns, publish_time_ns=None,
-                  schema_text=None):
-        """Append serialised CDR ``data`` (as a ROS subscription with raw=True gives it)."""
-        cid = self._channel(topic, msg_type, schema_text)
+                  schema_text=None, qos=None):
+        """Append serialised CDR ``data`` (as a ROS subscription with raw=True gives it).
+
+        ``qos`` is what the topic's publishers offer: a list of QoS dicts
+        (:func:`contract_qos` layout, one per publisher) or rosbag2's YAML
+        text; it is written once, with the topic's first message (default:
+        :func:`contract_qos`).
+        """
+        cid = self._channel(topic, msg_type, schema_text, qos)
         self._writer.add_message(channel_id=cid, log_time=int(log_time_ns),
                                  publish_time=int(publish_time_ns or log_time_ns),
                                  sequence=self.count, data=bytes(data))
@@ -166,11 +165,8 @@ class BagWriter:
 
     def write(self, topic, msg_type, message, log_time_ns):
         """Append a message given as a dict of its fields (no ROS needed)."""
-        from mcap_ros2._dynamic import serialize_dynamic
-
-        self._channel(topic, msg_type)
         if msg_type not in self._encoders:
-            self._encoders[msg_type] = serialize_dynamic(msg_type, self._schemas[msg_type][1])[msg_type]
+            self._encoders[msg_type] = serializer(msg_type)
         self.write_raw(topic, msg_type, self._encoders[msg_type](message), log_time_ns)
 
     def write_joint_state(self, topic, t, position, velocity=None, log_time_ns=None):
@@ -204,12 +200,33 @@ class BagWriter:
         self.close()
 
 
-def _messages(path, lenient=False):
-    """Yield ``(channel, schema, message)`` records of a bag in file order.
+def storage_files(path):
+    """The MCAP files of a bag, in order: ``[path]`` for a file; for a rosbag2 directory
+    (what ``ros2 bag record`` writes: ``metadata.yaml`` plus one file per split) the
+    ``relative_file_paths`` of its ``metadata.yaml``."""
+    import yaml
 
-    Unreadable input raises :class:`BagError`; with ``lenient`` a damaged tail
-    (a killed writer's last chunk) just ends the iteration.
-    """
+    path = Path(path)
+    if not path.is_dir():
+        return [path]
+    meta_path = path / "metadata.yaml"
+    try:
+        meta = yaml.safe_load(meta_path.read_text())
+        info = meta["rosbag2_bagfile_information"]
+        storage, files = info.get("storage_identifier", "mcap"), list(info["relative_file_paths"])
+    except OSError as exc:
+        raise BagError(f"{path}: a directory without a readable metadata.yaml ({exc.strerror})") from None
+    except (yaml.YAMLError, KeyError, TypeError) as exc:
+        raise BagError(f"{meta_path}: not rosbag2 metadata ({type(exc).__name__}: {exc})") from None
+    if storage != "mcap":
+        raise BagError(f"{path}: storage {storage!r} is not supported (only mcap; "
+                       "convert with `ros2 bag convert`)")
+    if not files:
+        raise BagError(f"{meta_path}: lists no storage files")
+    return [path / f for f in files]
+
+
+def _file_messages(path, lenient):
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
 
@@ -231,6 +248,16 @@ def _messages(path, lenient=False):
             raise BagError(f"{path}: not a readable MCAP bag ({type(exc).__name__}: {exc})") from None
 
 
+def _messages(path, lenient=False):
+    """Yield ``(channel, schema, message)`` records of a bag (file or directory) in file order.
+
+    Unreadable input raises :class:`BagError`; with ``lenient`` a damaged tail
+    (a killed writer's last chunk) just ends that file's iteration.
+    """
+    for file in storage_files(path):
+        yield from _file_messages(file, lenient)
+
+
 def _iter_decoded(path, topics=None):
     from mcap_ros2.decoder import DecoderFactory
 
@@ -238,9 +265,10 @@ def _iter_decoded(path, topics=None):
     for ch, schema, record in _messages(path):
         if topics is not None and ch.topic not in topics:
             continue
-        if ch.id not in decoders:
-            decoders[ch.id] = factory.decoder_for(ch.message_encoding, schema)
-        yield ch.topic, record.log_time, decoders[ch.id](record.data)
+        key = (ch.topic, schema.name if schema else "", schema.data if schema else b"")
+        if key not in decoders:
+            decoders[key] = factory.decoder_for(ch.message_encoding, schema)
+        yield ch.topic, record.log_time, decoders[key](record.data)
 
 
 def iter_raw(path):
@@ -249,25 +277,66 @@ def iter_raw(path):
         yield ch.topic, schema.name if schema else "", record.log_time, record.data
 
 
-def topic_types(path):
-    """``{topic: message type}`` from the bag's summary (a full scan if it has none)."""
+def _summary(file):
+    """The MCAP summary of one file, or None when it has none usable (e.g. a torn bag)."""
+    from mcap.reader import make_reader
+
     try:
-        from mcap.reader import make_reader
-        with open(path, "rb") as f:
-            summary = make_reader(f).get_summary()
-        if summary is not None:
-            return {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
-    except Exception:  # no usable summary (e.g. a torn bag): scan
-        pass
-    return {topic: mtype for topic, mtype, _, _ in iter_raw(path)}
+        with open(file, "rb") as f:
+            return make_reader(f).get_summary()
+    except OSError as exc:
+        raise BagError(f"{file}: cannot read ({exc.strerror})") from None
+    except Exception:  # no usable summary: the caller scans
+        return None
+
+
+def _channel_info(path):
+    """``[(topic, msg_type, count or None, offered QoS yaml)]`` per channel of every file.
+
+    From each file's summary (channels, schemas, statistics) without reading a
+    message; a file with no summary or no statistics is scanned record by
+    record (still without decoding).
+    """
+    rows = []
+    for file in storage_files(path):
+        summary = _summary(file)
+        if summary is not None and summary.statistics is not None:
+            counts = summary.statistics.channel_message_counts
+            for cid, ch in summary.channels.items():
+                schema = summary.schemas.get(ch.schema_id)
+                rows.append((ch.topic, schema.name if schema else "", counts.get(cid, 0),
+                             ch.metadata.get("offered_qos_profiles", "")))
+            continue
+        seen = {}
+        for ch, schema, _ in _file_messages(file, lenient=False):
+            if ch.id not in seen:
+                seen[ch.id] = [ch.topic, schema.name if schema else "", 0,
+                               ch.metadata.get("offered_qos_profiles", "")]
+            seen[ch.id][2] += 1
+        rows.extend(tuple(r) for r in seen.values())
+    return rows
+
+
+def topic_types(path):
+    """``{topic: message type}`` from the bag's summary (a scan of a file that has none)."""
+    return {topic: mtype for topic, mtype, _, _ in _channel_info(path)}
 
 
 def topics(path):
-    """``{topic: message count}`` of a bag."""
+    """``{topic: message count}`` of a bag, from the MCAP summary statistics."""
     counts = {}
-    for topic, _, _ in _iter_decoded(path):
-        counts[topic] = counts.get(topic, 0) + 1
+    for topic, _, n, _ in _channel_info(path):
+        counts[topic] = counts.get(topic, 0) + n
     return counts
+
+
+def topic_qos(path):
+    """``{topic: [QoS dict, ...]}``: what each topic's publishers offered when recorded."""
+    out = {}
+    for topic, _, _, text in _channel_info(path):
+        out.setdefault(topic, [])
+        out[topic].extend(q for q in parse_qos_yaml(text) if q not in out[topic])
+    return out
 
 
 def read_bag(path, topic_names=None):
@@ -330,7 +399,8 @@ def recover(broken, fixed):
     with BagWriter(fixed) as out:
         for ch, schema, record in _messages(broken, lenient=True):
             out.write_raw(ch.topic, schema.name, record.data, record.log_time,
-                          record.publish_time, schema_text=schema.data.decode())
+                          record.publish_time, schema_text=schema.data.decode(),
+                          qos=ch.metadata.get("offered_qos_profiles") or None)
             n += 1
     if n == 0:
         with open(broken, "rb") as f:

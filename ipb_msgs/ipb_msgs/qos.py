@@ -20,3 +20,28 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 RECORD = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                     reliability=ReliabilityPolicy.BEST_EFFORT,
                     durability=DurabilityPolicy.VOLATILE)
+
+
+def describe(profile):
+    """A QoSProfile as the QoS dict :mod:`ipb_msgs.bag` writes (rosbag2's field names)."""
+    return {"history": profile.history.name.lower(), "depth": int(profile.depth),
+            "reliability": profile.reliability.name.lower(),
+            "durability": profile.durability.name.lower()}
+
+
+def for_replay(offered):
+    """The QoS to republish a recorded topic with, from the QoS dicts its publishers offered.
+
+    As ``ros2 bag play`` adapts: latched (reliable + transient-local) only if
+    every recorded publisher was, best-effort if any was, else reliable
+    volatile; the depth is the largest offered (at least 1).  ``offered``
+    empty (a bag without QoS metadata) gives :data:`COMMAND`.
+    """
+    if not offered:
+        return COMMAND
+    depth = max(1, max(int(q.get("depth", 1)) for q in offered))
+    reliable = all(q["reliability"] == "reliable" for q in offered)
+    latched = reliable and all(q["durability"] == "transient_local" for q in offered)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)

@@ -5,7 +5,6 @@ discovering new topics once per ``discovery_period``.  Parameters: ``output``
 (default ``ipb_<date>_<time>.mcap``), ``prefixes`` (default ``["/ipb/"]``),
 ``exclude`` (topics not to record).
 """
-import importlib
 import time
 
 from rclpy.node import Node
@@ -15,10 +14,7 @@ from ipb_msgs import qos
 from ipb_msgs.node_main import run
 
 
-def message_class(type_name):
-    """``pkg/msg/Name`` -> the generated Python message class."""
-    pkg, _, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+from ipb_msgs.msgdef import message_class
 
 
 class RecorderNode(Node):
@@ -44,10 +40,12 @@ class RecorderNode(Node):
                     or not any(topic.startswith(p) for p in self.prefixes)):
                 continue
             mtype = types[0]
+            # What the publishers offer goes into the bag (a latched topic replays latched).
+            offered = [qos.describe(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
             self.subs[topic] = self.create_subscription(
                 message_class(mtype), topic,
-                lambda data, topic=topic, mtype=mtype: self.bag.write_raw(topic, mtype, data,
-                                                                          time.time_ns()),
+                lambda data, topic=topic, mtype=mtype, offered=offered or None: self.bag.write_raw(
+                    topic, mtype, data, time.time_ns(), qos=offered),
                 self.qos_for(topic), raw=True)
             self.get_logger().info(f"recording {topic} [{mtype}]")
 
