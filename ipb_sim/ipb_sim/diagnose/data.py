@@ -187,8 +187,8 @@ def load_bag_recording(path, needs_input=True):
         from ipb_msgs.bag import BagError, joint_state_arrays, read_bag
     except ImportError as exc:
         raise DiagnoseError(f"cannot read bags: {exc}") from None
-    if not Path(path).is_file():
-        raise DiagnoseError(f"{path}: no such file")
+    if not (Path(path).is_file() or (Path(path) / "metadata.yaml").is_file()):
+        raise DiagnoseError(f"{path}: no such file (nor a rosbag2 bag directory)")
     try:
         data = read_bag(str(path), [contract.JOINT_STATES, contract.MOTOR_VOLTAGE])
         if not data.get(contract.JOINT_STATES):
