@@ -19,22 +19,22 @@ def test_controller_balances_the_plant_and_swaps_law_at_run_time(ros_node):
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
     from sensor_msgs.msg import JointState
-    from std_msgs.msg import String
+    from diagnostic_msgs.msg import DiagnosticStatus
     from ipb_msgs import qos
 
     theta = []
     status = []
     ros_node.create_subscription(JointState, "/ipb/sim/true_joint_states",
                                  lambda m: theta.append(m.position[1]), qos.SENSOR)
-    ros_node.create_subscription(String, "/ipb/control/status",
-                                 lambda m: status.append(json.loads(m.data)), qos.LATCHED)
+    ros_node.create_subscription(DiagnosticStatus, "/ipb/control/status",
+                                 lambda m: status.append({kv.key: kv.value for kv in m.values}), qos.LATCHED)
     plant = NodeSpec("ipb_sim", "plant", {"rig": "upgraded", "wait_for_command": True,
                                           "initial_state": [0.0, math.pi + math.radians(3.0), 0.0, 0.0]})
     control = NodeSpec("ipb_control", "controller", {"rig": "upgraded", "controller": "lqr"})
     with Graph([plant, control]) as graph:
         assert spin_until(ros_node, lambda: len(theta) > 1500, timeout=40.0), graph.failed()
         assert abs(_deviation(theta[-1])) < 1.0  # balanced after 3 s
-        client = ros_node.create_client(SetParameters, "/ipb_controller/set_parameters")
+        client = ros_node.create_client(SetParameters, "/ipb/ipb_controller/set_parameters")
         assert client.wait_for_service(timeout_sec=10.0)
         request = SetParameters.Request(parameters=[Parameter(
             name="controller", value=ParameterValue(type=ParameterType.PARAMETER_STRING,
@@ -78,15 +78,16 @@ def test_calibration_node_homes_against_the_simulated_switches(ros_node):
 
 def test_limit_switch_latches_zero_volts_until_the_reset_service(ros_node):
     from sensor_msgs.msg import JointState
-    from std_msgs.msg import Bool, Float64, String
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from std_msgs.msg import Bool, Float64
     from std_srvs.srv import Trigger
     from ipb_msgs import qos
     from ipb_msgs.convert import make_joint_state
 
     volts, status = [], []
     ros_node.create_subscription(Float64, "/ipb/motor/voltage", lambda m: volts.append(m.data), qos.COMMAND)
-    ros_node.create_subscription(String, "/ipb/control/status",
-                                 lambda m: status.append(json.loads(m.data)), qos.LATCHED)
+    ros_node.create_subscription(DiagnosticStatus, "/ipb/control/status",
+                                 lambda m: status.append({kv.key: kv.value for kv in m.values}), qos.LATCHED)
     states = ros_node.create_publisher(JointState, "/ipb/joint_states", qos.SENSOR)
     right = ros_node.create_publisher(Bool, "/ipb/limit/right", qos.LATCHED)
     ros_node.create_timer(0.002, lambda: states.publish(make_joint_state(0.0, [0.0, math.pi], [0.0, 0.0])))

@@ -13,6 +13,11 @@ A control law is a small pure-Python class, no ROS::
         def update(self, t, state):        # t [s]; state = [x, theta, x_dot, theta_dot]
             return -self.params["gain"] * state[0]   # armature voltage [V]
 
+Optional ``descriptions = {"gain": "cart feedback [V/m]"}`` and ``ranges =
+{"gain": (0.0, 100.0)}`` describe the parameters: the controller node declares
+each as ``<name>.<key>`` with that description and range (``ros2 param
+describe``), and ``ros2 param set`` outside the range is refused.
+
 ``state`` follows the plant's order and :mod:`ipb_msgs.contract`: ``x`` [m]
 (0 at the track centre), ``theta`` [rad] (0 hanging, pi upright, CCW
 positive), their rates.  The returned voltage goes through the safety
@@ -68,6 +73,10 @@ class Controller:
 
     name = "controller"
     defaults = {}
+    #: ``{key: "what it is [unit]"}`` for ``ros2 param describe`` (optional).
+    descriptions = {}
+    #: ``{key: (lo, hi)}`` accepted range of a numeric parameter (optional).
+    ranges = {}
     upright_only = False
 
     def reset(self, rig, params):
@@ -172,6 +181,14 @@ def upright_error_state(state):
     s[1] = deviation_from_upright(s[1])
     return s
 
+
+
+def parameter_specs(name):
+    """``[(key, default, description, range or None)]`` of the law called ``name``."""
+    cls = controller_class(name)
+    desc, ranges = getattr(cls, "descriptions", {}), getattr(cls, "ranges", {})
+    return [(key, default, desc.get(key, f"{cls.name} parameter {key}"), ranges.get(key))
+            for key, default in sorted(cls.defaults.items())]
 
 
 def law_namespace(name):

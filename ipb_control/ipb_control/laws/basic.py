@@ -42,6 +42,13 @@ class ProfileController(Controller):
     defaults = {"kind": "step", "amplitude": 1.0, "offset": 0.0, "delay": 0.0,
                 "duration": 0.0, "frequency": 1.0, "f0": 0.1, "f1": 10.0,
                 "levels": [1.0, -1.0], "hold": 1.0}
+    descriptions = {"kind": "step, steps, sine, square or chirp", "amplitude": "signal amplitude [V]",
+                    "offset": "added to the signal [V]", "delay": "time at offset before the signal [s]",
+                    "duration": "signal length after delay [s] (0 = forever)",
+                    "frequency": "sine/square frequency [Hz]", "f0": "chirp start frequency [Hz]",
+                    "f1": "chirp end frequency [Hz]", "levels": "steps: the voltages [V]",
+                    "hold": "steps: time each level is held [s]"}
+    ranges = {"delay": (0.0, 1e6), "duration": (0.0, 1e6), "hold": (0.0, 1e6)}
 
     def reset(self, rig, params):
         super().reset(rig, params)

@@ -171,6 +171,12 @@ class LQRController(Controller):
     name = "lqr"
     upright_only = True
     defaults = {"design": "voltage", "Q": [100.0, 400.0, 0.0, 0.0], "R": 1.0 / 144.0, "K": [], "x_ref": 0.0}
+    descriptions = {"design": "voltage (LQR on the rig's voltage model) or thesis_force (table 3.11)",
+                    "Q": "state weights on [x, theta, x_dot, theta_dot] (4 numbers)",
+                    "R": "input weight [1/V^2]",
+                    "K": "explicit gain on [x - x_ref, theta - pi, x_dot, theta_dot] [V/SI]; [] = design it",
+                    "x_ref": "cart set point [m]"}
+    ranges = {"R": (0.0, 1e6), "x_ref": (-1.0, 1.0)}
 
     def reset(self, rig, params):
         params = dict(params or {})

@@ -40,6 +40,13 @@ class ThesisPIDController(Controller):
     upright_only = True
     defaults = {"kp": 30.04, "ki": 63.9, "kd": 0.0452, "deadband_deg": 0.4, "active_deg": 30.0,
                 "voltage_limit": 12.0, "firmware_scaling": False}
+    descriptions = {"kp": "proportional gain on the angle error [V/deg]",
+                    "ki": "integral gain [V/(deg s)]", "kd": "derivative gain [V s/deg]",
+                    "deadband_deg": "brake (0 V) within this angle of upright [deg]",
+                    "active_deg": "brake beyond this angle from upright [deg]",
+                    "voltage_limit": "output clamp [V]",
+                    "firmware_scaling": "reproduce the printed firmware's 1e6 dt scaling (bool)"}
+    ranges = {"deadband_deg": (0.0, 180.0), "active_deg": (0.0, 180.0), "voltage_limit": (0.0, 1000.0)}
 
     def reset(self, rig, params):
         super().reset(rig, params)
@@ -95,6 +102,15 @@ class PIDController(Controller):
     upright_only = True
     defaults = {"kp": 120.0, "ki": 600.0, "kd": 8.0, "derivative_cutoff_hz": 40.0,
                 "tracking_time": 0.05, "voltage_limit": 0.0, "kx": 0.0, "kxd": 0.0, "x_ref": 0.0}
+    descriptions = {"kp": "proportional gain on phi = theta - pi [V/rad]",
+                    "ki": "integral gain [V/(rad s)]", "kd": "derivative gain on the filtered rate [V s/rad]",
+                    "derivative_cutoff_hz": "low-pass cut-off of the measured rate [Hz]",
+                    "tracking_time": "anti-windup back-calculation time constant [s]",
+                    "voltage_limit": "output limit [V] (0 = the rig's)",
+                    "kx": "cart position feedback [V/m]", "kxd": "cart velocity feedback [V s/m]",
+                    "x_ref": "cart set point [m]"}
+    ranges = {"derivative_cutoff_hz": (0.0, 1e4), "tracking_time": (0.0, 1e3), "voltage_limit": (0.0, 1e3),
+              "x_ref": (-1.0, 1.0)}
 
     def reset(self, rig, params):
         super().reset(rig, params)

@@ -66,6 +66,13 @@ class SwingUpController(Controller):
     defaults = {"energy_gain": 100.0, "accel_limit": 2.0, "kx": 2.0, "kv": 2.0, "catch_deg": 20.0,
                 "release_deg": 40.0, "lqr_Q": LQRController.defaults["Q"],
                 "lqr_R": LQRController.defaults["R"]}
+    descriptions = {"energy_gain": "energy pump gain k [m/s^2 per J]",
+                    "accel_limit": "largest commanded cart acceleration [m/s^2]",
+                    "kx": "cart centring on position [1/s^2]", "kv": "cart centring on velocity [1/s]",
+                    "catch_deg": "hand over to LQR within this angle of upright [deg]",
+                    "release_deg": "back to pumping beyond this angle [deg]",
+                    "lqr_Q": "balancing LQR state weights (4 numbers)", "lqr_R": "balancing LQR input weight"}
+    ranges = {"accel_limit": (0.0, 100.0), "catch_deg": (0.0, 180.0), "release_deg": (0.0, 180.0)}
 
     def reset(self, rig, params):
         super().reset(rig, params)

@@ -1,49 +1,86 @@
 """``ros2 run ipb_control controller``: the swappable control law at a fixed rate.
 
-Subscribes ``/ipb/joint_states``, ``/ipb/limit/left|right`` and the latched
-calibration result; publishes ``/ipb/motor/voltage`` every ``1/rate`` s and a
-latched JSON status on ``/ipb/control/status`` whenever the safety reason
-changes.  A latched trip is cleared by the ``/ipb/control/reset`` service
-(std_srvs/Trigger) or an std_msgs/Empty on the topic of the same name.
-The law's parameters are the node parameters under its name, e.g.
-``-p controller:=lqr -p lqr.Q:="[1.0, 100.0, 1.0, 1.0]"`` (undeclared names
-are accepted for this).  Setting ``controller`` or a ``<law>.<key>`` at run
-time swaps (or re-tunes) the law bumplessly.  ``trigger:=state`` computes
-and publishes on each JointState arrival instead of on the timer (lower
-latency when the DAQ's sample clock is the loop's clock); the timer then
-only publishes the 0 V of a stale input, and the law's time is the state's
-stamp (the sample clock), so a PID's dt is the sampling interval.
-"""
-import json
+Subscribes ``joint_states``, ``limit/left|right`` and the latched
+calibration result (names relative to the node's namespace, ``/ipb`` by
+default); publishes ``motor/voltage`` every ``1/rate`` s and, typed for
+plotting (:mod:`ipb_msgs.contract`), ``control/law_demand`` (the law's
+output before the envelope), ``control/envelope_reason`` (a code) and
+``control/state_estimate`` each cycle, ``control/status`` (a latched
+DiagnosticStatus) whenever the safety reason changes, and its health on
+``/diagnostics`` once a second.  A latched trip is cleared by the
+``control/reset`` service (std_srvs/Trigger) or an std_msgs/Empty on the
+topic of the same name.
 
+Every parameter is declared with a description (``ros2 param describe``);
+those read only at start are read-only.  The active law's parameters are
+declared as ``<law>.<key>`` with the law's defaults, descriptions and ranges
+(``ros2 param list`` shows them); ``-p lqr.Q:="[1.0, 100.0, 1.0, 1.0]"`` sets
+them at start.  Setting ``controller`` at run time swaps the law bumplessly
+(its parameters are then declared, the old law's undeclared); setting a
+``<law>.<key>`` re-tunes it; a value the law refuses is rejected with the
+law's reason, which ``ros2 param set`` prints.  ``trigger:=state``
+computes and publishes on each JointState arrival instead of on the timer
+(lower latency when the DAQ's sample clock is the loop's clock); the timer
+then only publishes the 0 V of a stale input, and the law's time is the
+state's stamp (the sample clock), so a PID's dt is the sampling interval.
+"""
+import time
+
+from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
-from std_msgs.msg import Bool, Empty, Float64, String
+from std_msgs.msg import Bool, Empty, Float64, String, UInt8
 from std_srvs.srv import Trigger
 from sensor_msgs.msg import JointState
 
 from ipb_msgs import contract, qos
-from ipb_msgs.convert import ContractError, joint_state_to_arrays
+from ipb_msgs.contract import relative
+from ipb_msgs.convert import ContractError, joint_state_to_arrays, make_joint_state
+from ipb_msgs.diagnostics import DiagnosticsPublisher, status
 from ipb_msgs.node_main import run
+from ipb_msgs.ros_params import descriptor
 from ipb_sim.rig import load_rig
 
 from ..calibration_result import RESULT_TOPIC, CalibrationResult, CalibrationResultError
+from ..health import LoopHealth
 from ..loop import ControlLoop
-from ..plugin import ControllerError, law_namespace
+from ..plugin import ControllerError, law_namespace, parameter_specs
 
-STATUS_TOPIC = "/ipb/control/status"
-RESET_TOPIC = "/ipb/control/reset"
+STATUS_TOPIC = contract.CONTROL_STATUS
+RESET_TOPIC = contract.CONTROL_RESET
+REASON_CODES = {reason: code for code, reason in enumerate(contract.ENVELOPE_REASONS)}
+
+#: (name, default, description, read_only, range) of the node's own parameters.
+PARAMETERS = (
+    ("rate", 500.0, "control rate [Hz]", True, (0.1, 1e5)),
+    ("controller", "zero", "control law: a built-in name, an ipb.controllers entry point or "
+     "package.module:Class; set at run time to swap", False, None),
+    ("rig", "thesis", "rig preset name or YAML file the law is designed for", True, None),
+    ("voltage_limit", 0.0, "envelope voltage limit [V] (0 = the rig's)", True, (0.0, 1e3)),
+    ("deviation_cutoff_deg", 30.0, "upright laws: 0 V beyond this angle from upright [deg]", True, (0.0, 180.0)),
+    ("stale_periods", 3.0, "input stale after this many control periods without a JointState", True, (0.0, 1e6)),
+    ("velocity_cutoff_hz", 80.0, "cut-off of the velocity estimate when JointStates carry none [Hz]", True,
+     (0.0, 1e5)),
+    ("wait_for_calibration", False, "command nothing until a calibration result arrives", True, None),
+    ("trigger", "timer", "timer: law on the timer; state: law on each JointState arrival", True, None),
+    ("publish_internals", True, "publish law demand, envelope reason and state estimate each cycle", True, None),
+)
 
 
 class ControllerNode(Node):
     def __init__(self):
-        super().__init__("ipb_controller", allow_undeclared_parameters=True,
+        super().__init__("ipb_controller", namespace=contract.NAMESPACE,
                          automatically_declare_parameters_from_overrides=True)
-        p = {k: self._declare(k, v) for k, v in (
-            ("rate", 500.0), ("controller", "zero"), ("rig", "thesis"),
-            ("voltage_limit", 0.0), ("deviation_cutoff_deg", 30.0), ("stale_periods", 3.0),
-            ("velocity_cutoff_hz", 80.0), ("wait_for_calibration", False), ("trigger", "timer"))}
+        # The overrides (-p ...) came in declared but undescribed: keep the laws' ones and
+        # re-declare everything with descriptors (declare_parameter applies the override again).
+        overrides = {n: self.get_parameter(n).value for n in self.list_parameters([], 0).names
+                     if n != "use_sim_time" and not self.describe_parameter(n).read_only}
+        for name in overrides:
+            self.undeclare_parameter(name)
+        self.law_overrides = {n: v for n, v in overrides.items() if "." in n}
+        p = {name: self._declare(name, default, descriptor(text, read_only, value_range))
+             for name, default, text, read_only, value_range in PARAMETERS}
         if p["trigger"] not in ("timer", "state"):
             raise ValueError(f"trigger must be timer or state, got {p['trigger']!r}")
         self.on_arrival = p["trigger"] == "state"
@@ -52,42 +89,74 @@ class ControllerNode(Node):
         rig = load_rig(p["rig"])
         if p["voltage_limit"] > 0:
             options["voltage_limit"] = min(p["voltage_limit"], rig.voltage_limit)
-        self.loop = ControlLoop(rig, p["controller"], self.law_params(p["controller"]), p["rate"], options,
+        self.loop = ControlLoop(rig, p["controller"], self.law_values(p["controller"]), p["rate"], options,
                                 p["velocity_cutoff_hz"])
+        self.law_declared, self._declaring, self._redeclare_timer = [], False, None
+        self.declare_law()
+        self.internals = p["publish_internals"]
+        self.health = LoopHealth(1.0 / p["rate"])
         self.calibrated = not p["wait_for_calibration"]
         self.t_state = None
         # No QoS event handlers: each one is rebuilt into the wait set on every executor
         # iteration, which at 500-1000 Hz is most of this node's CPU time.
         quiet_pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
         quiet_sub = {"event_callbacks": SubscriptionEventCallbacks(use_default_callbacks=False)}
-        self.pub = self.create_publisher(Float64, contract.MOTOR_VOLTAGE, qos.COMMAND, **quiet_pub)
-        self.status_pub = self.create_publisher(String, STATUS_TOPIC, qos.LATCHED, **quiet_pub)
-        self.create_subscription(JointState, contract.JOINT_STATES, self.on_state, qos.SENSOR, **quiet_sub)
-        self.create_subscription(Bool, contract.LIMIT_LEFT, lambda m: self.loop.on_limits(left=m.data),
+        self.pub = self.create_publisher(Float64, relative(contract.MOTOR_VOLTAGE), qos.COMMAND, **quiet_pub)
+        self.status_pub = self.create_publisher(DiagnosticStatus, relative(STATUS_TOPIC), qos.LATCHED,
+                                                **quiet_pub)
+        if self.internals:
+            self.demand_pub = self.create_publisher(Float64, relative(contract.CONTROL_LAW_DEMAND), qos.SENSOR,
+                                                    **quiet_pub)
+            self.reason_pub = self.create_publisher(UInt8, relative(contract.CONTROL_ENVELOPE_REASON),
+                                                    qos.SENSOR, **quiet_pub)
+            self.estimate_pub = self.create_publisher(JointState, relative(contract.CONTROL_STATE_ESTIMATE),
+                                                      qos.SENSOR, **quiet_pub)
+        self.diagnostics = DiagnosticsPublisher(self)
+        self.create_subscription(JointState, relative(contract.JOINT_STATES), self.on_state, qos.SENSOR,
+                                 **quiet_sub)
+        self.create_subscription(Bool, relative(contract.LIMIT_LEFT), lambda m: self.loop.on_limits(left=m.data),
                                  qos.LATCHED, **quiet_sub)
-        self.create_subscription(Bool, contract.LIMIT_RIGHT, lambda m: self.loop.on_limits(right=m.data),
-                                 qos.LATCHED, **quiet_sub)
-        self.create_subscription(String, RESULT_TOPIC, self.on_calibration, qos.LATCHED, **quiet_sub)
-        self.create_subscription(Empty, RESET_TOPIC, lambda _m: self.reset(), 10, **quiet_sub)
-        self.create_service(Trigger, RESET_TOPIC, self.on_reset_service)
+        self.create_subscription(Bool, relative(contract.LIMIT_RIGHT),
+                                 lambda m: self.loop.on_limits(right=m.data), qos.LATCHED, **quiet_sub)
+        self.create_subscription(String, relative(RESULT_TOPIC), self.on_calibration, qos.LATCHED, **quiet_sub)
+        self.create_subscription(Empty, relative(RESET_TOPIC), lambda _m: self.reset(), 10, **quiet_sub)
+        self.create_service(Trigger, relative(RESET_TOPIC), self.on_reset_service)
         self.add_on_set_parameters_callback(self.on_parameters)
         self.last_status = None
         self.create_timer(1.0 / p["rate"], self.on_timer)
+        self.create_timer(1.0, self.on_diagnostics)
         self.get_logger().info(f"controller {p['controller']} on rig {rig.name} at {p['rate']:g} Hz: "
                                f"{self.loop.controller.describe()}")
 
-    def _declare(self, name, default):
-        if not self.has_parameter(name):
-            return self.declare_parameter(name, default).value
-        value = self.get_parameter(name).value
+    def _declare(self, name, default, desc):
+        desc.dynamic_typing = isinstance(default, float)  # "-p rate:=1000" is an integer literal
+        value = self.declare_parameter(name, default, desc).value
         return float(value) if isinstance(default, float) and isinstance(value, int) else value
 
-    def law_params(self, controller, changed=()):
-        """The node parameters under the law's name, with ``changed`` ones applied."""
+    def law_values(self, controller):
+        """The law's parameters given at start (``-p <law>.<key>:=...``)."""
         prefix = law_namespace(controller) + "."
-        out = {k: v.value for k, v in self.get_parameters_by_prefix(prefix[:-1]).items()}
-        out.update({p.name[len(prefix):]: p.value for p in changed if p.name.startswith(prefix)})
-        return out
+        return {n[len(prefix):]: v for n, v in self.law_overrides.items() if n.startswith(prefix)}
+
+    def declare_law(self):
+        """Declare the active law's parameters (undeclaring the previous law's)."""
+        if self._redeclare_timer is not None:
+            self.destroy_timer(self._redeclare_timer)
+            self._redeclare_timer = None
+        self._declaring = True
+        try:
+            for name in self.law_declared:
+                self.undeclare_parameter(name)
+            prefix = law_namespace(self.loop.controller_name) + "."
+            self.law_declared = []
+            for key, _default, text, value_range in parameter_specs(self.loop.controller_name):
+                value = self.loop.controller.params[key]
+                value = list(value) if isinstance(value, tuple) else value
+                self.declare_parameter(prefix + key, value, descriptor(
+                    text, read_only=False, value_range=value_range, dynamic_typing=True))
+                self.law_declared.append(prefix + key)
+        finally:
+            self._declaring = False
 
     def now(self):
         """The law's time [s]: the newest state's stamp with ``trigger:=state``, else the node clock."""
@@ -129,15 +198,27 @@ class ControllerNode(Node):
     def publish_command(self, timer=True):
         if not self.calibrated:
             return
-        self.pub.publish(Float64(data=float(self.loop.tick(self.now(), timer=timer))))
+        loop = self.loop
+        self.pub.publish(Float64(data=float(loop.tick(self.now(), timer=timer))))
+        self.health.cycle(time.monotonic(), loop.reason, loop.envelope.latched, loop.last_error)
+        if self.internals:
+            self.demand_pub.publish(Float64(data=float(loop.u_law)))
+            self.reason_pub.publish(UInt8(data=REASON_CODES.get(loop.reason, 255)))
+            if loop.state is not None and self.t_state is not None:
+                self.estimate_pub.publish(make_joint_state(self.t_state, loop.state[:2], loop.state[2:]))
         # Saturation comes and goes every few cycles; the status reports safety states only.
-        reason = "ok" if self.loop.reason == "saturated" else self.loop.reason
-        status = (self.loop.controller_name, reason, self.loop.envelope.latched)
-        if status != self.last_status:
-            self.last_status = status
-            self.status_pub.publish(String(data=json.dumps(
-                {"controller": status[0], "reason": status[1], "latched": status[2],
-                 "error": self.loop.last_error})))
+        reason = "ok" if loop.reason == "saturated" else loop.reason
+        key = (loop.controller_name, reason, loop.envelope.latched)
+        if key != self.last_status:
+            self.last_status = key
+            level = 0 if reason == "ok" else (1 if reason == "stale_state" else 2)
+            self.status_pub.publish(status(
+                self.get_fully_qualified_name() + ": status", level, reason,
+                {"controller": key[0], "reason": reason, "latched": key[2] or "", "error": loop.last_error}))
+
+    def on_diagnostics(self):
+        level, message, values = self.health.report(self.loop.controller_name)
+        self.diagnostics.publish("control loop", level, message, values)
 
     def reset(self):
         self.loop.reset_safety()
@@ -150,16 +231,24 @@ class ControllerNode(Node):
         return response
 
     def on_parameters(self, params):
+        if self._declaring:  # declare_law() itself: the values are the running law's
+            return SetParametersResult(successful=True)
         new = {p.name: p.value for p in params}
-        if "rate" in new or "rig" in new:
-            return SetParametersResult(successful=False, reason="rate and rig are fixed at start")
-        name = new.get("controller", self.loop.controller_name)
         try:
-            law_changed = "controller" in new or any(
-                n.startswith(law_namespace(name) + ".") for n in new)
-            if law_changed:
-                self.loop.swap(name, self.law_params(name, params), t=self.now())
-                self.get_logger().info(f"controller {name} (re)started: {self.loop.controller.describe()}")
+            if "controller" in new:
+                name = new["controller"]
+                self.loop.swap(name, self.law_values(name), t=self.now())
+                # Parameters cannot be (un)declared inside this callback: right after it.
+                self._redeclare_timer = self.create_timer(0.0, self.declare_law)
+            else:
+                name = self.loop.controller_name
+                prefix = law_namespace(name) + "."
+                tuned = {n[len(prefix):]: v for n, v in new.items() if n.startswith(prefix)}
+                if not tuned:
+                    return SetParametersResult(successful=True)
+                values = {n[len(prefix):]: self.get_parameter(n).value for n in self.law_declared}
+                self.loop.swap(name, {**values, **tuned}, t=self.now())
+            self.get_logger().info(f"controller {name} (re)started: {self.loop.controller.describe()}")
         except ControllerError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
