@@ -51,8 +51,9 @@ def test_bridge_publishes_emulated_bench_obeys_voltage_and_reconnects(tmp_path, 
                                  list(m.name), m.position[0], m.position[1])), qos.SENSOR)
     ros_node.create_subscription(Bool, contract.LIMIT_LEFT, lambda m: limits.append(m.data), qos.LATCHED)
     ros_node.create_subscription(
-        DiagnosticArray, "/ipb/daq/diagnostics",
-        lambda m: diags.append({kv.key: kv.value for kv in m.status[0].values}), 10)
+        DiagnosticArray, "/diagnostics",
+        lambda m: diags.extend({kv.key: kv.value for kv in s.values} for s in m.status
+                               if s.name == "/ipb/daq_bridge: serial link"), 10)
     pub = ros_node.create_publisher(Float64, contract.MOTOR_VOLTAGE, qos.COMMAND)
 
     emu = start_emulator(link, ros_env, emu_log)

@@ -19,7 +19,7 @@ from .conversions import WrapCounter
 from ipb_msgs.velocity import FilteredDifference
 
 
-DIAGNOSTICS_TOPIC = "/ipb/daq/diagnostics"   #: diagnostic_msgs/DiagnosticArray, 1 Hz
+DIAGNOSTICS_TOPIC = contract.DIAGNOSTICS   #: diagnostic_msgs/DiagnosticArray, 1 Hz (the standard topic)
 CLEAR_LATCH_SERVICE = contract.DAQ_CLEAR_LATCH  #: std_srvs/Trigger: send CLEAR_LATCH
 
 #: Counters whose increase between two diagnostics reports means trouble on the link.

@@ -71,6 +71,10 @@ class SimulatedBench:
         self._u = float(volts)
         self._u_time = float(t)
 
+    def command_timed_out(self):
+        """True once a command was received and then none came for ``command_timeout``."""
+        return bool(np.isfinite(self._u_time) and self.t - self._u_time > self.command_timeout + 1e-9)
+
     def applied_voltage(self):
         """What the motor gets now: the held command, or 0 V once it is stale."""
         if self.t - self._u_time > self.command_timeout + 1e-9:

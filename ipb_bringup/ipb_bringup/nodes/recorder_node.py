@@ -2,7 +2,7 @@
 
 Writes what rosbag2 writes (profile ros2, full ros2msg schemas, raw CDR),
 discovering new topics once per ``discovery_period``.  Parameters: ``output``
-(default ``ipb_<date>_<time>.mcap``), ``prefixes`` (default ``["/ipb/"]``),
+(default ``ipb_<date>_<time>.mcap``), ``prefixes`` (default: the node's namespace, ``["/ipb/"]``),
 ``exclude`` (topics not to record).
 """
 import time
@@ -10,7 +10,7 @@ import time
 from rclpy.node import Node
 
 from ipb_msgs.bag import BagWriter
-from ipb_msgs import qos
+from ipb_msgs import contract, qos
 from ipb_msgs.node_main import run
 
 
@@ -21,10 +21,10 @@ class RecorderNode(Node):
     """Subscribes (raw) to every matching topic and appends to one bag."""
 
     def __init__(self):
-        super().__init__("recorder")
+        super().__init__("recorder", namespace=contract.NAMESPACE)
         default = time.strftime("ipb_%Y%m%d_%H%M%S.mcap")
         self.output = self.declare_parameter("output", default).value
-        self.prefixes = list(self.declare_parameter("prefixes", ["/ipb/"]).value)
+        self.prefixes = list(self.declare_parameter("prefixes", [self.get_namespace().rstrip("/") + "/"]).value)
         # e.g. camera images (~165 MB/s at 60 fps, 1280x720 RGB) unless they are wanted
         self.exclude = set(self.declare_parameter("exclude", [""]).value) - {""}
         period = self.declare_parameter("discovery_period", 0.2).value

@@ -17,6 +17,8 @@ from std_msgs.msg import Bool, Float64, String
 from std_srvs.srv import Trigger
 
 from ipb_msgs import contract, qos
+from ipb_msgs.contract import relative
+from ipb_msgs.diagnostics import ERROR, OK, DiagnosticsPublisher
 from ipb_msgs.convert import ContractError, joint_state_to_arrays
 from ipb_msgs.node_main import run
 from ipb_sim.rig import load_rig
@@ -27,7 +29,7 @@ from ..calibration_result import RESULT_TOPIC, STATUS_TOPIC
 
 class CalibrationNode(Node):
     def __init__(self):
-        super().__init__("ipb_calibration")
+        super().__init__("ipb_calibration", namespace=contract.NAMESPACE)
         rig = load_rig(self.declare_parameter("rig", "thesis").value)
         rate = float(self.declare_parameter("rate", 100.0).value)
         seek = float(self.declare_parameter("seek_voltage", 0.0).value)
@@ -36,14 +38,18 @@ class CalibrationNode(Node):
         self.x = None
         self.x_time = None
         self.left = self.right = False
-        self.pub = self.create_publisher(Float64, contract.MOTOR_VOLTAGE, qos.COMMAND)
-        self.result_pub = self.create_publisher(String, RESULT_TOPIC, qos.LATCHED)
-        self.status_pub = self.create_publisher(String, STATUS_TOPIC, qos.LATCHED)
-        self.create_subscription(JointState, contract.JOINT_STATES, self.on_state, qos.SENSOR)
-        self.create_subscription(Bool, contract.LIMIT_LEFT, lambda m: setattr(self, "left", m.data), qos.LATCHED)
-        self.create_subscription(Bool, contract.LIMIT_RIGHT, lambda m: setattr(self, "right", m.data), qos.LATCHED)
+        self.pub = self.create_publisher(Float64, relative(contract.MOTOR_VOLTAGE), qos.COMMAND)
+        self.result_pub = self.create_publisher(String, relative(RESULT_TOPIC), qos.LATCHED)
+        self.status_pub = self.create_publisher(String, relative(STATUS_TOPIC), qos.LATCHED)
+        self.create_subscription(JointState, relative(contract.JOINT_STATES), self.on_state, qos.SENSOR)
+        self.create_subscription(Bool, relative(contract.LIMIT_LEFT), lambda m: setattr(self, "left", m.data),
+                                 qos.LATCHED)
+        self.create_subscription(Bool, relative(contract.LIMIT_RIGHT), lambda m: setattr(self, "right", m.data),
+                                 qos.LATCHED)
         # The real DAQ (and its emulator) brake and latch at a switch until told otherwise.
-        self.clear_latch = self.create_client(Trigger, contract.DAQ_CLEAR_LATCH)
+        self.clear_latch = self.create_client(Trigger, relative(contract.DAQ_CLEAR_LATCH))
+        self.diagnostics = DiagnosticsPublisher(self)
+        self.create_timer(1.0, self.on_diagnostics)
         self.last_phase = None
         self.last_message = None
         self.t_start = time.monotonic()
@@ -80,6 +86,15 @@ class CalibrationNode(Node):
             if self.homing.result is not None:
                 self.result_pub.publish(String(data=self.homing.result.to_json()))
             self.timer.cancel()
+
+
+    def on_diagnostics(self):
+        h = self.homing
+        level = ERROR if h.phase == "aborted" else OK
+        values = {"phase": h.phase, "finished": h.finished}
+        if h.result is not None:
+            values.update(track_length_m=h.result.track_length_m, x_offset_m=h.result.x_offset_m)
+        self.diagnostics.publish("homing", level, h.message or h.phase, values)
 
 
 def main():

@@ -1,25 +1,26 @@
 """``ros2 run ipb_daq bridge``: the serial bridge to the DAQ firmware (or its emulator).
 
-Publishes /ipb/joint_states (firmware-stamped, drift-corrected), /ipb/limit/left|right
-and /ipb/daq/diagnostics; subscribes /ipb/motor/voltage and keeps the firmware's
+Publishes joint_states (firmware-stamped, drift-corrected), limit/left|right
+(relative to the node's namespace, /ipb by default) and its parser and link counters on
+/diagnostics; subscribes motor/voltage and keeps the firmware's
 watchdog fed while the voltages are fresh; /ipb/daq/clear_latch releases the
 limit latches.  Parameters: port, baud, rig, supply_voltage (0 = the rig's
 voltage limit), command_timeout, velocity_cutoff_hz, cart_zero_counts,
 cart_sign, pendulum_sign, reconnect_period.
 """
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import Trigger
 
 from ipb_daq import protocol as P
-from ipb_daq.bridge_core import (CLEAR_LATCH_SERVICE, DIAGNOSTICS_TOPIC, CommandPolicy,
-                                 DiagnosticsJudge, TelemetryDecoder)
+from ipb_daq.bridge_core import CLEAR_LATCH_SERVICE, CommandPolicy, DiagnosticsJudge, TelemetryDecoder
 from ipb_daq.conversions import CountScale
 from ipb_daq.serial_link import SerialLink
 from ipb_msgs import contract, qos
+from ipb_msgs.contract import relative
 from ipb_msgs.convert import make_joint_state
+from ipb_msgs.diagnostics import DiagnosticsPublisher
 from ipb_msgs.node_main import run
 from ipb_sim.rig import load_rig
 
@@ -28,7 +29,7 @@ class BridgeNode(Node):
     """Wiring of :class:`TelemetryDecoder`, :class:`CommandPolicy` and :class:`SerialLink`."""
 
     def __init__(self):
-        super().__init__("daq_bridge")
+        super().__init__("daq_bridge", namespace=contract.NAMESPACE)
         p = {name: self.declare_parameter(name, default).value for name, default in (
             ("port", "/dev/ttyACM0"), ("baud", 1000000), ("rig", "thesis"), ("supply_voltage", 0.0),
             ("command_timeout", 0.1), ("velocity_cutoff_hz", 50.0), ("cart_zero_counts", 0),
@@ -38,12 +39,12 @@ class BridgeNode(Node):
                                     pendulum_sign=p["pendulum_sign"])
         self.decoder = TelemetryDecoder(scale, p["velocity_cutoff_hz"])
         self.policy = CommandPolicy(p["supply_voltage"] or rig.voltage_limit, p["command_timeout"])
-        self.pub_js = self.create_publisher(JointState, contract.JOINT_STATES, qos.SENSOR)
-        self.pub_left = self.create_publisher(Bool, contract.LIMIT_LEFT, qos.LATCHED)
-        self.pub_right = self.create_publisher(Bool, contract.LIMIT_RIGHT, qos.LATCHED)
-        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
-        self.create_subscription(Float64, contract.MOTOR_VOLTAGE, self.on_voltage, qos.COMMAND)
-        self.create_service(Trigger, CLEAR_LATCH_SERVICE, self.on_clear_latch)
+        self.pub_js = self.create_publisher(JointState, relative(contract.JOINT_STATES), qos.SENSOR)
+        self.pub_left = self.create_publisher(Bool, relative(contract.LIMIT_LEFT), qos.LATCHED)
+        self.pub_right = self.create_publisher(Bool, relative(contract.LIMIT_RIGHT), qos.LATCHED)
+        self.diagnostics = DiagnosticsPublisher(self)
+        self.create_subscription(Float64, relative(contract.MOTOR_VOLTAGE), self.on_voltage, qos.COMMAND)
+        self.create_service(Trigger, relative(CLEAR_LATCH_SERVICE), self.on_clear_latch)
         self.judge = DiagnosticsJudge()
         self.limits = None
         self.on_publish = None  # hook(sample, arrival, publish_time) for benchmarks
@@ -88,12 +89,7 @@ class BridgeNode(Node):
         values.update(connected=self.link.connected.is_set(), commands_stale=self.policy.stale,
                       commands_sent=self.policy.sent_commands, port_lost=self.link.lost_count)
         level, text = self.judge.judge(values)
-        status = DiagnosticStatus(level=bytes([level]), name="ipb_daq: bridge", message=text,
-                                  hardware_id=self.link.port,
-                                  values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self.pub_diag.publish(msg)
+        self.diagnostics.publish("serial link", level, text, values, hardware_id=self.link.port)
 
     def close(self):
         self.link.stop()

@@ -21,14 +21,14 @@ from ipb_sim.camera.model import load_setup
 from ipb_sim.camera.render import BenchRenderer
 from ipb_sim.camera.timing import FrameClock, StateHistory
 
-IMAGE_TOPIC = "/ipb/camera/image_raw"
+IMAGE_TOPIC = contract.relative(contract.CAMERA_IMAGE)
 
 
 class CameraNode(Node):
     """Wiring of :class:`BenchRenderer` to the simulator's ground truth."""
 
     def __init__(self):
-        super().__init__("camera")
+        super().__init__("camera", namespace=contract.NAMESPACE)
         config = self.declare_parameter("config", "").value
         fps = self.declare_parameter("fps", 60.0).value
         lag = self.declare_parameter("lag", 0.0).value
@@ -49,7 +49,7 @@ class CameraNode(Node):
         self.clock = FrameClock(fps, lag)
         self.history = StateHistory(horizon=max(1.0, 2.0 * lag + 0.5))
         self.pub = self.create_publisher(Image, topic, qos.SENSOR)
-        self.create_subscription(JointState, contract.SIM_TRUE_JOINT_STATES, self.on_state, qos.SENSOR)
+        self.create_subscription(JointState, contract.relative(contract.SIM_TRUE_JOINT_STATES), self.on_state, qos.SENSOR)
         self.published = 0
         self.skipped = 0
         self.create_timer(10.0, self.report)

@@ -21,17 +21,20 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
 from ipb_msgs import contract, qos
+from ipb_msgs.contract import relative
 from ipb_msgs.convert import make_joint_state
+from ipb_msgs.diagnostics import DiagnosticsPublisher
 from ipb_msgs.node_main import run
 from ipb_msgs.units import seconds_to_stamp
 from ipb_sim.bench import SimulatedBench
+from ipb_sim.health import plant_report
 
 
 class PlantNode(Node):
     """Wiring of :class:`ipb_sim.bench.SimulatedBench` to the contract topics."""
 
     def __init__(self):
-        super().__init__("plant")
+        super().__init__("plant", namespace=contract.NAMESPACE)
         rig = self.declare_parameter("rig", "thesis").value
         rate = self.declare_parameter("rate", 500.0).value
         initial = self.declare_parameter("initial_state", [0.0, 0.0, 0.0, 0.0]).value
@@ -48,13 +51,16 @@ class PlantNode(Node):
         self.got_command = False
         self.wait_until = time.monotonic() + self.declare_parameter("wait_timeout", 10.0).value
         self.bench = SimulatedBench(rig, rate, list(initial), timeout)
-        self.pub_meas = self.create_publisher(JointState, contract.JOINT_STATES, qos.SENSOR)
-        self.pub_true = self.create_publisher(JointState, contract.SIM_TRUE_JOINT_STATES, qos.SENSOR)
-        self.pub_left = self.create_publisher(Bool, contract.LIMIT_LEFT, qos.LATCHED)
-        self.pub_right = self.create_publisher(Bool, contract.LIMIT_RIGHT, qos.LATCHED)
+        self.pub_meas = self.create_publisher(JointState, relative(contract.JOINT_STATES), qos.SENSOR)
+        self.pub_true = self.create_publisher(JointState, relative(contract.SIM_TRUE_JOINT_STATES), qos.SENSOR)
+        self.pub_left = self.create_publisher(Bool, relative(contract.LIMIT_LEFT), qos.LATCHED)
+        self.pub_right = self.create_publisher(Bool, relative(contract.LIMIT_RIGHT), qos.LATCHED)
         self.pub_clock = self.create_publisher(Clock, "/clock", 10) if self.publish_clock else None
-        self.sub_voltage = self.create_subscription(Float64, contract.MOTOR_VOLTAGE, self.on_voltage,
+        self.sub_voltage = self.create_subscription(Float64, relative(contract.MOTOR_VOLTAGE), self.on_voltage,
                                                     qos.COMMAND)
+        self.diagnostics = DiagnosticsPublisher(self)
+        self.window = {"samples": 0, "timeouts": 0, "lockstep": 0, "wall": time.monotonic()}
+        self.create_timer(1.0, self.on_diagnostics)
         self.t0_wall = time.monotonic()
         self.t0_stamp = 0.0 if self.publish_clock else time.time()
         self.limits = None
@@ -112,6 +118,7 @@ class PlantNode(Node):
             if now < self.sent_wall + self.lockstep_timeout:
                 return
             self.lockstep_timeouts += 1
+            self.window["lockstep"] += 1
             self.get_logger().warning("lockstep: no command answered the last sample in time",
                                       throttle_duration_sec=5.0)
         elif self.bench.t + self.bench.dt > (now - self.t0_wall) * self.time_scale + 1e-9:
@@ -128,11 +135,21 @@ class PlantNode(Node):
             clock.clock.sec, clock.clock.nanosec = seconds_to_stamp(stamp)
             self.pub_clock.publish(clock)
         self.pub_meas.publish(make_joint_state(stamp, s.position, s.velocity))
+        self.window["samples"] += 1
+        self.window["timeouts"] += self.bench.command_timed_out()
         self.pub_true.publish(make_joint_state(stamp, s.true_position, s.true_velocity))
         if (s.limit_left, s.limit_right) != self.limits:
             self.limits = (s.limit_left, s.limit_right)
             self.pub_left.publish(Bool(data=s.limit_left))
             self.pub_right.publish(Bool(data=s.limit_right))
+
+    def on_diagnostics(self):
+        now, w = time.monotonic(), self.window
+        level, message, values = plant_report(w["samples"], now - w["wall"], 1.0 / self.bench.dt,
+                                              self.time_scale, w["timeouts"], w["lockstep"], self.started)
+        self.window = {"samples": 0, "timeouts": 0, "lockstep": 0, "wall": now}
+        self.diagnostics.publish("simulation", level, message, values, hardware_id=self.bench.plant.rig.name)
+
 
 def main():
     run(PlantNode)

@@ -21,32 +21,35 @@ from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import Float64
 
 from ipb_msgs import contract, qos
+from ipb_msgs.contract import relative
 from ipb_msgs.convert import make_joint_state
+from ipb_msgs.diagnostics import OK, STALE, WARN, status
 from ipb_msgs.node_main import run
 from ipb_vision.config import load_config
 from ipb_vision.frames import VideoSource, frame_to_image, parse_image_cdr
 from ipb_vision.overlay import as_bgr, draw_overlay
 from ipb_vision.tracker import BadFrameError, MarkerTracker
 
-LATENCY_TOPIC = "/ipb/vision/latency"
-OVERLAY_TOPIC = "/ipb/vision/overlay"
+LATENCY_TOPIC = contract.VISION_LATENCY
+OVERLAY_TOPIC = contract.VISION_OVERLAY
 
 
 class TrackerNode(Node):
     def __init__(self):
-        super().__init__("tracker")
+        super().__init__("tracker", namespace=contract.NAMESPACE)
         config = self.declare_parameter("config", "").value
         source = self.declare_parameter("source", "topic").value
-        topic = self.declare_parameter("image_topic", "/ipb/camera/image_raw").value
+        topic = self.declare_parameter("image_topic", relative(contract.CAMERA_IMAGE)).value
         fps = self.declare_parameter("fps", 60.0).value
         loop = self.declare_parameter("loop", False).value  # a video file starts over at its end
         raw_yuyv = self.declare_parameter("raw_yuyv", False).value  # device: YUYV, converted per window
         self.overlay_every = self.declare_parameter("overlay_every", 0).value  # 0: no /ipb/vision/overlay
         self.tracker = MarkerTracker(load_config(config or None))
-        self.pub = self.create_publisher(JointState, contract.VISION_JOINT_STATES, qos.SENSOR)
-        self.pub_latency = self.create_publisher(Float64, LATENCY_TOPIC, qos.SENSOR)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.pub_overlay = self.create_publisher(Image, OVERLAY_TOPIC, qos.SENSOR) if self.overlay_every else None
+        self.pub = self.create_publisher(JointState, relative(contract.VISION_JOINT_STATES), qos.SENSOR)
+        self.pub_latency = self.create_publisher(Float64, relative(LATENCY_TOPIC), qos.SENSOR)
+        self.pub_diag = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, 10)
+        self.pub_overlay = (self.create_publisher(Image, relative(OVERLAY_TOPIC), qos.SENSOR)
+                            if self.overlay_every else None)
         if source == "topic":
             # raw: the pixels are used in place in the serialised message (no Python Image built).
             self.create_subscription(Image, topic, self.on_image, qos.SENSOR, raw=True)
@@ -57,7 +60,9 @@ class TrackerNode(Node):
             self.capture = threading.Thread(target=self.capture_loop, name="capture", daemon=True)
             self.capture.start()
         self.counts = {"frames": 0, "estimates": 0}
+        self.reported = dict(self.counts)
         self.create_timer(10.0, lambda: self.get_logger().info(f"tracker: {self.counts}"))
+        self.create_timer(1.0, self.on_diagnostics)
         self.get_logger().info(f"tracker: source {topic if source == 'topic' else source}")
 
     def on_image(self, data):
@@ -104,7 +109,20 @@ class TrackerNode(Node):
         self.counts[key] = self.counts.get(key, 0) + 1
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
-        array.status = [DiagnosticStatus(level=level, name="ipb_vision/tracker", message=reason)]
+        array.status = [status(self.get_fully_qualified_name() + ": tracking", level, reason)]
+        self.pub_diag.publish(array)
+
+    def on_diagnostics(self):
+        """Once a second: frames and estimates since the last report (STALE: no frame came)."""
+        frames = self.counts["frames"] - self.reported["frames"]
+        estimates = self.counts["estimates"] - self.reported["estimates"]
+        self.reported = {"frames": self.counts["frames"], "estimates": self.counts["estimates"]}
+        level = STALE if frames == 0 else (WARN if estimates < frames else OK)
+        message = ("no frame in the last second" if frames == 0
+                   else f"{estimates} estimates from {frames} frames")
+        array = DiagnosticArray(status=[status(self.get_fully_qualified_name() + ": frames", level, message,
+                                               dict(self.counts))])
+        array.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(array)
 
 
