@@ -172,8 +172,13 @@ class _Monitor:
         self.thread.join(timeout=2.0)
 
 
+def default_record(mode):
+    """The bag ``ipb bringup MODE`` (and its launch file) records to without ``--record``."""
+    return time.strftime(f"out/ipb_{mode}_%Y%m%d_%H%M%S.mcap")
+
+
 def main(args):
-    record = args.record or time.strftime(f"out/ipb_{args.mode}_%Y%m%d_%H%M%S.mcap")
+    record = args.record or default_record(args.mode)
     os.makedirs(os.path.dirname(os.path.abspath(record)), exist_ok=True)
     try:
         nodes = graph_nodes(args, record)

@@ -16,19 +16,29 @@ from ipb_msgs.dds import loopback_env
 
 @dataclass
 class NodeSpec:
-    """One node process: ``ipb run <package> <executable> --ros-args -p k:=v ...``."""
+    """One node process: ``ipb run <package> <executable> --ros-args -p k:=v ... [-r __ns:=NS]``.
+
+    ``namespace`` None keeps the node's own (``/ipb`` for every ipb node).
+    """
 
     package: str
     executable: str
     parameters: dict = field(default_factory=dict)
+    namespace: str = None
+
+    def ros_arguments(self):
+        """What follows ``--ros-args`` (also what the launch files pass as ``ros_arguments``)."""
+        out = []
+        for key, value in self.parameters.items():
+            out += ["-p", f"{key}:={format_parameter(value)}"]
+        if self.namespace is not None:
+            out += ["-r", f"__ns:={self.namespace}"]
+        return out
 
     def command(self):
         cmd = [sys.executable, "-m", "ipb_bringup.cli", "run", self.package, self.executable]
-        if self.parameters:
-            cmd.append("--ros-args")
-            for key, value in self.parameters.items():
-                cmd += ["-p", f"{key}:={format_parameter(value)}"]
-        return cmd
+        args = self.ros_arguments()
+        return cmd + (["--ros-args"] + args if args else [])
 
 
 def format_parameter(value):
