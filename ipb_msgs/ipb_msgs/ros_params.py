@@ -28,3 +28,14 @@ def descriptor(description, read_only=True, value_range=None, dynamic_typing=Fal
 def declare(node, name, default, description, read_only=True, value_range=None):
     """Declare ``name`` on ``node`` with a descriptor; returns its value (the override if given)."""
     return node.declare_parameter(name, default, descriptor(description, read_only, value_range)).value
+
+
+def declarer(node, descriptions, read_only=True):
+    """``param(name, default)`` declaring on ``node`` with ``descriptions[name]``; returns the value.
+
+    ``descriptions`` is the node module's ``{name: "what it is [unit]"}`` table, so every
+    parameter of the node has one (a missing entry is a KeyError at start, caught by the tests).
+    """
+    def param(name, default):
+        return node.declare_parameter(name, default, descriptor(descriptions[name], read_only)).value
+    return param

@@ -12,9 +12,19 @@ from rclpy.node import Node
 from ipb_msgs.bag import BagWriter
 from ipb_msgs import contract, qos
 from ipb_msgs.node_main import run
+from ipb_msgs.ros_params import declarer
 
 
 from ipb_msgs.msgdef import message_class
+
+
+#: Every parameter of the node and what it is (``ros2 param describe``; read-only: read at start).
+PARAMETERS = {
+    "output": "bag file to write (MCAP, overwritten)",
+    "prefixes": "record topics starting with these (default: the node namespace and a slash)",
+    "exclude": "topics not to record",
+    "discovery_period": "how often new topics are looked for [s]",
+}
 
 
 class RecorderNode(Node):
@@ -22,12 +32,13 @@ class RecorderNode(Node):
 
     def __init__(self):
         super().__init__("recorder", namespace=contract.NAMESPACE)
+        param = declarer(self, PARAMETERS)
         default = time.strftime("ipb_%Y%m%d_%H%M%S.mcap")
-        self.output = self.declare_parameter("output", default).value
-        self.prefixes = list(self.declare_parameter("prefixes", [self.get_namespace().rstrip("/") + "/"]).value)
+        self.output = param("output", default)
+        self.prefixes = list(param("prefixes", [self.get_namespace().rstrip("/") + "/"]))
         # e.g. camera images (~165 MB/s at 60 fps, 1280x720 RGB) unless they are wanted
-        self.exclude = set(self.declare_parameter("exclude", [""]).value) - {""}
-        period = self.declare_parameter("discovery_period", 0.2).value
+        self.exclude = set(param("exclude", [""])) - {""}
+        period = param("discovery_period", 0.2)
         self.bag = BagWriter(self.output)
         self.subs = {}
         self.create_timer(period, self.discover)

@@ -21,19 +21,30 @@ from ipb_msgs.contract import relative
 from ipb_msgs.diagnostics import ERROR, OK, DiagnosticsPublisher
 from ipb_msgs.convert import ContractError, joint_state_to_arrays
 from ipb_msgs.node_main import run
+from ipb_msgs.ros_params import declarer
 from ipb_sim.rig import load_rig
 
 from ..calibration import PAUSE_LEFT, PAUSE_RIGHT, Homing, config_for_rig
 from ..calibration_result import RESULT_TOPIC, STATUS_TOPIC
 
 
+#: Every parameter of the node and what it is (``ros2 param describe``; read-only: read at start).
+PARAMETERS = {
+    "rig": "rig preset name or YAML file",
+    "rate": "homing control rate [Hz]",
+    "seek_voltage": "voltage driving to the switches [V] (0 = the rig's default)",
+    "soft_margin": "soft limits this far inside the switches [m]",
+}
+
+
 class CalibrationNode(Node):
     def __init__(self):
         super().__init__("ipb_calibration", namespace=contract.NAMESPACE)
-        rig = load_rig(self.declare_parameter("rig", "thesis").value)
-        rate = float(self.declare_parameter("rate", 100.0).value)
-        seek = float(self.declare_parameter("seek_voltage", 0.0).value)
-        margin = float(self.declare_parameter("soft_margin", 0.05).value)
+        param = declarer(self, PARAMETERS)
+        rig = load_rig(param("rig", "thesis"))
+        rate = float(param("rate", 100.0))
+        seek = float(param("seek_voltage", 0.0))
+        margin = float(param("soft_margin", 0.05))
         self.homing = Homing(config_for_rig(rig, seek_voltage=seek or None, soft_margin=margin))
         self.x = None
         self.x_time = None

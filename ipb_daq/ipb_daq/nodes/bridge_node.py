@@ -22,7 +22,23 @@ from ipb_msgs.contract import relative
 from ipb_msgs.convert import make_joint_state
 from ipb_msgs.diagnostics import DiagnosticsPublisher
 from ipb_msgs.node_main import run
+from ipb_msgs.ros_params import declarer
 from ipb_sim.rig import load_rig
+
+
+#: Every parameter of the node and what it is (``ros2 param describe``; read-only: read at start).
+PARAMETERS = {
+    "port": "serial port of the DAQ (or the emulator's pty)",
+    "baud": "serial baud rate [bit/s]",
+    "rig": "rig preset name or YAML file",
+    "supply_voltage": "motor supply [V] (0 = the rig's voltage limit)",
+    "command_timeout": "stop feeding the firmware watchdog after this long without a command [s]",
+    "velocity_cutoff_hz": "cut-off of the velocity estimate [Hz]",
+    "cart_zero_counts": "cart encoder count at x = 0",
+    "cart_sign": "+1 or -1: cart encoder direction",
+    "pendulum_sign": "+1 or -1: pivot encoder direction",
+    "reconnect_period": "retry a lost port this often [s]",
+}
 
 
 class BridgeNode(Node):
@@ -30,7 +46,8 @@ class BridgeNode(Node):
 
     def __init__(self):
         super().__init__("daq_bridge", namespace=contract.NAMESPACE)
-        p = {name: self.declare_parameter(name, default).value for name, default in (
+        param = declarer(self, PARAMETERS)
+        p = {name: param(name, default) for name, default in (
             ("port", "/dev/ttyACM0"), ("baud", 1000000), ("rig", "thesis"), ("supply_voltage", 0.0),
             ("command_timeout", 0.1), ("velocity_cutoff_hz", 50.0), ("cart_zero_counts", 0),
             ("cart_sign", 1), ("pendulum_sign", 1), ("reconnect_period", 1.0))}

@@ -16,6 +16,7 @@ from sensor_msgs.msg import Image, JointState
 from ipb_msgs import contract, qos
 from ipb_msgs.convert import joint_state_to_arrays
 from ipb_msgs.node_main import run
+from ipb_msgs.ros_params import declarer
 from ipb_sim.camera.image_msg import YUYV, bgr_to_yuyv, frame_to_image
 from ipb_sim.camera.model import load_setup
 from ipb_sim.camera.render import BenchRenderer
@@ -24,22 +25,39 @@ from ipb_sim.camera.timing import FrameClock, StateHistory
 IMAGE_TOPIC = contract.relative(contract.CAMERA_IMAGE)
 
 
+#: Every parameter of the node and what it is (``ros2 param describe``; read-only: read at start).
+PARAMETERS = {
+    "config": "camera setup YAML (empty: the default)",
+    "fps": "frame rate [fps]",
+    "lag": "injected latency: a frame shows the state this much earlier [s]",
+    "exposure": "exposure time (motion blur) [s]",
+    "noise_sigma": "pixel noise standard deviation [grey levels]",
+    "lighting_drift": "slow lighting change amplitude",
+    "readout_time": "rolling-shutter readout time [s]",
+    "seed": "noise RNG seed",
+    "image_topic": "topic the frames are published on",
+    "max_state_gap": "skip a frame whose instant falls in a true-state gap longer than this [s]",
+    "encoding": "bgr8 or yuv422_yuy2",
+}
+
+
 class CameraNode(Node):
     """Wiring of :class:`BenchRenderer` to the simulator's ground truth."""
 
     def __init__(self):
         super().__init__("camera", namespace=contract.NAMESPACE)
-        config = self.declare_parameter("config", "").value
-        fps = self.declare_parameter("fps", 60.0).value
-        lag = self.declare_parameter("lag", 0.0).value
-        exposure = self.declare_parameter("exposure", 0.008).value
-        noise = self.declare_parameter("noise_sigma", 2.0).value
-        drift = self.declare_parameter("lighting_drift", 0.0).value
-        readout = self.declare_parameter("readout_time", 0.0).value
-        seed = self.declare_parameter("seed", 0).value
-        topic = self.declare_parameter("image_topic", IMAGE_TOPIC).value
-        self.max_gap = self.declare_parameter("max_state_gap", 0.02).value
-        self.encoding = self.declare_parameter("encoding", "bgr8").value
+        param = declarer(self, PARAMETERS)
+        config = param("config", "")
+        fps = param("fps", 60.0)
+        lag = param("lag", 0.0)
+        exposure = param("exposure", 0.008)
+        noise = param("noise_sigma", 2.0)
+        drift = param("lighting_drift", 0.0)
+        readout = param("readout_time", 0.0)
+        seed = param("seed", 0)
+        topic = param("image_topic", IMAGE_TOPIC)
+        self.max_gap = param("max_state_gap", 0.02)
+        self.encoding = param("encoding", "bgr8")
         if self.encoding not in ("bgr8", YUYV):
             raise ValueError(f"camera: encoding must be bgr8 or {YUYV}, got {self.encoding!r}")
         self.renderer = BenchRenderer(load_setup(config or None), exposure=exposure, noise_sigma=noise,

@@ -25,9 +25,27 @@ from ipb_msgs.contract import relative
 from ipb_msgs.convert import make_joint_state
 from ipb_msgs.diagnostics import DiagnosticsPublisher
 from ipb_msgs.node_main import run
+from ipb_msgs.ros_params import declarer
 from ipb_msgs.units import seconds_to_stamp
 from ipb_sim.bench import SimulatedBench
 from ipb_sim.health import plant_report
+
+
+#: Every parameter of the node and what it is (``ros2 param describe``; read-only: read at start).
+PARAMETERS = {
+    "rig": "rig preset name or YAML file",
+    "rate": "sample rate [Hz]",
+    "initial_state": "[x m, theta rad, x_dot m/s, theta_dot rad/s] at t = 0",
+    "command_timeout": "a voltage is held at most this long without a new command [s], then 0 V",
+    "time_scale": "sim seconds per wall second",
+    "lockstep": "each sample waits for the command answering it",
+    "lockstep_timeout": "lockstep: longest wait for an answer [s, wall]",
+    "publish_clock": "publish /clock (sim time) for use_sim_time nodes",
+    "wait_for_subscribers": "hold time at 0 until this many nodes subscribe to joint_states",
+    "wait_for_truth_subscribers": "...and this many to sim/true_joint_states",
+    "wait_for_command": "...and until a voltage command arrived",
+    "wait_timeout": "start anyway after this long [s, wall]",
+}
 
 
 class PlantNode(Node):
@@ -35,21 +53,22 @@ class PlantNode(Node):
 
     def __init__(self):
         super().__init__("plant", namespace=contract.NAMESPACE)
-        rig = self.declare_parameter("rig", "thesis").value
-        rate = self.declare_parameter("rate", 500.0).value
-        initial = self.declare_parameter("initial_state", [0.0, 0.0, 0.0, 0.0]).value
-        timeout = self.declare_parameter("command_timeout", 0.05).value
-        self.time_scale = self.declare_parameter("time_scale", 1.0).value
-        self.lockstep = self.declare_parameter("lockstep", False).value
-        self.lockstep_timeout = self.declare_parameter("lockstep_timeout", 1.0).value
-        self.publish_clock = self.declare_parameter("publish_clock", False).value or self.lockstep
+        param = declarer(self, PARAMETERS)
+        rig = param("rig", "thesis")
+        rate = param("rate", 500.0)
+        initial = param("initial_state", [0.0, 0.0, 0.0, 0.0])
+        timeout = param("command_timeout", 0.05)
+        self.time_scale = param("time_scale", 1.0)
+        self.lockstep = param("lockstep", False)
+        self.lockstep_timeout = param("lockstep_timeout", 1.0)
+        self.publish_clock = param("publish_clock", False) or self.lockstep
         # Hold time at 0 until this many nodes listen (the recorder sees the start).
-        self.wait_for = self.declare_parameter("wait_for_subscribers", 0).value
-        self.wait_for_truth = self.declare_parameter("wait_for_truth_subscribers", 0).value
+        self.wait_for = param("wait_for_subscribers", 0)
+        self.wait_for_truth = param("wait_for_truth_subscribers", 0)
         # ...and, optionally, until a controller is publishing (its start-up can take seconds).
-        self.wait_command = self.declare_parameter("wait_for_command", False).value
+        self.wait_command = param("wait_for_command", False)
         self.got_command = False
-        self.wait_until = time.monotonic() + self.declare_parameter("wait_timeout", 10.0).value
+        self.wait_until = time.monotonic() + param("wait_timeout", 10.0)
         self.bench = SimulatedBench(rig, rate, list(initial), timeout)
         self.pub_meas = self.create_publisher(JointState, relative(contract.JOINT_STATES), qos.SENSOR)
         self.pub_true = self.create_publisher(JointState, relative(contract.SIM_TRUE_JOINT_STATES), qos.SENSOR)

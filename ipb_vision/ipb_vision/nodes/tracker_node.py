@@ -25,6 +25,7 @@ from ipb_msgs.contract import relative
 from ipb_msgs.convert import make_joint_state
 from ipb_msgs.diagnostics import OK, STALE, WARN, status
 from ipb_msgs.node_main import run
+from ipb_msgs.ros_params import declarer
 from ipb_vision.config import load_config
 from ipb_vision.frames import VideoSource, frame_to_image, parse_image_cdr
 from ipb_vision.overlay import as_bgr, draw_overlay
@@ -34,16 +35,29 @@ LATENCY_TOPIC = contract.VISION_LATENCY
 OVERLAY_TOPIC = contract.VISION_OVERLAY
 
 
+#: Every parameter of the node and what it is (``ros2 param describe``; read-only: read at start).
+PARAMETERS = {
+    "config": "tracker YAML configuration (empty: the default)",
+    "source": "topic (subscribe image_topic) or an OpenCV device or file",
+    "image_topic": "sensor_msgs/Image topic with source:=topic",
+    "fps": "device/file frame rate [fps]",
+    "loop": "a video file starts over at its end",
+    "raw_yuyv": "device: read YUYV buffers unconverted",
+    "overlay_every": "publish every Nth frame annotated on vision/overlay (0 = none)",
+}
+
+
 class TrackerNode(Node):
     def __init__(self):
         super().__init__("tracker", namespace=contract.NAMESPACE)
-        config = self.declare_parameter("config", "").value
-        source = self.declare_parameter("source", "topic").value
-        topic = self.declare_parameter("image_topic", relative(contract.CAMERA_IMAGE)).value
-        fps = self.declare_parameter("fps", 60.0).value
-        loop = self.declare_parameter("loop", False).value  # a video file starts over at its end
-        raw_yuyv = self.declare_parameter("raw_yuyv", False).value  # device: YUYV, converted per window
-        self.overlay_every = self.declare_parameter("overlay_every", 0).value  # 0: no /ipb/vision/overlay
+        param = declarer(self, PARAMETERS)
+        config = param("config", "")
+        source = param("source", "topic")
+        topic = param("image_topic", relative(contract.CAMERA_IMAGE))
+        fps = param("fps", 60.0)
+        loop = param("loop", False)  # a video file starts over at its end
+        raw_yuyv = param("raw_yuyv", False)  # device: YUYV, converted per window
+        self.overlay_every = param("overlay_every", 0)  # 0: no /ipb/vision/overlay
         self.tracker = MarkerTracker(load_config(config or None))
         self.pub = self.create_publisher(JointState, relative(contract.VISION_JOINT_STATES), qos.SENSOR)
         self.pub_latency = self.create_publisher(Float64, relative(LATENCY_TOPIC), qos.SENSOR)
