@@ -18,7 +18,6 @@ wall clock instead, where a stalled process shows up as stale inputs.
 Usage: ``python benchmarks/control_kpi_table.py [--out DIR] [--duration 8] [--realtime]``.
 """
 import argparse
-import json
 import os
 import subprocess
 import sys
@@ -49,7 +48,8 @@ def run_graph(rig, controller, theta0, duration, out_dir, domain_id, lockstep=Tr
 def timing(bag):
     """``(stale-state events, longest gap [ms] between recorded JointStates)`` of a run."""
     data = bags.read_bag(bag, ["/ipb/control/status", "/ipb/joint_states"])
-    stale = sum(json.loads(m.data)["reason"] == "stale_state" for _, m in data.get("/ipb/control/status", []))
+    # /ipb/control/status is a diagnostic_msgs/DiagnosticStatus: message = the envelope's reason
+    stale = sum(m.message == "stale_state" for _, m in data.get("/ipb/control/status", []))
     log = np.array([t for t, _ in data["/ipb/joint_states"]])
     return stale, 1e3 * float(np.max(np.diff(log)))
 

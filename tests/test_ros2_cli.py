@@ -69,9 +69,14 @@ def ros2(tmp_path_factory, ros_env):
     return env
 
 
-def ros2_cmd(env, *args, timeout=60):
-    return subprocess.run(["ros2", *map(str, args)], env=env, capture_output=True, text=True,
-                          timeout=timeout)
+def ros2_cmd(env, *args, timeout=60, attempts=5):
+    """``ros2 ARGS``; retried while it does not find the node yet (--no-daemon discovers anew)."""
+    for _ in range(attempts):
+        res = subprocess.run(["ros2", *map(str, args)], env=env, capture_output=True, text=True,
+                             timeout=timeout)
+        if "Node not found" not in res.stdout + res.stderr:
+            break
+    return res
 
 
 class Running:
@@ -133,7 +138,10 @@ def test_a_user_session_with_the_ros2_command(ros2, ros_node, tmp_path):
     bag_path = tmp_path / "run.mcap"
     try:
         run.start("ipb_sim", "plant", "-p", "rig:=upgraded", "-p", "initial_state:=[0.0, 3.19, 0.0, 0.0]")
-        run.start("ipb_control", "controller", "-p", "rig:=upgraded", "-p", "controller:=lqr")
+        # profile.amplitude given at start: used once the law is swapped to profile (slow: the
+        # cart must not reach the track's end, a trip, while the test is still talking to it)
+        run.start("ipb_control", "controller", "-p", "rig:=upgraded", "-p", "controller:=lqr",
+                  "-p", "profile.amplitude:=0.2")
         run.start("ipb_bringup", "recorder", "-p", f"output:={bag_path}", "-p", "exclude:=[/ipb/camera/image_raw]")
         run.start("ipb_sim", "camera", "-p", "fps:=10.0")
         run.start("ipb_vision", "tracker")
@@ -147,17 +155,18 @@ def test_a_user_session_with_the_ros2_command(ros2, ros_node, tmp_path):
         node = "/ipb/ipb_controller"
         listed = ros2_cmd(ros2, "param", "list", node, "--no-daemon").stdout
         assert {"lqr.Q", "lqr.R", "lqr.K", "rate", "controller"} <= set(listed.split())
-        described = ros2_cmd(ros2, "param", "describe", node, "lqr.Q", "--no-daemon").stdout
-        assert "state weights" in described
+        described = ros2_cmd(ros2, "param", "describe", node, "lqr.Q", "--no-daemon")
+        assert "state weights" in described.stdout, described.stdout + described.stderr
         res = ros2_cmd(ros2, "param", "set", node, "controller", "profile", "--no-daemon")
         assert "successful" in res.stdout, res.stdout + res.stderr
         listed = lambda: ros2_cmd(ros2, "param", "list", node, "--no-daemon").stdout.split()  # noqa: E731
         assert spin_until(ros_node, lambda: "profile.amplitude" in listed() and "lqr.Q" not in listed(),
                           timeout=20.0)
-        assert spin_until(ros_node, lambda: volts[-1] == 1.0, timeout=10.0)  # the profile's default step
-        res = ros2_cmd(ros2, "param", "set", node, "profile.amplitude", "0.5", "--no-daemon")
+        assert spin_until(ros_node, lambda: volts[-1] == 0.2, timeout=10.0), volts[-5:]  # a 0.2 V step
+        assert ros2_cmd(ros2, "param", "get", node, "profile.amplitude", "--no-daemon").stdout.split()[-1] == "0.2"
+        res = ros2_cmd(ros2, "param", "set", node, "profile.amplitude", "0.1", "--no-daemon")
         assert "successful" in res.stdout, res.stdout + res.stderr
-        assert spin_until(ros_node, lambda: volts[-1] == 0.5, timeout=10.0)
+        assert spin_until(ros_node, lambda: volts[-1] == 0.1, timeout=10.0), volts[-5:]
         res = ros2_cmd(ros2, "param", "set", node, "profile.kind", "bogus", "--no-daemon")
         assert "kind must be one of" in res.stdout + res.stderr
         res = ros2_cmd(ros2, "param", "set", node, "rate", "10.0", "--no-daemon")
@@ -168,7 +177,7 @@ def test_a_user_session_with_the_ros2_command(ros2, ros_node, tmp_path):
         right.publish(Bool(data=False))
         res = ros2_cmd(ros2, "service", "call", "/ipb/control/reset", "std_srvs/srv/Trigger")
         assert "cleared limit_right" in res.stdout, res.stdout + res.stderr
-        assert spin_until(ros_node, lambda: volts[-1] == 0.5, timeout=10.0)
+        assert spin_until(ros_node, lambda: volts[-1] == 0.1, timeout=10.0), volts[-5:]
         hz = subprocess.Popen(["ros2", "topic", "hz", "/ipb/joint_states"], env=ros2, stdout=subprocess.PIPE,
                               stderr=subprocess.STDOUT, text=True, start_new_session=True)
         spin_until(ros_node, lambda: False, timeout=6.0)
