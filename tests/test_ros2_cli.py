@@ -2,12 +2,14 @@
 
 The ros2cli / rosidl_runtime_py sources (Jazzy, pure Python) come from ``../shared/ros2``
 (beside the repository, or beside its parent for a worktree; ``IPB_ROS2_SOURCES`` overrides);
-without them the test is skipped.  Once per session they are pip-installed into a target
-directory and the six packages are ``colcon build``-t into an install tree; every command
-then runs with that tree on ``AMENT_PREFIX_PATH``/``PYTHONPATH`` exactly as after
-``source install/setup.bash``.  ``ros2 launch`` cannot run on a pip-only machine (launch_ros
-needs composition_interfaces, which has no wheel; see ../shared/ros2/README.md).
+without them the test is skipped.  They are pip-installed once into a target directory
+kept in the venv (keyed by the archives' hash), and the six packages are ``colcon build``-t
+into an install tree once per session; every command then runs with that tree on
+``AMENT_PREFIX_PATH``/``PYTHONPATH`` exactly as after ``source install/setup.bash``.
+``ros2 launch`` cannot run on a pip-only machine (launch_ros needs composition_interfaces,
+which has no wheel; see ../shared/ros2/README.md).
 """
+import hashlib
 import os
 import shutil
 import signal
@@ -45,13 +47,20 @@ def ros2(tmp_path_factory, ros_env):
     if shutil.which("colcon", path=str(Path(sys.executable).parent)) is None:
         pytest.skip("colcon is not installed in this venv (scripts/setup.sh installs requirements-test.txt)")
     base = tmp_path_factory.mktemp("ros2cli")
-    for archive in ("ros2cli-jazzy.tar.gz", "rosidl_runtime_py-jazzy.tar.gz"):
-        with tarfile.open(src / archive) as tar:
-            tar.extractall(base, filter="data")
-    site = base / "site"
-    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation",
-                    "--target", str(site), *(str(base / p) for p in CLI_PACKAGES)],
-                   check=True, capture_output=True, timeout=600)
+    archives = [src / a for a in ("ros2cli-jazzy.tar.gz", "rosidl_runtime_py-jazzy.tar.gz")]
+    # The installed CLI depends only on the archives: kept in the venv across sessions.
+    digest = hashlib.sha256(b"".join(a.read_bytes() for a in archives)).hexdigest()[:16]
+    site = Path(sys.prefix) / "ipb-ros2cli" / digest
+    if not (site / "bin" / "ros2").is_file():
+        for archive in archives:
+            with tarfile.open(archive) as tar:
+                tar.extractall(base, filter="data")
+        partial = site.with_name(digest + ".partial")
+        shutil.rmtree(partial, ignore_errors=True)
+        subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation",
+                        "--target", str(partial), *(str(base / p) for p in CLI_PACKAGES)],
+                       check=True, capture_output=True, timeout=600)
+        partial.rename(site)
     ws = base / "ws"
     (ws / "src").mkdir(parents=True)
     for pkg in PACKAGES:
@@ -178,12 +187,17 @@ def test_a_user_session_with_the_ros2_command(ros2, ros_node, tmp_path):
         res = ros2_cmd(ros2, "service", "call", "/ipb/control/reset", "std_srvs/srv/Trigger")
         assert "cleared limit_right" in res.stdout, res.stdout + res.stderr
         assert spin_until(ros_node, lambda: volts[-1] == 0.1, timeout=10.0), volts[-5:]
-        hz = subprocess.Popen(["ros2", "topic", "hz", "/ipb/joint_states"], env=ros2, stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, text=True, start_new_session=True)
-        spin_until(ros_node, lambda: False, timeout=6.0)
-        os.killpg(hz.pid, signal.SIGINT)
-        out, _ = hz.communicate(timeout=20)
-        assert "average rate" in out, out  # it saw the plant's messages (no rate asserted: busy machine)
+        hz_log = tmp_path / "hz.log"
+        with open(hz_log, "w") as out:
+            hz = subprocess.Popen(["ros2", "topic", "hz", "/ipb/joint_states", "--window", "20"], env=ros2,
+                                  stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+            try:
+                # it saw the plant's messages (no rate asserted: the machine is busy)
+                assert spin_until(ros_node, lambda: "average rate" in hz_log.read_text(), timeout=60.0), \
+                    hz_log.read_text()
+            finally:
+                os.killpg(hz.pid, signal.SIGINT)
+                hz.wait(timeout=20)
     finally:
         run.stop()
     counts = bag.topics(bag_path)
