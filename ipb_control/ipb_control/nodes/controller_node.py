@@ -40,7 +40,7 @@ from ipb_msgs.convert import ContractError, joint_state_to_arrays, make_joint_st
 from ipb_msgs.diagnostics import DiagnosticsPublisher, status
 from ipb_msgs.node_main import run
 from ipb_msgs.ros_params import descriptor
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 from ..calibration_result import RESULT_TOPIC, CalibrationResult, CalibrationResultError
 from ..health import LoopHealth

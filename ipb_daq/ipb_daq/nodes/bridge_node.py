@@ -23,7 +23,7 @@ from ipb_msgs.convert import make_joint_state
 from ipb_msgs.diagnostics import DiagnosticsPublisher
 from ipb_msgs.node_main import run
 from ipb_msgs.ros_params import declarer
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 
 
 #: Every parameter of the node and what it is (``ros2 param describe``; read-only: read at start).
