@@ -239,6 +239,8 @@ class ControllerNode(Node):
                 name = new["controller"]
                 self.loop.swap(name, self.law_values(name), t=self.now())
                 # Parameters cannot be (un)declared inside this callback: right after it.
+                if self._redeclare_timer is not None:
+                    self.destroy_timer(self._redeclare_timer)
                 self._redeclare_timer = self.create_timer(0.0, self.declare_law)
             else:
                 name = self.loop.controller_name
