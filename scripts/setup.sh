@@ -51,10 +51,12 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$HASH" ]; then
   echo "ipb setup: installing Python dependencies (first run downloads ~400 MB, a few minutes; log: $VENV/setup.log)"
   log="$VENV/setup.log"
   args=(); for p in "${PACKAGES[@]}"; do args+=(-e "$ROOT/$p"); done
+  # --use-pep517: the PEP 660 editable install even when `wheel` is installed (requirements-test.txt
+  # has it), which would otherwise make pip fall back to `setup.py develop` and its scripts to lib/.
   # compat mode: a .pth path entry, so the real package beats the same-named
   # top-level folder (a namespace package) when the repo root is on sys.path.
   if ! { "$VENV/bin/python" -m pip install -r "$REQUIREMENTS" \
-         && "$VENV/bin/python" -m pip install --no-deps --config-settings editable_mode=compat "${args[@]}"; } >"$log" 2>&1; then
+         && "$VENV/bin/python" -m pip install --no-deps --use-pep517 --config-settings editable_mode=compat "${args[@]}"; } >"$log" 2>&1; then
     tail -30 "$log" >&2
     echo "ipb setup: error: pip failed (full log: $log)" >&2
     exit 1
