@@ -33,11 +33,12 @@ package adds in the entry-point group ``ipb.effects``, or
 import math
 
 import numpy as np
+from ipb_msgs.errors import IpbError
 
 from ipb_msgs.plugins import plugin_names, resolve
 
 
-class TermError(ValueError):
+class TermError(IpbError, ValueError):
     """A term was given unknown, missing or non-finite parameters."""
 
 

@@ -2,7 +2,7 @@
 
 Writes what rosbag2 writes (profile ros2, full ros2msg schemas, raw CDR),
 discovering new topics once per ``discovery_period``.  Parameters: ``output``
-(default ``ipb_<date>_<time>.mcap``), ``prefixes`` (default: the node's namespace, ``["/ipb/"]``),
+(default ``ipb_<date>_<time>.mcap``), ``prefixes`` (default: the node's namespace and /diagnostics, ``["/ipb/", "/diagnostics"]``),
 ``exclude`` (topics not to record).
 """
 import time
@@ -21,7 +21,7 @@ from ipb_msgs.msgdef import message_class
 #: Every parameter of the node and what it is (``ros2 param describe``; read-only: read at start).
 PARAMETERS = {
     "output": "bag file to write (MCAP, overwritten)",
-    "prefixes": "record topics starting with these (default: the node namespace and a slash)",
+    "prefixes": "record topics starting with these (default: the node's namespace/ and /diagnostics)",
     "exclude": "topics not to record",
     "discovery_period": "how often new topics are looked for [s]",
 }
@@ -35,7 +35,7 @@ class RecorderNode(Node):
         param = declarer(self, PARAMETERS)
         default = time.strftime("ipb_%Y%m%d_%H%M%S.mcap")
         self.output = param("output", default)
-        self.prefixes = list(param("prefixes", [self.get_namespace().rstrip("/") + "/"]))
+        self.prefixes = list(param("prefixes", [self.get_namespace().rstrip("/") + "/", contract.DIAGNOSTICS]))
         # e.g. camera images (~165 MB/s at 60 fps, 1280x720 RGB) unless they are wanted
         self.exclude = set(param("exclude", [""])) - {""}
         period = param("discovery_period", 0.2)
