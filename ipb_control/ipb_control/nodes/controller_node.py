@@ -5,7 +5,7 @@ calibration result (names relative to the node's namespace, ``/ipb`` by
 default); publishes ``motor/voltage`` every ``1/rate`` s and, typed for
 plotting (:mod:`ipb_msgs.contract`), ``control/law_demand`` (the law's
 output before the envelope), ``control/envelope_reason`` (a code) and
-``control/state_estimate`` each cycle, ``control/status`` (a latched
+``control/state_estimate`` every ``internals_every`` cycles, ``control/status`` (a latched
 DiagnosticStatus) whenever the safety reason changes, and its health on
 ``/diagnostics`` once a second.  A latched trip is cleared by the
 ``control/reset`` service (std_srvs/Trigger) or an std_msgs/Empty on the
@@ -65,7 +65,8 @@ PARAMETERS = (
      (0.0, 1e5)),
     ("wait_for_calibration", False, "command nothing until a calibration result arrives", True, None),
     ("trigger", "timer", "timer: law on the timer; state: law on each JointState arrival", True, None),
-    ("publish_internals", True, "publish law demand, envelope reason and state estimate each cycle", True, None),
+    ("internals_every", 5, "publish law demand, envelope reason and state estimate every Nth cycle "
+     "(0: never; each cycle costs about as much CPU again as the loop itself)", True, (0, 1000000)),
 )
 
 
@@ -94,7 +95,7 @@ class ControllerNode(Node):
                                 p["velocity_cutoff_hz"])
         self.law_declared, self._declaring, self._redeclare_timer = [], False, None
         self.declare_law()
-        self.internals = p["publish_internals"]
+        self.internals, self.cycle = int(p["internals_every"]), 0
         self.health = LoopHealth(1.0 / p["rate"])
         self.calibrated = not p["wait_for_calibration"]
         self.t_state = None
@@ -202,7 +203,8 @@ class ControllerNode(Node):
         loop = self.loop
         self.pub.publish(Float64(data=float(loop.tick(self.now(), timer=timer))))
         self.health.cycle(time.monotonic(), loop.reason, loop.envelope.latched, loop.last_error)
-        if self.internals:
+        self.cycle += 1
+        if self.internals and self.cycle % self.internals == 0:
             self.demand_pub.publish(Float64(data=float(loop.u_law)))
             self.reason_pub.publish(UInt8(data=REASON_CODES.get(loop.reason, 255)))
             if loop.state is not None and self.t_state is not None:
