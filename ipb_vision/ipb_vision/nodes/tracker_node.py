@@ -10,7 +10,9 @@ buffers unconverted (the ZED 2's UVC format): the tracker converts only its
 windows to colour.
 Estimates are stamped with the frame's capture time; /ipb/vision/latency is
 publish time minus capture time [s]; a lost marker or bad frame publishes no
-estimate and a diagnostic on /diagnostics.  ``overlay_every`` N > 0 publishes
+estimate and a diagnostic on /diagnostics; so does a re-acquisition (the tracked
+coupler left the track line: a swap or a wrong blob), with the running count
+``reacquisitions`` among the status values.  ``overlay_every`` N > 0 publishes
 every Nth frame annotated (windows, centroids, estimate) on /ipb/vision/overlay.
 """
 import threading
@@ -107,6 +109,8 @@ class TrackerNode(Node):
     def track(self, frame, encoding, stamp):
         res = self.tracker.process(frame, encoding, stamp)
         self.counts["frames"] += 1
+        if res.reacquired:  # a swap or a wrong blob: the markers were searched for again (issue 15)
+            self.diagnose(f"re-acquired: {res.reacquired}", DiagnosticStatus.WARN)
         if self.pub_overlay is not None and self.counts["frames"] % self.overlay_every == 0 \
                 and not res.reason.startswith("bad frame"):
             overlay = draw_overlay(as_bgr(frame, encoding), res, self.tracker.cfg.roi_size)
@@ -123,7 +127,8 @@ class TrackerNode(Node):
         self.counts[key] = self.counts.get(key, 0) + 1
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
-        array.status = [status(self.get_fully_qualified_name() + ": tracking", level, reason)]
+        values = dict(self.counts, reacquisitions=self.tracker.reacquisitions)
+        array.status = [status(self.get_fully_qualified_name() + ": tracking", level, reason, values)]
         self.pub_diag.publish(array)
 
     def on_diagnostics(self):
