@@ -1,5 +1,4 @@
 """The viewer node over loopback DDS: started before or after the publishers, a client reads it."""
-import json
 import math
 import subprocess
 import sys
@@ -43,8 +42,9 @@ def _connect(port, proc):
 
 @pytest.mark.parametrize("viewer_first", [True, False])
 def test_viewer_serves_the_graph_topics(ros_node, ros_env, viewer_first):
+    from diagnostic_msgs.msg import DiagnosticStatus
     from sensor_msgs.msg import JointState
-    from std_msgs.msg import Bool, Float64, String
+    from std_msgs.msg import Bool, Float64
 
     from ipb_bringup.viewer import feed
     from ipb_msgs import contract, qos
@@ -55,9 +55,14 @@ def test_viewer_serves_the_graph_topics(ros_node, ros_env, viewer_first):
     js = ros_node.create_publisher(JointState, contract.JOINT_STATES, qos.SENSOR)
     volts = ros_node.create_publisher(Float64, contract.MOTOR_VOLTAGE, qos.COMMAND)
     limit = ros_node.create_publisher(Bool, contract.LIMIT_LEFT, qos.LATCHED)
-    status = ros_node.create_publisher(String, feed.CONTROL_STATUS, qos.LATCHED)
+    from ipb_msgs.diagnostics import status as diagnostic_status
+
+    status = ros_node.create_publisher(DiagnosticStatus, feed.CONTROL_STATUS, qos.LATCHED)
     limit.publish(Bool(data=True))  # published once, before the viewer may exist: latched
-    status.publish(String(data=json.dumps({"controller": "lqr", "reason": "limit_left", "latched": True})))
+    # the controller's typed status (issue 12): message = reason, values controller/reason/latched
+    status.publish(diagnostic_status("/ipb/ipb_controller: status", 2, "limit_left",
+                                     {"controller": "lqr", "reason": "limit_left", "latched": "limit_left",
+                                      "error": ""}))
     if proc is None:
         proc = _start_viewer(ros_env, port, http_port)
     try:
