@@ -120,7 +120,7 @@ def test_three_machines_survive_loss_and_a_cut(tmp_path, ros_env):
     assert max(np.abs(volts_before)) > 0.5                       # the sine was commanded
     assert volts_cut and max(np.abs(volts_cut)) == 0.0           # stale input: 0 V, heard by rec
     assert max(np.abs(volts_after)) > 0.5                        # and commanding again after the cut
-    reasons = [m.message for _, m in data["/ipb/control/status"]]  # DiagnosticStatus: message = reason
+    reasons = [json.loads(m.data)["reason"] for _, m in data["/ipb/control/status"]]
     assert "stale_state" in reasons and reasons[-1] == "ok"
 
     diags = [{kv.key: kv.value for kv in s.values}

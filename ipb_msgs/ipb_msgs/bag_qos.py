@@ -8,7 +8,7 @@ A QoS is a dict ``{"history", "depth", "reliability", "durability"}`` with rosba
 from . import contract
 
 #: Topics whose publishers are latched (reliable, transient-local) in the contract.
-LATCHED_TOPICS = frozenset({contract.LIMIT_LEFT, contract.LIMIT_RIGHT, contract.CONTROL_STATUS,
+LATCHED_TOPICS = frozenset({contract.LIMIT_LEFT, contract.LIMIT_RIGHT, contract.CONTROL_STATUS, contract.CONTROL_SAFETY,
                             "/ipb/calibration/result", "/ipb/calibration/status"})
 _SENSOR_TYPES = ("sensor_msgs/msg/JointState", "sensor_msgs/msg/Image")
 

@@ -37,8 +37,11 @@ VISION_OVERLAY = "/ipb/vision/overlay"
 DAQ_CLEAR_LATCH = "/ipb/daq/clear_latch"
 
 #: Controller internals (typed, plottable; published by ``ipb_control controller``).
-#: Status on change, latched, diagnostic_msgs/DiagnosticStatus: ``message`` = envelope reason,
-#: ``values`` controller / reason / latched / error.
+#: Safety state on change, latched, diagnostic_msgs/DiagnosticStatus: ``message`` = envelope
+#: reason, ``values`` controller / reason / latched / error.
+CONTROL_SAFETY = "/ipb/control/safety"
+#: Status on change, latched, std_msgs/String JSON: controller, reason, latched, error and the
+#: law record a closed-loop replay needs (``law``, :mod:`ipb_control.law_record`).
 CONTROL_STATUS = "/ipb/control/status"
 #: The law's own output before the safety envelope, std_msgs/Float64 [V] (NaN: the law did not run).
 CONTROL_LAW_DEMAND = "/ipb/control/law_demand"
@@ -77,8 +80,10 @@ TOPICS = (
      "camera estimate, stamped with the frame's capture time"),
     (CAMERA_IMAGE, "sensor_msgs/msg/Image", "camera frame (left image), stamped with capture time"),
     (VISION_LATENCY, "std_msgs/msg/Float64", "tracker processing latency, capture stamp to publish [s]"),
-    (CONTROL_STATUS, "diagnostic_msgs/msg/DiagnosticStatus",
-     "controller status on change (latched): message = envelope reason; values controller, reason, latched, error"),
+    (CONTROL_SAFETY, "diagnostic_msgs/msg/DiagnosticStatus",
+     "controller safety state on change (latched): message = envelope reason; values controller, reason, latched, error"),
+    (CONTROL_STATUS, "std_msgs/msg/String",
+     "controller status on change (latched), JSON: controller, reason, latched, error, law record for replay"),
     (CONTROL_LAW_DEMAND, "std_msgs/msg/Float64", "the law's output before the safety envelope [V] (NaN: law not run)"),
     (CONTROL_ENVELOPE_REASON, "std_msgs/msg/UInt8", "envelope reason each cycle, index into contract.ENVELOPE_REASONS"),
     (CONTROL_STATE_ESTIMATE, "sensor_msgs/msg/JointState",

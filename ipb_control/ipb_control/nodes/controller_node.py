@@ -5,11 +5,28 @@ calibration result (names relative to the node's namespace, ``/ipb`` by
 default); publishes ``motor/voltage`` every ``1/rate`` s and, typed for
 plotting (:mod:`ipb_msgs.contract`), ``control/law_demand`` (the law's
 output before the envelope), ``control/envelope_reason`` (a code) and
-``control/state_estimate`` every ``internals_every`` cycles, ``control/status`` (a latched
-DiagnosticStatus) whenever the safety reason changes, and its health on
+``control/state_estimate`` every ``internals_every`` cycles, ``control/safety`` (a latched
+DiagnosticStatus) and the latched JSON ``control/status`` (with the law record a closed-loop
+replay needs, :mod:`ipb_control.law_record`) whenever the safety reason changes, and its health on
 ``/diagnostics`` once a second.  A latched trip is cleared by the
 ``control/reset`` service (std_srvs/Trigger) or an std_msgs/Empty on the
 topic of the same name.
+Every parameter is declared with a description (``ros2 param describe``);
+those read only at start are read-only.  The active law's parameters are
+declared as ``<law>.<key>`` with the law's defaults, descriptions and ranges
+(``ros2 param list`` shows them); ``-p lqr.Q:="[1.0, 100.0, 1.0, 1.0]"`` sets
+them at start.  Setting ``controller`` at run time swaps the law bumplessly
+(its parameters are then declared, the old law's undeclared); setting a
+``<law>.<key>`` re-tunes it; a value the law refuses is rejected with the
+law's reason, which ``ros2 param set`` prints.  ``trigger:=state``
+computes and publishes on each JointState arrival instead of on the timer
+(lower latency when the DAQ's sample clock is the loop's clock); the timer
+then only publishes the 0 V of a stale input, and the law's time is the
+state's stamp (the sample clock), so a PID's dt is the sampling interval.
+``excitation.levels`` / ``.hold`` / ``.dither`` / ``.dither_hold`` / ``.seed``
+(given at start) add set-point steps and a dither (:mod:`ipb_control.excitation`).
+"""
+import json
 
 Every parameter is declared with a description (``ros2 param describe``);
 those read only at start are read-only.  The active law's parameters are
@@ -44,6 +61,8 @@ from ipb_msgs.rig import load_rig
 
 from ..calibration_result import RESULT_TOPIC, CalibrationResult, CalibrationResultError
 from ..health import LoopHealth
+from ..excitation import Excitation
+from ..law_record import loop_record
 from ..loop import ControlLoop
 from ..plugin import ControllerError, law_namespace, parameter_specs
 
@@ -92,7 +111,7 @@ class ControllerNode(Node):
         if p["voltage_limit"] > 0:
             options["voltage_limit"] = min(p["voltage_limit"], rig.voltage_limit)
         self.loop = ControlLoop(rig, p["controller"], self.law_values(p["controller"]), p["rate"], options,
-                                p["velocity_cutoff_hz"])
+                                p["velocity_cutoff_hz"], Excitation.from_dict(self.excitation_params()))
         self.law_declared, self._declaring, self._redeclare_timer = [], False, None
         self.declare_law()
         self.internals, self.cycle = int(p["internals_every"]), 0
@@ -104,7 +123,8 @@ class ControllerNode(Node):
         quiet_pub = {"event_callbacks": PublisherEventCallbacks(use_default_callbacks=False)}
         quiet_sub = {"event_callbacks": SubscriptionEventCallbacks(use_default_callbacks=False)}
         self.pub = self.create_publisher(Float64, relative(contract.MOTOR_VOLTAGE), qos.COMMAND, **quiet_pub)
-        self.status_pub = self.create_publisher(DiagnosticStatus, relative(STATUS_TOPIC), qos.LATCHED,
+        self.status_pub = self.create_publisher(String, relative(STATUS_TOPIC), qos.LATCHED, **quiet_pub)
+        self.safety_pub = self.create_publisher(DiagnosticStatus, relative(contract.CONTROL_SAFETY), qos.LATCHED,
                                                 **quiet_pub)
         if self.internals:
             self.demand_pub = self.create_publisher(Float64, relative(contract.CONTROL_LAW_DEMAND), qos.SENSOR,
@@ -160,6 +180,13 @@ class ControllerNode(Node):
         finally:
             self._declaring = False
 
+    def excitation_params(self, changed=()):
+        """The ``excitation.*`` parameters given at start, with ``changed`` ones applied."""
+        out = {n[len("excitation."):]: v for n, v in self.law_overrides.items() if n.startswith("excitation.")}
+        out.update({p.name[len("excitation."):]: p.value for p in changed
+                    if p.name.startswith("excitation.")})
+        return out
+
     def now(self):
         """The law's time [s]: the newest state's stamp with ``trigger:=state``, else the node clock."""
         if self.on_arrival and self.t_state is not None:
@@ -211,13 +238,16 @@ class ControllerNode(Node):
                 self.estimate_pub.publish(make_joint_state(self.t_state, loop.state[:2], loop.state[2:]))
         # Saturation comes and goes every few cycles; the status reports safety states only.
         reason = "ok" if loop.reason == "saturated" else loop.reason
-        key = (loop.controller_name, reason, loop.envelope.latched)
+        key = (loop.controller_name, reason, loop.envelope.latched, loop.version)
         if key != self.last_status:
             self.last_status = key
             level = 0 if reason == "ok" else (1 if reason == "stale_state" else 2)
-            self.status_pub.publish(status(
-                self.get_fully_qualified_name() + ": status", level, reason,
+            self.safety_pub.publish(status(
+                self.get_fully_qualified_name() + ": safety", level, reason,
                 {"controller": key[0], "reason": reason, "latched": key[2] or "", "error": loop.last_error}))
+            self.status_pub.publish(String(data=json.dumps(
+                {"controller": key[0], "reason": reason, "latched": key[2], "error": loop.last_error,
+                 "law": loop_record(loop, "state" if self.on_arrival else "timer")})))
 
     def on_diagnostics(self):
         level, message, values = self.health.report(self.loop.controller_name)
@@ -238,6 +268,8 @@ class ControllerNode(Node):
             return SetParametersResult(successful=True)
         new = {p.name: p.value for p in params}
         try:
+            if any(n.startswith("excitation.") for n in new):
+                return SetParametersResult(successful=False, reason="excitation.* is read at start only")
             if "controller" in new:
                 name = new["controller"]
                 self.loop.swap(name, self.law_values(name), t=self.now())
