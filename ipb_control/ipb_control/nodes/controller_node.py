@@ -11,6 +11,7 @@ replay needs, :mod:`ipb_control.law_record`) whenever the safety reason changes,
 ``/diagnostics`` once a second.  A latched trip is cleared by the
 ``control/reset`` service (std_srvs/Trigger) or an std_msgs/Empty on the
 topic of the same name.
+
 Every parameter is declared with a description (``ros2 param describe``);
 those read only at start are read-only.  The active law's parameters are
 declared as ``<law>.<key>`` with the law's defaults, descriptions and ranges
@@ -27,20 +28,6 @@ state's stamp (the sample clock), so a PID's dt is the sampling interval.
 (given at start) add set-point steps and a dither (:mod:`ipb_control.excitation`).
 """
 import json
-
-Every parameter is declared with a description (``ros2 param describe``);
-those read only at start are read-only.  The active law's parameters are
-declared as ``<law>.<key>`` with the law's defaults, descriptions and ranges
-(``ros2 param list`` shows them); ``-p lqr.Q:="[1.0, 100.0, 1.0, 1.0]"`` sets
-them at start.  Setting ``controller`` at run time swaps the law bumplessly
-(its parameters are then declared, the old law's undeclared); setting a
-``<law>.<key>`` re-tunes it; a value the law refuses is rejected with the
-law's reason, which ``ros2 param set`` prints.  ``trigger:=state``
-computes and publishes on each JointState arrival instead of on the timer
-(lower latency when the DAQ's sample clock is the loop's clock); the timer
-then only publishes the 0 V of a stale input, and the law's time is the
-state's stamp (the sample clock), so a PID's dt is the sampling interval.
-"""
 import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
