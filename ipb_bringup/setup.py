@@ -21,7 +21,7 @@ setup(
         ("share/" + PACKAGE + "/launch", glob("launch/*.py")),
         ("share/" + PACKAGE + "/config", glob("config/*")),
     ],
-    install_requires=["setuptools", "foxglove-sdk", "numpy", "opencv-python-headless"],
+    install_requires=["setuptools", "PyYAML", "foxglove-sdk", "numpy", "opencv-python-headless"],
     zip_safe=True,
     maintainer="ipb developers",
     maintainer_email="ipb@example.org",
