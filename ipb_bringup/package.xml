@@ -20,6 +20,8 @@
   <!-- the viewer's Foxglove SDK: from PyPI (rosdep's pip key) -->
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>
 
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

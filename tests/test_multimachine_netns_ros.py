@@ -81,7 +81,7 @@ def test_three_machines_survive_loss_and_a_cut(tmp_path, ros_env):
             procs.append(start(lab, "ctl", controller, env, logs["controller"]))
             procs.append(start(lab, "rec", NodeSpec("ipb_bringup", "recorder", {"output": str(out)}),
                                env, logs["recorder"]))
-            wanted = (contract.JOINT_STATES, contract.MOTOR_VOLTAGE, "/ipb/daq/diagnostics", "/ipb/control/status")
+            wanted = (contract.JOINT_STATES, contract.MOTOR_VOLTAGE, "/diagnostics", "/ipb/control/status")
             found = wait_for(lambda: all(f"recording {t} " in (tmp_path / "recorder.log").read_text()
                                          for t in wanted), 90)
             assert found, (tmp_path / "recorder.log").read_text()
@@ -123,8 +123,9 @@ def test_three_machines_survive_loss_and_a_cut(tmp_path, ros_env):
     reasons = [json.loads(m.data)["reason"] for _, m in data["/ipb/control/status"]]
     assert "stale_state" in reasons and reasons[-1] == "ok"
 
-    diags = [{kv.key: kv.value for kv in m.status[0].values}
-             for m in during("/ipb/daq/diagnostics", marks["cut"] + 0.3, marks["after"] + 0.5)]
+    diags = [{kv.key: kv.value for kv in s.values}
+             for m in during("/diagnostics", marks["cut"] + 0.3, marks["after"] + 0.5)
+             for s in m.status if s.name == "/ipb/daq_bridge: serial link"]
     assert any(d["commands_stale"] == "True" for d in diags), diags
     flags = {f for d in diags for f in d.get("flags", "").split(",")}
     assert {"braking", "watchdog"} <= flags, diags                # BRAKE sent, firmware watchdog holds it

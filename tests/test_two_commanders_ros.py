@@ -37,14 +37,14 @@ def test_plant_brakes_while_two_controllers_publish_and_obeys_the_one_left(tmp_p
     graph = Graph([plant, STEP], log_dir=str(log)).start()
     second = Graph([STEP], log_dir=str(tmp_path / "second")).start()
     try:
-        assert wait_for_log(log / "plant.log", "2 publishers on /ipb/motor/voltage (/ipb_controller x2)", 60), \
+        assert wait_for_log(log / "plant.log", "2 publishers on /ipb/motor/voltage (/ipb/ipb_controller x2)", 60), \
             (log / "plant.log").read_text()
         assert "braking until only one commander is left" in (log / "plant.log").read_text()
         n = len(xs)
         assert spin_until(ros_node, lambda: len(xs) > n + 500, timeout=30.0)  # 1 s of plant time
         braked = np.ptp(xs[n:n + 500])
         os.killpg(second.procs[0][1].pid, signal.SIGINT)
-        assert wait_for_log(log / "plant.log", "one commander again on /ipb/motor/voltage (/ipb_controller)", 30)
+        assert wait_for_log(log / "plant.log", "one commander again on /ipb/motor/voltage (/ipb/ipb_controller)", 30)
         n = len(xs)
         assert spin_until(ros_node, lambda: len(xs) > n + 500, timeout=30.0)
         driven = xs[n + 499] - xs[n]
@@ -62,12 +62,13 @@ def test_bridge_brakes_and_its_diagnostics_name_both_controllers(tmp_path, ros_e
     emulator = NodeSpec("ipb_sim", "emulator", {"link": link, "rig": "thesis"})
     bridge = NodeSpec("ipb_daq", "bridge", {"port": link, "rig": "thesis", "reconnect_period": 0.2})
     diags = []
-    ros_node.create_subscription(DiagnosticArray, "/ipb/daq/diagnostics",
-                                 lambda m: diags.append((m.status[0].level, m.status[0].message)), 10)
+    ros_node.create_subscription(DiagnosticArray, "/diagnostics",
+                                 lambda m: diags.extend((s.level, s.message) for s in m.status
+                                                        if s.name == "/ipb/daq_bridge: serial link"), 10)
     log = tmp_path / "logs"
     with Graph([emulator, bridge, STEP, STEP], log_dir=str(log)):
         found = spin_until(ros_node, lambda: any("2 commanders" in d[1] for d in diags), timeout=60.0)
     assert found, diags[-3:]
     level, text = next(d for d in diags if "2 commanders" in d[1])
-    assert level == b"\x02" and text == "2 commanders on /ipb/motor/voltage: /ipb_controller x2: braked"
-    assert "2 publishers on /ipb/motor/voltage (/ipb_controller x2)" in (log / "bridge.log").read_text()
+    assert level == b"\x02" and text == "2 commanders on /ipb/motor/voltage: /ipb/ipb_controller x2: braked"
+    assert "2 publishers on /ipb/motor/voltage (/ipb/ipb_controller x2)" in (log / "bridge.log").read_text()
