@@ -205,5 +205,5 @@ def test_a_user_session_with_the_ros2_command(ros2, ros_node, tmp_path):
 
 
 def test_emulator_runs_through_ros2_run(ros2):
-    res = ros2_cmd(ros2, "run", "ipb_daq", "emulator", "--help")
+    res = ros2_cmd(ros2, "run", "ipb_sim", "emulator", "--help")
     assert res.returncode == 0 and "usage" in res.stdout.lower(), res.stderr

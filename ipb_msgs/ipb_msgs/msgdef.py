@@ -21,13 +21,15 @@ from functools import lru_cache
 
 import numpy as np
 
+from .errors import IpbError
+
 #: rosidl introspection names -> .msg names.
 _IDL_TO_MSG = {"double": "float64", "float": "float32", "boolean": "bool", "octet": "byte",
                "long double": "float64"}
 _SEPARATOR = "=" * 80 + "\n"
 
 
-class MessageTypeError(ValueError):
+class MessageTypeError(IpbError, ValueError):
     """A message type name cannot be resolved to an installed message class."""
 
 
