@@ -5,6 +5,8 @@
 #                test iproute2 + nftables, for the viewer's real-browser tests Debian's chromium,
 #                and stress-ng (scripts/stress_suite.sh)
 #                via apt-get
+#   --runtime    only the runtime dependencies (requirements.txt), not the test and
+#                benchmark tools of requirements-test.txt (installed by default: test.sh needs them)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${IPB_VENV:-$ROOT/.venv}"
@@ -21,7 +23,12 @@ pick_python() {
   return 1
 }
 
-if [ "${1:-}" = "--firmware" ]; then
+REQUIREMENTS="$ROOT/requirements-test.txt"
+for arg in "$@"; do
+  [ "$arg" = "--runtime" ] && REQUIREMENTS="$ROOT/requirements.txt"
+done
+
+if [[ " $* " == *" --firmware "* ]]; then
   # firmware build (gcc-avr, avr-libc, arduino-core-avr) and the simavr harness (libsimavr-dev);
   # iproute2 + nftables for the multi-machine test (network namespaces, fault injection);
   # chromium (headless) for tests/test_viewer_browser.py; stress-ng, the load generator of
@@ -44,16 +51,18 @@ if [ ! -x "$VENV/bin/python" ]; then
   "$PY" -m venv "$VENV"
 fi
 STAMP="$VENV/.ipb-setup-stamp"
-files=("$ROOT/requirements.txt"); for p in "${PACKAGES[@]}"; do files+=("$ROOT/$p/setup.py"); done
+files=("$ROOT/requirements.txt" "$REQUIREMENTS"); for p in "${PACKAGES[@]}"; do files+=("$ROOT/$p/setup.py"); done
 HASH="$(cat "${files[@]}" | sha256sum | cut -d' ' -f1)"
 if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$HASH" ]; then
   echo "ipb setup: installing Python dependencies (first run downloads ~400 MB, a few minutes; log: $VENV/setup.log)"
   log="$VENV/setup.log"
   args=(); for p in "${PACKAGES[@]}"; do args+=(-e "$ROOT/$p"); done
+  # --use-pep517: the PEP 660 editable install even when `wheel` is installed (requirements-test.txt
+  # has it), which would otherwise make pip fall back to `setup.py develop` and its scripts to lib/.
   # compat mode: a .pth path entry, so the real package beats the same-named
   # top-level folder (a namespace package) when the repo root is on sys.path.
-  if ! { "$VENV/bin/python" -m pip install -r "$ROOT/requirements.txt" \
-         && "$VENV/bin/python" -m pip install --no-deps --config-settings editable_mode=compat "${args[@]}"; } >"$log" 2>&1; then
+  if ! { "$VENV/bin/python" -m pip install -r "$REQUIREMENTS" \
+         && "$VENV/bin/python" -m pip install --no-deps --use-pep517 --config-settings editable_mode=compat "${args[@]}"; } >"$log" 2>&1; then
     tail -30 "$log" >&2
     echo "ipb setup: error: pip failed (full log: $log)" >&2
     exit 1

@@ -34,7 +34,7 @@ def test_controller_balances_the_plant_and_swaps_law_at_run_time(ros_node):
     with Graph([plant, control]) as graph:
         assert spin_until(ros_node, lambda: len(theta) > 1500, timeout=40.0), graph.failed()
         assert abs(_deviation(theta[-1])) < 1.0  # balanced after 3 s
-        client = ros_node.create_client(SetParameters, "/ipb_controller/set_parameters")
+        client = ros_node.create_client(SetParameters, "/ipb/ipb_controller/set_parameters")
         assert client.wait_for_service(timeout_sec=10.0)
         request = SetParameters.Request(parameters=[Parameter(
             name="controller", value=ParameterValue(type=ParameterType.PARAMETER_STRING,

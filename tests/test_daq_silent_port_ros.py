@@ -18,9 +18,9 @@ def test_open_but_silent_port_is_an_error(tmp_path, ros_node):
     os.symlink(os.ttyname(slave), link)
     diags = []
     ros_node.create_subscription(
-        DiagnosticArray, "/ipb/daq/diagnostics",
-        lambda m: diags.append((m.status[0].level, m.status[0].message,
-                                {kv.key: kv.value for kv in m.status[0].values})), 10)
+        DiagnosticArray, "/diagnostics",
+        lambda m: diags.extend((s.level, s.message, {kv.key: kv.value for kv in s.values})
+                               for s in m.status if s.name == "/ipb/daq_bridge: serial link"), 10)
     try:
         with Graph([NodeSpec("ipb_daq", "bridge", {"port": str(link), "rig": "thesis"})],
                    log_dir=str(tmp_path / "logs")):

@@ -255,8 +255,13 @@ class _Monitor:
         self.thread.join(timeout=2.0)
 
 
+def default_record(mode):
+    """The bag ``ipb bringup MODE`` (and its launch file) records to without ``--record``."""
+    return time.strftime(f"out/ipb_{mode}_%Y%m%d_%H%M%S.mcap")
+
+
 def main(args):
-    record = args.record or time.strftime(f"out/ipb_{args.mode}_%Y%m%d_%H%M%S.mcap")
+    record = args.record or default_record(args.mode)
     os.makedirs(os.path.dirname(os.path.abspath(record)), exist_ok=True)
     log_dir = os.path.splitext(os.path.abspath(record))[0] + "_logs"
     in_lockstep = lockstep(args)  # UsageError: the CLI's one-line error, exit 2

@@ -2,44 +2,53 @@
 
 Writes what rosbag2 writes (profile ros2, full ros2msg schemas, raw CDR),
 discovering new topics once per ``discovery_period``.  Parameters: ``output``
-(default ``ipb_<date>_<time>.mcap``), ``prefixes`` (default ``["/ipb/"]``),
-``exclude`` (topics not to record), ``stats_file`` (per-topic counts as JSON
-at exit, for ``ipb bringup``'s delivery summary).  Topics whose publishers
-are all reliable are recorded reliably (nothing dropped between them and
-the bag); best-effort sensor streams get a 10 000-message queue, and what
-they still lose is counted by comparing with their publishers' counts.
+(default ``ipb_<date>_<time>.mcap``), ``prefixes`` (default: the node's namespace and
+/diagnostics, ``["/ipb/", "/diagnostics"]``), ``exclude`` (topics not to record),
+``stats_file`` (per-topic counts as JSON at exit, for ``ipb bringup``'s delivery
+summary).  Topics whose publishers are all reliable are recorded reliably
+(nothing dropped between them and the bag); best-effort sensor streams get a
+10 000-message queue, and what they still lose is counted by comparing with
+their publishers' counts.  Each topic's offered QoS goes into the bag.
 """
 import collections
-import importlib
 import json
 import time
 
 from rclpy.node import Node
 
 from ipb_msgs.bag import BagWriter
-from ipb_msgs import qos
+from ipb_msgs import contract, qos
 from ipb_msgs.fast_loop import FastLoop
 from ipb_msgs.node_main import run
+from ipb_msgs.ros_params import declarer
 
 
-def message_class(type_name):
-    """``pkg/msg/Name`` -> the generated Python message class."""
-    pkg, _, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+from ipb_msgs.msgdef import message_class
+
+
+#: Every parameter of the node and what it is (``ros2 param describe``; read-only: read at start).
+PARAMETERS = {
+    "output": "bag file to write (MCAP, overwritten)",
+    "prefixes": "record topics starting with these (default: the node's namespace/ and /diagnostics)",
+    "exclude": "topics not to record",
+    "discovery_period": "how often new topics are looked for [s]",
+    "stats_file": "write per-topic message counts here as JSON at exit ('' = none)",
+}
 
 
 class RecorderNode(Node):
     """Subscribes (raw) to every matching topic and appends to one bag."""
 
     def __init__(self):
-        super().__init__("recorder")
+        super().__init__("recorder", namespace=contract.NAMESPACE)
+        param = declarer(self, PARAMETERS)
         default = time.strftime("ipb_%Y%m%d_%H%M%S.mcap")
-        self.output = self.declare_parameter("output", default).value
-        self.prefixes = list(self.declare_parameter("prefixes", ["/ipb/"]).value)
+        self.output = param("output", default)
+        self.prefixes = list(param("prefixes", [self.get_namespace().rstrip("/") + "/", contract.DIAGNOSTICS]))
         # e.g. camera images (~165 MB/s at 60 fps, 1280x720 RGB) unless they are wanted
-        self.exclude = set(self.declare_parameter("exclude", [""]).value) - {""}
-        period = self.declare_parameter("discovery_period", 0.2).value
-        self.stats_file = self.declare_parameter("stats_file", "").value
+        self.exclude = set(param("exclude", [""])) - {""}
+        period = param("discovery_period", 0.2)
+        self.stats_file = param("stats_file", "")
         self.bag = BagWriter(self.output)
         self.subs = {}
         self.counts = collections.Counter()
@@ -59,15 +68,18 @@ class RecorderNode(Node):
             if not self.get_publishers_info_by_topic(topic):
                 continue  # only subscribers so far: their QoS says nothing of the publishers'
             mtype = types[0]
+            # What the publishers offer goes into the bag (a latched topic replays latched).
+            offered = [qos.describe(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
             self.subs[topic] = self.fast.subscribe(
                 message_class(mtype), topic,
-                lambda data, topic=topic, mtype=mtype: self.write(topic, mtype, data),
+                lambda data, topic=topic, mtype=mtype, offered=offered or None: self.write(
+                    topic, mtype, data, offered),
                 self.qos_for(topic))
             self.get_logger().info(f"recording {topic} [{mtype}]")
 
-    def write(self, topic, mtype, data):
+    def write(self, topic, mtype, data, offered=None):
         self.counts[topic] += 1
-        self.bag.write_raw(topic, mtype, data, time.time_ns())
+        self.bag.write_raw(topic, mtype, data, time.time_ns(), qos=offered)
 
     def qos_for(self, topic):
         """Latched (reliable, transient-local) publishers get a latched subscription, as in

@@ -1,7 +1,8 @@
 """``ros2 run ipb_daq bridge``: the serial bridge to the DAQ firmware (or its emulator).
 
-Publishes /ipb/joint_states (firmware-stamped, drift-corrected), /ipb/limit/left|right
-and /ipb/daq/diagnostics; subscribes /ipb/motor/voltage and keeps the firmware's
+Publishes joint_states (firmware-stamped, drift-corrected), limit/left|right
+(relative to the node's namespace, /ipb by default) and its parser and link counters on
+/diagnostics; subscribes motor/voltage and keeps the firmware's
 watchdog fed while the voltages are fresh; /ipb/daq/clear_latch releases the
 limit latches.  Parameters: port, baud, rig, supply_voltage (0 = the rig's
 voltage limit), command_timeout, velocity_cutoff_hz, cart_zero_counts,
@@ -14,32 +15,50 @@ executor delayed the keep-alive past the firmware's 50 ms watchdog).
 import json
 from array import array
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import Trigger
 
 from ipb_daq import protocol as P
-from ipb_daq.bridge_core import (CLEAR_LATCH_SERVICE, DIAGNOSTICS_TOPIC, CommandPolicy,
-                                 DiagnosticsJudge, TelemetryDecoder)
+from ipb_daq.bridge_core import CLEAR_LATCH_SERVICE, CommandPolicy, DiagnosticsJudge, TelemetryDecoder
 from ipb_daq.conversions import CountScale
 from ipb_daq.serial_link import SerialLink
 from ipb_msgs import contract, qos
 from ipb_msgs.cdr import JointStateEncoder, decode_float64
 from ipb_msgs.commanders import CommanderGuard, endpoint_names
+from ipb_msgs.contract import relative
+from ipb_msgs.diagnostics import DiagnosticsPublisher
 from ipb_msgs.fast_loop import FastLoop
 from ipb_msgs.stamps import write_stamps
 from ipb_msgs.node_main import run
+from ipb_msgs.ros_params import declarer
 from ipb_msgs.rig import load_rig
+
+
+#: Every parameter of the node and what it is (``ros2 param describe``; read-only: read at start).
+PARAMETERS = {
+    "port": "serial port of the DAQ (or the emulator's pty)",
+    "baud": "serial baud rate [bit/s]",
+    "rig": "rig preset name or YAML file",
+    "supply_voltage": "motor supply [V] (0 = the rig's voltage limit)",
+    "command_timeout": "stop feeding the firmware watchdog after this long without a command [s]",
+    "velocity_cutoff_hz": "cut-off of the velocity estimate [Hz]",
+    "cart_zero_counts": "cart encoder count at x = 0",
+    "cart_sign": "+1 or -1: cart encoder direction",
+    "pendulum_sign": "+1 or -1: pivot encoder direction",
+    "reconnect_period": "retry a lost port this often [s]",
+    "stats_file": "write publish/command counts and stamps here at exit ('' = none)",
+}
 
 
 class BridgeNode(Node):
     """Wiring of :class:`TelemetryDecoder`, :class:`CommandPolicy` and :class:`SerialLink`."""
 
     def __init__(self):
-        super().__init__("daq_bridge")
-        p = {name: self.declare_parameter(name, default).value for name, default in (
+        super().__init__("daq_bridge", namespace=contract.NAMESPACE)
+        param = declarer(self, PARAMETERS)
+        p = {name: param(name, default) for name, default in (
             ("port", "/dev/ttyACM0"), ("baud", 1000000), ("rig", "thesis"), ("supply_voltage", 0.0),
             ("command_timeout", 0.1), ("velocity_cutoff_hz", 50.0), ("cart_zero_counts", 0),
             ("cart_sign", 1), ("pendulum_sign", 1), ("reconnect_period", 1.0), ("stats_file", ""))}
@@ -49,16 +68,16 @@ class BridgeNode(Node):
                                     pendulum_sign=p["pendulum_sign"])
         self.decoder = TelemetryDecoder(scale, p["velocity_cutoff_hz"])
         self.policy = CommandPolicy(p["supply_voltage"] or rig.voltage_limit, p["command_timeout"])
-        self.pub_js = self.create_publisher(JointState, contract.JOINT_STATES, qos.SENSOR)
-        self.pub_left = self.create_publisher(Bool, contract.LIMIT_LEFT, qos.LATCHED)
-        self.pub_right = self.create_publisher(Bool, contract.LIMIT_RIGHT, qos.LATCHED)
-        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+        self.pub_js = self.create_publisher(JointState, relative(contract.JOINT_STATES), qos.SENSOR)
+        self.pub_left = self.create_publisher(Bool, relative(contract.LIMIT_LEFT), qos.LATCHED)
+        self.pub_right = self.create_publisher(Bool, relative(contract.LIMIT_RIGHT), qos.LATCHED)
+        self.diagnostics = DiagnosticsPublisher(self)
         self.fast = FastLoop(self, "ipb-bridge-commands")
-        self.fast.subscribe(Float64, contract.MOTOR_VOLTAGE, self.on_voltage, qos.COMMAND)
+        self.fast.subscribe(Float64, relative(contract.MOTOR_VOLTAGE), self.on_voltage, qos.COMMAND)
         self.encoder = JointStateEncoder()
         self.published = 0
         self.stamps = array("d")  # of every JointState published: the summary finds them in the bag
-        self.create_service(Trigger, CLEAR_LATCH_SERVICE, self.on_clear_latch)
+        self.create_service(Trigger, relative(CLEAR_LATCH_SERVICE), self.on_clear_latch)
         self.judge = DiagnosticsJudge()
         self.limits = None
         self.on_publish = None  # hook(sample, arrival, publish_time) for benchmarks
@@ -103,7 +122,8 @@ class BridgeNode(Node):
                 self.on_publish(s, arrival, self.now_s())
 
     def check_commanders(self):
-        text = self.commanders.update(endpoint_names(self.get_publishers_info_by_topic(contract.MOTOR_VOLTAGE)))
+        text = self.commanders.update(endpoint_names(self.get_publishers_info_by_topic(
+            self.resolve_topic_name(relative(contract.MOTOR_VOLTAGE)))))
         if text and self.commanders.conflict:
             self.get_logger().error(text)
         elif text:
@@ -132,12 +152,7 @@ class BridgeNode(Node):
                       commands_sent=self.policy.sent_commands, port_lost=self.link.lost_count,
                       commanders=self.commanders.message())
         level, text = self.judge.judge(values, self.now_s())
-        status = DiagnosticStatus(level=bytes([level]), name="ipb_daq: bridge", message=text,
-                                  hardware_id=self.link.port,
-                                  values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self.pub_diag.publish(msg)
+        self.diagnostics.publish("serial link", level, text, values, hardware_id=self.link.port)
 
     def close(self):
         self.fast.stop()

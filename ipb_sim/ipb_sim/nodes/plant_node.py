@@ -32,49 +32,77 @@ from std_msgs.msg import Bool, Float64
 from ipb_msgs import contract, qos
 from ipb_msgs.cdr import JointStateEncoder, decode_float64
 from ipb_msgs.commanders import CommanderGuard, endpoint_names
+from ipb_msgs.contract import relative
+from ipb_msgs.diagnostics import DiagnosticsPublisher
 from ipb_msgs.fast_loop import FastLoop
 from ipb_msgs.stamps import write_stamps
 from ipb_msgs.node_main import run
+from ipb_msgs.ros_params import declarer
 from ipb_msgs.units import seconds_to_stamp
 from ipb_sim.bench import SimulatedBench
 from ipb_sim.pacing import Pacer
+from ipb_sim.health import plant_report
+
+
+#: Every parameter of the node and what it is (``ros2 param describe``; read-only: read at start).
+PARAMETERS = {
+    "rig": "rig preset name or YAML file",
+    "rate": "sample rate [Hz]",
+    "initial_state": "[x m, theta rad, x_dot m/s, theta_dot rad/s] at t = 0",
+    "command_timeout": "a voltage is held at most this long without a new command [s], then 0 V",
+    "time_scale": "sim seconds per wall second",
+    "lockstep": "each sample waits for the command answering it",
+    "lockstep_timeout": "lockstep: longest wait for an answer [s, wall]",
+    "publish_clock": "publish /clock (sim time) for use_sim_time nodes",
+    "wait_for_subscribers": "hold time at 0 until this many nodes subscribe to joint_states",
+    "wait_for_truth_subscribers": "...and this many to sim/true_joint_states",
+    "wait_for_command": "...and until a voltage command arrived",
+    "wait_timeout": "start anyway after this long [s, wall]",
+    "max_lag": "largest backlog the paced plant catches up on [s]; beyond it the sim clock slows",
+    "stats_file": "write publish/command counts and stamps here at exit ('' = none)",
+}
 
 
 class PlantNode(Node):
     """Wiring of :class:`ipb_sim.bench.SimulatedBench` to the contract topics."""
 
     def __init__(self):
-        super().__init__("plant")
-        rig = self.declare_parameter("rig", "thesis").value
-        rate = self.declare_parameter("rate", 500.0).value
-        initial = self.declare_parameter("initial_state", [0.0, 0.0, 0.0, 0.0]).value
-        timeout = self.declare_parameter("command_timeout", 0.05).value
-        self.time_scale = self.declare_parameter("time_scale", 1.0).value
-        self.lockstep = self.declare_parameter("lockstep", False).value
-        self.lockstep_timeout = self.declare_parameter("lockstep_timeout", 1.0).value
-        max_lag = self.declare_parameter("max_lag", 0.02).value
-        self.stats_file = self.declare_parameter("stats_file", "").value
-        self.publish_clock = self.declare_parameter("publish_clock", False).value or self.lockstep
+        super().__init__("plant", namespace=contract.NAMESPACE)
+        param = declarer(self, PARAMETERS)
+        rig = param("rig", "thesis")
+        rate = param("rate", 500.0)
+        initial = param("initial_state", [0.0, 0.0, 0.0, 0.0])
+        timeout = param("command_timeout", 0.05)
+        self.time_scale = param("time_scale", 1.0)
+        self.lockstep = param("lockstep", False)
+        self.lockstep_timeout = param("lockstep_timeout", 1.0)
+        max_lag = param("max_lag", 0.02)
+        self.stats_file = param("stats_file", "")
+        self.publish_clock = param("publish_clock", False) or self.lockstep
         # Hold time at 0 until this many nodes listen (the recorder sees the start).
-        self.wait_for = self.declare_parameter("wait_for_subscribers", 0).value
-        self.wait_for_truth = self.declare_parameter("wait_for_truth_subscribers", 0).value
+        self.wait_for = param("wait_for_subscribers", 0)
+        self.wait_for_truth = param("wait_for_truth_subscribers", 0)
         # ...and, optionally, until a controller is publishing (its start-up can take seconds).
-        self.wait_command = self.declare_parameter("wait_for_command", False).value
+        self.wait_command = param("wait_for_command", False)
         self.got_command = False
-        self.wait_until = time.monotonic() + self.declare_parameter("wait_timeout", 10.0).value
+        self.wait_until = time.monotonic() + param("wait_timeout", 10.0)
         self.bench = SimulatedBench(rig, rate, list(initial), timeout)
         self.pacer = Pacer(self.bench.dt, self.time_scale, max_lag)
         self.published = self.commands = 0
         self.stamps = array("d")  # of every JointState published: the summary finds them in the bag
-        self.pub_meas = self.create_publisher(JointState, contract.JOINT_STATES, qos.SENSOR)
-        self.pub_true = self.create_publisher(JointState, contract.SIM_TRUE_JOINT_STATES, qos.SENSOR)
-        self.pub_left = self.create_publisher(Bool, contract.LIMIT_LEFT, qos.LATCHED)
-        self.pub_right = self.create_publisher(Bool, contract.LIMIT_RIGHT, qos.LATCHED)
+        self.pub_meas = self.create_publisher(JointState, relative(contract.JOINT_STATES), qos.SENSOR)
+        self.pub_true = self.create_publisher(JointState, relative(contract.SIM_TRUE_JOINT_STATES), qos.SENSOR)
+        self.pub_left = self.create_publisher(Bool, relative(contract.LIMIT_LEFT), qos.LATCHED)
+        self.pub_right = self.create_publisher(Bool, relative(contract.LIMIT_RIGHT), qos.LATCHED)
         self.pub_clock = self.create_publisher(Clock, "/clock", 10) if self.publish_clock else None
         # the sample timer and the command arrive in one wait-set thread, as raw CDR bytes
         self.fast = FastLoop(self, "ipb-plant-loop")
         self.encoder = JointStateEncoder()
-        self.sub_voltage = self.fast.subscribe(Float64, contract.MOTOR_VOLTAGE, self.on_voltage, qos.COMMAND)
+        self.sub_voltage = self.fast.subscribe(Float64, relative(contract.MOTOR_VOLTAGE), self.on_voltage,
+                                               qos.COMMAND)
+        self.diagnostics = DiagnosticsPublisher(self)
+        self.window = {"samples": 0, "timeouts": 0, "lockstep": 0, "wall": time.monotonic()}
+        self.create_timer(1.0, self.fast.locked(self.on_diagnostics))
         self.t0_stamp = 0.0 if self.publish_clock else time.time()
         self.limits = None
         self.answered, self.sent_wall, self.lockstep_timeouts = True, 0.0, 0
@@ -89,7 +117,8 @@ class PlantNode(Node):
                                f"initial state {list(initial)}")
 
     def check_commanders(self):
-        text = self.commanders.update(endpoint_names(self.get_publishers_info_by_topic(contract.MOTOR_VOLTAGE)))
+        text = self.commanders.update(endpoint_names(self.get_publishers_info_by_topic(
+            self.resolve_topic_name(relative(contract.MOTOR_VOLTAGE)))))
         if text and self.commanders.conflict:
             self.get_logger().error(text)
         elif text:
@@ -154,6 +183,7 @@ class PlantNode(Node):
             if now < self.sent_wall + self.lockstep_timeout:
                 return
             self.lockstep_timeouts += 1
+            self.window["lockstep"] += 1
             self.get_logger().warning("lockstep: no command answered the last sample in time",
                                       throttle_duration_sec=5.0)
         if not self.pacer.due(now, limit=1):
@@ -172,11 +202,21 @@ class PlantNode(Node):
         self.published += 1
         self.stamps.append(stamp)
         self.pub_meas.publish(self.encoder.encode(stamp, s.position, s.velocity))
+        self.window["samples"] += 1
+        self.window["timeouts"] += self.bench.command_timed_out()
         self.pub_true.publish(self.encoder.encode(stamp, s.true_position, s.true_velocity))
         if (s.limit_left, s.limit_right) != self.limits:
             self.limits = (s.limit_left, s.limit_right)
             self.pub_left.publish(Bool(data=s.limit_left))
             self.pub_right.publish(Bool(data=s.limit_right))
+
+    def on_diagnostics(self):
+        now, w = time.monotonic(), self.window
+        level, message, values = plant_report(w["samples"], now - w["wall"], 1.0 / self.bench.dt,
+                                              self.time_scale, w["timeouts"], w["lockstep"], self.started)
+        self.window = {"samples": 0, "timeouts": 0, "lockstep": 0, "wall": now}
+        self.diagnostics.publish("simulation", level, message, values, hardware_id=self.bench.plant.rig.name)
+
 
 def main():
     run(PlantNode)
