@@ -43,7 +43,8 @@ def _run_case(args):
     res = diag.result
     from ipb_sim.diagnose.concealment import concealment
     from ipb_sim.effects import cart_reversal_times
-    fit_reversals = int(cart_reversal_times(rec.t[:diag.cut], rec.q[:diag.cut, 0]).size)
+    fit_reversal_times = cart_reversal_times(rec.t[:diag.cut], rec.q[:diag.cut, 0])
+    fit_reversals = int(fit_reversal_times.size)
     conceal = concealment([e["name"] for e in entry["effects"]], rec.slice(0, diag.cut), diag.nominal,
                           res["fit"]["nominal"]["rms_over_noise"])
     return {"name": entry["name"], "truth": [e["name"] for e in entry["effects"]],
@@ -58,32 +59,72 @@ def _run_case(args):
             "holdout_improvement": res["fit"]["holdout"]["improvement"],
             "candidates": res["fit"]["candidates"],
             "fit_reversals": fit_reversals,
+            "fit_reversal_times": [float(v) for v in fit_reversal_times],
+            "cut_time": float(rec.t[diag.cut]),
             "seconds": time.monotonic() - t0}
 
 
-def _realised_slip(spec, n_rev):
-    """Encoder slip as it happened in the fit part: slipping reversals and total offset [rad]."""
-    events = min(int(spec["events"]), n_rev)
-    return {"events": float(events), "offset": spec["offset"] / spec["events"] * events if spec["events"] else 0.0}
+#: A found slip event matches a true one within this time [s].
+SLIP_MATCH_S = 0.03
+
+
+def _true_slips(spec, row):
+    """True slip events ``[(time, size)]`` in the fit part (uniform slips at the first reversals)."""
+    events = []
+    if spec.get("events"):
+        step = spec["offset"] / spec["events"]
+        events += [(tr, step) for tr in row["fit_reversal_times"][:int(spec["events"])]]
+    k = 1
+    while f"size_{k}" in spec:
+        if spec[f"size_{k}"] != 0.0 and spec[f"time_{k}"] < row["cut_time"]:
+            events.append((spec[f"time_{k}"], spec[f"size_{k}"]))
+        k += 1
+    return sorted(events)
+
+
+def _slip_errors(spec, found, found_se, row):
+    """Per-event comparison: count error, each matched event's size error and 95 % interval check."""
+    true = _true_slips(spec, row)
+    got = [(found[f"time_{k}"], found[f"size_{k}"], found_se.get(f"size_{k}", 0.0))
+           for k in range(1, int(found.get("events", 0)) + 1)]
+    errs, inside, used = {}, [], set()
+    if true:
+        errs["pendulum_encoder_slip.events"] = (len(got) - len(true)) / len(true)
+    for tt, st in true:
+        j = min((j for j in range(len(got)) if j not in used and abs(got[j][0] - tt) <= SLIP_MATCH_S),
+                key=lambda j: abs(got[j][0] - tt), default=None)
+        if j is None:
+            errs[f"pendulum_encoder_slip.size@{tt:.2f}s"] = -1.0  # missed: counts as a 100 % error
+            continue
+        used.add(j)
+        errs[f"pendulum_encoder_slip.size@{tt:.2f}s"] = (got[j][1] - st) / abs(st)
+        inside.append(("pendulum_encoder_slip.size", abs(got[j][1] - st) <= 1.96 * got[j][2]))
+    row["slip_events"] = {"true": len(true), "found": len(got), "matched": len(used),
+                          "false": len(got) - len(used)}
+    return errs, inside
 
 
 def _param_errors(row):
     errs = {}
+    row["interval_checks"] = []
     for spec in row["truth_params"]:
         name = spec["name"]
         if name not in row["found_params"]:
             continue
         found = row["found_params"][name]
+        se = row["found_stderr"][name]
         if name == "pendulum_encoder_slip":
-            # Only the reversals inside the fit part can be identified: compare what happened there.
-            spec = {"name": name, **_realised_slip(spec, row["fit_reversals"])}
-            found = _realised_slip(found, row["fit_reversals"])
+            e, inside = _slip_errors(spec, found, se, row)
+            errs.update(e)
+            row["interval_checks"] += inside
+            continue
         for key, true in spec.items():
             if key == "name" or true == 0:
                 continue
             got = found.get(key)
             if got is not None:
                 errs[f"{name}.{key}"] = (got - true) / abs(true)
+                row["interval_checks"].append((f"{name}.{key}", abs(got - true) <= 1.96 * se.get(key, 0.0)))
     return errs
 
 
@@ -139,6 +180,26 @@ def _print_concealment(rows, n_eff, concealed):
     missed = [r["name"] for r in eff if not r["concealment_detail"]["concealed_by"]]
     if missed:
         print(f"  NOT concealed by either criterion: {', '.join(missed)}")
+
+
+def _print_coverage(rows):
+    """Share of true values inside the stated 95 % intervals (found value +- 1.96 stderr)."""
+    per = defaultdict(list)
+    for row in rows:
+        for key, inside in row.get("interval_checks", []):
+            per[key].append(bool(inside))
+    allc = [v for vals in per.values() for v in vals]
+    if not allc:
+        return
+    print(f"95 % interval coverage (true value inside found +- 1.96 stderr): {sum(allc)}/{len(allc)} "
+          f"= {100 * sum(allc) / len(allc):.0f} %")
+    for key, vals in sorted(per.items()):
+        print(f"  {key}: {sum(vals)}/{len(vals)}")
+    slips = [r["slip_events"] for r in rows if "slip_events" in r]
+    if slips:
+        print(f"slip events in the fit parts: true {sum(s['true'] for s in slips)}, found "
+              f"{sum(s['found'] for s in slips)}, matched {sum(s['matched'] for s in slips)}, "
+              f"false {sum(s['false'] for s in slips)}")
 
 
 def main(argv=None):
@@ -204,6 +265,7 @@ def main(argv=None):
     if errs:
         print(f"parameter recovery: {within}/{len(errs)} within +-25 %, median |error| "
               f"{100 * float(np.median(np.abs(errs))):.1f} %")
+    _print_coverage(rows)
     _print_concealment(rows, n_eff, concealed)
     print(f"diagnosis time per case: median {float(np.median([r['seconds'] for r in rows])):.1f} s "
           f"(total {time.monotonic() - t0:.0f} s, {args.jobs} job(s))")

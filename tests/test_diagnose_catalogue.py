@@ -33,13 +33,40 @@ def test_grid_points_build_valid_terms(name, ctx):
     assert all(s > 0 and lo < hi for s, lo, hi in scales.values())
 
 
-def test_slip_grid_offset_is_least_squares_fit_of_a_step_residual(ctx):
+def test_slip_grid_has_one_event_per_stepping_reversal(ctx):
     from ipb_sim.effects import cart_reversal_times
     rev = cart_reversal_times(ctx.rec.t, ctx.rec.q[:, 0])
     r = np.zeros((ctx.rec.t.size, 2))
-    r[:, 1] = -0.002 * (ctx.rec.t >= rev[0])  # one lost step of 2 mrad at the first reversal
+    r[:, 1] = -0.002 * (ctx.rec.t >= rev[0]) + 0.0012 * (ctx.rec.t >= rev[2])  # two steps, either sign
+    r[:, 1] += np.random.default_rng(1).normal(0.0, 2e-4, ctx.rec.t.size)
     grid = SPECS["pendulum_encoder_slip"].grid(Context(ctx.model, ctx.rec, r, np.ones(2)))
-    assert grid[0]["events"] == 1.0 and grid[0]["offset"] == pytest.approx(-0.002)
+    assert len(grid) == 1
+    point = grid[0]
+    assert point["time_1"] == pytest.approx(rev[0], abs=0.01) and point["size_1"] == pytest.approx(-0.002, rel=0.1)
+    assert point["time_2"] == pytest.approx(rev[2], abs=0.01) and point["size_2"] == pytest.approx(0.0012, rel=0.15)
+    assert "size_3" not in point
+    scales = SPECS["pendulum_encoder_slip"].scale(ctx, point)
+    assert set(scales) == {"size_1", "size_2"}
+
+
+def test_slip_report_lists_the_events_only():
+    spec = SPECS["pendulum_encoder_slip"]
+    params = {"events": 0.0, "offset": 0.0, "time_1": 2.0, "size_1": 0.001, "time_2": 1.0, "size_2": -0.003,
+              "time_3": 0.0, "size_3": 0.0}
+    shown, errs, text = spec.describe(params, {"size_1": 1e-4, "size_2": 2e-4}, {})
+    assert shown == {"events": 2.0, "offset": pytest.approx(-0.002), "time_1": 1.0, "size_1": -0.003,
+                     "time_2": 2.0, "size_2": 0.001}
+    assert errs["size_1"] == 2e-4 and "2 slip event(s)" in text
+
+
+def test_delay_grid_is_whole_samples_in_three_start_groups(ctx):
+    spec = SPECS["input_delay"]
+    grid = spec.grid(ctx)
+    samples = [p["delay"] / ctx.rec.dt for p in grid]
+    whole = [s for s in samples if s >= 1]
+    np.testing.assert_allclose(whole, np.round(whole))
+    assert max(whole) * ctx.rec.dt >= 0.08  # covers delays of tens of ms
+    assert {spec.start_groups(p) for p in grid} == {0, 1, 2}
 
 
 @pytest.mark.parametrize("rig_change,effect,reason", [
@@ -70,8 +97,10 @@ def test_discrete_parameter_walks_to_the_lowest_cost_neighbour():
     from types import SimpleNamespace
     from ipb_sim.diagnose.candidates import Engine
     from ipb_sim.diagnose.catalogue import SPECS
+    from dataclasses import replace
     engine = Engine.__new__(Engine)
-    engine.specs = {"pendulum_encoder_slip": SPECS["pendulum_encoder_slip"]}
+    # A discrete count held in the fit and stepped afterwards (the mechanism, on a slip count).
+    engine.specs = {"pendulum_encoder_slip": replace(SPECS["pendulum_encoder_slip"], fixed=("events",))}
     key = "pendulum_encoder_slip.events"
 
     class Prob:

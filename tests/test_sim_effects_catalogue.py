@@ -16,7 +16,9 @@ CONTRACT = {
     "pendulum_air_drag": {"coefficient": "N m s^2"},
     "input_delay": {"delay": "s"},
     "voltage_deadzone": {"threshold": "V"},
-    "pendulum_encoder_slip": {"events": "count", "offset": "rad"},
+    # Uniform slips (events, offset) plus up to 24 events as they happen (time_k s, size_k rad).
+    "pendulum_encoder_slip": {"events": "count", "offset": "rad",
+                              **{f"{p}_{k}": u for k in range(1, 25) for p, u in (("time", "s"), ("size", "rad"))}},
     "belt_compliance": {"stiffness": "N/m", "damping": "N s/m"},
     "track_tilt": {"angle": "rad"},
 }
@@ -28,6 +30,7 @@ EXAMPLES = [
     {"name": "input_delay", "delay": 0.013},
     {"name": "voltage_deadzone", "threshold": 0.7},
     {"name": "pendulum_encoder_slip", "events": 3, "offset": 0.02},
+    {"name": "pendulum_encoder_slip", "time_1": 0.4, "size_1": 0.0012, "time_2": 0.9, "size_2": -0.0006},
     {"name": "belt_compliance", "stiffness": 3e4, "damping": 4.0},
     {"name": "track_tilt", "angle": 0.01},
 ]

@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from ipb_sim.effects.encoder_slip import (REVERSAL_HYSTERESIS, PendulumEncoderSlip,
-                                          cart_reversal_times)
+from ipb_sim.effects.encoder_slip import (MAX_EVENTS, REVERSAL_HYSTERESIS, PendulumEncoderSlip,
+                                          cart_reversal_times, event_params)
 from ipb_sim.plant import Plant
 from ipb_sim.terms import TermError
 from sim_effects_rigs import thesis
@@ -67,3 +67,36 @@ def test_zero_events_means_no_slip():
 def test_events_must_be_a_whole_number(events):
     with pytest.raises(TermError, match="events"):
         PendulumEncoderSlip(events=events, offset=0.1)
+
+
+def test_events_jump_by_their_own_sizes_at_their_times():
+    q = np.zeros((T.size, 2))
+    term = PendulumEncoderSlip(**event_params([0.5, 2.0, 1.2], [0.003, 0.001, -0.002]))
+    out = term.transform_measurement(T, q)[:, 1]
+    expected = 0.003 * (T >= 0.5) - 0.002 * (T >= 1.2) + 0.001 * (T >= 2.0)
+    np.testing.assert_allclose(out, expected, atol=1e-15)
+    times, sizes = term.events()
+    np.testing.assert_array_equal(times, [0.5, 1.2, 2.0])
+    np.testing.assert_array_equal(sizes, [0.003, -0.002, 0.001])
+
+
+def test_unnamed_slots_are_zero_and_left_out_of_the_rig_form():
+    term = PendulumEncoderSlip(time_3=1.0, size_3=0.002)
+    assert term.params["size_1"] == 0.0 and term.params["events"] == 0.0
+    assert term.to_dict() == {"name": "pendulum_encoder_slip", "time_3": 1.0, "size_3": 0.002}
+    assert PendulumEncoderSlip(**{k: v for k, v in term.to_dict().items() if k != "name"}).params == term.params
+
+
+def test_uniform_and_event_slips_add():
+    x = 0.05 * np.sin(2 * np.pi * 0.5 * T)  # reversals at 0.5, 1.5, 2.5, 3.5 s
+    q = np.stack([x, np.zeros_like(x)], axis=1)
+    both = PendulumEncoderSlip(events=2, offset=0.02, time_1=3.0, size_1=0.005).transform_measurement(T, q)
+    uniform = PendulumEncoderSlip(events=2, offset=0.02).transform_measurement(T, q)
+    np.testing.assert_allclose(both[:, 1] - uniform[:, 1], 0.005 * (T >= 3.0), atol=1e-15)
+
+
+def test_too_many_events_or_negative_times_are_rejected():
+    with pytest.raises(TermError, match="at most"):
+        event_params(np.arange(MAX_EVENTS + 1.0), np.ones(MAX_EVENTS + 1))
+    with pytest.raises(TermError, match="time_1"):
+        PendulumEncoderSlip(time_1=-1.0, size_1=0.001)

@@ -20,7 +20,8 @@ with the findings accepted so far):
   not white);
 * ``residual_correlation``: correlation of the reference residual with the
   change the effect makes to the prediction (its signature in this recording);
-* parameters with standard errors from the Jacobian, inflated by ``sqrt(tau)``.
+* parameters with standard errors from the Jacobian, inflated for the residual's correlation
+  (:meth:`Engine.stderr_inflation`).
 """
 import math
 from dataclasses import dataclass, field
@@ -125,7 +126,8 @@ class Engine:
                     for key in model.terms[model.term_index(name)].param_names:
                         model.add_term_param(name, key, 1.0)
                         if not self.specs[name].structural:
-                            model.free[f"{name}.{key}"].nominal = self.specs[name].neutral[key]
+                            model.free[f"{name}.{key}"].nominal = self.specs[name].neutral.get(
+                                key, model.terms[model.term_index(name)].params[key])
             self._models[structural] = model
         return self._models[structural]
 
@@ -186,8 +188,8 @@ class Engine:
         prob = self.problem(model)
         names = self.nominal_names(model)
         for e in effects:
-            spec = self.specs[e]
-            names += [f"{e}.{k}" for k in model.terms[model.term_index(e)].param_names if k not in spec.fixed]
+            if e != grid_effect:
+                names += self.fitted_names(e, model, values)
         if grid_effect is None:
             fit = prob.fit(values, names, states=states, max_nfev=max_iter)
             return self._finish(tuple(effects), model, {**values, **fit.values}, fit)
@@ -212,10 +214,11 @@ class Engine:
             for key, (scale, lo, hi) in spec.scale(ctx, point).items():
                 p = model.free[f"{grid_effect}.{key}"]
                 p.scale, p.lower, p.upper = scale, lo, hi
-            fit = prob.fit(trial, names, states=states, max_nfev=max_iter)
+            pnames = names + self.fitted_names(grid_effect, model, trial)
+            fit = prob.fit(trial, pnames, states=states, max_nfev=max_iter)
             trial = {**trial, **fit.values}
             if spec.fixed:
-                trial, fit = self._profile_fixed(prob, grid_effect, trial, fit, names, grid, max_iter)
+                trial, fit = self._profile_fixed(prob, grid_effect, trial, fit, pnames, grid, max_iter)
             if result is None or fit.cost < result[1].cost:
                 result = (trial, fit, point)
         values, fit, point = result
@@ -224,6 +227,21 @@ class Engine:
             p = model.free[f"{grid_effect}.{key}"]
             p.scale, p.lower, p.upper = scale, lo, hi
         return self._finish(tuple(effects), model, values, fit)
+
+    def fitted_names(self, effect, model, values):
+        """Free-parameter names of ``effect`` a fit moves at ``values``.
+
+        Not its discrete (``fixed``) or ``held`` parameters, and for a sparse
+        effect not the parameters at 0 (events that do not happen).
+        """
+        spec = self.specs[effect]
+        out = []
+        for key in model.terms[model.term_index(effect)].param_names:
+            full = f"{effect}.{key}"
+            if key in spec.fixed or key in spec.held or (spec.sparse and values.get(full, 0.0) == 0.0):
+                continue
+            out.append(full)
+        return out
 
     def _profile_fixed(self, prob, effect, values, fit, names, grid, max_iter):
         """Step the effect's discrete parameters (held fixed in the fit) to neighbouring grid values.
@@ -253,7 +271,7 @@ class Engine:
         return values, fit
 
     def _finish(self, effects, model, values, fit):
-        hold = self.holdout(model, values, fit.states)
+        hold = self.holdout(model, values, fit.states, effects=effects)
         w = self.weights
         r = hold[self.cut:]
         ss = (r[:, 0] * w[0]) ** 2 * (0 in model.signals()) + (r[:, 1] * w[1]) ** 2 * (1 in model.signals())
@@ -263,11 +281,15 @@ class Engine:
         return Score(effects, values, stderr, fit.cost, fit.n_res, fit.residual, hold, float(ss.sum()),
                      blocks, fit.states, model, cov=fit.cov, cov_names=fit.cov_names)
 
-    def holdout(self, model, values, train_states, max_iter=8):
+    def holdout(self, model, values, train_states, max_iter=8, effects=()):
         """Residual on the whole recording with parameters fixed and segment states estimated.
 
         Segments before the split start from the fit's states; the held-out
         segments start from the smoothed data; all states are then refined.
+        An effect made of events (``spec.holdout_events``, e.g. encoder slips)
+        cannot predict the held-out part's events from the fit part's: like the
+        segment states, their sizes are estimated there (found by the same rule
+        as in the fit part), everything else stays fixed.
         """
         prob = self.problem(model, self.rec, cut=self.cut)
         states = prob.initial_states(values)
@@ -275,9 +297,39 @@ class Engine:
         k = min(nfit, train_states.shape[0])
         states[:k] = train_states[:k] if train_states.shape[1] == states.shape[1] else states[:k]
         fit = prob.fit(values, [], states=states, max_nfev=max_iter)
+        for e in effects:
+            hook = self.specs[e].holdout_events
+            if hook is None:
+                continue
+            extra = hook(Context(model, self.rec, fit.residual, self.weights), values, e,
+                         float(self.rec.t[self.cut]))
+            if not extra:
+                continue
+            names = []
+            for key, (value, scale) in extra.items():
+                if scale is not None:
+                    p = model.free[key]
+                    p.scale, p.lower, p.upper = scale, -math.inf, math.inf
+                    names.append(key)
+            trial = {**values, **{k: v for k, (v, _) in extra.items()}}
+            fit = prob.fit(trial, names, states=fit.states, max_nfev=max_iter)
         return fit.residual
 
     # --- evidence ----------------------------------------------------------------------------
+    def stderr_inflation(self, score):
+        """Factor on the Jacobian standard errors for the residual's correlation.
+
+        The fit uses every ``stride``-th sample; its Jacobian errors assume those
+        are independent.  With ``tau`` the residual's integrated autocorrelation
+        time at the full rate, one strided sample is worth ``min(1, stride / tau)``
+        independent ones, so the errors grow by ``sqrt(max(1, tau / stride))``
+        (multiplying by ``sqrt(tau)`` alone counted the stride twice and made the
+        stated intervals ``sqrt(stride)`` too wide).
+        """
+        sig = score.model.signals()
+        tau = float(np.mean([autocorrelation_time(score.train_residual[:, s]) for s in sig]))
+        return math.sqrt(max(1.0, tau / stride_for(self.train)))
+
     def evidence(self, cand, ref):
         """Evidence dict of ``cand`` against ``ref`` (see module docstring)."""
         w = self.weights
@@ -290,10 +342,9 @@ class Engine:
         tau = float(np.mean([autocorrelation_time(cand.train_residual[:, s]) for s in sig]))
         n_full = self.train.t.size * len(sig)
         n_eff = max(2.0, n_full / tau)
-        k = sum(1 for key in cand.values if key.split(".")[0] in cand.effects
-                and key.split(".")[1] not in self.specs[key.split(".")[0]].fixed) \
-            - sum(1 for key in ref.values if key.split(".")[0] in ref.effects
-                  and key.split(".")[1] not in self.specs[key.split(".")[0]].fixed)
+        # Parameters the candidate fitted beyond the reference's (held and sparse ones do not count).
+        k = sum(1 for key in cand.cov_names if key.split(".")[0] in cand.effects) \
+            - sum(1 for key in ref.cov_names if key.split(".")[0] in ref.effects)
         ratio = max(cand.train_cost, 1e-300) / max(ref.train_cost, 1e-300)
         d_ll = -n_eff * math.log(ratio)
         sig_change = rr - rc
@@ -305,21 +356,26 @@ class Engine:
         lr_h = n_eff_h * math.log(max(ref.holdout_cost, 1e-300) / max(cand.holdout_cost, 1e-300))
         d = ref.holdout_blocks - cand.holdout_blocks
         t_stat = float(np.mean(d) / (np.std(d, ddof=1) / math.sqrt(d.size))) if np.std(d) > 0 else 0.0
-        tau_c = float(np.mean([autocorrelation_time(cand.train_residual[:, s]) for s in sig]))
+        inflate = self.stderr_inflation(cand)
         new_effect = [e for e in cand.effects if e not in ref.effects]
         zmin = math.inf
         params, stderr = {}, {}
         for e in new_effect:
-            for key in cand.model.terms[cand.model.term_index(e)].param_names:
+            spec = self.specs[e]
+            term = cand.model.terms[cand.model.term_index(e)]
+            p_e, se_e = {}, {}
+            for key in term.param_names:
                 full = f"{e}.{key}"
-                params[key] = float(cand.values[full])
+                p_e[key] = float(cand.values[full])
                 if full in cand.stderr:
-                    se = cand.stderr[full] * math.sqrt(tau_c)
-                    stderr[key] = float(se)
+                    se = cand.stderr[full] * inflate
+                    se_e[key] = float(se)
                     if se > 0:
-                        zmin = min(zmin, abs(params[key]) / se)
-                    else:
-                        zmin = min(zmin, math.inf)
+                        zmin = min(zmin, abs(p_e[key]) / se)
+            if spec.describe is not None:
+                p_e, se_e, _ = spec.describe(p_e, se_e, term.units)
+            params.update(p_e)
+            stderr.update(se_e)
         return {
             "heldout_improvement": float(1.0 - cand.holdout_cost / max(ref.holdout_cost, 1e-300)),
             "heldout_t": t_stat,

@@ -13,7 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..effects import cart_reversal_times
+from ..effects.encoder_slip import MAX_EVENTS, event_params
 from ..terms import term_class
+from .slips import detect_slips
 
 
 @dataclass
@@ -42,6 +44,15 @@ class EffectSpec:
     #: Optional ``point -> label``: the best grid point of *each* label is fitted and the
     #: fit with the lowest fit-part cost kept (for effects whose cost has separate basins).
     start_groups: object = None
+    #: Parameters held at the grid point's value (not fitted, not stepped, e.g. event times).
+    held: tuple = ()
+    #: Sparse parameters: those at 0 in the start point are held at 0 (events that did not happen).
+    sparse: bool = False
+    #: Optional ``(params, stderr, units) -> (params, stderr, text)``: what a report shows.
+    describe: object = None
+    #: Optional ``(ctx, values, effect, t_cut) -> {name: (value, scale or None)}``: events of
+    #: the held-out part (after ``t_cut``) whose sizes are estimated there (scale not None).
+    holdout_events: object = None
 
 
 def _mgl(ctx):
@@ -89,8 +100,40 @@ def _grid_cart_coulomb(ctx):
     return [{"force": f * fu} for f in (0.002, 0.005, 0.01, 0.02, 0.04, 0.08, 0.15)]
 
 
+#: Whole-sample delays of the delay grid (1 .. 45 samples, about x1.4 apart).
+DELAY_SAMPLES = (1, 2, 3, 4, 6, 8, 11, 16, 23, 32, 45)
+#: Delays shorter than a sample (fractions of it) are searched too: a sub-sample delay is a phase lag.
+SUB_SAMPLE = (0.25, 0.5)
+#: Edges [s] of the delay start groups: one fit from the best whole-sample start of each.
+DELAY_GROUP_EDGES = (0.0025, 0.012)
+
+
 def _grid_delay(ctx):
-    return [{"delay": d} for d in (0.001, 0.002, 0.004, 0.008, 0.015, 0.03, 0.06)]
+    """Delays of whole samples first (the cost is smooth within a sample, not across many).
+
+    The interval-mean delay (:mod:`ipb_sim.effects.input_delay`) is exact at
+    whole samples and linear in between, so the fit's cost is a chain of
+    parabolas with a kink at every sample, and a refit nominal model absorbs
+    part of a long delay (as a larger moving mass or a slower motor): a
+    gradient fit started one basin away stops there (a 32 ms delay came back
+    at a few ms, explained better by a soft belt).  Every whole-sample delay of
+    :data:`DELAY_SAMPLES` is scored at the start, the best of each start group
+    (:func:`_delay_group`: short, middle, long) is fitted, and the fit refines
+    the delay continuously; the cheapest fit is kept.
+    """
+    dt = float(ctx.rec.dt)
+    return [{"delay": f * dt} for f in SUB_SAMPLE] + [{"delay": k * dt} for k in DELAY_SAMPLES]
+
+
+def _delay_group(point):
+    """Start group of a delay: 0 below 2.5 ms, 1 below 12 ms, 2 above."""
+    return sum(point["delay"] > edge for edge in DELAY_GROUP_EDGES)
+
+
+def _scale_delay(ctx, start):
+    dt = float(ctx.rec.dt)
+    return {"delay": (max(0.3 * start["delay"], 0.5 * dt) if start["delay"] >= dt else 0.3 * dt,
+                      0.0, math.inf)}
 
 
 def _grid_deadzone(ctx):
@@ -102,18 +145,56 @@ def _grid_tilt(ctx):
 
 
 def _grid_slip(ctx):
-    """Every ``events`` count, with the best total offset by linear least squares."""
+    """One start: a jump at each cart reversal where the reference residual steps (:mod:`.slips`).
+
+    Reversals without a significant step get no event (their sizes are held
+    at 0); the fit then refines the sizes of the events found.
+    """
     t, x = ctx.rec.t, ctx.rec.q[:, 0]
     rev = cart_reversal_times(t, x)
-    out = []
-    r = ctx.residual[:, 1]
-    for events in range(1, min(rev.size, 30) + 1):
-        basis = np.searchsorted(rev[:events], t, side="right") / events
-        denom = float(basis @ basis)
-        if denom <= 0:
-            continue
-        out.append({"events": float(events), "offset": float(basis @ r / denom)})
+    count = 2 * math.pi / ctx.model.rig.encoders["counts_per_rev"]
+    times, sizes, _ = detect_slips(t, ctx.residual[:, 1], rev, count)
+    if times.size > MAX_EVENTS:  # keep the largest
+        keep = np.sort(np.argsort(-np.abs(sizes))[:MAX_EVENTS])
+        times, sizes = times[keep], sizes[keep]
+    return [event_params(times, sizes)]
+
+
+def _scale_slip(ctx, start):
+    count = 2 * math.pi / ctx.model.rig.encoders["counts_per_rev"]
+    return {k: (max(0.3 * abs(v), 0.3 * count), -math.inf, math.inf)
+            for k, v in start.items() if k.startswith("size_") and v != 0.0}
+
+
+def _holdout_slips(ctx, values, effect, t_cut):
+    """Slips at the held-out part's reversals, put into the slots the fit part left empty."""
+    t, x = ctx.rec.t, ctx.rec.q[:, 0]
+    rev = cart_reversal_times(t, x)
+    rev = rev[rev > t_cut]
+    count = 2 * math.pi / ctx.model.rig.encoders["counts_per_rev"]
+    times, sizes, _ = detect_slips(t, ctx.residual[:, 1], rev, count)
+    free = [k for k in range(1, MAX_EVENTS + 1) if values.get(f"{effect}.size_{k}", 0.0) == 0.0]
+    out = {}
+    for k, tk, sk in zip(free, times, sizes):
+        out[f"{effect}.time_{k}"] = (float(tk), None)
+        out[f"{effect}.size_{k}"] = (float(sk), max(0.3 * abs(sk), 0.3 * count))
     return out
+
+
+def _describe_slip(params, stderr, units):
+    """Slip events as a report shows them: their number, times and sizes (zero slots dropped)."""
+    events = [(params[f"time_{k}"], params[f"size_{k}"], stderr.get(f"size_{k}", 0.0))
+              for k in range(1, MAX_EVENTS + 1) if params.get(f"size_{k}", 0.0) != 0.0]
+    events.sort()
+    shown = {"events": float(len(events)), "offset": float(sum(e[1] for e in events))}
+    errs = {"events": 0.0, "offset": float(math.sqrt(sum(e[2] ** 2 for e in events)))}
+    for k, (tk, sk, ek) in enumerate(events, 1):
+        shown[f"time_{k}"], shown[f"size_{k}"] = float(tk), float(sk)
+        errs[f"time_{k}"], errs[f"size_{k}"] = 0.0, float(ek)
+    listed = ", ".join(f"{1e3 * sk:+.2g} mrad at {tk:.2f} s" for tk, sk, _ in events[:8])
+    more = f" and {len(events) - 8} more" if len(events) > 8 else ""
+    text = f"{len(events)} slip event(s), total {1e3 * shown['offset']:+.3g} mrad: {listed}{more}"
+    return shown, errs, text
 
 
 def _grid_belt(ctx):
@@ -159,7 +240,7 @@ SPECS = {
     "input_delay": EffectSpec(
         "input_delay", "a transport delay of the motor input",
         "right after each voltage step", ("cart", "input"),
-        _grid_delay, lambda c, s: _rel(s, "delay"), neutral={"delay": 0.0}),
+        _grid_delay, _scale_delay, neutral={"delay": 0.0}, start_groups=_delay_group),
     "voltage_deadzone": EffectSpec(
         "voltage_deadzone", "a dead zone of the motor drive (small voltages do nothing)",
         "at small voltages and voltage zero crossings", ("cart", "input"),
@@ -167,8 +248,9 @@ SPECS = {
     "pendulum_encoder_slip": EffectSpec(
         "pendulum_encoder_slip", "pendulum-encoder counts lost when the cart reverses",
         "steps of the measured angle at cart reversals", ("cart", "pendulum", "cart_reversals"),
-        _grid_slip, lambda c, s: {"offset": (max(abs(s["offset"]), 1e-4) * 0.3, -math.inf, math.inf)},
-        fixed=("events",), neutral={"events": 0.0, "offset": 0.0}),
+        _grid_slip, _scale_slip,
+        held=("events", "offset") + tuple(f"time_{k}" for k in range(1, MAX_EVENTS + 1)), sparse=True,
+        describe=_describe_slip, holdout_events=_holdout_slips, neutral={"events": 0.0, "offset": 0.0}),
     "belt_compliance": EffectSpec(
         "belt_compliance", "an elastic drive belt between motor pulley and cart",
         "oscillation of the cart after voltage steps", ("cart", "input", "motor"),

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..terms import registered_names
 from . import catalogue, localise, verdict
+from . import ties as ties_rule
 from .candidates import Engine, autocorrelation_time
 from .data import MIN_SAMPLES
 from .errors import DiagnoseError
@@ -137,16 +138,17 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
         if pair:
             findings = pair
             base = pair[0][1]
+    head_to_head = []
     if ranked:
-        best = ranked[0]
+        # h10open: the tie rule (diagnose/ties.py) fits correlated findings on top of each other.
+        best, dropped, tied, head_to_head = ties_rule.resolve(
+            engine, nominal, ranked, lambda a, b: signature_correlation(nominal, a, b, engine.weights), say)
         findings.append(best)
         base = best[1]
-        tied = [r for r in ranked[1:]
-                if verdict.tie(best, r, signature_correlation(nominal, best[1], r[1], engine.weights))]
         ties = [[best[0], r[0]] for r in tied]
         # Step 2 tries every other effect with some support on the fit part: one effect can
         # hide another until it is modelled.
-        rest = [r for r in scored if r[0] != best[0] and r not in tied
+        rest = [r for r in scored if r[0] != best[0] and r not in tied and r[0] not in dropped
                 and r[2]["fit_improvement"] >= verdict.MIN_FIT_FOR_SECOND_ROUND]
         # Step 2: greedy forward selection on top of the findings so far.
         while rest and len(findings) < max_findings:
@@ -170,6 +172,7 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
     result = _result(rec, rig, engine, nominal, improved, findings, ties, scored, skipped, everything,
                      win, reg, signals, noise, len(pairs))
     result["fit"]["pairs"] = pairs
+    result["fit"]["head_to_head"] = head_to_head
     result["fit"]["seconds"] = float(time.monotonic() - t_start)
     return Diagnosis(result, rec, engine.cut, nominal, improved, improved_rig, engine.weights, signals)
 
@@ -261,19 +264,22 @@ def _units(score, name):
 def _finding_json(name, cand, ev, final, specs, engine):
     spec = specs[name]
     term = final.model.terms[final.model.term_index(name)]
-    tau = float(np.mean([autocorrelation_time(final.train_residual[:, s]) for s in final.model.signals()]))
+    inflate = engine.stderr_inflation(final)  # h10open: correlation of the strided residual
     params, stderr = {}, {}
     for key in term.param_names:
         full = f"{name}.{key}"
         params[key] = _clean(final.values[full], key, spec)
         if full in final.stderr:
-            stderr[key] = float(final.stderr[full] * math.sqrt(tau))
+            stderr[key] = float(final.stderr[full] * inflate)
         else:
             stderr[key] = 0.0  # held at its grid value (a count)
     units = _units(final, name)
     main = [k for k in term.param_names if k not in spec.fixed]
     shown = ", ".join(f"{k} = {params[k]:.3g} ± {stderr[k]:.2g} {units.get(k, '')}".strip() for k in main)
     extra = "".join(f", {k} = {params[k]:.0f}" for k in term.param_names if k in spec.fixed)
+    if spec.describe is not None:  # h10open: sparse effects (slip events) show what happened
+        params, stderr, shown = spec.describe(params, stderr, units)
+        extra = ""
     summary = (f"{spec.words[0].upper()}{spec.words[1:]} ({shown}{extra}) cuts the held-out prediction "
                f"error by {100 * ev['heldout_improvement']:.0f} %; its signature: {spec.signature}.")
     evidence = {k: float(v) for k, v in ev.items() if not k.startswith("_")}

@@ -91,9 +91,12 @@ def simulate_case(case, base="thesis"):
     rng = np.random.default_rng(case.seed)
     if not case.perturb:
         case.perturb = perturbation(rng)
-    rig = true_rig(base, case)
     t = np.arange(0.0, case.duration, 1.0 / RATE_HZ)
     u, theta0 = excitation(case.excitation, t, rng, base.voltage_limit)
+    if any("random_share" in e for e in case.effects):  # h10open: random-size slips
+        case.effects = resolve_random_slips(case, Plant(true_rig(base, _without_slips(case))),
+                                            t, u, theta0, base)
+    rig = true_rig(base, case)
     plant = Plant(rig)
     states = plant.simulate([0.0, theta0, 0.0, 0.0], t, u)
     jitter = np.clip(rng.normal(0.0, JITTER_S, t.size), -4 * JITTER_S, 4 * JITTER_S)
@@ -104,6 +107,38 @@ def simulate_case(case, base="thesis"):
     truth = states[:, :2] + jitter[:, None] * states[:, 2:4]
     measured = Encoders(base).quantize(plant.measure(stamps, truth))
     return stamps, measured, t, u, states
+
+
+def _without_slips(case):
+    return Case(case.name, [e for e in case.effects if "random_share" not in e], case.excitation,
+                case.seed, case.duration, case.perturb)
+
+
+def resolve_random_slips(case, plant, t, u, theta0, base):
+    """The case's effects with each random slip entry replaced by explicit events.
+
+    An entry ``{"name": "pendulum_encoder_slip", "random_share": p, "max_counts": c}``
+    slips at each cart reversal of the (slip-free) true motion with probability
+    ``p``, by 1 .. ``c`` pivot counts of random sign (the thesis's stray counts,
+    section 5.3.1); the events become ``time_k``/``size_k`` parameters, so the
+    manifest holds the truth.  Its own random stream (seeded by the case) leaves
+    the excitation and perturbation draws unchanged.
+    """
+    from ..effects.encoder_slip import MAX_EVENTS, event_params
+    from ..effects import cart_reversal_times
+    states = plant.simulate([0.0, theta0, 0.0, 0.0], t, u)
+    rev = cart_reversal_times(t, states[:, 0])
+    count = 2 * math.pi / base.encoders["counts_per_rev"]
+    rng = np.random.default_rng(case.seed + 7919)
+    out = []
+    for spec in case.effects:
+        if "random_share" not in spec:
+            out.append(spec)
+            continue
+        hit = rev[rng.random(rev.size) < spec["random_share"]][:MAX_EVENTS]
+        sizes = rng.integers(1, int(spec.get("max_counts", 4)) + 1, hit.size) * rng.choice([-1, 1], hit.size)
+        out.append({"name": "pendulum_encoder_slip", **event_params(hit, sizes * count)})
+    return out
 
 
 def write_case(case, folder, base="thesis"):
@@ -163,6 +198,20 @@ PAIRS = [
     ({"name": "input_delay", "delay": 0.0006}, {"name": "cart_coulomb_friction", "force": 0.025}, "chirp"),
 ]
 
+#: Random-size slips (h10open, issue 10 s.6): at a random half of the cart reversals, 1 .. 4
+#: counts of either sign, as the thesis describes (the catalogue fits one jump per event).
+RANDOM_SLIPS = [{"name": "pendulum_encoder_slip", "random_share": 0.5, "max_counts": c} for c in (2, 3, 4)]
+
+#: Delay + friction pairs (h10open, issue 10 s.6: a delay with friction came back as friction, a
+#: soft belt and a 1 ms delay on an independent model's recordings).
+DELAY_PAIRS = [
+    ({"name": "input_delay", "delay": 0.002}, {"name": "pendulum_coulomb_friction", "torque": 2e-4},
+     "steps_swing"),
+    ({"name": "input_delay", "delay": 0.006}, {"name": "pendulum_coulomb_friction", "torque": 2.5e-4},
+     "steps_swing"),
+    ({"name": "input_delay", "delay": 0.001}, {"name": "cart_coulomb_friction", "force": 0.03}, "steps"),
+]
+
 NULL_EXCITATIONS = ("swing", "steps", "chirp", "steps_swing", "swing", "steps", "chirp", "steps_swing",
                     "swing", "steps")
 
@@ -176,6 +225,13 @@ def suite_cases(seed=0):
             k += 1
     for j, (a, b, exc) in enumerate(PAIRS):
         cases.append(Case(f"pair_{a['name']}+{b['name']}", [dict(a), dict(b)], exc, seed * 1000 + k))
+        k += 1
+    for j, spec in enumerate(RANDOM_SLIPS):
+        cases.append(Case(f"pendulum_encoder_slip_random_{j + 1}", [dict(spec)], "steps_swing", seed * 1000 + k))
+        k += 1
+    for j, (a, b, exc) in enumerate(DELAY_PAIRS):
+        cases.append(Case(f"pair_{a['name']}_{a['delay'] * 1e3:g}ms+{b['name']}", [dict(a), dict(b)], exc,
+                          seed * 1000 + k))
         k += 1
     for j, exc in enumerate(NULL_EXCITATIONS):
         cases.append(Case(f"null_{j + 1}_{exc}", [], exc, seed * 1000 + k))

@@ -1,0 +1,211 @@
+"""``ipb diagnose`` on open-loop recordings from an independently written generator.
+
+Usage::
+
+    python benchmarks/diagnose_independent.py [--only NAME ...] [--jobs 2] [--out rows.json]
+
+The recordings come from ``tests/independent_plant.py`` (its own equations,
+integrator, friction smoothing, delay, encoder model and random slips; no
+``ipb_sim`` import), so they test the diagnoser on data its own plant model did
+not make.  Per case the script prints the truth, the findings with their
+parameters and stated 95 % intervals (1.96 stderr), whether each true value is
+inside its interval, the indistinguishable pairs and the time; then the share of
+correct top findings, false findings on the nulls, parameters within +-25 % and
+the interval coverage.
+"""
+import argparse
+import json
+import math
+import sys
+import time
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from independent_plant import CART_FORCE, THESIS, Generator, square_wave, voltage_steps  # noqa: E402
+
+CART_FORCE_RIG = {"name": "cart_force", "gravity": 9.81, "cart": {"mass": 2.0, "viscous_friction": 4.0},
+                  "actuator": {"type": "force", "gain": 5.0, "input_limit": 10.0},
+                  "encoders": {"counts_per_rev": 10000, "cart_pulley_radius": 0.006},
+                  "track": {"length": 3.0}}
+
+#: name -> (bench, effects, excitation, rate_hz, duration_s, seed).  ``truth`` maps the
+#: generator's effects to the catalogue's names and parameters.
+CASES = {
+    "null_steps": ("thesis", {}, "steps", 500.0, 40.0, 1),
+    "null_steps_swing": ("thesis", {}, "steps_swing", 500.0, 40.0, 2),
+    "slips_random_1": ("thesis", {"slips": {"share": 0.5, "max_counts": 4}}, "steps_swing", 500.0, 40.0, 3),
+    "slips_random_2": ("thesis", {"slips": {"share": 0.5, "max_counts": 4}}, "steps", 500.0, 40.0, 4),
+    "delay_32ms": ("thesis", {"delay": 0.032}, "steps", 500.0, 40.0, 5),
+    "delay_20ms+pivot_coulomb": ("thesis", {"delay": 0.020, "pivot_coulomb": 2.5e-4}, "steps_swing",
+                                 500.0, 40.0, 6),
+    "cart_coulomb_15N": ("thesis", {"cart_coulomb": 15.0}, "steps", 500.0, 40.0, 7),
+    "pivot_coulomb": ("thesis", {"pivot_coulomb": 2.5e-4}, "swing", 500.0, 40.0, 8),
+    "cart_only_coulomb": ("cart_force", {"cart_coulomb": 0.5}, "square", 150.0, 20.0, 9),
+    "cart_only_tilt": ("cart_force", {"tilt": 0.01}, "square", 150.0, 20.0, 10),
+    "cart_only_tilt+coulomb": ("cart_force", {"tilt": 0.01, "cart_coulomb": 0.5}, "square", 150.0, 20.0, 11),
+    "cart_only_null": ("cart_force", {}, "square", 150.0, 20.0, 12),
+}
+
+_NAMES = {"pivot_coulomb": ("pendulum_coulomb_friction", "torque"),
+          "cart_coulomb": ("cart_coulomb_friction", "force"), "air_drag": ("pendulum_air_drag", "coefficient"),
+          "delay": ("input_delay", "delay"), "tilt": ("track_tilt", "angle")}
+
+
+def make_recording(name):
+    """``(t, q, u, truth, rig)`` of case ``name``; ``truth`` is ``{effect: {param: value}}``."""
+    bench_name, effects, exc, rate, duration, seed = CASES[name]
+    bench = THESIS if bench_name == "thesis" else CART_FORCE
+    rng = np.random.default_rng(seed)
+    n = int(round(duration * rate))
+    theta0 = 0.0
+    if exc in ("steps", "steps_swing"):
+        u = voltage_steps(n, rate, rng)
+    elif exc == "square":
+        u = square_wave(n, rate, 0.5, 2.0)
+    else:
+        u = np.zeros(n)
+    if exc in ("swing", "steps_swing"):
+        theta0 = float(rng.uniform(0.6, 1.2))
+    gen = Generator(bench, effects, rate_hz=rate, seed=seed)
+    t, q, u = gen.record(u, (0.0, theta0, 0.0, 0.0))
+    truth = {}
+    for key, value in effects.items():
+        if key in _NAMES:
+            eff, par = _NAMES[key]
+            truth.setdefault(eff, {})[par] = value
+    if "slips" in effects:
+        events = gen.slip_truth()
+        truth["pendulum_encoder_slip"] = {"events": [list(e) for e in events]}
+    return t, q, u, truth, bench_name
+
+
+def _rig(bench_name):
+    from ipb_sim.rig import load_rig, rig_from_dict
+    return load_rig("thesis") if bench_name == "thesis" else rig_from_dict(CART_FORCE_RIG)
+
+
+def run_case(name):
+    from ipb_sim.diagnose.data import uniform_recording
+    from ipb_sim.diagnose.pipeline import diagnose
+    t, q, u, truth, bench_name = make_recording(name)
+    rec = uniform_recording(t, q, t, u, name=name)
+    t0 = time.monotonic()
+    res = diagnose(rec, _rig(bench_name)).to_json()
+    return {"name": name, "truth": truth, "seconds": time.monotonic() - t0,
+            "cut_time": res["fit"]["holdout"]["start"],
+            "findings": [{"effect": f["effect"], "parameters": f["parameters"], "stderr": f["stderr"],
+                          "heldout": f["evidence"]["heldout_improvement"]} for f in res["findings"]],
+            "indistinguishable": res["indistinguishable"], "verdict": res["fit"]["verdict"],
+            "separating": res["fit"].get("separating_experiments", []),
+            "candidates": [{k: c.get(k) for k in ("effect", "finding", "parameters", "stderr")}
+                           | {"heldout": c.get("evidence", {}).get("heldout_improvement")}
+                           for c in res["fit"]["candidates"]]}
+
+
+def slip_comparison(true_events, found, cut_time, tol_s=0.03):
+    """Matched slip events in the fit part: ``(n_true, n_found, [(true, found)], n_false)``."""
+    true_fit = [(tt, s) for tt, s in true_events if tt < cut_time]
+    got = [(found[f"time_{k}"], found[f"size_{k}"]) for k in range(1, int(found.get("events", 0)) + 1)]
+    pairs, used = [], set()
+    for tt, s in true_fit:
+        best = min((j for j in range(len(got)) if j not in used and abs(got[j][0] - tt) <= tol_s),
+                   key=lambda j: abs(got[j][0] - tt), default=None)
+        if best is not None:
+            used.add(best)
+            pairs.append((s, got[best][1]))
+    return len(true_fit), len(got), pairs, len(got) - len(used)
+
+
+def score(rows):
+    """Correct top findings, false findings on nulls, parameter errors and interval coverage."""
+    out = {"correct": 0, "effect_cases": 0, "null_false": 0, "nulls": 0, "errors": [], "inside": 0,
+           "intervals": 0}
+    for row in rows:
+        truth = row["truth"]
+        top = row["findings"][0]["effect"] if row["findings"] else None
+        if not truth:
+            out["nulls"] += 1
+            out["null_false"] += bool(row["findings"])
+            row["correct"] = not row["findings"]
+            continue
+        out["effect_cases"] += 1
+        row["correct"] = top in truth
+        out["correct"] += row["correct"]
+        row["checks"] = []
+        for f in row["findings"]:
+            if f["effect"] not in truth:
+                continue
+            if f["effect"] == "pendulum_encoder_slip":
+                n_true, n_found, pairs, n_false = slip_comparison(truth[f["effect"]]["events"],
+                                                                 f["parameters"], row["cut_time"])
+                row["slips"] = {"true_in_fit": n_true, "found": n_found, "matched": len(pairs),
+                                "false": n_false}
+                for s_true, s_found in pairs:
+                    out["errors"].append((s_found - s_true) / abs(s_true))
+                continue
+            for key, true in truth[f["effect"]].items():
+                got, se = f["parameters"][key], f["stderr"].get(key, 0.0)
+                err = (got - true) / abs(true)
+                inside = abs(got - true) <= 1.96 * se
+                out["errors"].append(err)
+                out["intervals"] += 1
+                out["inside"] += inside
+                row["checks"].append({"param": f"{f['effect']}.{key}", "true": true, "found": got,
+                                      "stderr": se, "error": err, "inside_95": bool(inside)})
+    return out
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", nargs="+")
+    parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--out")
+    args = parser.parse_args(argv)
+    names = [n for n in CASES if not args.only or any(o in n for o in args.only)]
+    t0 = time.monotonic()
+    if args.jobs > 1:
+        with get_context("spawn").Pool(args.jobs) as pool:
+            rows = list(pool.imap(run_case, names))
+    else:
+        rows = [run_case(n) for n in names]
+    s = score(rows)
+    for row in rows:
+        found = ", ".join(f"{f['effect']} {_fmt(f)}" for f in row["findings"]) or "(none)"
+        print(f"{row['name']:28s} {'Y' if row['correct'] else 'n'}  {row['seconds']:5.0f} s  {found}")
+        for c in row.get("checks", []):
+            print(f"    {c['param']}: true {c['true']:.4g}, found {c['found']:.4g} ± {1.96 * c['stderr']:.2g} "
+                  f"(95 %), error {100 * c['error']:+.1f} %, inside: {c['inside_95']}")
+        if "slips" in row:
+            print(f"    slips in the fit part: {row['slips']}")
+        for tie in row["separating"]:
+            print(f"    indistinguishable {tie['effects']}: {tie['experiment']}")
+        if not row["findings"]:
+            print(f"    verdict: {row['verdict']}")
+    n = len(rows)
+    errs = np.abs(s["errors"])
+    print(f"\ncases {n}: correct top finding {s['correct'] + s['nulls'] - s['null_false']}/{n}; "
+          f"effect cases {s['correct']}/{s['effect_cases']}; false findings on nulls "
+          f"{s['null_false']}/{s['nulls']}")
+    if errs.size:
+        print(f"parameters within +-25 %: {int(np.sum(errs <= 0.25))}/{errs.size}, "
+              f"median |error| {100 * float(np.median(errs)):.1f} %")
+    if s["intervals"]:
+        print(f"95 % interval coverage: {s['inside']}/{s['intervals']}")
+    print(f"total {time.monotonic() - t0:.0f} s, {args.jobs} job(s)")
+    if args.out:
+        Path(args.out).write_text(json.dumps(rows, indent=2, default=float))
+    return 0
+
+
+def _fmt(f):
+    p, e = f["parameters"], f["stderr"]
+    if f["effect"] == "pendulum_encoder_slip":
+        return f"({int(p.get('events', 0))} events, total {1e3 * p.get('offset', 0.0):+.3g} mrad)"
+    return "(" + ", ".join(f"{k} {v:.4g} ± {1.96 * e.get(k, 0.0):.2g}" for k, v in p.items()) + ")"
+
+
+if __name__ == "__main__":
+    sys.exit(main())
