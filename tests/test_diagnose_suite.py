@@ -51,3 +51,29 @@ def test_written_case_reads_back(tmp_path):
     rec = load_bag_recording(tmp_path / entry["bag"])
     assert rec.duration == pytest.approx(2.0, abs=0.01)
     assert np.max(np.abs(rec.u)) > 0
+
+
+def test_random_slips_become_explicit_whole_count_events_at_reversals():
+    from ipb_sim.effects import cart_reversal_times
+    spec = {"name": "pendulum_encoder_slip", "random_share": 0.5, "max_counts": 3}
+    make = lambda: suite.Case("s", [dict(spec)], "steps_swing", 11, duration=24.0)  # noqa: E731
+    case = make()
+    stamps, q, t_u, u, states = suite.simulate_case(case)
+    (entry,) = case.effects
+    assert "random_share" not in entry
+    times = [entry[f"time_{k}"] for k in range(1, 25) if f"time_{k}" in entry]
+    sizes = np.array([entry[f"size_{k}"] for k in range(1, 25) if f"size_{k}" in entry])
+    rev = cart_reversal_times(t_u, states[:, 0])
+    assert 0 < len(times) <= rev.size and set(times) <= set(rev)
+    counts = sizes / (2 * np.pi / 10000)
+    np.testing.assert_allclose(counts, np.round(counts), atol=1e-9)
+    assert np.all((np.abs(counts) >= 1) & (np.abs(counts) <= 3))
+    again = make()
+    suite.simulate_case(again)
+    assert again.effects == case.effects  # deterministic
+
+
+def test_suite_has_random_slips_and_delay_friction_pairs():
+    names = [c.name for c in suite.suite_cases()]
+    assert sum(n.startswith("pendulum_encoder_slip_random") for n in names) == 3
+    assert sum(n.startswith("pair_input_delay_") for n in names) == 3

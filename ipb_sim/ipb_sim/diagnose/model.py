@@ -105,8 +105,12 @@ class FitModel:
             # With a compliant drive core[0] is the bare cart; the uncertain reflected motor
             # inertia is the motor-side mass core[8].
             k = 8 if self.plant.compliant else 0
-            self.free["cart.moving_mass"] = FreeParam("cart.moving_mass", "kg", ("core", k), core[k],
-                                                      0.1 * core[k], 1e-6 * core[k])
+            # h10open: a cart alone (no pendulum) measures only force / mass ratios: scaling the
+            # drive gain, the frictions, the mass and any added force together leaves its motion
+            # unchanged (their Jacobian columns are parallel), so its mass is held at the rig's value.
+            if self.mode != CART_ONLY:
+                self.free["cart.moving_mass"] = FreeParam("cart.moving_mass", "kg", ("core", k), core[k],
+                                                          0.1 * core[k], 1e-6 * core[k])
         if self.mode != CART_ONLY:
             m, l, J, g = core[1], core[2], core[3], core[4]
             bp = rig.pendulum["viscous_friction"]
