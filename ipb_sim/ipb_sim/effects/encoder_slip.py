@@ -29,7 +29,7 @@ A rig file names only the parameters it needs, e.g.
 """
 import numpy as np
 
-from ..terms import Term, TermError, register
+from ..terms import Term, TermError
 from ._checks import require_nonnegative, require_whole
 
 #: Travel [m] the cart must go back from an extremum before it counts as a
@@ -79,7 +79,6 @@ def event_params(times, sizes):
     return out
 
 
-@register
 class PendulumEncoderSlip(Term):
     """Measured-angle jumps: ``size_k`` [rad] at ``time_k`` [s], plus ``offset / events`` at each of
     the first ``events`` cart reversals."""
