@@ -47,6 +47,8 @@ CASES = {
     "cart_only_tilt": ("cart_force", {"tilt": 0.01}, "square", 150.0, 20.0, 10),
     "cart_only_tilt+coulomb": ("cart_force", {"tilt": 0.01, "cart_coulomb": 0.5}, "square", 150.0, 20.0, 11),
     "cart_only_null": ("cart_force", {}, "square", 150.0, 20.0, 12),
+    # Moves one way only: a tilt and Coulomb friction are the same constant force here.
+    "cart_only_one_way_coulomb": ("cart_force", {"cart_coulomb": 0.5}, "one_way", 150.0, 10.0, 13),
 }
 
 _NAMES = {"pivot_coulomb": ("pendulum_coulomb_friction", "torque"),
@@ -65,6 +67,8 @@ def make_recording(name):
         u = voltage_steps(n, rate, rng)
     elif exc == "square":
         u = square_wave(n, rate, 0.5, 2.0)
+    elif exc == "one_way":  # forward only, three force levels (the cart never turns)
+        u = np.repeat([0.0, 0.3, 0.15, 0.25, 0.12], int(np.ceil(n / 5)))[:n]
     else:
         u = np.zeros(n)
     if exc in ("swing", "steps_swing"):

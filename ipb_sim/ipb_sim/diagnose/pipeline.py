@@ -14,7 +14,6 @@ is the JSON contract of ``ipb diagnose --json`` (issue 3)::
      "mismatch": {"windows": [{"start", "end", "signal", "rms"}], "regions": [...]},
      "fit": {"nominal": {...}, "improved": {...}, "holdout": {...}, ...}}
 """
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -23,7 +22,7 @@ import numpy as np
 from ..terms import registered_names
 from . import catalogue, localise, verdict
 from . import ties as ties_rule
-from .candidates import Engine, autocorrelation_time
+from .candidates import Engine
 from .data import MIN_SAMPLES
 from .errors import DiagnoseError
 from .model import MODES
@@ -245,7 +244,9 @@ def model_rig(score, specs):
     for name in score.effects:
         term = score.model.terms[score.model.term_index(name)]
         effects.append({"name": name, **{k: _clean(score.values[f"{name}.{k}"], k, specs[name])
-                                         for k in term.param_names}})
+                                         for k in term.param_names
+                                         # h10open: a sparse effect's unused slots stay out of the rig
+                                         if not (specs[name].sparse and score.values[f"{name}.{k}"] == 0.0)}})
     nominal = {k: v for k, v in score.values.items() if k.split(".")[0] in ("actuator", "cart", "pendulum")
                and k != "pendulum.encoder_offset"}
     return score.model.rig_with(nominal, effects)
