@@ -168,13 +168,25 @@ def main(argv=None):
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--out")
     args = parser.parse_args(argv)
-    names = [n for n in CASES if not args.only or any(o in n for o in args.only)]
+    # In the order of --only (the first named run first), each case once.
+    names = list(dict.fromkeys(n for o in (args.only or [""]) for n in CASES if o in n))
     t0 = time.monotonic()
+    rows = []
+
+    def keep(row):  # partial results survive an interrupted run
+        rows.append(row)
+        print(f"  {row['name']}: {[f['effect'] for f in row['findings']] or 'none'} ({row['seconds']:.0f} s)",
+              file=sys.stderr, flush=True)
+        if args.out:
+            Path(args.out).write_text(json.dumps(rows, indent=2, default=float))
+
     if args.jobs > 1:
         with get_context("spawn").Pool(args.jobs) as pool:
-            rows = list(pool.imap(run_case, names))
+            for row in pool.imap(run_case, names):
+                keep(row)
     else:
-        rows = [run_case(n) for n in names]
+        for n in names:
+            keep(run_case(n))
     s = score(rows)
     for row in rows:
         found = ", ".join(f"{f['effect']} {_fmt(f)}" for f in row["findings"]) or "(none)"

@@ -12,9 +12,11 @@ residual RMS over the encoder quantisation RMS, worst signal, concealed when
 <= 2; 2: the effect's aggregates from the data and from an open-loop run of the
 refit nominal model, as |difference| / its standard error, concealed when every
 one is <= 2), which criterion conceals the case, and the
-relative error of each recovered parameter (for encoder slip: of the slip
-that happened in the fit part, ``min(events, reversals)`` slips and their
-total offset, since slips at reversals that never happen cannot be seen); then the confusion table (true
+relative error of each recovered parameter (for encoder slip, per event in the fit part: the
+count of events found against the true count, and each true event's size against the found event
+within 30 ms of it, a missed event counting as -100 %; slips in the held-out part are estimated
+there and not scored), whether each true value lies inside the stated 95 % interval (found +- 1.96
+stderr; the coverage is printed per parameter); then the confusion table (true
 effect vs top finding, nulls included), the share of correct top findings,
 false findings on nulls and the parameter errors.  Nothing here is tuned per
 case: every case runs the same ``diagnose`` with default settings.
@@ -208,27 +210,37 @@ def main(argv=None):
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--out", help="write per-case results JSON here")
     parser.add_argument("--only", nargs="+", help="only cases whose name contains one of these")
+    parser.add_argument("--rescore", metavar="ROWS_JSON", help="score the rows an earlier --out saved "
+                        "(e.g. of an interrupted run) instead of running the diagnoses")
     args = parser.parse_args(argv)
     folder = Path(args.suite_dir)
-    if not (folder / "manifest.json").exists():
+    if not args.rescore and not (folder / "manifest.json").exists():
         from ipb_sim.diagnose.suite import write_suite
         print(f"generating the suite in {folder} ...", file=sys.stderr)
         write_suite(folder)
-    manifest = json.loads((folder / "manifest.json").read_text())
-    cases = [c for c in manifest["cases"] if not args.only or any(o in c["name"] for o in args.only)]
-    jobs = [(str(folder), c, manifest["rig"]) for c in cases]
+    jobs = []
+    if not args.rescore:
+        manifest = json.loads((folder / "manifest.json").read_text())
+        cases = [c for c in manifest["cases"] if not args.only or any(o in c["name"] for o in args.only)]
+        jobs = [(str(folder), c, manifest["rig"]) for c in cases]
     rows = []
     t0 = time.monotonic()
-    if args.jobs > 1:
+    def keep(row):  # the rows so far are saved after every case (``--rescore`` reads them)
+        rows.append(row)
+        print(f"  {row['name']}: {row['findings'] or 'none'} ({row['seconds']:.0f} s)", file=sys.stderr,
+              flush=True)
+        if args.out:
+            Path(args.out).write_text(json.dumps(rows, indent=2))
+
+    if args.rescore:
+        rows = json.loads(Path(args.rescore).read_text())
+    elif args.jobs > 1:
         with get_context("spawn").Pool(args.jobs) as pool:
             for row in pool.imap(_run_case, jobs):
-                rows.append(row)
-                print(f"  {row['name']}: {row['findings'] or 'none'} ({row['seconds']:.0f} s)", file=sys.stderr)
+                keep(row)
     else:
         for job in jobs:
-            rows.append(_run_case(job))
-            print(f"  {rows[-1]['name']}: {rows[-1]['findings'] or 'none'} ({rows[-1]['seconds']:.0f} s)",
-                  file=sys.stderr)
+            keep(_run_case(job))
     confusion, correct, tie_ok, null_false, null_n, errs = _score(rows)
     print(f"{'case':52s} {'resid':>5s} {'aggr z':>6s} {'by':9s} {'top finding':26s} ok  parameter errors")
     for row in rows:
@@ -269,7 +281,7 @@ def main(argv=None):
     _print_concealment(rows, n_eff, concealed)
     print(f"diagnosis time per case: median {float(np.median([r['seconds'] for r in rows])):.1f} s "
           f"(total {time.monotonic() - t0:.0f} s, {args.jobs} job(s))")
-    if args.out:
+    if args.out and not args.rescore:
         Path(args.out).write_text(json.dumps(rows, indent=2))
     return 0
 

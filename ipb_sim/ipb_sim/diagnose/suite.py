@@ -119,8 +119,8 @@ def resolve_random_slips(case, plant, t, u, theta0, base):
 
     An entry ``{"name": "pendulum_encoder_slip", "random_share": p, "max_counts": c}``
     slips at each cart reversal of the (slip-free) true motion with probability
-    ``p``, by 1 .. ``c`` pivot counts of random sign (the thesis's stray counts,
-    section 5.3.1); the events become ``time_k``/``size_k`` parameters, so the
+    ``p`` (at least one in the first 70 %, the diagnoser's fit part), by 1 .. ``c`` pivot counts of random
+    sign (the thesis's stray counts, section 5.3.1); the events become ``time_k``/``size_k`` parameters, so the
     manifest holds the truth.  Its own random stream (seeded by the case) leaves
     the excitation and perturbation draws unchanged.
     """
@@ -136,6 +136,9 @@ def resolve_random_slips(case, plant, t, u, theta0, base):
             out.append(spec)
             continue
         hit = rev[rng.random(rev.size) < spec["random_share"]][:MAX_EVENTS]
+        seen = rev[rev < 0.7 * t[-1]]  # what the diagnoser's fit part (70 %) can see
+        if not np.any(hit < 0.7 * t[-1]) and seen.size:  # at least one slip there, else a null
+            hit = np.sort(np.append(hit, seen[int(rng.integers(seen.size))]))[:MAX_EVENTS]
         sizes = rng.integers(1, int(spec.get("max_counts", 4)) + 1, hit.size) * rng.choice([-1, 1], hit.size)
         out.append({"name": "pendulum_encoder_slip", **event_params(hit, sizes * count)})
     return out
