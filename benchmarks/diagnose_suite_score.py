@@ -87,8 +87,13 @@ def _true_slips(spec, row):
 def _slip_errors(spec, found, found_se, row):
     """Per-event comparison: count error, each matched event's size error and 95 % interval check."""
     true = _true_slips(spec, row)
-    got = [(found[f"time_{k}"], found[f"size_{k}"], found_se.get(f"size_{k}", 0.0))
-           for k in range(1, int(found.get("events", 0)) + 1)]
+    if "time_1" in found:
+        got = [(found[f"time_{k}"], found[f"size_{k}"], found_se.get(f"size_{k}", 0.0))
+               for k in range(1, int(found.get("events", 0)) + 1)]
+    else:  # the uniform form: the same slip at each of the first ``events`` reversals
+        n = int(found.get("events", 0))
+        got = [(tr, found["offset"] / n, found_se.get("offset", 0.0) / n)
+               for tr in row["fit_reversal_times"][:n]]
     errs, inside, used = {}, [], set()
     if true:
         errs["pendulum_encoder_slip.events"] = (len(got) - len(true)) / len(true)

@@ -40,8 +40,8 @@ def test_slip_grid_has_one_event_per_stepping_reversal(ctx):
     r[:, 1] = -0.002 * (ctx.rec.t >= rev[0]) + 0.0012 * (ctx.rec.t >= rev[2])  # two steps, either sign
     r[:, 1] += np.random.default_rng(1).normal(0.0, 2e-4, ctx.rec.t.size)
     grid = SPECS["pendulum_encoder_slip"].grid(Context(ctx.model, ctx.rec, r, np.ones(2)))
-    assert len(grid) == 1
-    point = grid[0]
+    point = grid[0]  # events as they happen; the rest are the uniform form's starts
+    assert point["events"] == 0.0 and all(p["events"] >= 1 and "size_1" not in p for p in grid[1:])
     assert point["time_1"] == pytest.approx(rev[0], abs=0.01) and point["size_1"] == pytest.approx(-0.002, rel=0.1)
     assert point["time_2"] == pytest.approx(rev[2], abs=0.01) and point["size_2"] == pytest.approx(0.0012, rel=0.15)
     assert "size_3" not in point

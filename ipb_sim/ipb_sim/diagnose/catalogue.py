@@ -157,13 +157,27 @@ def _grid_slip(ctx):
     if times.size > MAX_EVENTS:  # keep the largest
         keep = np.sort(np.argsort(-np.abs(sizes))[:MAX_EVENTS])
         times, sizes = times[keep], sizes[keep]
-    return [event_params(times, sizes)]
+    points = [{"events": 0.0, "offset": 0.0, **event_params(times, sizes)}]
+    # The uniform form too (the same slip at each of the first ``events`` reversals, the total by
+    # linear least squares): it also predicts the held-out part's slips when they are alike.
+    r = ctx.residual[:, 1]
+    for events in range(1, min(rev.size, 30) + 1):
+        basis = np.searchsorted(rev[:events], t, side="right") / events
+        denom = float(basis @ basis)
+        if denom > 0:
+            points.append({"events": float(events), "offset": float(basis @ r / denom)})
+    return points
+
+
+def _slip_form(point):
+    """Start group of a slip start: events as they happen (0) or the uniform form (1)."""
+    return int(point.get("events", 0.0) > 0)
 
 
 def _scale_slip(ctx, start):
     count = 2 * math.pi / ctx.model.rig.encoders["counts_per_rev"]
     return {k: (max(0.3 * abs(v), 0.3 * count), -math.inf, math.inf)
-            for k, v in start.items() if k.startswith("size_") and v != 0.0}
+            for k, v in start.items() if (k.startswith("size_") or k == "offset") and v != 0.0}
 
 
 def _holdout_slips(ctx, values, effect, t_cut):
@@ -186,6 +200,13 @@ def _describe_slip(params, stderr, units):
     events = [(params[f"time_{k}"], params[f"size_{k}"], stderr.get(f"size_{k}", 0.0))
               for k in range(1, MAX_EVENTS + 1) if params.get(f"size_{k}", 0.0) != 0.0]
     events.sort()
+    if params.get("events", 0.0) > 0:  # the uniform form was the better fit
+        n = int(params["events"])
+        shown = {"events": float(n), "offset": float(params["offset"])}
+        errs = {"events": 0.0, "offset": float(stderr.get("offset", 0.0))}
+        text = (f"{n} slip event(s) of {1e3 * params['offset'] / n:+.2g} mrad each at the first {n} cart "
+                f"reversals, total {1e3 * params['offset']:+.3g} mrad")
+        return shown, errs, text
     shown = {"events": float(len(events)), "offset": float(sum(e[1] for e in events))}
     errs = {"events": 0.0, "offset": float(math.sqrt(sum(e[2] ** 2 for e in events)))}
     for k, (tk, sk, ek) in enumerate(events, 1):
@@ -248,8 +269,8 @@ SPECS = {
     "pendulum_encoder_slip": EffectSpec(
         "pendulum_encoder_slip", "pendulum-encoder counts lost when the cart reverses",
         "steps of the measured angle at cart reversals", ("cart", "pendulum", "cart_reversals"),
-        _grid_slip, _scale_slip,
-        held=("events", "offset") + tuple(f"time_{k}" for k in range(1, MAX_EVENTS + 1)), sparse=True,
+        _grid_slip, _scale_slip, fixed=("events",), start_groups=_slip_form,
+        held=tuple(f"time_{k}" for k in range(1, MAX_EVENTS + 1)), sparse=True,
         describe=_describe_slip, holdout_events=_holdout_slips, neutral={"events": 0.0, "offset": 0.0}),
     "belt_compliance": EffectSpec(
         "belt_compliance", "an elastic drive belt between motor pulley and cart",
