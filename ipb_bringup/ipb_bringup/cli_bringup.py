@@ -13,8 +13,9 @@ import sys
 import threading
 import time
 
-from ipb_msgs import contract
+from ipb_msgs import bag, contract
 from ipb_msgs.dds import apply_loopback_env
+from ipb_msgs.errors import UsageError
 from .graph import Graph, NodeSpec
 
 IMAGE_TOPIC = contract.CAMERA_IMAGE
@@ -48,6 +49,8 @@ def add_arguments(parser):
                         help="with --vision: extra camera latency to inject [s] (default 0)")
     parser.add_argument("--record-images", action="store_true",
                         help="with --vision: record the camera images too (~165 MB/s)")
+    parser.add_argument("--view", action="store_true",
+                        help="also run the viewer: Foxglove on ws://127.0.0.1:8765, the page on http://127.0.0.1:8766/")
     parser.add_argument("--lockstep", action="store_true",
                         help="sim: the plant waits for the command answering each sample and runs on "
                              "sim time (repeatable runs on a loaded machine; --duration is sim time)")
@@ -59,9 +62,12 @@ def add_arguments(parser):
 
 def initial_state(args):
     if args.initial_state:
-        values = [float(v) for v in args.initial_state.split(",")]
+        try:
+            values = [float(v) for v in args.initial_state.split(",")]
+        except ValueError:
+            values = []
         if len(values) != 4:
-            raise ValueError("--initial-state needs 4 comma-separated numbers")
+            raise UsageError(f"--initial-state {args.initial_state!r}: needs 4 comma-separated numbers")
         return values
     if args.hanging is not None:
         return [0.0, math.radians(args.hanging), 0.0, 0.0]
@@ -76,27 +82,33 @@ def graph_nodes(args, record):
     recorder = {"output": os.path.abspath(record)}
     if args.lockstep:  # each sample answered once, everything on the plant's /clock
         if args.mode != "sim":
-            raise ValueError("--lockstep needs the plant simulator (mode sim)")
+            raise UsageError("--lockstep needs the plant simulator (mode sim)")
         plant.update(lockstep=True, wait_for_command=False)
         control.update(trigger="state", use_sim_time=True)
         control["rate"] = args.rate  # the timer only covers a stale input, in sim time
+    if getattr(args, "view", False):  # the viewer subscribes too: time starts once the others listen as well
+        plant["wait_for_subscribers"] += 1
     if args.vision:  # the camera renders from the ground truth: start once it listens
         plant["wait_for_truth_subscribers"] = 2
     if args.vision and not args.record_images:
         recorder["exclude"] = [IMAGE_TOPIC]
     camera = {"lag": args.camera_lag}
     tracker = {"source": "topic", "image_topic": IMAGE_TOPIC}
+    viewer = {"rig": args.rig}
+    if getattr(args, "view", False) and args.vision:
+        tracker["overlay_every"] = 6  # 10 Hz of annotated frames for the viewer's camera panel
     extra = {"plant": plant, "controller": control, "recorder": recorder, "camera": camera,
-             "tracker": tracker}
+             "tracker": tracker, "viewer": viewer}
     for item in args.param:
         node, _, kv = item.partition(":")
         key, _, value = kv.partition("=")
         if node not in extra or not key:
-            raise ValueError(f"--param {item!r}: use NODE:KEY=VALUE with NODE one of {', '.join(extra)}")
+            raise UsageError(f"--param {item!r}: use NODE:KEY=VALUE with NODE one of {', '.join(extra)}")
         extra[node][key] = _literal(value)
+    views = [NodeSpec("ipb_bringup", "viewer", viewer)] if getattr(args, "view", False) else []
     if args.mode == "hil":
-        return hil_nodes(args, plant, control, recorder)
-    nodes = [NodeSpec("ipb_sim", "plant", plant), NodeSpec("ipb_control", "controller", control),
+        return hil_nodes(args, plant, control, recorder) + views
+    nodes = views + [NodeSpec("ipb_sim", "plant", plant), NodeSpec("ipb_control", "controller", control),
              NodeSpec("ipb_bringup", "recorder", recorder)]
     if args.vision:
         nodes += [NodeSpec("ipb_sim", "camera", camera), NodeSpec("ipb_vision", "tracker", tracker)]
@@ -119,7 +131,31 @@ def hil_nodes(args, plant, control, recorder):
     return nodes
 
 
+def check_ports_free(host, ports):
+    """Raise UsageError naming the first of ``ports`` on ``host`` that something already listens on.
+
+    With ``--view`` a busy port (another viewer still running) would stop the
+    whole graph once the viewer exits; this says so before anything starts.
+    """
+    import socket
+
+    for port in ports:
+        with socket.socket() as s:
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the servers do: TIME_WAIT is no conflict
+            try:
+                s.bind((host, int(port)))
+            except OSError:
+                raise UsageError(f"--view: {host}:{port} is in use (another viewer?); choose others with "
+                                 f"--param viewer:port=N --param viewer:http_port=M") from None
+
+
 def _literal(text):
+    if text.strip().startswith("["):  # a list, e.g. controller:excitation.levels=[0.08,-0.08]
+        import yaml
+        try:
+            return yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise ValueError(f"--param value {text!r}: not a valid list") from None
     for cast in (int, float):
         try:
             return cast(text)
@@ -175,11 +211,11 @@ class _Monitor:
 def main(args):
     record = args.record or time.strftime(f"out/ipb_{args.mode}_%Y%m%d_%H%M%S.mcap")
     os.makedirs(os.path.dirname(os.path.abspath(record)), exist_ok=True)
-    try:
-        nodes = graph_nodes(args, record)
-    except ValueError as exc:
-        print(f"ipb bringup: error: {exc}", file=sys.stderr)
-        return 2
+    nodes = graph_nodes(args, record)
+    for spec in nodes:
+        if spec.executable == "viewer":
+            check_ports_free(spec.parameters.get("host", "127.0.0.1"),
+                             [spec.parameters.get("port", 8765), spec.parameters.get("http_port", 8766)])
     apply_loopback_env(args.domain_id)
     log_dir = os.path.splitext(os.path.abspath(record))[0] + "_logs"
     graph = Graph(nodes, domain_id=args.domain_id, log_dir=log_dir).start()
@@ -224,6 +260,29 @@ def main(args):
     if not os.path.exists(record):
         print(f"ipb bringup: error: no bag written ({record})", file=sys.stderr)
         return 1
-    text, _ = summarize(record)
+    try:
+        text, _ = summarize(record)
+    except bag.BagError as exc:  # a killed recorder leaves its last chunk incomplete
+        text = summarize_incomplete(record, codes.get("recorder"), exc)
+        if not early:  # else the early exit was already reported in one line
+            print(f"ipb bringup: error: the recorder (exit {codes.get('recorder')}) did not close {record}",
+                  file=sys.stderr)
+            early = [None]
     print("\nSummary: " + text)
     return 1 if early else 0
+
+
+def summarize_incomplete(record, recorder_code, exc):
+    """Summary of a bag the recorder did not close: recover it beside ``record`` and summarize that.
+
+    Returns the summary text, saying first what was recovered (or that
+    nothing could be, and why).
+    """
+    fixed = os.path.splitext(record)[0] + "_recovered.mcap"
+    why = f"The recorder (exit {recorder_code}) did not close {record}"
+    try:
+        n = bag.recover(record, fixed)
+        text, _ = summarize(fixed)
+    except bag.BagError as again:
+        return f"{why} and nothing is recoverable ({again}; reading it: {exc})."
+    return f"{why}; recovered {n} messages into {fixed}. {text}"

@@ -21,9 +21,11 @@ from pathlib import Path
 import numpy as np
 
 from . import contract
+from .finite import finite_rows
+from .errors import IpbError
 
 
-class BagError(ValueError):
+class BagError(IpbError, ValueError):
     """A bag is unreadable, truncated beyond repair or lacks a needed topic."""
 
 
@@ -134,7 +136,10 @@ class BagWriter:
         from mcap.writer import CompressionType, Writer
 
         self.path = str(path)
-        self._stream = _UnbufferedStream(self.path)
+        try:
+            self._stream = _UnbufferedStream(self.path)
+        except OSError as exc:
+            raise BagError(f"{self.path}: cannot write ({exc.strerror})") from None
         self._writer = Writer(self._stream, chunk_size=chunk_size, compression=CompressionType.NONE)
         self._writer.start(profile="ros2", library="ipb")
         self._schemas = {}
@@ -204,11 +209,12 @@ class BagWriter:
         self.close()
 
 
-def _messages(path, lenient=False):
+def _messages(path, lenient=False, stopped=None):
     """Yield ``(channel, schema, message)`` records of a bag in file order.
 
     Unreadable input raises :class:`BagError`; with ``lenient`` a damaged tail
-    (a killed writer's last chunk) just ends the iteration.
+    (a killed writer's last chunk) just ends the iteration, and the reason is
+    appended to the list ``stopped`` if one is given.
     """
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
@@ -227,8 +233,11 @@ def _messages(path, lenient=False):
     except OSError as exc:
         raise BagError(f"{path}: cannot read ({exc.strerror})") from None
     except Exception as exc:  # mcap raises many types for corrupt input
+        reason = f"{type(exc).__name__}: {exc}".rstrip(": ")
         if not lenient:
-            raise BagError(f"{path}: not a readable MCAP bag ({type(exc).__name__}: {exc})") from None
+            raise BagError(f"{path}: not a readable MCAP bag ({reason})") from None
+        if stopped is not None:
+            stopped.append(reason)
 
 
 def _iter_decoded(path, topics=None):
@@ -302,16 +311,25 @@ def joint_state_arrays(messages, names=contract.JOINT_NAMES):
 
 
 def read_joint_states(path, topic=contract.JOINT_STATES):
-    """``(t, position, velocity)`` of one JointState topic, in stamp order."""
+    """``(t, position, velocity)`` of one JointState topic, in stamp order.
+
+    Samples whose stamp or position is NaN/inf are skipped with a
+    :class:`~ipb_msgs.finite.DataWarning` (fewer than 2 finite ones:
+    :class:`~ipb_msgs.finite.NonFiniteError`); velocity may be NaN (absent).
+    """
     t, pos, vel = joint_state_arrays(_require(read_bag(path, [topic]), topic, path))
+    keep = finite_rows(t, pos, what=f"{path} {topic}")
+    t, pos, vel = t[keep], pos[keep], vel[keep]
     order = np.argsort(t, kind="stable")
     return t[order], pos[order], vel[order]
 
 
 def read_float64(path, topic=contract.MOTOR_VOLTAGE):
-    """``(log_time s, value)`` arrays of a Float64 topic."""
+    """``(log_time s, value)`` arrays of a Float64 topic (NaN/inf values skipped with a warning)."""
     msgs = _require(read_bag(path, [topic]), topic, path)
-    return np.array([m[0] for m in msgs]), np.array([m[1].data for m in msgs], dtype=float)
+    t, value = np.array([m[0] for m in msgs]), np.array([m[1].data for m in msgs], dtype=float)
+    keep = finite_rows(t, value, what=f"{path} {topic}", minimum=1)
+    return t[keep], value[keep]
 
 
 def read_bool(path, topic):
@@ -325,17 +343,31 @@ def recover(broken, fixed):
 
     Returns the number of messages recovered.  Reading stops at the first
     damaged record (a killed writer leaves its last chunk incomplete).
+    ``fixed`` must not be ``broken`` (it is written while ``broken`` is read);
+    a file that holds no complete message (not an MCAP, or the MCAP magic
+    followed by garbage) raises :class:`BagError` and leaves no ``fixed``.
     """
-    n = 0
-    with BagWriter(fixed) as out:
-        for ch, schema, record in _messages(broken, lenient=True):
-            out.write_raw(ch.topic, schema.name, record.data, record.log_time,
-                          record.publish_time, schema_text=schema.data.decode())
-            n += 1
-    if n == 0:
-        with open(broken, "rb") as f:
-            if f.read(8) != b"\x89MCAP0\r\n":  # an MCAP with no message yet is fine
-                raise BagError(f"{broken}: nothing recoverable (not an MCAP bag?)")
+    try:
+        if os.path.samefile(broken, fixed):
+            raise BagError(f"{fixed}: the output is the input bag; write the recovered bag elsewhere")
+    except FileNotFoundError:
+        pass  # fixed does not exist yet (or broken does not: opening it reports that below)
+    with open(broken, "rb") as f:
+        if f.read(8) != b"\x89MCAP0\r\n":
+            raise BagError(f"{broken}: nothing recoverable (no MCAP magic: not an MCAP bag)")
+    n, stopped = 0, []
+    try:
+        with BagWriter(fixed) as out:
+            for ch, schema, record in _messages(broken, lenient=True, stopped=stopped):
+                out.write_raw(ch.topic, schema.name, record.data, record.log_time,
+                              record.publish_time, schema_text=schema.data.decode())
+                n += 1
+            if n == 0 and stopped:
+                raise BagError(f"{broken}: nothing recoverable (no complete message after the "
+                               f"MCAP magic; reading stopped at {stopped[0]})")
+    except BagError:
+        os.remove(fixed)
+        raise
     return n
 
 

@@ -8,16 +8,15 @@ region.  ``--json`` writes them; ``--report DIR`` writes PNG plots and an HTML
 page with the plots embedded.
 """
 import json
-import sys
-
-import numpy as np
 
 from ipb_msgs import contract
+from ipb_msgs.errors import IpbError
 
 from .compare import CompareError, compare
+from .strict_json import jsonable
 
 
-class BagReadError(ValueError):
+class BagReadError(IpbError, ValueError):
     """The bag cannot be read or lacks a topic."""
 
 
@@ -38,22 +37,11 @@ def read_joint_states(path, topic):
 
     try:
         t, pos, _ = bag.read_joint_states(path, topic)
-    except bag.BagError as exc:
-        raise BagReadError(str(exc)) from None
+    except IpbError:  # BagError, NonFiniteError: already one line naming the file
+        raise
     except Exception as exc:  # mcap raises a variety of types for damaged or foreign files
         raise BagReadError(f"cannot read {path}: {exc}") from None
     return t, pos
-
-
-def jsonable(value):
-    """``value`` with NaN/inf replaced by None (strict JSON has no NaN)."""
-    if isinstance(value, dict):
-        return {k: jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
-    return value
 
 
 def _print_summary(s):
@@ -71,28 +59,27 @@ def _print_summary(s):
                   + "".join(f"{st[k]:9.3f}" for k in ("mean", "mean_abs", "rms", "p95", "max")))
     for name, r in s["regions"].items():
         a, x = r["angle_error_deg"], r["cart_error_mm"]
+        if not a["n"]:
+            print(f"region {name:7s}: no samples")
+            continue
         print(f"region {name:7s}: n={a['n']:5d}  angle mean|e| {a['mean_abs']:.3f} deg p95 {a['p95']:.3f}; "
               f"cart mean|e| {x['mean_abs']:.2f} mm p95 {x['p95']:.2f}")
 
 
 def main(args):
-    try:
-        if not args.max_lag > 0 or not args.region_half_width > 0:
-            raise CompareError("--max-lag and --region-half-width must be positive")
-        t_e, pos_e = read_joint_states(args.bag, args.encoder_topic)
-        t_v, pos_v = read_joint_states(args.bag, args.vision_topic)
-        summary, series = compare(t_e, pos_e, t_v, pos_v, max_lag=args.max_lag,
-                                  region_half_width=args.region_half_width)
-        _print_summary(summary)
-        if args.json:
-            with open(args.json, "w") as fh:
-                json.dump(jsonable(summary), fh, indent=2)
-        if args.report:
-            from .report import write_report
+    if not args.max_lag > 0 or not args.region_half_width > 0:
+        raise CompareError("--max-lag and --region-half-width must be positive")
+    t_e, pos_e = read_joint_states(args.bag, args.encoder_topic)
+    t_v, pos_v = read_joint_states(args.bag, args.vision_topic)
+    summary, series = compare(t_e, pos_e, t_v, pos_v, max_lag=args.max_lag,
+                              region_half_width=args.region_half_width)
+    _print_summary(summary)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(jsonable(summary), fh, indent=2)
+    if args.report:
+        from .report import write_report
 
-            page = write_report(summary, series, args.report, source=str(args.bag))
-            print(f"report: {page}")
-    except (BagReadError, CompareError, OSError) as exc:
-        print(f"ipb compare: error: {exc}", file=sys.stderr)
-        return 2
+        page = write_report(summary, series, args.report, source=str(args.bag))
+        print(f"report: {page}")
     return 0
