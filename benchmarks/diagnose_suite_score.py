@@ -12,9 +12,11 @@ residual RMS over the encoder quantisation RMS, worst signal, concealed when
 <= 2; 2: the effect's aggregates from the data and from an open-loop run of the
 refit nominal model, as |difference| / its standard error, concealed when every
 one is <= 2), which criterion conceals the case, and the
-relative error of each recovered parameter (for encoder slip: of the slip
-that happened in the fit part, ``min(events, reversals)`` slips and their
-total offset, since slips at reversals that never happen cannot be seen); then the confusion table (true
+relative error of each recovered parameter (for encoder slip, per event in the fit part: the
+count of events found against the true count, and each true event's size against the found event
+within 30 ms of it, a missed event counting as -100 %; slips in the held-out part are estimated
+there and not scored), whether each true value lies inside the stated 95 % interval (found +- 1.96
+stderr; the coverage is printed per parameter); then the confusion table (true
 effect vs top finding, nulls included), the share of correct top findings,
 false findings on nulls and the parameter errors.  Nothing here is tuned per
 case: every case runs the same ``diagnose`` with default settings.
@@ -72,7 +74,8 @@ def _run_case(args):
     cpu = time.process_time() - c0
     seconds = time.monotonic() - t0
     from ipb_sim.effects import cart_reversal_times
-    fit_reversals = int(cart_reversal_times(rec.t[:diag.cut], rec.q[:diag.cut, 0]).size)
+    fit_reversal_times = cart_reversal_times(rec.t[:diag.cut], rec.q[:diag.cut, 0])
+    fit_reversals = int(fit_reversal_times.size)
     ratio = max(res["fit"]["nominal"]["rms_over_noise"].values())
     if closed:
         conceal = _closed_loop_concealment(entry, diag, ratio)
@@ -95,32 +98,77 @@ def _run_case(args):
             "failure": res["fit"]["nominal"].get("failure"),
             "held": sorted(res["fit"]["nominal"].get("held", {})),
             "cpu_seconds": cpu,
+            "fit_reversal_times": [float(v) for v in fit_reversal_times],
+            "cut_time": float(rec.t[diag.cut]),
             "seconds": seconds}
 
 
-def _realised_slip(spec, n_rev):
-    """Encoder slip as it happened in the fit part: slipping reversals and total offset [rad]."""
-    events = min(int(spec["events"]), n_rev)
-    return {"events": float(events), "offset": spec["offset"] / spec["events"] * events if spec["events"] else 0.0}
+#: A found slip event matches a true one within this time [s].
+SLIP_MATCH_S = 0.03
+
+
+def _true_slips(spec, row):
+    """True slip events ``[(time, size)]`` in the fit part (uniform slips at the first reversals)."""
+    events = []
+    if spec.get("events"):
+        step = spec["offset"] / spec["events"]
+        events += [(tr, step) for tr in row["fit_reversal_times"][:int(spec["events"])]]
+    k = 1
+    while f"size_{k}" in spec:
+        if spec[f"size_{k}"] != 0.0 and spec[f"time_{k}"] < row["cut_time"]:
+            events.append((spec[f"time_{k}"], spec[f"size_{k}"]))
+        k += 1
+    return sorted(events)
+
+
+def _slip_errors(spec, found, found_se, row):
+    """Per-event comparison: count error, each matched event's size error and 95 % interval check."""
+    true = _true_slips(spec, row)
+    if "time_1" in found:
+        got = [(found[f"time_{k}"], found[f"size_{k}"], found_se.get(f"size_{k}", 0.0))
+               for k in range(1, int(found.get("events", 0)) + 1)]
+    else:  # the uniform form: the same slip at each of the first ``events`` reversals
+        n = int(found.get("events", 0))
+        got = [(tr, found["offset"] / n, found_se.get("offset", 0.0) / n)
+               for tr in row["fit_reversal_times"][:n]]
+    errs, inside, used = {}, [], set()
+    if true:
+        errs["pendulum_encoder_slip.events"] = (len(got) - len(true)) / len(true)
+    for tt, st in true:
+        j = min((j for j in range(len(got)) if j not in used and abs(got[j][0] - tt) <= SLIP_MATCH_S),
+                key=lambda j: abs(got[j][0] - tt), default=None)
+        if j is None:
+            errs[f"pendulum_encoder_slip.size@{tt:.2f}s"] = -1.0  # missed: counts as a 100 % error
+            continue
+        used.add(j)
+        errs[f"pendulum_encoder_slip.size@{tt:.2f}s"] = (got[j][1] - st) / abs(st)
+        inside.append(("pendulum_encoder_slip.size", abs(got[j][1] - st) <= 1.96 * got[j][2]))
+    row["slip_events"] = {"true": len(true), "found": len(got), "matched": len(used),
+                          "false": len(got) - len(used)}
+    return errs, inside
 
 
 def _param_errors(row):
     errs = {}
+    row["interval_checks"] = []
     for spec in row["truth_params"]:
         name = spec["name"]
         if name not in row["found_params"]:
             continue
         found = row["found_params"][name]
+        se = row["found_stderr"][name]
         if name == "pendulum_encoder_slip":
-            # Only the reversals inside the fit part can be identified: compare what happened there.
-            spec = {"name": name, **_realised_slip(spec, row["fit_reversals"])}
-            found = _realised_slip(found, row["fit_reversals"])
+            e, inside = _slip_errors(spec, found, se, row)
+            errs.update(e)
+            row["interval_checks"] += inside
+            continue
         for key, true in spec.items():
             if key == "name" or true == 0:
                 continue
             got = found.get(key)
             if got is not None:
                 errs[f"{name}.{key}"] = (got - true) / abs(true)
+                row["interval_checks"].append((f"{name}.{key}", abs(got - true) <= 1.96 * se.get(key, 0.0)))
     return errs
 
 
@@ -178,6 +226,26 @@ def _print_concealment(rows, n_eff, concealed):
         print(f"  NOT concealed by either criterion: {', '.join(missed)}")
 
 
+def _print_coverage(rows):
+    """Share of true values inside the stated 95 % intervals (found value +- 1.96 stderr)."""
+    per = defaultdict(list)
+    for row in rows:
+        for key, inside in row.get("interval_checks", []):
+            per[key].append(bool(inside))
+    allc = [v for vals in per.values() for v in vals]
+    if not allc:
+        return
+    print(f"95 % interval coverage (true value inside found +- 1.96 stderr): {sum(allc)}/{len(allc)} "
+          f"= {100 * sum(allc) / len(allc):.0f} %")
+    for key, vals in sorted(per.items()):
+        print(f"  {key}: {sum(vals)}/{len(vals)}")
+    slips = [r["slip_events"] for r in rows if "slip_events" in r]
+    if slips:
+        print(f"slip events in the fit parts: true {sum(s['true'] for s in slips)}, found "
+              f"{sum(s['found'] for s in slips)}, matched {sum(s['matched'] for s in slips)}, "
+              f"false {sum(s['false'] for s in slips)}")
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("suite_dir")
@@ -201,18 +269,20 @@ def main(argv=None):
     jobs = [(str(folder), c, manifest["rig"], closed) for c in cases]
     rows = []
     t0 = time.monotonic()
+    def keep(row):  # the rows so far are saved after every case (``--from-json`` reads them)
+        rows.append(row)
+        print(f"  {row['name']}: {row['findings'] or 'none'} ({row['seconds']:.0f} s)", file=sys.stderr,
+              flush=True)
+        if args.out:
+            Path(args.out).write_text(json.dumps(rows, indent=2))
+
     if args.jobs > 1:
         with get_context("spawn").Pool(args.jobs) as pool:
             for row in pool.imap_unordered(_run_case, jobs):
-                rows.append(row)
-                if args.out:  # kept as it goes: a long run can be reported part way
-                    Path(args.out).write_text(json.dumps(rows, indent=2))
-                print(f"  {row['name']}: {row['findings'] or 'none'} ({row['seconds']:.0f} s)", file=sys.stderr)
+                keep(row)
     else:
         for job in jobs:
-            rows.append(_run_case(job))
-            print(f"  {rows[-1]['name']}: {rows[-1]['findings'] or 'none'} ({rows[-1]['seconds']:.0f} s)",
-                  file=sys.stderr)
+            keep(_run_case(job))
     return _report(rows, manifest, args, t0)
 
 
@@ -253,6 +323,7 @@ def _report(rows, manifest, args, t0):
     if errs:
         print(f"parameter recovery: {within}/{len(errs)} within +-25 %, median |error| "
               f"{100 * float(np.median(np.abs(errs))):.1f} %")
+    _print_coverage(rows)
     _print_concealment(rows, n_eff, concealed)
     print(f"diagnosis time per case: median {float(np.median([r['seconds'] for r in rows])):.1f} s wall, "
           f"{float(np.median([r['cpu_seconds'] for r in rows])):.1f} s CPU (process time) "

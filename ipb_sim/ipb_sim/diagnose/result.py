@@ -8,12 +8,10 @@
      "fit": {"verdict", "nominal": {..., "held": {name: reason}, "failure": text or null},
              "improved": {...}, "holdout": {...}, "candidates": [...], ...}}
 """
-import math
 
 import numpy as np
 
 from . import guards, verdict
-from .candidates import autocorrelation_time
 from .model import MODES
 
 SIGNALS = ("x", "theta")
@@ -30,7 +28,9 @@ def model_rig(score, specs):
     for name in score.effects:
         term = score.model.terms[score.model.term_index(name)]
         effects.append({"name": name, **{k: _clean(score.values[f"{name}.{k}"], k, specs[name])
-                                         for k in term.param_names}})
+                                         for k in term.param_names
+                                         # a sparse effect's unused slots stay out of the rig
+                                         if not (specs[name].sparse and score.values[f"{name}.{k}"] == 0.0)}})
     nominal = {k: v for k, v in score.values.items() if k.split(".")[0] in ("actuator", "cart", "pendulum")
                and k != "pendulum.encoder_offset"}
     return score.model.rig_with(nominal, effects)
@@ -46,24 +46,27 @@ def _units(score, name):
     return dict(score.model.terms[score.model.term_index(name)].units)
 
 
-def finding_json(c, final, specs):
+def finding_json(c, final, specs, engine):
     """JSON of finding ``c`` (a :class:`~.search.Candidate`), its parameters read from ``final``."""
     name, ev = c.name, c.evidence
     spec = specs[name]
     term = final.model.terms[final.model.term_index(name)]
-    tau = float(np.mean([autocorrelation_time(final.train_residual[:, s]) for s in final.model.signals()]))
+    inflate = engine.stderr_inflation(final)  # correlation of the strided residual (.candidates)
     params, stderr = {}, {}
     for key in term.param_names:
         full = f"{name}.{key}"
         params[key] = _clean(final.values[full], key, spec)
         if full in final.stderr:
-            stderr[key] = float(final.stderr[full] * math.sqrt(tau))
+            stderr[key] = float(final.stderr[full] * inflate)
         else:
             stderr[key] = 0.0  # held at its grid value (a count)
     units = _units(final, name)
     main = [k for k in term.param_names if k not in spec.fixed]
     shown = ", ".join(f"{k} = {params[k]:.3g} ± {stderr[k]:.2g} {units.get(k, '')}".strip() for k in main)
     extra = "".join(f", {k} = {params[k]:.0f}" for k in term.param_names if k in spec.fixed)
+    if spec.describe is not None:  # sparse effects (slip events) show what happened
+        params, stderr, shown = spec.describe(params, stderr, units)
+        extra = ""
     summary = (f"{spec.words[0].upper()}{spec.words[1:]} ({shown}{extra}) cuts the held-out prediction "
                f"error by {100 * ev['heldout_improvement']:.0f} %; its signature: {spec.signature}.")
     return {"effect": name, "parameters": params, "stderr": stderr, "evidence": _evidence_json(ev),
@@ -112,7 +115,7 @@ def build_result(diag_in, found, improved):
     cut = engine.cut
     noise_d = {SIGNALS[s]: float(d.noise[s]) for s in signals}
     nominal_json = _nominal_part(nominal, signals, noise_d, engine.held, d.failure)
-    out_findings = [finding_json(c, improved, d.specs) for c in found.findings]
+    out_findings = [finding_json(c, improved, d.specs, engine) for c in found.findings]
     candidates = [_candidate_json(c) for c in found.scored]
     candidates += [{"effect": name, "finding": False, "skipped": why} for name, why in found.skipped.items()]
     hold_nom = rms_dict(nominal.holdout_residual, signals, slice(cut, None))
@@ -150,6 +153,7 @@ def build_result(diag_in, found, improved):
                         "improvement": float(1 - improved.holdout_cost / max(nominal.holdout_cost, 1e-300))},
             "candidates": candidates,
             "pairs": found.pairs,
+            "head_to_head": found.head_to_head,
             "recording": {"name": rec.name, "duration": rec.duration, "rate_hz": 1 / rec.dt,
                           "rig": d.rig.name, "mode": MODES[nominal.model.mode]},
         },

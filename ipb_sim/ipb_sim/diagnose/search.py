@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import catalogue, guards, verdict
+from . import ties as ties_rule
 
 #: Effects that need a minimum excitation beyond :func:`.catalogue.not_applicable`: a quadratic
 #: pivot drag differs from viscous friction only at pivot rates of order 1 rad/s (free swings run
@@ -61,6 +62,7 @@ class SearchResult:
     scored: list = field(default_factory=list)     # every single-effect Candidate
     skipped: dict = field(default_factory=dict)    # effect -> why it was not tried
     pairs: list = field(default_factory=list)      # every pair trial (dicts, see try_pairs)
+    head_to_head: list = field(default_factory=list)  # tie-rule trials (dicts, see .ties)
 
     def best(self, nominal):
         """Score of the model with every finding (``nominal`` when none)."""
@@ -104,14 +106,14 @@ def search(engine, nominal, specs, say, max_findings=3):
             # hides the other's signature), so pairs are tried before giving up.
             out.findings, out.pairs = try_pairs(engine, nominal, out.scored, say)
         return out
-    best = ranked[0]
+    # The tie rule (.ties): correlated runners-up are fitted on top of the best and back.
+    best, dropped, tied, out.head_to_head = ties_rule.resolve(
+        engine, nominal, ranked, lambda a, b: signature_correlation(nominal, a, b, engine.weights), say)
     out.findings.append(best)
-    tied = [r for r in ranked[1:]
-            if verdict.tie(best, r, signature_correlation(nominal, best.score, r.score, engine.weights))]
     out.ties = [[best.name, r.name] for r in tied]
     # Step 2 tries every other effect with some support on the fit part: one effect can
     # hide another until it is modelled (greedy forward selection on the findings so far).
-    rest = [r for r in out.scored if r.name != best.name and r not in tied
+    rest = [r for r in out.scored if r.name != best.name and r not in tied and r.name not in dropped
             and r.evidence["fit_improvement"] >= verdict.MIN_FIT_FOR_SECOND_ROUND]
     base = best.score
     while rest and len(out.findings) < max_findings:

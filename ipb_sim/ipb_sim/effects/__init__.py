@@ -13,7 +13,9 @@ effect                         model                                       param
 ``pendulum_air_drag``          ``tau = -c theta' |theta'|``                ``coefficient`` N m s^2
 ``input_delay``                ``u(t - d)`` (interval mean of the hold)    ``delay`` s
 ``voltage_deadzone``           ``sign(u) max(|u| - u0, 0)``                ``threshold`` V
-``pendulum_encoder_slip``      angle steps at cart reversals (measured)    ``events`` count, ``offset`` rad
+``pendulum_encoder_slip``      angle jumps: ``size_k`` at ``time_k``       ``time_k`` s, ``size_k`` rad
+                               (k <= 24, sparse) + ``offset/events`` at     (k = 1 .. 24), ``events``
+                               each of the first ``events`` reversals       count, ``offset`` rad
 ``belt_compliance``            spring-damper belt, 2 extra states          ``stiffness`` N/m, ``damping`` N s/m
 ``track_tilt``                 gravity along the track                     ``angle`` rad
 =============================  ==========================================  ==========================
