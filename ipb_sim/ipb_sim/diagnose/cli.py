@@ -1,6 +1,7 @@
 """Locate a sim-vs-real mismatch in a recording, name the missing physics, fit it.
 
-``ipb diagnose REC.mcap [--rig RIG.yaml] [--json OUT.json] [--report DIR] [--rig-out IMPROVED.yaml]``
+``ipb diagnose REC.mcap [--rig RIG.yaml] [--json OUT.json] [--report DIR] [--rig-out IMPROVED.yaml]
+[--discover | --no-discover]``
 refits the rig's nominal parameters on the first 70 % of the recording, tries
 every catalogue effect (multiple-shooting prediction error), scores each on
 the held-out 30 %, and prints where the model failed, what is missing and how
@@ -22,6 +23,11 @@ def add_arguments(parser):
     parser.add_argument("--effects", nargs="+", metavar="NAME", help="only try these effects")
     parser.add_argument("--fit-fraction", type=float, default=0.7,
                         help="share of the recording used for fitting (default 0.7)")
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--discover", dest="discover", action="store_true", default=None,
+                       help="always search the residual for a term outside the catalogue (default: only "
+                            "when the catalogue leaves a significant residual)")
+    group.add_argument("--no-discover", dest="discover", action="store_false", help="never search for terms")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
@@ -46,7 +52,8 @@ def main(args):
         needs_input = rig.actuator is not None and not rig.cart_fixed
         rec = load_bag_recording(args.bag, needs_input=needs_input)
         from .pipeline import diagnose
-        diag = diagnose(rec, rig, progress=say, fit_fraction=args.fit_fraction, effects=args.effects)
+        diag = diagnose(rec, rig, progress=say, fit_fraction=args.fit_fraction, effects=args.effects,
+                        discover=args.discover)
     except (RigError, DiagnoseError, TermError, PlantError) as exc:
         return _error(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
     rig_out = args.rig_out or (str(Path(args.report) / "improved.yaml") if args.report else None)
@@ -80,10 +87,15 @@ def summary_lines(diag, rig_out=None, html_path=None):
     lines.append(f"  nominal refit: {fmt_rms(fit['nominal']['rms'])} "
                  f"(encoder quantisation {fmt_rms(fit['nominal']['noise_rms'])})")
     lines.append("WHAT is missing:")
-    if not res["findings"]:
+    if not res["findings"] and not res.get("discovered"):
         lines.append(f"  nothing found: {fit['verdict']}")
     for k, f in enumerate(res["findings"], 1):
         lines.append(f"  {k}. {f['effect']}: {f['summary']}")
+    for k, d in enumerate(res.get("discovered", []), 1):
+        lines.append(f"  outside the catalogue {k}. term on the {d['on']}: {d['summary']}")
+    disc = fit.get("discovery", {})
+    if disc.get("ran") and not res.get("discovered"):
+        lines.append(f"  term search: {disc['verdict']}")
     for tie in fit["separating_experiments"]:
         lines.append(f"  {tie['effects'][0]} and {tie['effects'][1]} are indistinguishable on this "
                      f"recording; to separate them: {tie['experiment']}")

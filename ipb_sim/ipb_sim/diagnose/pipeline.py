@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..terms import registered_names
-from . import catalogue, localise, verdict
+from . import catalogue, discover as discovery, localise, verdict
 from .candidates import Engine, autocorrelation_time
 from .data import MIN_SAMPLES
 from .errors import DiagnoseError
@@ -45,6 +45,7 @@ class Diagnosis:
     weights: np.ndarray
     signals: tuple
     lines: list = field(default_factory=list)
+    discovery: object = None  # discover.Discovery (issue 14)
 
     def to_json(self):
         """The JSON-contract dict."""
@@ -75,7 +76,7 @@ def _specs_for(rig, only=None):
     return specs
 
 
-def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=None):
+def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=None, discover=None):
     """Diagnose recording ``rec`` against ``rig``; returns a :class:`Diagnosis`.
 
     Parameters
@@ -90,6 +91,9 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
         At most this many effects are added to the improved model.
     effects : sequence of str, optional
         Only try these effects (default: the whole catalogue plus user terms with ``fit_grid``).
+    discover : bool or None
+        Term discovery from the residual (:mod:`.discover`): True always, False never, None
+        (default) when the catalogue leaves a significant residual.
     """
     say = progress or (lambda msg: None)
     if rec.t.size < MIN_SAMPLES:
@@ -165,13 +169,16 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
             rest = [r for r in rest if r[0] != good[0][0] and any(g[0] == r[0] for g in good[1:])]
             if len(findings) >= max_findings:
                 break
-    improved = base
-    improved_rig = model_rig(improved, everything)
+    disc = discovery.run(engine, base, rec, noise, discover, say)
+    improved = disc.score
+    improved_rig = discovery.improved_rig(improved, everything)
     result = _result(rec, rig, engine, nominal, improved, findings, ties, scored, skipped, everything,
                      win, reg, signals, noise, len(pairs))
+    discovery.attach(result, disc)
     result["fit"]["pairs"] = pairs
     result["fit"]["seconds"] = float(time.monotonic() - t_start)
-    return Diagnosis(result, rec, engine.cut, nominal, improved, improved_rig, engine.weights, signals)
+    return Diagnosis(result, rec, engine.cut, nominal, improved, improved_rig, engine.weights, signals,
+                     discovery=disc)
 
 
 #: When no effect alone is a finding, pairs among this many effects are tried (those that

@@ -17,6 +17,10 @@ effect                         model                                       param
 ``track_tilt``                 gravity along the track                     ``angle`` rad
 =============================  ==========================================  ==========================
 
+Besides the catalogue, the generic ``term`` effect (:mod:`.expression_term`) adds
+``coefficient * expression`` to the cart force or the pivot torque; ``ipb diagnose``
+writes the terms it discovers in that form.
+
 Each module's docstring derives its model.  To add your own effect, subclass
 :class:`ipb_sim.terms.Term` in a module, decorate it with
 :func:`ipb_sim.terms.register` and import the module before loading the rig.
@@ -26,6 +30,7 @@ from .belt_compliance import BeltCompliance
 from .coulomb import CartCoulombFriction, PendulumCoulombFriction
 from .deadzone import VoltageDeadzone
 from .encoder_slip import PendulumEncoderSlip, cart_reversal_times
+from .expression_term import ExpressionTerm
 from .input_delay import InputDelay
 from .track_tilt import TrackTilt
 
@@ -34,6 +39,6 @@ CATALOGUE = ("pendulum_coulomb_friction", "cart_coulomb_friction", "pendulum_air
              "input_delay", "voltage_deadzone", "pendulum_encoder_slip", "belt_compliance",
              "track_tilt")
 
-__all__ = ["CATALOGUE", "BeltCompliance", "CartCoulombFriction", "InputDelay", "PendulumAirDrag",
+__all__ = ["CATALOGUE", "BeltCompliance", "CartCoulombFriction", "ExpressionTerm", "InputDelay", "PendulumAirDrag",
            "PendulumCoulombFriction", "PendulumEncoderSlip", "TrackTilt", "VoltageDeadzone",
            "cart_reversal_times"]

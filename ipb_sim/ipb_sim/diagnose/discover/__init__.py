@@ -1,0 +1,156 @@
+"""Term discovery: when the catalogue has no answer, find the missing term from the residual (issue 14).
+
+1. :mod:`.force_estimate` — the generalised force the fitted model misses
+   (cart force, pivot torque) over time, with its 1-sigma, by inverse
+   dynamics on filtered states;
+2. :mod:`.sparse_fit` — sparse regression of it on :mod:`.library` (PySINDy's
+   STLSQ) after projecting out the nominal model's own features;
+3. :mod:`.trial` — each proposed term is fitted into the model as a ``term``
+   effect with the nominal parameters and scored on held-out data with the
+   catalogue's criteria; :mod:`.words` says what an accepted one is.
+
+:func:`run` is the one call the diagnosis pipeline makes.  It runs when
+asked (``ipb diagnose --discover``) or, by default, when the model with the
+catalogue findings still leaves more than ``verdict.NOISE_FACTOR`` times the
+encoder noise (:func:`significant_residual`).
+"""
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import verdict
+from ..errors import DiagnoseError
+from . import force_estimate, sparse_fit, words
+from .trial import fit_term, rig_effect
+
+#: At most this many term fits per diagnosis, and at most ``MAX_TERMS`` accepted.
+MAX_TRIALS = 4
+MAX_TERMS = 2
+#: Near-collinear alternatives of a proposal tried with it (the best held-out one is kept).
+MAX_ALTERNATIVES = 1
+
+
+@dataclass
+class Discovery:
+    """What :func:`run` found (``discovered`` is the JSON list; ``score`` the final model)."""
+
+    ran: bool
+    reason: str
+    score: object
+    discovered: list = field(default_factory=list)
+    tried: list = field(default_factory=list)
+    selections: dict = field(default_factory=dict)
+    estimate: object = None
+    text: str = ""
+
+    def to_json(self):
+        """The ``fit.discovery`` block of the diagnosis JSON."""
+        sel = {}
+        for on, s in self.selections.items():
+            sel[on] = {"support": s.support, "coefficients": s.coef, "stderr": s.stderr,
+                       "explained": s.explained, "bic_gain": s.bic_gain, "contributions": s.contributions,
+                       "columns": [c.name for c in s.columns], "dropped": s.dropped,
+                       "effective_samples": s.n_eff}
+        est = None
+        if self.estimate is not None:
+            e = self.estimate
+            est = {on: {"rms": float(np.sqrt(np.mean(e.signal(on)[0][e.valid] ** 2))),
+                        "sigma_rms": float(np.sqrt(np.mean(e.signal(on)[1][e.valid] ** 2))),
+                        "unit": "N" if on == "cart" else "N m"} for on in e.coordinates()}
+            est["window_s"] = float(e.window * (e.t[1] - e.t[0]))
+        return {"ran": self.ran, "reason": self.reason, "verdict": self.text, "selections": sel,
+                "tried": self.tried, "force_estimate": est}
+
+
+def significant_residual(score, noise_rms):
+    """True when ``score``'s fit-part residual exceeds ``verdict.NOISE_FACTOR`` x the noise (any signal)."""
+    sig = score.model.signals()
+    rms = np.sqrt(np.mean(score.train_residual ** 2, axis=0))
+    return any(rms[s] > verdict.NOISE_FACTOR * noise_rms[s] for s in sig)
+
+
+def run(engine, base, rec, noise_rms, mode=None, progress=None):
+    """Discover missing terms on top of Score ``base``; returns a :class:`Discovery`.
+
+    ``mode``: True (always), False (never), None (when :func:`significant_residual`).
+    """
+    say = progress or (lambda msg: None)
+    if mode is False:
+        return Discovery(False, "not requested", base)
+    if mode is None and not significant_residual(base, noise_rms):
+        return Discovery(False, "the model explains the recording to the noise level", base)
+    try:
+        est = force_estimate.estimate(base, rec, noise_rms)
+    except DiagnoseError as exc:
+        return Discovery(False, str(exc), base)
+    rows = np.arange(engine.cut)
+    selections = {on: sparse_fit.fit(est, on, rows) for on in est.coordinates()}
+    groups = []  # each: [(LibraryTerm, start)] of near-collinear forms, best tested first
+    for on, sel in selections.items():
+        say(f"discover: {on} residual force: STLSQ picks {', '.join(sel.support) or 'nothing'} "
+            f"(explains {100 * sel.explained:.0f} % of its variance, BIC gain {sel.bic_gain:.0f})")
+        for lib_term, coef, _ in sel.proposals():
+            alts = sel.alternatives(lib_term.expression)[:MAX_ALTERNATIVES]
+            groups.append((sel.contributions.get(lib_term.expression, 0.0), [(lib_term, coef)] + alts))
+    groups.sort(key=lambda g: -g[0])
+    hints = [c.words for on, sel in selections.items() for c in sel.columns
+             if c.term is None and c.name in sel.coef]
+    cur, found, tried = base, [], []
+    for _, group in groups:
+        if len(found) >= MAX_TERMS or len(tried) >= MAX_TRIALS:
+            break
+        best = None
+        for lib_term, coef in group:
+            if len(tried) >= MAX_TRIALS:
+                break
+            label, cand = fit_term(engine, cur, lib_term, coef)
+            ev = engine.evidence(cand, cur)
+            ok = verdict.is_finding(ev)
+            value = float(cand.values[f"{label}.coefficient"])
+            se = float(ev["_stderr"].get("coefficient", float("nan")))
+            evidence = {k: float(v) for k, v in ev.items() if not k.startswith("_")}
+            tried.append({"on": lib_term.on, "expression": lib_term.expression, "family": lib_term.family,
+                          "start": float(coef), "coefficient": value, "stderr": se, "finding": bool(ok),
+                          "evidence": evidence})
+            say(f"discover: term {value:.4g} * {lib_term.expression} on the {lib_term.on}: held-out error "
+                f"{-100 * ev['heldout_improvement']:+.1f} %, t {ev['heldout_t']:.1f}, "
+                f"dBIC {ev['delta_bic']:.0f}{' (finding)' if ok else ''}")
+            if ok and (best is None or ev["heldout_improvement"] > best[3]["heldout_improvement"]):
+                best = (lib_term, label, cand, ev, value, se, evidence)
+        if best is not None:
+            lib_term, label, cand, ev, value, se, evidence = best
+            found.append({"on": lib_term.on, "expression": lib_term.expression, "family": lib_term.family,
+                          "label": label, "coefficient": value, "stderr": se, "unit": lib_term.unit,
+                          "evidence": evidence, "rig_effect": rig_effect(cand, label),
+                          "summary": words.describe(lib_term, value, se, ev["heldout_improvement"])})
+            cur = cand
+    if found:
+        text = " ".join(f["summary"] for f in found)
+    else:
+        text = words.nothing_passed([t["expression"] for t in tried], hints)
+    return Discovery(True, "requested" if mode else "the catalogue left a significant residual", cur,
+                     found, tried, selections, est, text)
+
+
+def improved_rig(score, specs):
+    """The improved rig of ``score``: catalogue effects as usual, discovered terms as ``term`` effects."""
+    from ..pipeline import model_rig
+    labels = [e for e in score.effects if e.startswith("term_")]
+    catalogue_only = dataclasses.replace(score, effects=tuple(e for e in score.effects if e not in labels))
+    rig = model_rig(catalogue_only, specs)
+    return rig.with_overrides({"effects": list(rig.effects) + [rig_effect(score, lab) for lab in labels]})
+
+
+def attach(result, disc):
+    """Put ``disc`` into the diagnosis JSON: ``discovered`` and ``fit.discovery``; extend the verdict."""
+    result["discovered"] = list(disc.discovered)
+    result["fit"]["discovery"] = disc.to_json()
+    if not disc.ran:
+        return
+    fit = result["fit"]
+    if disc.discovered:
+        head = fit["verdict"] if result["findings"] else ""
+        fit["verdict"] = (head + "; " if head else "") + "outside the catalogue: " + disc.text
+    elif not result["findings"]:
+        fit["verdict"] = f"{fit['verdict']}; term search: {disc.text}"

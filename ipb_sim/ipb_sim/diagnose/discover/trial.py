@@ -1,0 +1,54 @@
+"""Fit a proposed term into the model and score it exactly like a catalogue effect.
+
+The term becomes a ``term`` effect (:mod:`ipb_sim.effects.expression_term`)
+appended to the reference model (the nominal refit plus any catalogue
+findings); its coefficient is fitted *together with* the nominal parameters
+and the findings' parameters by the same multiple-shooting problem, scored
+on the held-out part by :meth:`Engine.evidence` and accepted by
+:func:`ipb_sim.diagnose.verdict.is_finding` (held-out gain, significance,
+ΔBIC: the catalogue's criteria, unchanged).
+"""
+import copy
+
+from ...effects.expression_term import ExpressionTerm
+from ..catalogue import EffectSpec
+from ..model import FitModel
+
+
+def _spec(label, lib_term):
+    return EffectSpec(label, lib_term.words, f"the form {lib_term.expression} on the {lib_term.on}", (),
+                      grid=lambda ctx: [], scale=lambda ctx, start: {}, structural=True)
+
+
+def fit_term(engine, base, lib_term, start, max_iter=12):
+    """Score of ``base`` plus ``lib_term`` (a LibraryTerm) with coefficient started at ``start``.
+
+    Returns ``(label, score)``; ``label`` is the term's name in the model
+    (``term_<on>_<hash>``), its fitted coefficient ``score.values[label + ".coefficient"]``.
+    """
+    term = ExpressionTerm(on=lib_term.on, expression=lib_term.expression, coefficient=float(start))
+    label = term.name
+    engine.specs.setdefault(label, _spec(label, lib_term))
+    extra = list(base.model.terms[len(base.model.base_terms):]) + [term]
+    model = FitModel(engine.rig, extra)
+    model.free = copy.deepcopy(base.model.free)
+    model.add_term_param(label, "coefficient", max(0.3 * abs(start), 1e-12))
+    model.free[f"{label}.coefficient"].nominal = 0.0
+    values = dict(base.values)
+    values[f"{label}.coefficient"] = float(start)
+    names = engine.nominal_names(model)
+    for e in base.effects:
+        fixed = engine.specs[e].fixed
+        names += [f"{e}.{k}" for k in model.terms[model.term_index(e)].param_names if k not in fixed]
+    names.append(f"{label}.coefficient")
+    prob = engine.problem(model)
+    fit = prob.fit(values, names, states=base.states, max_nfev=max_iter)
+    score = engine._finish(tuple(base.effects) + (label,), model, {**values, **fit.values}, fit)
+    return label, score
+
+
+def rig_effect(score, label):
+    """The rig ``effects:`` entry (``name: term``) of the fitted term ``label`` in ``score``."""
+    term = score.model.terms[score.model.term_index(label)]
+    return {"name": "term", "on": term.on, "expression": term.expression,
+            "coefficient": float(score.values[f"{label}.coefficient"])}

@@ -1,0 +1,45 @@
+"""Physical words for a discovered term, and the verdict when nothing in the library passes."""
+
+SYMBOL = {"N m/rad": "k", "N/m": "k", "N m s/rad": "c", "N": "F", "N m": "T"}
+
+
+def _where(on):
+    return "a torque at the pivot" if on == "pivot" else "a force on the cart"
+
+
+def describe(lib_term, coef, stderr, heldout_improvement):
+    """One sentence: what the term is, its size with 1-sigma, where it may come from, its gain.
+
+    When the fitted sign is the one the library's words describe, the words
+    are used with the magnitude (``k = 6.1e-3 ± 0.3e-3 N m/rad``); otherwise
+    the term is given as its expression.
+    """
+    sym = SYMBOL.get(lib_term.unit, "c")
+    gain = f"cuts the held-out prediction error by {100 * heldout_improvement:.0f} %"
+    form = f"{coef:.4g} * {lib_term.expression} on the {lib_term.on}"
+    if coef * lib_term.sign > 0:
+        hint = f": {lib_term.hint}" if lib_term.hint else ""
+        head = lib_term.words[0].upper() + lib_term.words[1:]
+        return (f"{head}, {sym} = {abs(coef):.3g} ± {stderr:.2g} {lib_term.unit}{hint} "
+                f"(rig term: {form}); it {gain}.")
+    return (f"{_where(lib_term.on)[0].upper()}{_where(lib_term.on)[1:]} of the form {lib_term.expression}, "
+            f"coefficient {coef:.3g} ± {stderr:.2g} {lib_term.unit} (the opposite sign to "
+            f"{lib_term.words}); it {gain}.")
+
+
+def nothing_passed(tried, hints):
+    """Verdict words when no proposed term is a finding.
+
+    ``tried``: expressions fitted and rejected; ``hints``: words of selected
+    hint columns (drive lag, m l) that no ``term`` can express.
+    """
+    parts = []
+    if tried:
+        parts.append(f"the library's best candidates ({', '.join(tried)}) did not pass the held-out test")
+    else:
+        parts.append("no term of the library explains the residual force")
+    if hints:
+        parts.append(f"the residual force follows {', '.join(hints)} (not expressible as a term: check the "
+                     f"drive's lag or the pendulum's mass and centre-of-mass distance)")
+    parts.append("the residual-force plots of the report show where to look")
+    return "; ".join(parts)
