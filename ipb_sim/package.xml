@@ -18,6 +18,7 @@
 
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <!-- pysindy: pip only (no rosdep key); see requirements.txt -->
   <test_depend>python3-pytest</test_depend>
 
   <export>

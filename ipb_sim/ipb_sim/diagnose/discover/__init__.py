@@ -43,6 +43,7 @@ class Discovery:
     selections: dict = field(default_factory=dict)
     estimate: object = None
     text: str = ""
+    base: object = None  # the Score the search started from (catalogue findings only)
 
     def to_json(self):
         """The ``fit.discovery`` block of the diagnosis JSON."""
@@ -130,7 +131,7 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
     else:
         text = words.nothing_passed([t["expression"] for t in tried], hints)
     return Discovery(True, "requested" if mode else "the catalogue left a significant residual", cur,
-                     found, tried, selections, est, text)
+                     found, tried, selections, est, text, base)
 
 
 def improved_rig(score, specs):
