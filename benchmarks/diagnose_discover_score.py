@@ -1,12 +1,13 @@
 """Score term discovery (issue 14) on the discovery suite and on an independent generator's recordings.
 
     nice -n 10 .venv/bin/python benchmarks/diagnose_discover_score.py [--only TEXT ...] [--json OUT.json]
-        [--no-independent] [--duration 16]
+        [--no-independent | --no-suite] [--duration 16] [--effects NAME ... | all]
 
 For every case of :mod:`ipb_sim.diagnose.suite_discover` (and, unless
 ``--no-independent``, the cases of ``tests/discover_independent_plant.py``,
 which imports nothing from ipb_sim) it runs ``ipb diagnose --discover`` (the
-whole pipeline: nominal refit, catalogue, then the term search forced on)
+whole pipeline: nominal refit, the catalogue effects ``--effects`` (default
+:data:`EFFECTS`), then the term search forced on)
 and prints one row per case:
 
 * group, truth family and coefficient, what was discovered (family,
@@ -40,6 +41,10 @@ sys.path.insert(0, str(ROOT / "tests"))
 PIVOT_AGGREGATES = ("decay_time",)
 CART_AGGREGATES = ("speed_per_volt", "drift_speed", "response_lag")
 WINDOWS = (0.1, 0.2, 0.3)
+#: Catalogue effects tried before the term search (``--effects``; default: the three whose forms the
+#: library's friction and drag terms resemble most, to keep a suite run within an hour on 2 busy cores;
+#: ``--effects all`` tries the whole catalogue).
+EFFECTS = ["pendulum_coulomb_friction", "cart_coulomb_friction", "pendulum_air_drag"]
 
 
 def concealment_row(diag, on):
@@ -89,7 +94,7 @@ def run_case(name, group, rec, rig, truth, hidden=None, states=None, u=None):
     from ipb_sim.diagnose.pipeline import diagnose
     from ipb_sim.diagnose.refit import quantisation_rms
     t0 = time.monotonic()
-    diag = diagnose(rec, rig, discover=True)
+    diag = diagnose(rec, rig, discover=True, effects=EFFECTS)
     secs = time.monotonic() - t0
     res = diag.result
     disc = res["discovered"]
@@ -170,14 +175,18 @@ def main():
     ap.add_argument("--only", nargs="+")
     ap.add_argument("--json")
     ap.add_argument("--no-independent", action="store_true")
+    ap.add_argument("--no-suite", action="store_true", help="only the independent generator's cases")
     ap.add_argument("--duration", type=float, default=16.0)
+    ap.add_argument("--effects", nargs="+", default=EFFECTS, help="catalogue effects tried first ('all': every one)")
     args = ap.parse_args()
+    global EFFECTS
+    EFFECTS = None if args.effects == ["all"] else list(args.effects)
     warnings.filterwarnings("ignore", module="pysindy")
     rows = []
     print("| case | group | truth | discovered | coef. error | catalogue findings | refit/noise | "
           "aggregates matched | force-estimate error 0.1/0.2/0.3 s | correct | s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
-    gens = [suite_rows(args.only, args.duration)]
+    gens = [] if args.no_suite else [suite_rows(args.only, args.duration)]
     if not args.no_independent:
         gens.append(independent_rows(args.only))
     for gen in gens:

@@ -63,9 +63,10 @@ def test_diagnose_writes_json_report_and_rig(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "WHERE" in text and "WHAT" in text and "held-out" in text
     res = json.loads(out.read_text())
-    assert set(res) == {"findings", "indistinguishable", "mismatch", "fit"}
+    assert set(res) == {"findings", "indistinguishable", "mismatch", "fit", "discovered"}
     assert res["findings"][0]["effect"] == "pendulum_coulomb_friction"
     html = (tmp_path / "rep" / "index.html").read_text()
-    assert html.count("data:image/png;base64,") == 4
+    # 4 plots, and 2 residual-force plots when the term search ran.
+    assert html.count("data:image/png;base64,") == (6 if res["fit"]["discovery"]["ran"] else 4)
     improved = load_rig(str(tmp_path / "rep" / "improved.yaml"))
     assert improved.effects[0]["name"] == "pendulum_coulomb_friction"

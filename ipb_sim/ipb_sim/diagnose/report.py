@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .candidates import autocorrelation
+from .discover import report_section as discover_report
 
 SIGNALS = ("x", "theta")
 LABELS = {"x": "cart x [mm]", "theta": "pendulum theta [mrad]"}
@@ -126,6 +127,7 @@ def write_report(diag, folder, improved_rig_path=None):
     folder.mkdir(parents=True, exist_ok=True)
     res = diag.result
     figs = figures(diag)
+    figs.update(discover_report.figures(diag))
     for name, data in figs.items():
         (folder / f"{name}.png").write_bytes(data)
     (folder / "diagnosis.json").write_text(json.dumps(res, indent=2))
@@ -173,6 +175,7 @@ def write_report(diag, folder, improved_rig_path=None):
                             ["pair", "verdict", "held-out gain", "dBIC", "held-out gain of each on top of the other"]))
     for f in res["findings"]:
         parts.append(f"<p>{html.escape(f['summary'])}</p>")
+    parts += discover_report.section(diag, _table, figs)
     parts.append("<h2>3. The improved model</h2>")
     if improved_rig_path:
         parts.append(f"<p>Written to <code>{html.escape(str(improved_rig_path))}</code>; "

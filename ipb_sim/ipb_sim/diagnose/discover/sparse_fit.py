@@ -21,7 +21,9 @@ fit part of the recording:
 3. **Weights and scale.**  Rows are weighted by the estimate's ``1/sigma``,
    columns scaled to unit RMS.
 4. **STLSQ path.**  :class:`pysindy.STLSQ` at thresholds from
-   ``0.02`` to ``2`` target RMS (standardised coefficients); the support with
+   ``0.02`` to ``2`` target RMS (standardised coefficients); each support is
+   cleared of near-collinear members (:func:`prune_collinear`, variance
+   inflation above ``MAX_VIF``) and refit by least squares; the one with
    the lowest BIC wins, the BIC computed with the effective sample count
    ``n / tau`` (``tau`` the autocorrelation time of the regression residual:
    neighbouring samples share the filter window).
@@ -29,6 +31,7 @@ fit part of the recording:
 A selected term is a *proposal*: :mod:`.verdict` fits it into the model and
 tests it on held-out data like a catalogue effect.
 """
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -41,12 +44,15 @@ from .force_estimate import smooth
 MIN_RESIDUAL_SHARE = 0.01
 #: STLSQ thresholds, in standardised coefficient units (fraction of the target's RMS).
 THRESHOLDS = tuple(np.geomspace(0.02, 2.0, 16))
-#: A proposal must explain at least this share of the projected residual force's variance.
+#: The selection, and each proposed term alone, must explain at least this share of the projected
+#: residual force's variance.
 MIN_EXPLAINED = 0.05
 #: ... and lower the regression BIC by at least this much (effective samples).
 MIN_BIC_GAIN = 10.0
 #: Projected columns at least this correlated with a selected one are tried as its alternatives.
 ALTERNATIVE_CORRELATION = 0.9
+#: Largest variance inflation factor of a selected column (:func:`prune_collinear`).
+MAX_VIF = 10.0
 #: Input lags of the hint columns [s].
 INPUT_LAGS_S = (0.002, 0.006, 0.012)
 
@@ -114,6 +120,8 @@ class Selection:
             return out
         for name in self.support:
             col = by_name[name]
+            if self.contributions.get(name, 0.0) < MIN_EXPLAINED:
+                continue
             if col.term is not None and not col.term.catalogue:
                 out.append((col.term, self.coef[name], self.stderr[name]))
         return out
@@ -157,6 +165,36 @@ def _project(A, y):
     return y - q @ (q.T @ y)
 
 
+def prune_collinear(X, y, support, max_vif=None):
+    """``support`` without near-collinear members: while a selected column's variance inflation factor
+    exceeds ``max_vif`` (default :data:`MAX_VIF`), drop the one of those whose removal raises the
+    residual least.
+
+    After the projection, forms like ``theta``, ``theta**3`` and ``sin(theta)`` can be nearly
+    linearly dependent (Taylor); least squares then fits a cancelling combination with large
+    opposite coefficients, which is no physics.
+    """
+    max_vif = MAX_VIF if max_vif is None else max_vif
+    supp = list(support)
+    while len(supp) >= 2:
+        Xs = X[:, supp]
+        corr = np.corrcoef(Xs.T)
+        try:
+            vif = np.diag(np.linalg.inv(corr))
+        except np.linalg.LinAlgError:
+            vif = np.full(len(supp), np.inf)
+        high = [j for j in range(len(supp)) if vif[j] > max_vif]
+        if not high:
+            break
+        rss = []
+        for j in high:
+            keep = [k for i, k in enumerate(supp) if i != j]
+            c = np.linalg.lstsq(X[:, keep], y, rcond=None)[0]
+            rss.append(float(np.sum((y - X[:, keep] @ c) ** 2)))
+        del supp[high[int(np.argmin(rss))]]
+    return tuple(supp)
+
+
 def _bic(rss, n_eff, n, k):
     return n_eff * np.log(max(rss, 1e-300) / n) + k * np.log(n_eff)
 
@@ -189,14 +227,19 @@ def fit(est, on, rows):
     X = np.column_stack(X)
     empty = Selection(on, cols, dropped, {}, {}, 0.0, 0.0, n_eff=n / tau0, X=X, y=y, scales=np.asarray(scales))
     y_rms = float(np.sqrt(rss0 / n))
-    best = None
+    best, seen = None, []
     for thr in THRESHOLDS:
         opt = ps.STLSQ(threshold=thr * y_rms, alpha=1e-6 * n, max_iter=20)
-        opt.fit(X, y[:, None])
-        c = np.asarray(opt.coef_).ravel()
-        supp = tuple(np.nonzero(c)[0])
-        if best is not None and supp == best[0]:
+        with warnings.catch_warnings():  # "eliminated all coefficients" is an expected end of the path
+            warnings.simplefilter("ignore", UserWarning)
+            opt.fit(X, y[:, None])
+        supp = prune_collinear(X, y, tuple(np.nonzero(np.asarray(opt.coef_).ravel())[0]))
+        if best is not None and any(b == supp for b in seen):
             continue
+        seen.append(supp)
+        c = np.zeros(X.shape[1])
+        if supp:
+            c[list(supp)] = np.linalg.lstsq(X[:, list(supp)], y, rcond=None)[0]
         r = y - X @ c
         tau = autocorrelation_time(r)
         n_eff = max(2.0, n / tau)

@@ -1,0 +1,124 @@
+"""Term discovery (issue 14): library, sparse fit on closed-form data, words, and the whole CLI path."""
+import argparse
+import json
+
+import numpy as np
+import pytest
+
+from ipb_sim.diagnose.discover import force_estimate, library, sparse_fit, words
+from ipb_sim.expression import ExpressionError
+
+
+def _fake_estimate(seed=0, n=6000, dt=0.002):
+    """A ForceEstimate-like object with smooth swinging states and no nominal features in the target."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * dt
+    th = 0.9 * np.exp(-t / 20) * np.sin(4.8 * t) + 0.05 * np.sin(0.7 * t)
+    thd = np.gradient(th, dt)
+    thdd = np.gradient(thd, dt)
+    x = 0.05 * np.sin(0.9 * t) + 0.02 * np.sin(2.3 * t + 1)
+    xd = np.gradient(x, dt)
+    xdd = np.gradient(xd, dt)
+    u = 3 * np.sign(np.sin(0.5 * t))
+    states = np.column_stack([x, th, xd, thd, xdd, thdd])
+    win = force_estimate.window_samples(dt)
+    sigma = np.full(n, 1e-4)
+    valid = np.ones(n, dtype=bool)
+    valid[:win] = valid[-win:] = False
+    est = force_estimate.ForceEstimate(t, np.zeros(n), np.zeros(n), sigma * 100, sigma, states, u, valid, 0, win,
+                                       np.column_stack([xdd, thdd]))
+    return est, rng
+
+
+@pytest.mark.parametrize("expression,coef", [("theta", -0.02), ("cos(theta)*theta_dot", -0.003),
+                                              ("cos(theta)*tanh(theta_dot/0.01)", -4e-4)])
+def test_stlsq_picks_the_hidden_pivot_term(expression, coef):
+    est, rng = _fake_estimate()
+    s = est.states
+    f = library.LibraryTerm("pivot", expression, "", "", "").function()
+    est.tau = force_estimate.smooth(coef * f(s[:, 0], s[:, 1], s[:, 2], s[:, 3], est.u), est.window) \
+        + rng.normal(0, 1e-4, s.shape[0])
+    # Plus nominal features the projection must remove (an inertia and a viscous-friction error).
+    est.tau += 1e-3 * s[:, 5] - 2e-4 * s[:, 3]
+    sel = sparse_fit.fit(est, "pivot", np.arange(4000))
+    assert sel.support[0] == expression
+    assert sel.coef[expression] == pytest.approx(coef, rel=0.1)
+    assert [p[0].expression for p in sel.proposals()][0] == expression
+
+
+def test_pure_noise_proposes_nothing():
+    est, rng = _fake_estimate(seed=3)
+    est.tau = rng.normal(0, 1e-4, est.t.size)
+    est.tau = force_estimate.smooth(est.tau, est.window) * 10
+    sel = sparse_fit.fit(est, "pivot", np.arange(4000))
+    assert sel.proposals() == []
+
+
+def test_acceleration_kernel_reproduces_the_filter():
+    dt, win = 0.002, force_estimate.window_samples(0.002)
+    t = np.arange(2000) * dt
+    x = np.sin(3 * t) + 0.3 * np.sin(11 * t)
+    from scipy.signal import savgol_filter
+    acc_sg = savgol_filter(x, win, 3, deriv=2, delta=dt)
+    acc_true = -9 * np.sin(3 * t) - 0.3 * 121 * np.sin(11 * t)
+    mid = slice(win, -win)
+    assert np.allclose(force_estimate.smooth(acc_true, win)[mid], acc_sg[mid], atol=2e-3 * np.ptp(acc_true))
+    assert force_estimate.acceleration_kernel(win).sum() == pytest.approx(1.0)
+
+
+def test_library_is_extensible_and_checked():
+    term = library.LibraryTerm("pivot", "sin(2*theta)", "double_angle", "a torque periodic twice per turn",
+                               "N m", sign=1)
+    try:
+        library.add(term)
+        assert term in library.terms("pivot")
+        with pytest.raises(library.LibraryError):
+            library.add(term)
+    finally:
+        library.remove(term)
+    assert term not in library.terms()
+    with pytest.raises(ExpressionError):
+        library.add(library.LibraryTerm("cart", "x.__class__", "bad", "", ""))
+    with pytest.raises(library.LibraryError):
+        library.add(library.LibraryTerm("wheel", "x", "bad", "", ""))
+
+
+def test_words_follow_the_sign():
+    spring = library.terms("pivot")[0]
+    assert spring.expression == "theta"
+    text = words.describe(spring, -6.1e-3, 3e-4, 0.4)
+    assert text.startswith("A restoring torque proportional to the pendulum angle, k = 0.0061 ± 0.0003 N m/rad")
+    assert "encoder cable" in text and "40 %" in text
+    assert "opposite sign" in words.describe(spring, 6.1e-3, 3e-4, 0.4)
+    assert "plots" in words.nothing_passed([], [])
+
+
+@pytest.mark.slow
+def test_cli_discovers_a_pivot_spring_and_the_rig_simulates(tmp_path, capsys):
+    from ipb_sim import cli_simulate
+    from ipb_sim.diagnose import cli, suite
+    from ipb_sim.rig import load_rig
+    case = suite.Case("spring", [{"name": "term", "on": "pivot", "expression": "theta", "coefficient": -0.02}],
+                      "steps_swing", 7, duration=16.0)
+    suite.write_case(case, tmp_path)
+    parser = argparse.ArgumentParser()
+    cli.add_arguments(parser)
+    out = tmp_path / "out.json"
+    args = parser.parse_args([str(tmp_path / "spring.mcap"), "--json", str(out), "--report", str(tmp_path / "rep"),
+                              "--effects", "pendulum_coulomb_friction", "--discover", "--quiet"])
+    assert cli.main(args) == 0
+    assert "outside the catalogue" in capsys.readouterr().out
+    res = json.loads(out.read_text())
+    (d,) = res["discovered"]
+    assert d["family"] == "pivot_spring" and d["on"] == "pivot"
+    assert d["coefficient"] == pytest.approx(-0.02, rel=0.25)
+    assert res["fit"]["discovery"]["ran"] and "restoring torque" in res["fit"]["verdict"]
+    html = (tmp_path / "rep" / "index.html").read_text()
+    assert "term search" in html and html.count("data:image/png;base64,") == 6
+    improved = load_rig(str(tmp_path / "rep" / "improved.yaml"))
+    assert improved.effects[-1]["name"] == "term" and improved.effects[-1]["expression"] == "theta"
+    sim = argparse.ArgumentParser()
+    cli_simulate.add_arguments(sim)
+    assert cli_simulate.main(sim.parse_args(["--rig", str(tmp_path / "rep" / "improved.yaml"), "--input",
+                                             str(tmp_path / "spring.mcap"), "--out", str(tmp_path / "sim.mcap")])) == 0
+    assert (tmp_path / "sim.mcap").stat().st_size > 0
