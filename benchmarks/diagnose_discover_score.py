@@ -89,12 +89,12 @@ def _catalogue_score(diag):
     return diag.improved if not disc.discovered else disc.base
 
 
-def run_case(name, group, rec, rig, truth, hidden=None, states=None, u=None):
+def run_case(name, group, rec, rig, truth, effects, hidden=None, states=None, u=None):
     from ipb_sim.diagnose.discover import significant_residual
     from ipb_sim.diagnose.pipeline import diagnose
     from ipb_sim.diagnose.refit import quantisation_rms
     t0 = time.monotonic()
-    diag = diagnose(rec, rig, discover=True, effects=EFFECTS)
+    diag = diagnose(rec, rig, discover=True, effects=effects)
     secs = time.monotonic() - t0
     res = diag.result
     disc = res["discovered"]
@@ -124,7 +124,7 @@ def run_case(name, group, rec, rig, truth, hidden=None, states=None, u=None):
     return row
 
 
-def suite_rows(only, duration):
+def suite_rows(only, duration, effects):
     from ipb_sim.diagnose import suite
     from ipb_sim.diagnose.data import uniform_recording
     from ipb_sim.diagnose.suite_discover import discover_cases
@@ -138,10 +138,10 @@ def suite_rows(only, duration):
         rec = uniform_recording(stamps, q, t_u, u, name=dc.case.name)
         hidden = nominal_terms(suite.true_rig(rig, dc.case))[-len(dc.case.effects):] if dc.case.effects else None
         truth = {"family": dc.family, "on": dc.on, "coefficient": dc.coefficient}
-        yield run_case(dc.case.name, dc.group, rec, rig, truth, hidden, states, u)
+        yield run_case(dc.case.name, dc.group, rec, rig, truth, effects, hidden, states, u)
 
 
-def independent_rows(only):
+def independent_rows(only, effects):
     import discover_independent_plant as ip
     from ipb_sim.diagnose.data import uniform_recording
     from ipb_sim.rig import load_rig
@@ -153,7 +153,7 @@ def independent_rows(only):
         rec = uniform_recording(t, q, t, u, name=case["name"])
         truth = {"family": case.get("family", ""), "on": case.get("on", ""),
                  "coefficient": case.get("coefficient", 0.0)}
-        yield run_case("indep_" + case["name"], case["group"], rec, rig, truth)
+        yield run_case("indep_" + case["name"], case["group"], rec, rig, truth, effects)
 
 
 def fmt(row):
@@ -177,18 +177,17 @@ def main():
     ap.add_argument("--no-independent", action="store_true")
     ap.add_argument("--no-suite", action="store_true", help="only the independent generator's cases")
     ap.add_argument("--duration", type=float, default=16.0)
-    ap.add_argument("--effects", nargs="+", default=EFFECTS, help="catalogue effects tried first ('all': every one)")
+    ap.add_argument("--effects", nargs="+", default=EFFECTS, help="catalogue effects tried first ('all': every one, 'none': no catalogue search)")
     args = ap.parse_args()
-    global EFFECTS
-    EFFECTS = None if args.effects == ["all"] else list(args.effects)
+    effects = None if args.effects == ["all"] else [] if args.effects == ["none"] else list(args.effects)
     warnings.filterwarnings("ignore", module="pysindy")
     rows = []
     print("| case | group | truth | discovered | coef. error | catalogue findings | refit/noise | "
           "aggregates matched | force-estimate error 0.1/0.2/0.3 s | correct | s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
-    gens = [] if args.no_suite else [suite_rows(args.only, args.duration)]
+    gens = [] if args.no_suite else [suite_rows(args.only, args.duration, effects)]
     if not args.no_independent:
-        gens.append(independent_rows(args.only))
+        gens.append(independent_rows(args.only, effects))
     for gen in gens:
         for row in gen:
             rows.append(row)

@@ -24,8 +24,9 @@ from ..errors import DiagnoseError
 from . import force_estimate, sparse_fit, words
 from .trial import fit_term, rig_effect
 
-#: At most this many term fits per diagnosis, and at most ``MAX_TERMS`` accepted.
-MAX_TRIALS = 4
+#: At most this many candidate terms are fitted alone, and at most ``MAX_TERMS`` accepted (the best
+#: held-out finding first, then the others again on top of it, as the catalogue search does).
+MAX_TRIALS = 3
 MAX_TERMS = 2
 #: Near-collinear alternatives of a proposal tried with it (the best held-out one is kept).
 MAX_ALTERNATIVES = 1
@@ -97,35 +98,48 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
     groups.sort(key=lambda g: -g[0])
     hints = [c.words for on, sel in selections.items() for c in sel.columns
              if c.term is None and c.name in sel.coef]
-    cur, found, tried = base, [], []
+    # Candidates: every proposal and its near-collinear alternatives, strongest group first.
+    cands, seen = [], set()
     for _, group in groups:
-        if len(found) >= MAX_TERMS or len(tried) >= MAX_TRIALS:
-            break
-        best = None
         for lib_term, coef in group:
-            if len(tried) >= MAX_TRIALS:
-                break
-            label, cand = fit_term(engine, cur, lib_term, coef)
-            ev = engine.evidence(cand, cur)
-            ok = verdict.is_finding(ev)
-            value = float(cand.values[f"{label}.coefficient"])
-            se = float(ev["_stderr"].get("coefficient", float("nan")))
-            evidence = {k: float(v) for k, v in ev.items() if not k.startswith("_")}
-            tried.append({"on": lib_term.on, "expression": lib_term.expression, "family": lib_term.family,
-                          "start": float(coef), "coefficient": value, "stderr": se, "finding": bool(ok),
-                          "evidence": evidence})
-            say(f"discover: term {value:.4g} * {lib_term.expression} on the {lib_term.on}: held-out error "
-                f"{-100 * ev['heldout_improvement']:+.1f} %, t {ev['heldout_t']:.1f}, "
-                f"dBIC {ev['delta_bic']:.0f}{' (finding)' if ok else ''}")
-            if ok and (best is None or ev["heldout_improvement"] > best[3]["heldout_improvement"]):
-                best = (lib_term, label, cand, ev, value, se, evidence)
-        if best is not None:
-            lib_term, label, cand, ev, value, se, evidence = best
-            found.append({"on": lib_term.on, "expression": lib_term.expression, "family": lib_term.family,
-                          "label": label, "coefficient": value, "stderr": se, "unit": lib_term.unit,
-                          "evidence": evidence, "rig_effect": rig_effect(cand, label),
-                          "summary": words.describe(lib_term, value, se, ev["heldout_improvement"])})
-            cur = cand
+            if lib_term.key not in seen:
+                seen.add(lib_term.key)
+                cands.append((lib_term, coef))
+    cands = cands[:MAX_TRIALS]
+    tried = []
+
+    def trial(ref, lib_term, coef, stage):
+        label, cand = fit_term(engine, ref, lib_term, coef)
+        ev = engine.evidence(cand, ref)
+        ok = verdict.is_finding(ev)
+        value = float(cand.values[f"{label}.coefficient"])
+        se = float(ev["_stderr"].get("coefficient", float("nan")))
+        tried.append({"on": lib_term.on, "expression": lib_term.expression, "family": lib_term.family,
+                      "stage": stage, "start": float(coef), "coefficient": value, "stderr": se,
+                      "finding": bool(ok), "evidence": {k: float(v) for k, v in ev.items() if not k.startswith("_")}})
+        say(f"discover: term {value:.4g} * {lib_term.expression} on the {lib_term.on} ({stage}): held-out error "
+            f"{-100 * ev['heldout_improvement']:+.1f} %, t {ev['heldout_t']:.1f}, "
+            f"dBIC {ev['delta_bic']:.0f}{' (finding)' if ok else ''}")
+        return (lib_term, label, cand, ev, value, se) if ok else None
+
+    # Stage 1: each candidate alone on the reference model; the best held-out finding is kept.
+    alone = [r for r in (trial(base, t, c, "alone") for t, c in cands) if r is not None]
+    alone.sort(key=lambda r: -r[3]["heldout_improvement"])
+    cur, found = base, []
+    for k, r in enumerate(alone):
+        if len(found) >= MAX_TERMS:
+            break
+        if k > 0:  # Stage 2: the other findings must pass again on top of those accepted so far.
+            r = trial(cur, r[0], r[4], "on top")
+            if r is None:
+                continue
+        lib_term, label, cand, ev, value, se = r
+        found.append({"on": lib_term.on, "expression": lib_term.expression, "family": lib_term.family,
+                      "label": label, "coefficient": value, "stderr": se, "unit": lib_term.unit,
+                      "evidence": {k_: float(v) for k_, v in ev.items() if not k_.startswith("_")},
+                      "rig_effect": rig_effect(cand, label),
+                      "summary": words.describe(lib_term, value, se, ev["heldout_improvement"])})
+        cur = cand
     if found:
         text = " ".join(f["summary"] for f in found)
     else:
