@@ -23,7 +23,7 @@ import hashlib
 import math
 
 from ..expression import ExpressionError, canonical, force_function
-from ..terms import Term, TermError, register
+from ..terms import Term, TermError
 
 _CLASSES = {}
 
@@ -45,7 +45,6 @@ def _subclass(on, expression):
     return _CLASSES[key]
 
 
-@register
 class ExpressionTerm(Term):
     """``coefficient * expression`` on the cart (N) or at the pivot (N m); see the module docstring."""
 
