@@ -176,6 +176,8 @@ def main():
     ap.add_argument("--json")
     ap.add_argument("--no-independent", action="store_true")
     ap.add_argument("--no-suite", action="store_true", help="only the independent generator's cases")
+    ap.add_argument("--from-json", nargs="+", metavar="ROWS.json",
+                    help="print the table and summary of rows saved by earlier runs (--json) instead of running")
     ap.add_argument("--duration", type=float, default=16.0)
     ap.add_argument("--effects", nargs="+", default=EFFECTS, help="catalogue effects tried first ('all': every one, 'none': no catalogue search)")
     args = ap.parse_args()
@@ -188,11 +190,14 @@ def main():
     gens = [] if args.no_suite else [suite_rows(args.only, args.duration, effects)]
     if not args.no_independent:
         gens.append(independent_rows(args.only, effects))
+    if args.from_json:
+        gens = [[{**r, "force_error": {float(k): v for k, v in (r.get("force_error") or {}).items()}}
+                 for f in args.from_json for r in json.loads(Path(f).read_text())]]
     for gen in gens:
         for row in gen:
             rows.append(row)
             print(fmt(row), flush=True)
-            if args.json:
+            if args.json and not args.from_json:
                 Path(args.json).write_text(json.dumps(rows, indent=1))
     for group in ("library", "outside", "null"):
         g = [r for r in rows if r["group"] == group]

@@ -122,3 +122,19 @@ def test_cli_discovers_a_pivot_spring_and_the_rig_simulates(tmp_path, capsys):
     assert cli_simulate.main(sim.parse_args(["--rig", str(tmp_path / "rep" / "improved.yaml"), "--input",
                                              str(tmp_path / "spring.mcap"), "--out", str(tmp_path / "sim.mcap")])) == 0
     assert (tmp_path / "sim.mcap").stat().st_size > 0
+
+
+@pytest.mark.parametrize("findings,discovered,ran,expect", [
+    ([], [{"summary": "A spring."}], True, "outside the catalogue: A spring."),
+    ([{"summary": "Friction."}], [{"summary": "A spring."}], True, "cat; outside the catalogue: A spring."),
+    ([], [], True, "cat; term search: nothing passed"),
+    ([], [], False, "cat"),
+])
+def test_attach_extends_the_verdict(findings, discovered, ran, expect):
+    from ipb_sim.diagnose.discover import Discovery, attach
+    disc = Discovery(ran, "requested", None, discovered=discovered, text="nothing passed" if not discovered
+                     else "A spring.")
+    result = {"findings": findings, "fit": {"verdict": "cat"}}
+    attach(result, disc)
+    assert result["fit"]["verdict"] == expect
+    assert result["discovered"] == discovered and result["fit"]["discovery"]["ran"] == ran
