@@ -10,14 +10,18 @@ trajectory::
 of :mod:`ipb_sim.dynamics` at the refit's moving mass and pivot inertia,
 ``q''_model`` the accelerations the fitted model gives at the measured state
 and the input as the plant sees it (the fitted input transforms applied).
-States come from a Savitzky-Golay filter (cubic, ``window_s`` wide) of the
-measured positions (the refit encoder offset removed).  The filter's
-second derivative of a position is a weighted mean of the *true*
-acceleration over the window, with the kernel ``g`` whose second difference
-is the filter's weights (:func:`acceleration_kernel`, a smooth bump of unit
-sum); the model's accelerations are smoothed by that same ``g`` so both
-sides of the difference carry the same low-pass (smoothing them with the
-position filter instead leaves a bias at every voltage step).  The
+The measured accelerations come from a Savitzky-Golay filter (cubic,
+``window_s`` wide) of the measured positions (the refit encoder offset
+removed).  The filter's second derivative of a position is a weighted mean
+of the *true* acceleration over the window, with the kernel ``g`` whose
+second difference is the filter's weights (:func:`acceleration_kernel`, a
+smooth bump of unit sum).  The model's accelerations are evaluated at the
+positions, rates and input averaged with the same ``g``: for the model's
+terms that are linear in them (motor, back-EMF, viscous friction; the
+thesis cart's back-EMF damping is ~3000 N s/m) that is exactly ``g *`` the
+model's acceleration, so both sides of the difference carry the same
+low-pass (averaging twice, or with the position filter, leaves a bias at
+every voltage step).  The
 regression's library columns are smoothed by ``g`` too (:func:`smooth`).
 
 Uncertainty: the encoder quantisation noise (RMS ``sigma_q`` per signal)
@@ -71,7 +75,9 @@ class ForceEstimate:
     valid: np.ndarray
     mode: int
     window: int
-    model_acc: np.ndarray = None  # (n, 2) the fitted model's [x'', theta''] at the states, smoothed
+    model_acc: np.ndarray = None  # (n, 2) the fitted model's [x'', theta''] at the averaged states
+    averaged: np.ndarray = None   # (n, 4) [x, theta, x', theta'] averaged with the acceleration kernel
+    u_averaged: np.ndarray = None  # the input averaged with the acceleration kernel
 
     def coordinates(self):
         """Which of ``"cart"``, ``"pivot"`` this rig moves."""
@@ -142,15 +148,26 @@ def estimate(score, rec, noise_rms, window_s=WINDOW_S):
     if mode == CART_ONLY:
         pos[:, 1] = vel[:, 1] = acc[:, 1] = 0.0
     u = model.input_for(rec.t, np.asarray(rec.u, dtype=float).copy(), transforms)
+    # The model's accelerations at states and input averaged with the acceleration kernel g, so
+    # that (for the terms linear in them: motor, back-EMF, viscous friction) they equal g * (the
+    # model's acceleration along the trajectory), which is what SG''(x) = g * x'' is compared with.
+    pos_g = smooth(q, win)
+    vel_g = np.gradient(pos_g, dt, axis=0)
+    # u[k] is held on [t_k, t_k+1): around the sample instant t_k the held input is u[k-1] for
+    # the half sample before and u[k] for the half after (without this the estimate lags 1 ms).
+    u_g = smooth(np.concatenate([u[:1], 0.5 * (u[1:] + u[:-1])]), win)
+    if mode == CART_FIXED:
+        pos_g[:, 0] = vel_g[:, 0] = 0.0
+    if mode == CART_ONLY:
+        pos_g[:, 1] = vel_g[:, 1] = 0.0
     rhs = model.plant._rhs
     a_model = np.empty((n, 2))
     for k in range(n):
-        s = np.array([pos[k, 0], pos[k, 1], vel[k, 0], vel[k, 1]])
-        a_model[k] = np.asarray(rhs(s, float(u[k]), params, core))[2:4]
-    a_model = smooth(a_model, win)
+        s = np.array([pos_g[k, 0], pos_g[k, 1], vel_g[k, 0], vel_g[k, 1]])
+        a_model[k] = np.asarray(rhs(s, float(u_g[k]), params, core))[2:4]
     d = acc - a_model
     M, m, l, J = core[0], core[1], core[2], core[3]
-    mlc = m * l * np.cos(pos[:, 1])
+    mlc = m * l * np.cos(pos_g[:, 1])
     h2 = savgol_coeffs(win, POLYORDER, deriv=2, delta=dt)
     sig_a = np.asarray(noise_rms, dtype=float) * float(np.sqrt(np.sum(h2 ** 2)))
     if mode == CART_ONLY:
@@ -167,7 +184,8 @@ def estimate(score, rec, noise_rms, window_s=WINDOW_S):
     valid = np.ones(n, dtype=bool)
     valid[:win] = valid[-win:] = False
     states = np.column_stack([pos, vel, acc])
-    return ForceEstimate(rec.t.copy(), F, tau, sF, st, states, u, valid, mode, win, a_model)
+    return ForceEstimate(rec.t.copy(), F, tau, sF, st, states, u, valid, mode, win, a_model,
+                         np.column_stack([pos_g, vel_g]), u_g)
 
 
 def true_forces(terms, states, u):

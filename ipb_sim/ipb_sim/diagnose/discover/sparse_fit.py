@@ -153,11 +153,11 @@ def columns(est, on):
 
 def absorbers(est, on):
     """Columns of the nominal model's own features for coordinate ``on`` (module docstring)."""
-    s, a = est.states, est.model_acc
+    s, a = est.averaged, est.model_acc
     one = np.ones(len(s))
     if on == "pivot":
         return np.column_stack([a[:, 1], s[:, 3], np.cos(s[:, 1]), one])
-    return np.column_stack([a[:, 0], s[:, 2], smooth(est.u, est.window), one])
+    return np.column_stack([a[:, 0], s[:, 2], est.u_averaged, one])
 
 
 def _project(A, y):
