@@ -26,7 +26,8 @@ def _fake_estimate(seed=0, n=6000, dt=0.002):
     valid = np.ones(n, dtype=bool)
     valid[:win] = valid[-win:] = False
     est = force_estimate.ForceEstimate(t, np.zeros(n), np.zeros(n), sigma * 100, sigma, states, u, valid, 0, win,
-                                       np.column_stack([xdd, thdd]))
+                                       np.column_stack([xdd, thdd]), states[:, :4].copy(),
+                                       force_estimate.smooth(u, win))
     return est, rng
 
 
