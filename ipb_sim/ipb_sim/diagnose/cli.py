@@ -4,8 +4,10 @@
 [--discover | --no-discover]``
 refits the rig's nominal parameters on the first 70 % of the recording, tries
 every catalogue effect (multiple-shooting prediction error), scores each on
-the held-out 30 %, and prints where the model failed, what is missing and how
-much the improved model gains.  Exit 0 on success, 2 on bad input.
+the held-out 30 %, searches the residual for a term outside the catalogue
+(:mod:`.discover`; by itself when the catalogue leaves more than 2x the
+encoder noise, always with ``--discover``), and prints where the model
+failed, what is missing and how much the improved model gains.  Exit 0 on success, 2 on bad input.
 """
 import json
 import sys
