@@ -59,6 +59,8 @@ BUILTIN = {
     "pendulum_encoder_slip": "ipb_sim.effects.encoder_slip:PendulumEncoderSlip",
     "belt_compliance": "ipb_sim.effects.belt_compliance:BeltCompliance",
     "track_tilt": "ipb_sim.effects.track_tilt:TrackTilt",
+    # ``coefficient * expression`` on the cart or the pivot: what ipb diagnose's term search writes.
+    "term": "ipb_sim.effects.expression_term:ExpressionTerm",
 }
 
 

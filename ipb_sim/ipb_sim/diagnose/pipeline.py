@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..terms import registered_names
-from . import catalogue, guards, localise
+from . import catalogue, discover as discovery, guards, localise
 from .candidates import Engine
 from .closed_loop import closed_loop_section
 from .data import MIN_SAMPLES
@@ -46,6 +46,7 @@ class Diagnosis:
     lines: list = field(default_factory=list)
     #: :func:`~ipb_sim.diagnose.closed_loop.closed_loop_section` (None: not a closed-loop recording).
     closed_loop: dict = None
+    discovery: object = None  # discover.Discovery (issue 14)
 
     def to_json(self):
         """The JSON-contract dict."""
@@ -88,7 +89,8 @@ def _specs_for(rig, only=None):
     return specs
 
 
-def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=None, extra_steps=()):
+def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=None, extra_steps=(),
+             discover=None):
     """Diagnose recording ``rec`` against ``rig``; returns a :class:`Diagnosis`.
 
     Parameters
@@ -106,6 +108,9 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
     extra_steps : sequence of callables
         ``step(inputs: DiagnosisInputs, found: SearchResult, say) -> SearchResult``, run in order
         after the catalogue search when the nominal refit succeeded.
+    discover : bool or None
+        Term discovery from the residual (:mod:`.discover`): True always, False never, None
+        (default) when the catalogue leaves a significant residual.  Never after a failed refit.
     """
     say = progress or (lambda msg: None)
     if rec.t.size < MIN_SAMPLES:
@@ -134,13 +139,15 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
         found = search(engine, nominal, specs, say, max_findings)
         for step in extra_steps:
             found = step(inputs, found, say)
-    improved = found.best(nominal)
-    improved_rig = model_rig(improved, everything)
+    disc = discovery.run(engine, found.best(nominal), rec, noise, False if failure else discover, say)
+    improved = disc.score
+    improved_rig = discovery.improved_rig(improved, everything)
     result = build_result(inputs, found, improved)
+    discovery.attach(result, disc)
     result["fit"]["seconds"] = float(time.monotonic() - t_start)
     closed = closed_loop_section(rec, {"rig file": rig, "nominal (refit)": model_rig(nominal, everything),
                                        "improved": improved_rig if improved.effects else None})
     if closed is not None:
         result["closed_loop"] = closed["json"]
     return Diagnosis(result, rec, engine.cut, nominal, improved, improved_rig, engine.weights, signals,
-                     closed_loop=closed)
+                     closed_loop=closed, discovery=disc)

@@ -23,24 +23,12 @@ import numpy as np
 from ipb_msgs.report_format import ABSENT, fmt_start, fmt_value
 
 from .candidates import autocorrelation
+from .plotting import png as _png, pyplot as _plt
+from .discover import report_section as discover_report
 from .shooting import open_loop
 
 SIGNALS = ("x", "theta")
 LABELS = {"x": "cart x [mm]", "theta": "pendulum theta [mrad]"}
-
-
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def _png(fig):
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90, bbox_inches="tight")
-    _plt().close(fig)
-    return buf.getvalue()
 
 
 def figures(diag):
@@ -184,6 +172,7 @@ def write_report(diag, folder, improved_rig_path=None):
     folder.mkdir(parents=True, exist_ok=True)
     res = diag.result
     figs = figures(diag)
+    figs.update(discover_report.figures(diag))
     for name, data in figs.items():
         (folder / f"{name}.png").write_bytes(data)
     (folder / "diagnosis.json").write_text(json.dumps(res, indent=2))
@@ -233,6 +222,7 @@ def write_report(diag, folder, improved_rig_path=None):
                             ["pair", "verdict", "held-out gain", "dBIC", "held-out gain of each on top of the other"]))
     for f in res["findings"]:
         parts.append(f"<p>{html.escape(f['summary'])}</p>")
+    parts += discover_report.section(diag, _table, figs)
     parts.append("<h2>3. The improved model</h2>")
     if improved_rig_path:
         parts.append(f"<p>Written to <code>{html.escape(str(improved_rig_path))}</code>; "

@@ -20,6 +20,10 @@ effect                         model                                       param
 ``track_tilt``                 gravity along the track                     ``angle`` rad
 =============================  ==========================================  ==========================
 
+Besides the catalogue, the generic ``term`` effect (:mod:`.expression_term`) adds
+``coefficient * expression`` to the cart force or the pivot torque; ``ipb diagnose``
+writes the terms it discovers in that form.
+
 Each module's docstring derives its model.  To add your own effect, follow the
 recipe in :mod:`ipb_sim.terms` (subclass ``Term``; name it in the rig as
 ``my_pkg.my_module:MyTerm`` or give it a short name in the ``ipb.effects``
@@ -30,6 +34,7 @@ from .belt_compliance import BeltCompliance
 from .coulomb import CartCoulombFriction, PendulumCoulombFriction
 from .deadzone import VoltageDeadzone
 from .encoder_slip import PendulumEncoderSlip, cart_reversal_times
+from .expression_term import ExpressionTerm
 from .input_delay import InputDelay
 from .track_tilt import TrackTilt
 
@@ -38,6 +43,6 @@ CATALOGUE = ("pendulum_coulomb_friction", "cart_coulomb_friction", "pendulum_air
              "input_delay", "voltage_deadzone", "pendulum_encoder_slip", "belt_compliance",
              "track_tilt")
 
-__all__ = ["CATALOGUE", "BeltCompliance", "CartCoulombFriction", "InputDelay", "PendulumAirDrag",
+__all__ = ["CATALOGUE", "BeltCompliance", "CartCoulombFriction", "ExpressionTerm", "InputDelay", "PendulumAirDrag",
            "PendulumCoulombFriction", "PendulumEncoderSlip", "TrackTilt", "VoltageDeadzone",
            "cart_reversal_times"]
