@@ -14,7 +14,6 @@ is shown as an em dash.
 """
 import base64
 import html
-import io
 import json
 from pathlib import Path
 
