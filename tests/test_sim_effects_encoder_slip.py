@@ -95,8 +95,13 @@ def test_uniform_and_event_slips_add():
     np.testing.assert_allclose(both[:, 1] - uniform[:, 1], 0.005 * (T >= 3.0), atol=1e-15)
 
 
-def test_too_many_events_or_negative_times_are_rejected():
+def test_too_many_events_are_rejected():
     with pytest.raises(TermError, match="at most"):
         event_params(np.arange(MAX_EVENTS + 1.0), np.ones(MAX_EVENTS + 1))
-    with pytest.raises(TermError, match="time_1"):
-        PendulumEncoderSlip(time_1=-1.0, size_1=0.001)
+
+
+def test_event_times_are_on_the_recordings_clock_which_may_start_before_zero():
+    """A recording whose first (jittered) stamp is at -1.6 ms can slip right there."""
+    slip = PendulumEncoderSlip(time_1=-0.0016, size_1=0.001)
+    t = np.array([-0.002, -0.0016, 0.0, 0.002])
+    assert list(slip.slip(t, np.zeros(4))) == [0.0, 0.001, 0.001, 0.001]

@@ -29,6 +29,8 @@ import math
 
 import numpy as np
 
+from ipb_msgs.errors import IpbError
+
 #: Variable name -> argument name of a term's ``force(x, th, xd, thd, u, p, i)``.
 VARIABLES = {"x": "x", "theta": "th", "x_dot": "xd", "theta_dot": "thd", "u": "u"}
 CONSTANTS = {"pi": repr(math.pi)}
@@ -39,7 +41,7 @@ MAX_LENGTH = 300
 _BINOPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
 
 
-class ExpressionError(ValueError):
+class ExpressionError(IpbError, ValueError):
     """An expression uses something outside the whitelisted language."""
 
 

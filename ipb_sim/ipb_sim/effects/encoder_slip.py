@@ -8,7 +8,7 @@ jumps.  Two fittable forms, which add:
 
 * **as it happens** (what the diagnoser fits): up to ``MAX_EVENTS`` slip
   events, event ``k`` a jump of ``size_k`` [rad] of the measured angle at
-  time ``time_k`` [s] (from the recording's first sample), kept for the rest
+  time ``time_k`` [s] (on the recording's own clock, so it may be negative), kept for the rest
   of the recording; an event with ``size_k = 0`` does not happen (the
   parameters are sparse: unnamed slots are 0).  Sizes are free and of
   either sign, as the thesis's stray counts are;
@@ -30,7 +30,7 @@ A rig file names only the parameters it needs, e.g.
 import numpy as np
 
 from ..terms import Term, TermError
-from ._checks import require_nonnegative, require_whole
+from ._checks import require_whole
 
 #: Travel [m] the cart must go back from an extremum before it counts as a
 #: reversal (rejects sub-millimetre jitter and encoder noise; 1 mm is about
@@ -94,7 +94,6 @@ class PendulumEncoderSlip(Term):
         super().__init__(**{k: params.get(k, 0.0) for k in self.param_names},
                          **{k: v for k, v in params.items() if k not in self.param_names})
         require_whole(self, "events")
-        require_nonnegative(self, *EVENT_PARAMS[::2])
 
     def events(self):
         """``(times, sizes)`` of the events that happen (non-zero size), in time order."""

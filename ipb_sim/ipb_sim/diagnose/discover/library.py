@@ -56,6 +56,8 @@ import before diagnosing, the way you add an effect plug-in::
 """
 from dataclasses import dataclass
 
+from ipb_msgs.errors import IpbError
+
 from ...expression import array_function, canonical
 
 ON = ("cart", "pivot")
@@ -104,7 +106,7 @@ class LibraryTerm:
         return self.on, canonical(self.expression)
 
 
-class LibraryError(ValueError):
+class LibraryError(IpbError, ValueError):
     """A library term is malformed or already present."""
 
 
