@@ -35,8 +35,11 @@ def test_two_benches_in_two_namespaces(ros_node):
         ros_node.create_subscription(Float64, f"{ns}/motor/voltage",
                                      lambda m, ns=ns: volts[ns].append(m.data), qos.COMMAND)
     with Graph(_bench("/bench_a", 1.0) + _bench("/bench_b", -1.0)) as graph:
-        moved = lambda: all(len(v) > 200 and abs(v[-1] - v[0]) > 0.01 for v in x.values())  # noqa: E731
-        assert spin_until(ros_node, moved, timeout=60.0), ({k: len(v) for k, v in x.items()}, graph.failed())
+        # moved, and this node heard each bench's commands (its subscriptions match late on a busy machine)
+        moved = lambda: (all(len(v) > 200 and abs(v[-1] - v[0]) > 0.01 for v in x.values())  # noqa: E731
+                         and all(len(v) > 10 for v in volts.values()))
+        assert spin_until(ros_node, moved, timeout=60.0), ({k: len(v) for k, v in x.items()},
+                                                           {k: len(v) for k, v in volts.items()}, graph.failed())
         default_ns = ros_node.get_publishers_info_by_topic("/ipb/joint_states")
         commanders = {ns: len(ros_node.get_publishers_info_by_topic(f"{ns}/motor/voltage")) for ns in x}
     assert x["/bench_a"][-1] > x["/bench_a"][0] + 0.01  # pushed to +x by its own +1 V
