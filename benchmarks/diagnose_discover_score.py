@@ -128,7 +128,7 @@ def suite_rows(only, duration, effects):
     from ipb_sim.diagnose import suite
     from ipb_sim.diagnose.data import uniform_recording
     from ipb_sim.diagnose.suite_discover import discover_cases
-    from ipb_sim.rig import load_rig
+    from ipb_msgs.rig import load_rig
     from ipb_sim.terms import nominal_terms
     rig = load_rig("thesis")
     for dc in discover_cases(duration=duration):
@@ -144,7 +144,7 @@ def suite_rows(only, duration, effects):
 def independent_rows(only, effects):
     import discover_independent_plant as ip
     from ipb_sim.diagnose.data import uniform_recording
-    from ipb_sim.rig import load_rig
+    from ipb_msgs.rig import load_rig
     rig = load_rig("thesis")
     for case in ip.CASES:
         if only and not any(o in case["name"] for o in only):

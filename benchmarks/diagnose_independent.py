@@ -87,7 +87,7 @@ def make_recording(name):
 
 
 def _rig(bench_name):
-    from ipb_sim.rig import load_rig, rig_from_dict
+    from ipb_msgs.rig import load_rig, rig_from_dict
     return load_rig("thesis") if bench_name == "thesis" else rig_from_dict(CART_FORCE_RIG)
 
 

@@ -98,7 +98,7 @@ def test_words_follow_the_sign():
 def test_cli_discovers_a_pivot_spring_and_the_rig_simulates(tmp_path, capsys):
     from ipb_sim import cli_simulate
     from ipb_sim.diagnose import cli, suite
-    from ipb_sim.rig import load_rig
+    from ipb_msgs.rig import load_rig
     case = suite.Case("spring", [{"name": "term", "on": "pivot", "expression": "theta", "coefficient": -0.02}],
                       "steps_swing", 7, duration=16.0)
     suite.write_case(case, tmp_path)

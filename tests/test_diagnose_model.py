@@ -3,7 +3,7 @@ import numpy as np
 
 from ipb_sim.diagnose.model import FitModel
 from ipb_sim.plant import Plant
-from ipb_sim.rig import load_rig, rig_from_dict
+from ipb_msgs.rig import load_rig, rig_from_dict
 
 CART_FORCE = {"name": "cart_force", "gravity": 9.81, "cart": {"mass": 2.0, "viscous_friction": 4.0},
               "actuator": {"type": "force", "gain": 5.0, "input_limit": 10.0},

@@ -4,7 +4,7 @@ import pytest
 
 from ipb_sim.effects.expression_term import ExpressionTerm, label, term_effect
 from ipb_sim.plant import Plant
-from ipb_sim.rig import load_rig
+from ipb_msgs.rig import load_rig
 from ipb_sim.terms import TermError, nominal_terms
 
 

@@ -2,7 +2,7 @@
 import yaml
 
 from .plant import Plant
-from .rig import load_rig, preset_names
+from ipb_msgs.rig import load_rig, preset_names
 
 
 def add_arguments(parser):

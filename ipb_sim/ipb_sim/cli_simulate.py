@@ -19,7 +19,7 @@ import numpy as np
 from ipb_msgs import contract
 from ipb_msgs.errors import UsageError
 from .replay import replay
-from .rig import load_rig
+from ipb_msgs.rig import load_rig
 
 
 def add_arguments(parser):

@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 from . import dynamics, integrator
-from .rig import load_rig
+from ipb_msgs.rig import load_rig
 from .terms import nominal_terms
 from ipb_msgs.errors import IpbError
 

@@ -37,7 +37,7 @@ def main(args):
     """Run the diagnosis; see the module docstring."""
     from ipb_msgs.errors import UsageError
 
-    from ..rig import load_rig
+    from ipb_msgs.rig import load_rig
     from .data import load_bag_recording
 
     if not 0.3 <= args.fit_fraction <= 0.9:

@@ -24,7 +24,7 @@ def add_arguments(parser):
 
 def main(args):
     """Write the suite; see the module docstring."""
-    from ..rig import load_rig
+    from ipb_msgs.rig import load_rig
     from .suite import write_suite
 
     say = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731

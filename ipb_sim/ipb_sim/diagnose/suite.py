@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..plant import Plant
-from ..rig import load_rig
+from ipb_msgs.rig import load_rig
 from ..sensors import Encoders
 
 RATE_HZ = 500.0
