@@ -158,8 +158,17 @@ class Engine:
 
     def problem(self, model, rec=None, cut=None):
         rec = self.train if rec is None else rec
-        return ShootingProblem(model, rec, self.weights, segment_length(model, self.rec), stride_for(rec),
-                               cut=cut)
+        return ShootingProblem(model, rec, self.weights, self.segment_s(), stride_for(rec), cut=cut)
+
+    def segment_s(self):
+        """One shooting segment length [s] for every model of this recording: the nominal model's.
+
+        A candidate term can move the upright pole (a pivot spring does), and with it the
+        balancing rule's length; the segment states every fit starts from must keep one layout.
+        """
+        if getattr(self, "_segment_s", None) is None:
+            self._segment_s = segment_length(self.model_for(()), self.rec)
+        return self._segment_s
 
     # --- fits -------------------------------------------------------------------------------
     def nominal(self):
