@@ -235,9 +235,9 @@ NOT_EXCITABLE = {
     "pendulum_air_drag": "balancing keeps the pivot rate below ~1 rad/s, where a quadratic drag torque of a "
                          "size that matters in a free swing is 100x below the pivot's viscous and Coulomb "
                          "torques; it needs large swings (release from 30-90 deg)",
-    "pendulum_encoder_slip": "its model (a jump per cart reversal) is being reworked (issue 10 s.6); a "
-                             "balancing run reverses the cart hundreds of times, so the fixed-count "
-                             "model of today cannot describe it",
+    "pendulum_encoder_slip": "a balancing run reverses the cart hundreds of times, more than the "
+                             "event model's 24 slots (effects/encoder_slip.py), and the stray counts "
+                             "the thesis saw come from fast direction changes: not in this suite yet",
 }
 
 
