@@ -60,6 +60,21 @@ class CommanderGuard:
                     f"until only one commander is left")
         return f"one commander again on {self.topic} ({describe(names) or 'none'}): obeying it"
 
+    def check(self, node):
+        """:meth:`update` from ``node``'s view of the graph (an rclpy ``Node``; the topic is
+        resolved in its namespace) and log a change, as an error while in conflict.
+
+        Returns the message :meth:`update` gave (None: nothing changed).
+        """
+        topic = node.resolve_topic_name(contract.relative(self.topic))
+        text = self.update(endpoint_names(node.get_publishers_info_by_topic(topic)))
+        # two call sites: rclpy's logger refuses one call site with two severities
+        if text and self.conflict:
+            node.get_logger().error(text)
+        elif text:
+            node.get_logger().info(text)
+        return text
+
     def message(self):
         """Status text for diagnostics: ``""`` when at most one commander publishes."""
         return f"{len(self.nodes)} commanders on {self.topic}: {describe(self.nodes)}" if self.conflict else ""

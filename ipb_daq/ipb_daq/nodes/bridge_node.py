@@ -26,7 +26,7 @@ from ipb_daq.conversions import CountScale
 from ipb_daq.serial_link import SerialLink
 from ipb_msgs import contract, qos
 from ipb_msgs.cdr import JointStateEncoder, decode_float64
-from ipb_msgs.commanders import CommanderGuard, endpoint_names
+from ipb_msgs.commanders import CommanderGuard
 from ipb_msgs.contract import relative
 from ipb_msgs.diagnostics import DiagnosticsPublisher
 from ipb_msgs.fast_loop import FastLoop
@@ -122,13 +122,7 @@ class BridgeNode(Node):
                 self.on_publish(s, arrival, self.now_s())
 
     def check_commanders(self):
-        text = self.commanders.update(endpoint_names(self.get_publishers_info_by_topic(
-            self.resolve_topic_name(relative(contract.MOTOR_VOLTAGE)))))
-        if text and self.commanders.conflict:
-            self.get_logger().error(text)
-        elif text:
-            self.get_logger().info(text)
-        if text and self.commanders.conflict:
+        if self.commanders.check(self) and self.commanders.conflict:
             self.link.write(self.policy.brake(self.now_s()))
 
     def on_voltage(self, data):

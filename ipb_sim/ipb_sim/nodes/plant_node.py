@@ -31,7 +31,7 @@ from std_msgs.msg import Bool, Float64
 
 from ipb_msgs import contract, qos
 from ipb_msgs.cdr import JointStateEncoder, decode_float64
-from ipb_msgs.commanders import CommanderGuard, endpoint_names
+from ipb_msgs.commanders import CommanderGuard
 from ipb_msgs.contract import relative
 from ipb_msgs.diagnostics import DiagnosticsPublisher
 from ipb_msgs.fast_loop import FastLoop
@@ -117,12 +117,7 @@ class PlantNode(Node):
                                f"initial state {list(initial)}")
 
     def check_commanders(self):
-        text = self.commanders.update(endpoint_names(self.get_publishers_info_by_topic(
-            self.resolve_topic_name(relative(contract.MOTOR_VOLTAGE)))))
-        if text and self.commanders.conflict:
-            self.get_logger().error(text)
-        elif text:
-            self.get_logger().info(text)
+        self.commanders.check(self)
         if self.commanders.conflict:
             self.bench.command(0.0, self.bench.t)  # 0 V across the motor: it brakes
 
