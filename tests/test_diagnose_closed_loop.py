@@ -55,8 +55,11 @@ def _lqr(p, Q=(100.0, 400.0, 0.0, 0.0), R=1.0 / 144.0):
     return (B.T @ P / R).reshape(-1)
 
 
-def independent_closed_loop(truth, duration=20.0, seed=0, substeps=4):
-    """``(t, q_measured, u)``: LQR (designed on the rig values) balancing ``truth``, steps + dither."""
+def independent_closed_loop(truth, duration=20.0, seed=0, substeps=4, delay_samples=0):
+    """``(t, q_measured, u)``: LQR (designed on the rig values) balancing ``truth``, steps + dither.
+
+    ``delay_samples``: the plant receives each logged command that many samples late.
+    """
     rng = np.random.default_rng(seed)
     K = _lqr(UPGRADED)
     n = int(duration * RATE)
@@ -79,12 +82,13 @@ def independent_closed_loop(truth, duration=20.0, seed=0, substeps=4):
         prev = meas
         e = np.array([meas[0] - x_ref[k], meas[1] - math.pi, vel[0], vel[1]])
         u[k] = float(np.clip(-K @ e + dither[k], -UPGRADED["Vmax"], UPGRADED["Vmax"]))
+        applied = u[k - delay_samples] if k >= delay_samples else 0.0
         h = dt / substeps
         for _ in range(substeps):
-            k1 = _deriv(s, u[k], truth)
-            k2 = _deriv(s + 0.5 * h * k1, u[k], truth)
-            k3 = _deriv(s + 0.5 * h * k2, u[k], truth)
-            k4 = _deriv(s + h * k3, u[k], truth)
+            k1 = _deriv(s, applied, truth)
+            k2 = _deriv(s + 0.5 * h * k1, applied, truth)
+            k3 = _deriv(s + 0.5 * h * k2, applied, truth)
+            k4 = _deriv(s + h * k3, applied, truth)
             s = s + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
     return t, q, u
 
@@ -157,3 +161,22 @@ def test_a_recording_with_the_motor_leads_swapped_gets_the_could_not_fit_verdict
     assert res["findings"] == []
     assert res["fit"]["verdict"].startswith("the nominal model could not be fitted")
     assert res["fit"]["nominal"]["failure"]
+
+
+def test_a_large_input_delay_is_found_where_the_nominal_refit_alone_fails_the_guard():
+    # 5 samples (10 ms) of delay on a balancing run: the nominal model alone leaves far more than
+    # the guard's limit (issue 10: such cases came back "could not fit"); the search finds the
+    # delay, the model with it passes the guard, and the verdict says both.
+    from ipb_sim.diagnose.data import uniform_recording
+    from ipb_sim.diagnose.pipeline import diagnose
+    from ipb_msgs.rig import load_rig
+    t, q, u = independent_closed_loop(TRUTH, duration=12.0, seed=3, delay_samples=5)
+    rec = uniform_recording(t, q, t, u, name="independent LQR, 10 ms input delay")
+    res = diagnose(rec, load_rig("upgraded"), effects=["input_delay", "cart_coulomb_friction"],
+                   discover=False).to_json()
+    nominal = res["fit"]["nominal"]
+    assert nominal["failure_without_findings"]  # the nominal refit alone fails the guard
+    assert nominal["failure"] is None
+    assert [f["effect"] for f in res["findings"]][:1] == ["input_delay"]
+    assert res["findings"][0]["parameters"]["delay"] == pytest.approx(0.010, abs=0.002)
+    assert "with these findings it does" in res["fit"]["verdict"]

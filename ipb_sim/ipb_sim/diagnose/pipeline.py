@@ -3,14 +3,17 @@
 Steps of :func:`diagnose`:
 
 1. nominal refit (:mod:`.refit`; undetermined parameters held at rig values);
-2. the refit guard (:func:`.guards.refit_failure`): a refit that could not be
-   fitted ends the diagnosis with that verdict and no findings;
-3. mismatch windows and regions (:mod:`.localise`);
-4. the catalogue search (:mod:`.search`), returning :class:`~.search.Candidate` s;
-5. ``extra_steps``: hooks ``step(inputs, found, say) -> found`` run after the
-   catalogue search on the same inputs (e.g. term discovery from the residual);
-6. the improved rig and the JSON contract (:mod:`.result`).
+2. mismatch windows and regions (:mod:`.localise`);
+3. the catalogue search (:mod:`.search`), returning :class:`~.search.Candidate` s;
+4. ``extra_steps``: hooks ``step(inputs, found, say) -> found`` run after the
+   catalogue search on the same inputs;
+5. the refit guard (:func:`.guards.refit_failure`) on the best model found: when the
+   nominal refit alone fails it and the search's findings do not repair it, the
+   verdict is "could not be fitted" and no finding is reported;
+6. term discovery from the residual (:mod:`.discover`), when the model fitted;
+7. the improved rig and the JSON contract (:mod:`.result`).
 """
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -66,7 +69,8 @@ class DiagnosisInputs:
     signals: tuple
     windows: list
     regions: list
-    failure: str = None      # why the nominal refit could not be fitted, or None
+    failure: str = None      # why the model could not be fitted even with the search's findings, or None
+    failure_without_findings: str = None  # the guard's reason on the nominal refit alone, or None
 
 
 def _specs_for(rig, only=None):
@@ -107,7 +111,7 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
         Only try these effects (default: the whole catalogue plus user terms with ``fit_grid``).
     extra_steps : sequence of callables
         ``step(inputs: DiagnosisInputs, found: SearchResult, say) -> SearchResult``, run in order
-        after the catalogue search when the nominal refit succeeded.
+        after the catalogue search, before the refit guard judges the result.
     discover : bool or None
         Term discovery from the residual (:mod:`.discover`): True always, False never, None
         (default) when the catalogue leaves a significant residual.  Never after a failed refit.
@@ -126,20 +130,31 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
         f"({MODES[engine.model_for(()).mode]}); fitting the first {100 * fit_fraction:.0f} %")
     nominal = engine.nominal()
     signals = nominal.model.signals()
-    failure = guards.refit_failure(nominal, noise, engine.cut, rec.q)
+    # A missing effect that the recording excites strongly leaves a large nominal residual (a 5 ms
+    # input delay on a balancing run: 400x the noise); that is what the search is for.  So the
+    # guard judges the best model the catalogue search found, and the nominal refit alone is
+    # reported beside it (``failure_without_findings``).
+    alone = guards.refit_failure(nominal, noise, engine.cut, rec.q)
     inputs = DiagnosisInputs(rec, rig, engine, nominal, everything, noise, signals,
                              localise.windows(rec.t, nominal.holdout_residual, signals, noise),
                              localise.regions(rec.t, rec.q, rec.u, nominal.holdout_residual, signals,
-                                              nominal.model.mode),
-                             failure)
+                                              nominal.model.mode))
+    if alone:
+        say(f"the nominal refit alone does not describe the recording ({alone}); searching the "
+            f"catalogue before judging the fit")
+    found = search(engine, nominal, specs, say, max_findings)
+    for step in extra_steps:
+        found = step(inputs, found, say)
+    failure = guards.refit_failure(found.best(nominal), noise, engine.cut, rec.q) if alone else None
     if failure:
+        with_what = ", ".join(c.name for c in found.findings)
+        failure = (f"{failure} (with the catalogue's best effects: {with_what})" if with_what else failure)
         say(f"the nominal model could not be fitted: {failure}")
-        found = SearchResult()
+        found = dataclasses.replace(found, findings=[], ties=[])
+        disc = discovery.Discovery(False, "not run: the nominal model could not be fitted", nominal)
     else:
-        found = search(engine, nominal, specs, say, max_findings)
-        for step in extra_steps:
-            found = step(inputs, found, say)
-    disc = discovery.run(engine, found.best(nominal), rec, noise, False if failure else discover, say)
+        disc = discovery.run(engine, found.best(nominal), rec, noise, discover, say)
+    inputs.failure, inputs.failure_without_findings = failure, alone
     improved = disc.score
     improved_rig = discovery.improved_rig(improved, everything)
     result = build_result(inputs, found, improved)

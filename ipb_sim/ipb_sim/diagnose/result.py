@@ -5,7 +5,8 @@
     {"findings": [{"effect", "parameters", "stderr", "evidence", "summary"}, ...],
      "indistinguishable": [[NAME, NAME], ...],
      "mismatch": {"windows": [{"start", "end", "signal", "rms"}], "regions": [...]},
-     "fit": {"verdict", "nominal": {..., "held": {name: reason}, "failure": text or null},
+     "fit": {"verdict", "nominal": {..., "held": {name: reason}, "failure": text or null,
+                         "failure_without_findings": text or null},
              "improved": {...}, "holdout": {...}, "candidates": [...], ...}}
 """
 
@@ -88,14 +89,14 @@ def _candidate_json(c):
     return out
 
 
-def _nominal_part(nominal, signals, noise_d, held, failure):
+def _nominal_part(nominal, signals, noise_d, held, failure, alone=None):
     nom_rms = rms_dict(nominal.train_residual, signals)
     refit_values = {k: float(v) for k, v in nominal.values.items()
                     if k.split(".")[0] in ("actuator", "cart", "pendulum")}
     rig_values = {k: float(nominal.model.free[k].nominal) for k in refit_values}
     return {"parameters": refit_values, "rig_values": rig_values, "rms": nom_rms, "noise_rms": noise_d,
             "rms_over_noise": {k: nom_rms[k] / noise_d[k] for k in nom_rms},
-            "held": dict(held), "failure": failure}
+            "held": dict(held), "failure": failure, "failure_without_findings": alone}
 
 
 def build_result(diag_in, found, improved):
@@ -114,7 +115,7 @@ def build_result(diag_in, found, improved):
     rec, engine, nominal, signals = d.rec, d.engine, d.nominal, d.signals
     cut = engine.cut
     noise_d = {SIGNALS[s]: float(d.noise[s]) for s in signals}
-    nominal_json = _nominal_part(nominal, signals, noise_d, engine.held, d.failure)
+    nominal_json = _nominal_part(nominal, signals, noise_d, engine.held, d.failure, d.failure_without_findings)
     out_findings = [finding_json(c, improved, d.specs, engine) for c in found.findings]
     candidates = [_candidate_json(c) for c in found.scored]
     candidates += [{"effect": name, "finding": False, "skipped": why} for name, why in found.skipped.items()]
@@ -126,6 +127,9 @@ def build_result(diag_in, found, improved):
         text = guards.failed_verdict(d.failure)
     elif out_findings:
         text = "; ".join(f["summary"] for f in out_findings)
+        if d.failure_without_findings:
+            text += (" (the nominal model alone could not describe this recording: "
+                     f"{d.failure_without_findings}; with these findings it does)")
     elif max(hold_ratio, train_ratio) <= verdict.NOISE_FACTOR:
         text = verdict.NULL_VERDICT
     else:
