@@ -100,74 +100,136 @@ def _compose(kernels, jit):
     return force if force is not None else _zero(jit)
 
 
-def _rigid_rhs(total_force, jit):
+def _rigid_deriv(total_force, jit):
     accel = jit(dynamics.accelerations)
 
     @jit
-    def rhs(s, u, p, core):
-        f, tau = total_force(s[0], s[1], s[2], s[3], u, p, core)
-        xdd, thdd = accel(s[1], s[3], f, tau, core[0], core[1], core[2], core[3], core[4],
-                          int(core[5]))
-        return np.array([s[2], s[3], xdd, thdd])
-    return rhs
+    def deriv(x, th, xd, thd, xm, xmd, u, p, core):
+        f, tau = total_force(x, th, xd, thd, u, p, core)
+        xdd, thdd = accel(th, thd, f, tau, core[0], core[1], core[2], core[3], core[4], int(core[5]))
+        return xd, thd, xdd, thdd, 0.0, 0.0
+    return deriv
 
 
-def _compliant_rhs(cart_force, motor_force, belt_offset, jit):
+def _compliant_deriv(cart_force, motor_force, belt_offset, jit):
     accel = jit(dynamics.accelerations)
     b = belt_offset
 
     @jit
-    def rhs(s, u, p, core):
-        f, tau = cart_force(s[0], s[1], s[2], s[3], u, p, core)
-        f_act, tau_act = motor_force(s[4], s[1], s[5], s[3], u, p, core)
-        f_belt = p[b] * (s[4] - s[0]) + p[b + 1] * (s[5] - s[2])
-        xdd, thdd = accel(s[1], s[3], f + f_belt, tau + tau_act, core[0], core[1], core[2],
+    def deriv(x, th, xd, thd, xm, xmd, u, p, core):
+        f, tau = cart_force(x, th, xd, thd, u, p, core)
+        f_act, tau_act = motor_force(xm, th, xmd, thd, u, p, core)
+        f_belt = p[b] * (xm - x) + p[b + 1] * (xmd - xd)
+        xdd, thdd = accel(th, thd, f + f_belt, tau + tau_act, core[0], core[1], core[2],
                           core[3], core[4], int(core[5]))
-        return np.array([s[2], s[3], xdd, thdd, s[5], (f_act - f_belt) / core[8]])
-    return rhs
+        return xd, thd, xdd, thdd, xmd, (f_act - f_belt) / core[8]
+    return deriv
 
 
-def _make_functions(rhs, jit):
+def _make_functions(deriv, jit):
+    # The state travels as six scalars (the motor side is 0 in a rigid drive): numba then keeps
+    # it in registers, where small arrays cost a heap allocation per RK4 stage (3x slower).
     impact = jit(dynamics.end_stop_impact)
 
     @jit
-    def rk4(s, u, h, p, core):
-        k1 = rhs(s, u, p, core)
-        k2 = rhs(s + 0.5 * h * k1, u, p, core)
-        k3 = rhs(s + 0.5 * h * k2, u, p, core)
-        k4 = rhs(s + h * k3, u, p, core)
-        out = s + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    def step(x, th, xd, thd, xm, xmd, u, h, p, core):
+        hh = 0.5 * h
+        a1, b1, c1, d1, e1, f1 = deriv(x, th, xd, thd, xm, xmd, u, p, core)
+        a2, b2, c2, d2, e2, f2 = deriv(x + hh * a1, th + hh * b1, xd + hh * c1, thd + hh * d1,
+                                       xm + hh * e1, xmd + hh * f1, u, p, core)
+        a3, b3, c3, d3, e3, f3 = deriv(x + hh * a2, th + hh * b2, xd + hh * c2, thd + hh * d2,
+                                       xm + hh * e2, xmd + hh * f2, u, p, core)
+        a4, b4, c4, d4, e4, f4 = deriv(x + h * a3, th + h * b3, xd + h * c3, thd + h * d3,
+                                       xm + h * e3, xmd + h * f3, u, p, core)
+        w = h / 6.0
+        nx = x + w * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        nth = th + w * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+        nxd = xd + w * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
+        nthd = thd + w * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
+        nxm = xm + w * (e1 + 2.0 * e2 + 2.0 * e3 + e4)
+        nxmd = xmd + w * (f1 + 2.0 * f2 + 2.0 * f3 + f4)
         mode = int(core[5])
         x_stop = core[6]
-        if mode != 1 and abs(out[0]) > x_stop:
-            out[0] = math.copysign(x_stop, out[0])
-            if out[2] * out[0] > 0.0:  # moving into the stop: stopped dead
-                out[3] = impact(out[1], out[3], out[2], core[1], core[2], core[3], mode)
-                out[2] = 0.0
+        if mode != 1 and abs(nx) > x_stop:
+            nx = math.copysign(x_stop, nx)
+            if nxd * nx > 0.0:  # moving into the stop: stopped dead
+                nthd = impact(nth, nthd, nxd, core[1], core[2], core[3], mode)
+                nxd = 0.0
         if mode == 1:
-            out[0] = s[0]
-            out[2] = 0.0
+            nx = x
+            nxd = 0.0
         elif mode == 2:
-            out[1] = s[1]
-            out[3] = 0.0
+            nth = th
+            nthd = 0.0
+        return nx, nth, nxd, nthd, nxm, nxmd
+
+    @jit
+    def rhs(s, u, p, core):
+        six = s.shape[0] > 4
+        r = deriv(s[0], s[1], s[2], s[3], s[4] if six else 0.0, s[5] if six else 0.0, u, p, core)
+        out = np.empty(s.shape[0])
+        for i in range(s.shape[0]):
+            out[i] = r[i]
         return out
 
     @jit
-    def run(s0, t, u, p, core, max_step):
-        n = t.shape[0]
-        out = np.empty((n, s0.shape[0]))
-        s = s0.copy()
-        out[0] = s
-        for k in range(n - 1):
+    def rk4(s, u, h, p, core):
+        six = s.shape[0] > 4
+        r = step(s[0], s[1], s[2], s[3], s[4] if six else 0.0, s[5] if six else 0.0, u, h, p, core)
+        out = np.empty(s.shape[0])
+        for i in range(s.shape[0]):
+            out[i] = r[i]
+        return out
+
+    @jit
+    def advance(out, row, s0, t, u, first, last, p, core, max_step):
+        """Integrate from ``s0`` at ``t[first]`` to ``t[last]``, writing rows ``row + 1 ..``; the end state."""
+        six = s0.shape[0] > 4
+        x, th, xd, thd = s0[0], s0[1], s0[2], s0[3]
+        xm = s0[4] if six else 0.0
+        xmd = s0[5] if six else 0.0
+        for k in range(first, last):
             dt = t[k + 1] - t[k]
             nsub = max(1, int(math.ceil(dt / max_step - 1e-9)))
             h = dt / nsub
             for _ in range(nsub):
-                s = rk4(s, u[k], h, p, core)
-            out[k + 1] = s
+                x, th, xd, thd, xm, xmd = step(x, th, xd, thd, xm, xmd, u[k], h, p, core)
+            r = row + 1 + k - first
+            if r < out.shape[0]:
+                out[r, 0], out[r, 1], out[r, 2], out[r, 3] = x, th, xd, thd
+                if six:
+                    out[r, 4], out[r, 5] = xm, xmd
+        end = np.empty(s0.shape[0])
+        end[0], end[1], end[2], end[3] = x, th, xd, thd
+        if six:
+            end[4], end[5] = xm, xmd
+        return end
+
+    @jit
+    def run(s0, t, u, p, core, max_step):
+        out = np.empty((t.shape[0], s0.shape[0]))
+        out[0] = s0
+        advance(out, 0, s0, t, u, 0, t.shape[0] - 1, p, core, max_step)
         return out
 
-    return rhs, rk4, run
+    @jit
+    def run_segments(states, t, u, bounds, p, core, max_step):
+        # One call for every shooting segment (the diagnoser calls this ~10^4 times per
+        # diagnosis; one call per segment cost a Python round trip each).
+        n = t.shape[0]
+        nseg = bounds.shape[0] - 1
+        traj = np.empty((n, states.shape[1]))
+        ends = np.empty((nseg, states.shape[1]))
+        for j in range(nseg):
+            a, b = bounds[j], bounds[j + 1]
+            traj[a] = states[j]
+            # rows a+1 .. b-1 belong to this segment; row b is the next segment's start
+            seg = traj[:b]
+            ends[j] = advance(seg, a, states[j], t, u, a, b, p, core, max_step)
+        traj[n - 1] = ends[nseg - 1]
+        return traj, ends
+
+    return rhs, rk4, run, run_segments
 
 
 def build(terms, compiled=True):
@@ -175,7 +237,11 @@ def build(terms, compiled=True):
 
     ``rhs(s, u, p, core)`` -> state derivative; ``rk4(s, u, h, p, core)`` one
     step of ``h`` [s] with end stops; ``run(s0, t, u, p, core, max_step)`` the
-    trajectory at times ``t`` with ``u[k]`` held on ``[t[k], t[k+1])``.  The
+    trajectory at times ``t`` with ``u[k]`` held on ``[t[k], t[k+1])``;
+    ``run_segments(states, t, u, bounds, p, core, max_step)`` restarts that
+    integration at each ``t[bounds[j]]`` from ``states[j]`` and returns the
+    stitched trajectory ``(n, n_states)`` (``bounds[-1] == n - 1``) and each
+    segment's end state ``(n_seg, n_states)``, as multiple shooting needs.  The
     state has 6 entries when a term has ``compliant_drive`` (module docstring),
     else 4.  Compiled builds are cached by the terms' classes (compiling takes
     ~1 s).
@@ -196,10 +262,10 @@ def build(terms, compiled=True):
         def kernels(select):
             return [(jit(cls.force), off, uc) for cls, off, uc in forces if select(cls)]
         if belt is None:
-            rhs = _rigid_rhs(_compose(kernels(lambda c: True), jit), jit)
+            deriv = _rigid_deriv(_compose(kernels(lambda c: True), jit), jit)
         else:
             cart = _compose(kernels(lambda c: not acts_on_motor_side(c)), jit)
             motor = _compose(kernels(acts_on_motor_side), jit)
-            rhs = _compliant_rhs(cart, motor, belt, jit)
-        _CACHE[key] = _make_functions(rhs, jit)
+            deriv = _compliant_deriv(cart, motor, belt, jit)
+        _CACHE[key] = _make_functions(deriv, jit)
     return _CACHE[key]

@@ -108,6 +108,12 @@ class Plant:
             self._fast = integrator.build(self.terms, compiled=True)
         return (self._fast or self._py)[2]
 
+    @property
+    def _run_segments(self):
+        """:func:`ipb_sim.integrator.build`'s ``run_segments``, compiled like :attr:`_run`."""
+        self._run  # noqa: B018 - the property builds it
+        return (self._fast or self._py)[3]
+
     def compile(self):
         """Build the numba integrator now (else on first long use); returns self."""
         self._run  # noqa: B018 - the property builds it

@@ -23,6 +23,7 @@ with the findings accepted so far):
 * parameters with standard errors from the Jacobian, inflated for the residual's correlation
   (:meth:`Engine.stderr_inflation`).
 """
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -190,6 +191,21 @@ class Engine:
     def nominal_names(self, model):
         return [k for k in model.free if "." in k and k.split(".")[0] in ("actuator", "cart", "pendulum")
                 and k not in self.held]
+
+    def refit_without(self, score, names, max_iter=12):
+        """Refit ``score``'s model without the effects ``names``, their parameters put back to neutral.
+
+        Every non-structural effect lives in the one shared model (:meth:`model_for`), so
+        leaving a name out of ``effects`` alone would keep its fitted size, held.
+        """
+        values = dict(score.values)
+        for name in names:
+            for key in score.model.terms[score.model.term_index(name)].param_names:
+                full = f"{name}.{key}"
+                if full in score.model.free:
+                    values[full] = score.model.free[full].nominal  # the neutral value (model_for)
+        start = dataclasses.replace(score, values=values)
+        return self.fit(tuple(e for e in score.effects if e not in names), start, max_iter=max_iter)
 
     def fit(self, effects, start, grid_effect=None, max_iter=12):
         """Fit the nominal parameters plus ``effects``, starting from Score ``start``.

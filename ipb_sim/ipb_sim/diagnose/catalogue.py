@@ -53,6 +53,9 @@ class EffectSpec:
     #: Optional ``(ctx, values, effect, t_cut) -> {name: (value, scale or None)}``: events of
     #: the held-out part (after ``t_cut``) whose sizes are estimated there (scale not None).
     holdout_events: object = None
+    #: Optional ``(params, model) -> reason or None``: why fitted ``params`` ({param: value}) lie
+    #: outside the effect's physical range, where it mimics another effect (not a finding).
+    implausible: object = None
 
 
 def _mgl(ctx):
@@ -245,6 +248,24 @@ def _scale_belt(ctx, start):
             "damping": (0.3 * start["damping"] + 1e-3, 0.0, math.inf)}
 
 
+#: Largest damping ratio of a belt finding.  A toothed belt drive is lightly damped (the suites'
+#: belts: 0.07-0.09); beyond critical damping a "belt" no longer rings and only lags the force,
+#: the signature of an input delay, which the search then reported as a belt (issue 10: a pure
+#: 32 ms delay came back as a 1.15e3 N/m belt; closed loop: a 4 ms delay as a belt with zeta 2).
+BELT_MAX_DAMPING_RATIO = 1.0
+
+
+def _belt_implausible(params, model):
+    core = model.plant.core
+    m_cart = core[7] + core[1]
+    k, c = params["stiffness"], params["damping"]
+    zeta = c / (2 * math.sqrt(max(k, 1e-300) * m_cart))
+    if zeta <= BELT_MAX_DAMPING_RATIO:
+        return None
+    return (f"damping ratio {zeta:.2g} > {BELT_MAX_DAMPING_RATIO:g}: a belt that does not ring only lags "
+            f"the force, an input delay's signature")
+
+
 SPECS = {
     "pendulum_coulomb_friction": EffectSpec(
         "pendulum_coulomb_friction", "dry (Coulomb) friction at the pendulum pivot",
@@ -275,7 +296,8 @@ SPECS = {
     "belt_compliance": EffectSpec(
         "belt_compliance", "an elastic drive belt between motor pulley and cart",
         "oscillation of the cart after voltage steps", ("cart", "input", "motor"),
-        _grid_belt, _scale_belt, structural=True, start_groups=_belt_damping_ratio),
+        _grid_belt, _scale_belt, structural=True, start_groups=_belt_damping_ratio,
+        implausible=_belt_implausible),
     "track_tilt": EffectSpec(
         "track_tilt", "a track that is not level",
         "cart drift at zero input; shifted pendulum rest angle", ("cart",),

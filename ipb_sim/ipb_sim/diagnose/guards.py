@@ -14,7 +14,9 @@
   more than the motion itself.
 * :func:`params_at_lower_bound`: a candidate whose fitted size sits on its
   lower bound (zero friction, zero delay) is not a finding, whatever else
-  improved the fit.
+  improved the fit; nor is one on a finite upper bound, the edge of the
+  effect's physical range (a belt damped beyond critical, which no longer
+  rings and only mimics a delay's lag).
 """
 import math
 
@@ -70,8 +72,8 @@ def refit_failure(score, noise, cut, q_all):
     return "; ".join(reasons) if reasons else None
 
 
-def params_at_lower_bound(score, effects):
-    """Names ``effect.param`` of the fitted (non-fixed) sizes of ``effects`` on their lower bound."""
+def params_at_lower_bound(score, effects, side="lower"):
+    """Names ``effect.param`` of the fitted (non-fixed) sizes of ``effects`` on their ``side`` bound."""
     model = getattr(score, "model", None)
     if model is None:
         return []
@@ -80,7 +82,7 @@ def params_at_lower_bound(score, effects):
         for key in model.terms[model.term_index(e)].param_names:
             full = f"{e}.{key}"
             if full in score.stderr and full in model.free and \
-                    on_bound(score.values[full], model.free[full]) == "lower":
+                    on_bound(score.values[full], model.free[full]) == side:
                 out.append(full)
     return out
 

@@ -86,6 +86,10 @@ def _candidate_json(c):
            "evidence": _evidence_json(ev)}
     if ev.get("_at_lower_bound"):
         out["at_lower_bound"] = list(ev["_at_lower_bound"])
+    if ev.get("_at_upper_bound"):
+        out["at_upper_bound"] = list(ev["_at_upper_bound"])
+    if ev.get("_implausible"):
+        out["implausible"] = ev["_implausible"]
     return out
 
 
@@ -158,6 +162,7 @@ def build_result(diag_in, found, improved):
             "candidates": candidates,
             "pairs": found.pairs,
             "head_to_head": found.head_to_head,
+            "backward": found.backward,
             "recording": {"name": rec.name, "duration": rec.duration, "rate_hz": 1 / rec.dt,
                           "rig": d.rig.name, "mode": MODES[nominal.model.mode]},
         },

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import catalogue, guards, verdict
-from . import ties as ties_rule
+from . import stepwise, ties as ties_rule
 
 #: Effects that need a minimum excitation beyond :func:`.catalogue.not_applicable`: a quadratic
 #: pivot drag differs from viscous friction only at pivot rates of order 1 rad/s (free swings run
@@ -63,10 +63,14 @@ class SearchResult:
     skipped: dict = field(default_factory=dict)    # effect -> why it was not tried
     pairs: list = field(default_factory=list)      # every pair trial (dicts, see try_pairs)
     head_to_head: list = field(default_factory=list)  # tie-rule trials (dicts, see .ties)
+    backward: list = field(default_factory=list)   # backward-step trials (dicts, see .stepwise)
+    final: object = None                           # Score with every finding (None: the last's)
 
     def best(self, nominal):
         """Score of the model with every finding (``nominal`` when none)."""
-        return self.findings[-1].score if self.findings else nominal
+        if not self.findings:
+            return nominal
+        return self.final if self.final is not None else self.findings[-1].score
 
 
 def candidate(engine, name, score, ref):
@@ -75,6 +79,16 @@ def candidate(engine, name, score, ref):
     at = guards.params_at_lower_bound(score, [name])
     ev["at_lower_bound"] = float(bool(at))
     ev["_at_lower_bound"] = at
+    up = guards.params_at_lower_bound(score, [name], side="upper")
+    ev["at_upper_bound"] = float(bool(up))
+    ev["_at_upper_bound"] = up
+    spec = getattr(engine, "specs", {}).get(name)  # scripted test engines have none
+    why = None
+    if spec is not None and spec.implausible is not None:
+        term = score.model.terms[score.model.term_index(name)]
+        why = spec.implausible({k: score.values[f"{name}.{k}"] for k in term.param_names}, score.model)
+    ev["implausible"] = float(why is not None)
+    ev["_implausible"] = why
     return Candidate(name, score, ev)
 
 
@@ -94,9 +108,11 @@ def search(engine, nominal, specs, say, max_findings=3):
         c = candidate(engine, name, engine.fit((name,), nominal, grid_effect=name), nominal)
         out.scored.append(c)
         ev = c.evidence
+        notes = "".join(f" ({text})" for flag, text in (
+            ("at_lower_bound", "size at its lower bound"), ("at_upper_bound", "at the upper bound of its range"),
+            ("implausible", f"outside its physical range: {ev['_implausible']}")) if ev[flag])
         say(f"[{k}/{len(applicable)}] {name}: held-out error {-100 * ev['heldout_improvement']:+.1f} %, "
-            f"t {ev['heldout_t']:.1f}, dBIC {ev['delta_bic']:.0f}"
-            f"{' (size at its lower bound)' if ev['at_lower_bound'] else ''} ({time.monotonic() - t0:.1f} s)")
+            f"t {ev['heldout_t']:.1f}, dBIC {ev['delta_bic']:.0f}{notes} ({time.monotonic() - t0:.1f} s)")
     for name, why in out.skipped.items():
         say(f"skipped {name}: {why}")
     ranked = verdict.rank(out.scored)
@@ -109,12 +125,14 @@ def search(engine, nominal, specs, say, max_findings=3):
     # The tie rule (.ties): correlated runners-up are fitted on top of the best and back.
     best, dropped, tied, out.head_to_head = ties_rule.resolve(
         engine, nominal, ranked, lambda a, b: signature_correlation(nominal, a, b, engine.weights), say)
+    best = _polished(engine, best, nominal)
     out.findings.append(best)
     out.ties = [[best.name, r.name] for r in tied]
-    # Step 2 tries every other effect with some support on the fit part: one effect can
-    # hide another until it is modelled (greedy forward selection on the findings so far).
-    rest = [r for r in out.scored if r.name != best.name and r not in tied and r.name not in dropped
-            and r.evidence["fit_improvement"] >= verdict.MIN_FIT_FOR_SECOND_ROUND]
+    # Step 2 tries every other effect on top of the first finding: one effect can hide another
+    # until it is modelled (a 6 ms delay hid a 4 mrad track tilt: -0.5 % alone), so the first
+    # round on top of it tries them all; later rounds keep those that helped in the round before
+    # (greedy forward selection on the findings so far).
+    rest = [r for r in out.scored if r.name != best.name and r not in tied and r.name not in dropped]
     base = best.score
     while rest and len(out.findings) < max_findings:
         trials = []
@@ -126,10 +144,31 @@ def search(engine, nominal, specs, say, max_findings=3):
         good = verdict.rank(trials)
         if not good:
             break
-        out.findings.append(good[0])
-        base = good[0].score
+        out.findings.append(_polished(engine, good[0], base))
+        base = out.findings[-1].score
         rest = [r for r in rest if r.name != good[0].name and any(g.name == r.name for g in good[1:])]
+    # Step 3 (.stepwise): decisions made before the later findings were modelled are revisited.
+    correlation = lambda a, b: signature_correlation(nominal, a, b, engine.weights)  # noqa: E731
+    beaten = [c for c in out.scored if c.name in dropped]
+    out.findings, base, more_ties, records = stepwise.recontest(engine, out.findings, base, beaten,
+                                                                correlation, candidate, say)
+    out.ties += more_ties
+    out.head_to_head += records
+    out.findings, out.final, out.backward = stepwise.backward(engine, out.findings, base, candidate, say)
     return out
+
+
+def _polished(engine, c, ref):
+    """``c`` refitted from its own fit (no grid) when that lowers its cost: the base of what follows.
+
+    A candidate fit stops after a fixed number of steps; when the accepted one had not
+    converged, every effect tried on top of it "improved" the held-out error by ~100 % (a
+    belt on a balancing run) by finishing that fit, not by its physics.
+    """
+    again = engine.fit(c.score.effects, c.score)
+    if again.train_cost >= c.score.train_cost:
+        return c
+    return candidate(engine, c.name, again, ref)
 
 
 def _not_excited(name, rec):

@@ -109,6 +109,10 @@ class ShootingProblem:
             else self.sample_idx[-1]
 
     @property
+    def _bounds_i(self):
+        return np.asarray(self.bounds, dtype=np.int64)
+
+    @property
     def n_segments(self):
         return self.bounds.size - 1
 
@@ -125,16 +129,9 @@ class ShootingProblem:
         params, core, offset, transforms = self.model.arrays(values)
         t = self.rec.t
         u = self.model.input_for(t, self.rec.u.copy(), transforms)
-        ns = states.shape[1]
-        traj = np.empty((t.size, ns))
-        ends = np.empty((self.n_segments, ns))
-        run = self.model.plant._run
-        for j in range(self.n_segments):
-            a, b = self.bounds[j], self.bounds[j + 1]
-            seg = run(states[j], t[a:b + 1], u[a:b + 1], params, core, self.max_step)
-            traj[a:b] = seg[:-1]
-            ends[j] = seg[-1]
-        traj[-1] = ends[-1]
+        traj, ends = self.model.plant._run_segments(np.ascontiguousarray(states, dtype=float), t,
+                                                    np.ascontiguousarray(u, dtype=float), self._bounds_i,
+                                                    params, core, self.max_step)
         return traj, ends, offset, transforms
 
     def predict(self, values, states):

@@ -11,7 +11,10 @@ A candidate is a *finding* only if all hold (against the reference model):
   parameters differ from zero),
 * none of its fitted sizes sits on its lower bound (``at_lower_bound``, set by
   :func:`ipb_sim.diagnose.search.candidate`): an effect fitted to zero size
-  cannot be what improved the fit, whatever did.
+  cannot be what improved the fit, whatever did; nor on a finite upper bound
+  (``at_upper_bound``): the edge of the effect's physical range, where it
+  mimics something else; nor outside the range its spec calls physical
+  (``implausible``: a belt damped beyond critical lags like a delay).
 
 The Jacobian standard errors are reported but do not decide: near-degenerate
 directions among the refit nominal parameters and shooting states make the
@@ -39,9 +42,6 @@ MIN_BIC = 10.0
 TIE_T = 2.0
 TIE_SHARE = 0.7
 TIE_CORRELATION = 0.7
-#: Step 2 of the search (effects added on top of the first finding) tries effects that
-#: alone lowered the fit-part error by at least this fraction.
-MIN_FIT_FOR_SECOND_ROUND = 0.01
 
 NULL_VERDICT = "the nominal model explains the recording to the noise level"
 #: The null verdict is only said when the refit residual is within this factor of the noise.
@@ -85,7 +85,9 @@ def is_finding(ev):
     return (ev["heldout_improvement"] >= MIN_HELDOUT
             and (ev["heldout_t"] >= MIN_T or ev.get("heldout_lr", 0.0) >= MIN_LR)
             and ev["delta_bic"] >= MIN_BIC
-            and not ev.get("at_lower_bound", 0.0))
+            and not ev.get("at_lower_bound", 0.0)
+            and not ev.get("at_upper_bound", 0.0)
+            and not ev.get("implausible", 0.0))
 
 
 def rank(scored):
