@@ -128,11 +128,11 @@ def search(engine, nominal, specs, say, max_findings=3):
     best = _polished(engine, best, nominal)
     out.findings.append(best)
     out.ties = [[best.name, r.name] for r in tied]
-    # Step 2 tries every other effect on top of the first finding: one effect can hide another
-    # until it is modelled (a 6 ms delay hid a 4 mrad track tilt: -0.5 % alone), so the first
-    # round on top of it tries them all; later rounds keep those that helped in the round before
-    # (greedy forward selection on the findings so far).
-    rest = [r for r in out.scored if r.name != best.name and r not in tied and r.name not in dropped]
+    # Step 2 tries the other effects with any support on the fit part on top of the first finding
+    # (one effect can hide another until it is modelled); later rounds keep those that helped in
+    # the round before (greedy forward selection on the findings so far).
+    rest = [r for r in out.scored if r.name != best.name and r not in tied and r.name not in dropped
+            and r.evidence["fit_improvement"] >= verdict.MIN_FIT_FOR_SECOND_ROUND]
     base = best.score
     while rest and len(out.findings) < max_findings:
         trials = []
@@ -165,7 +165,7 @@ def _polished(engine, c, ref):
     converged, every effect tried on top of it "improved" the held-out error by ~100 % (a
     belt on a balancing run) by finishing that fit, not by its physics.
     """
-    again = engine.fit(c.score.effects, c.score)
+    again = engine.fit(c.score.effects, c.score, max_iter=30)  # stops early when converged
     if again.train_cost >= c.score.train_cost:
         return c
     return candidate(engine, c.name, again, ref)

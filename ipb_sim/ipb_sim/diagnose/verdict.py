@@ -43,6 +43,13 @@ TIE_T = 2.0
 TIE_SHARE = 0.7
 TIE_CORRELATION = 0.7
 
+#: Step 2 of the search (effects added on top of the first finding) tries the effects that alone
+#: lowered the fit-part error by at least this fraction.  Small: an effect can hide another until
+#: it is modelled (a 6 ms delay hid a 4 mrad track tilt, which alone lowered it by 0.45 %); it
+#: leaves out the effects fitted to zero size and fits that went nowhere (a belt fitted to a run
+#: with no belt: +510 % held-out error).
+MIN_FIT_FOR_SECOND_ROUND = 0.001
+
 NULL_VERDICT = "the nominal model explains the recording to the noise level"
 #: The null verdict is only said when the refit residual is within this factor of the noise.
 NOISE_FACTOR = 2.0
