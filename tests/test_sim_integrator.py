@@ -81,3 +81,47 @@ def test_build_caches_compiled_functions_by_the_terms_classes():
     a = integrator.build(terms, compiled=True)
     b = integrator.build(list(terms), compiled=True)
     assert a is b and len(a) == 4
+
+
+_CACHED_RUN = """
+import math, sys
+import numpy as np
+from ipb_sim.plant import Plant
+from ipb_sim.terms import nominal_terms
+from ipb_sim.effects.coulomb import PendulumCoulombFriction
+from ipb_msgs.rig import load_rig
+rig = load_rig("upgraded")
+p = Plant(rig, terms=list(nominal_terms(rig)) + [PendulumCoulombFriction(torque=3e-4)]).compile()
+t = np.arange(200) / 500.0
+st = np.zeros((2, 4)); st[:, 1] = math.pi - 0.1
+traj, _ = p._run_segments(st, t, np.zeros(200), np.array([0, 100, 199]), p.params, p.core, 0.0021)
+stats = p._run_segments.stats
+print(sum(stats.cache_hits.values()), sum(stats.cache_misses.values()), repr(float(traj[-1, 1])))
+"""
+
+
+def test_a_compiled_build_is_cached_on_disk_for_the_next_process(tmp_path):
+    # Compiling the integrator takes seconds per combination of terms (every `ipb diagnose`
+    # paid it twice); the generated module is cached by numba in IPB_CACHE_DIR.
+    import os
+    import subprocess
+    import sys
+    env = {**os.environ, "IPB_CACHE_DIR": str(tmp_path)}
+    env.pop("IPB_NO_NUMBA", None)
+    runs = [subprocess.run([sys.executable, "-c", _CACHED_RUN], env=env, capture_output=True, text=True,
+                           timeout=300, check=True).stdout.split() for _ in range(2)]
+    assert runs[0][:2] == ["0", "1"]  # first process: compiled (a miss), written to the cache
+    assert runs[1][:2] == ["1", "0"]  # second: loaded from it
+    assert runs[0][2] == runs[1][2]   # the same numbers
+    generated = list((tmp_path / "integrators").glob("ipb_rk4_*.py"))
+    assert len(generated) == 1 and "pendulum_coulomb_friction" in generated[0].read_text()
+
+
+def test_the_python_reference_needs_no_cache_folder(tmp_path, monkeypatch):
+    monkeypatch.setenv("IPB_CACHE_DIR", str(tmp_path / "never"))
+    _, terms = _terms(False)
+    rhs, rk4, run, run_segments = integrator.build(terms, compiled=False)
+    s = np.array([0.0, math.pi - 0.1, 0.0, 0.0])
+    assert rk4(s, 1.0, 0.002, Plant(load_rig("upgraded"), terms=terms).params,
+               Plant(load_rig("upgraded"), terms=terms).core).shape == (4,)
+    assert not (tmp_path / "never").exists()
