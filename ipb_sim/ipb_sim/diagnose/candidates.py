@@ -35,6 +35,10 @@ from .refit import segment_length, stride_for
 from .shooting import ShootingProblem, estimate_states
 
 
+#: Relative fall of the fit-part cost a neighbouring discrete value must bring to be taken.
+PROFILE_RTOL = 1e-6
+
+
 @dataclass
 class Score:
     """A fitted model and its scores."""
@@ -295,7 +299,9 @@ class Engine:
                     trial = dict(values)
                     trial[full] = allowed[j]
                     other = prob.fit(trial, names, states=fit.states, max_nfev=max_iter)
-                    if not other.cost < fit.cost:
+                    # A real improvement, not rounding: a count that changes nothing (a slip
+                    # count with the uniform size held at 0) "won" by 1e-8 and was reported.
+                    if not other.cost < fit.cost * (1.0 - PROFILE_RTOL):
                         break
                     values, fit = {**trial, **other.values}, other
         return values, fit

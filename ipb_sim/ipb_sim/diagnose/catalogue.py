@@ -203,7 +203,7 @@ def _describe_slip(params, stderr, units):
     events = [(params[f"time_{k}"], params[f"size_{k}"], stderr.get(f"size_{k}", 0.0))
               for k in range(1, MAX_EVENTS + 1) if params.get(f"size_{k}", 0.0) != 0.0]
     events.sort()
-    if params.get("events", 0.0) > 0:  # the uniform form was the better fit
+    if params.get("events", 0.0) > 0 and params.get("offset", 0.0) != 0.0:  # the uniform form won
         n = int(params["events"])
         shown = {"events": float(n), "offset": float(params["offset"])}
         errs = {"events": 0.0, "offset": float(stderr.get("offset", 0.0))}
