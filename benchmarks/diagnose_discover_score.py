@@ -37,6 +37,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
 PIVOT_AGGREGATES = ("decay_time",)
 CART_AGGREGATES = ("speed_per_volt", "drift_speed", "response_lag")
@@ -49,7 +50,7 @@ EFFECTS = ["pendulum_coulomb_friction", "cart_coulomb_friction", "pendulum_air_d
 
 def concealment_row(diag, on):
     """Residual ratio and the aggregates matched by the refit nominal model (fit part)."""
-    from ipb_sim.diagnose import concealment as cc
+    import diagnose_concealment as cc
     rec = diag.rec.slice(0, diag.cut, " [fit]")
     ratio = max(diag.result["fit"]["nominal"]["rms_over_noise"].values())
     names = PIVOT_AGGREGATES if on == "pivot" else CART_AGGREGATES

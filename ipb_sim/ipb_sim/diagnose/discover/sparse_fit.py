@@ -172,26 +172,35 @@ def prune_collinear(X, y, support, max_vif=None):
 
     After the projection, forms like ``theta``, ``theta**3`` and ``sin(theta)`` can be nearly
     linearly dependent (Taylor); least squares then fits a cancelling combination with large
-    opposite coefficients, which is no physics.
+    opposite coefficients, which is no physics.  Computed on the Gram matrix ``X^T X`` (the
+    residuals of the candidate supports follow from it without touching the samples again).
     """
     max_vif = MAX_VIF if max_vif is None else max_vif
     supp = list(support)
+    if len(supp) < 2:
+        return tuple(supp)
+    n = X.shape[0]
+    G, b, yy = X.T @ X, X.T @ y, float(y @ y)
+    mean = X.mean(axis=0)
+    cov = (G - n * np.outer(mean, mean)) / max(n - 1, 1)
+
+    def rss(keep):
+        Gk = G[np.ix_(keep, keep)]
+        c = np.linalg.lstsq(Gk, b[keep], rcond=None)[0]
+        return yy - float(b[keep] @ c)
+
     while len(supp) >= 2:
-        Xs = X[:, supp]
-        corr = np.corrcoef(Xs.T)
+        c = cov[np.ix_(supp, supp)]
+        d = np.sqrt(np.maximum(np.diag(c), 1e-300))
         try:
-            vif = np.diag(np.linalg.inv(corr))
+            vif = np.diag(np.linalg.inv(c / np.outer(d, d)))
         except np.linalg.LinAlgError:
             vif = np.full(len(supp), np.inf)
         high = [j for j in range(len(supp)) if vif[j] > max_vif]
         if not high:
             break
-        rss = []
-        for j in high:
-            keep = [k for i, k in enumerate(supp) if i != j]
-            c = np.linalg.lstsq(X[:, keep], y, rcond=None)[0]
-            rss.append(float(np.sum((y - X[:, keep] @ c) ** 2)))
-        del supp[high[int(np.argmin(rss))]]
+        costs = [rss([k for i, k in enumerate(supp) if i != j]) for j in high]
+        del supp[high[int(np.argmin(costs))]]
     return tuple(supp)
 
 
@@ -228,11 +237,15 @@ def fit(est, on, rows):
     empty = Selection(on, cols, dropped, {}, {}, 0.0, 0.0, n_eff=n / tau0, X=X, y=y, scales=np.asarray(scales))
     y_rms = float(np.sqrt(rss0 / n))
     best, seen = None, []
+    # STLSQ's ridge regressions and thresholds depend on X and y only through X^T X and X^T y, so
+    # it runs on the QR-reduced system (R, Q^T y): the same coefficients at a fraction of the cost.
+    Q, R = np.linalg.qr(X)
+    z = Q.T @ y
     for thr in THRESHOLDS:
         opt = ps.STLSQ(threshold=thr * y_rms, alpha=1e-6 * n, max_iter=20)
         with warnings.catch_warnings():  # "eliminated all coefficients" is an expected end of the path
             warnings.simplefilter("ignore", UserWarning)
-            opt.fit(X, y[:, None])
+            opt.fit(R, z[:, None])
         supp = prune_collinear(X, y, tuple(np.nonzero(np.asarray(opt.coef_).ravel())[0]))
         if best is not None and any(b == supp for b in seen):
             continue

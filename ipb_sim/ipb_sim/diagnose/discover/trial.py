@@ -1,7 +1,8 @@
 """Fit a proposed term into the model and score it exactly like a catalogue effect.
 
-The term becomes a ``term`` effect (:mod:`ipb_sim.effects.expression_term`)
-appended to the reference model (the nominal refit plus any catalogue
+The term becomes a ``term`` effect (what the improved rig carries,
+:mod:`ipb_sim.effects.expression_term`; in the fit, one coefficient of the
+shared library term of :mod:`.library_term`) appended to the reference model (the nominal refit plus any catalogue
 findings); its coefficient is fitted *together with* the nominal parameters
 and the findings' parameters by the same multiple-shooting problem, scored
 on the held-out part by :meth:`Engine.evidence` and accepted by
@@ -10,9 +11,9 @@ on the held-out part by :meth:`Engine.evidence` and accepted by
 """
 import copy
 
-from ...effects.expression_term import ExpressionTerm
 from ..catalogue import EffectSpec
 from ..model import FitModel
+from . import library_term
 
 
 def _spec(label, lib_term):
@@ -25,15 +26,18 @@ def fit_term(engine, base, lib_term, start, max_iter=12):
 
     Returns ``(label, score)``; ``label`` is the term's name in the model
     (``term_<on>_<hash>``), its fitted coefficient ``score.values[label + ".coefficient"]``.
+    The model is ``base``'s plus the one :mod:`.library_term` term (if ``base`` has it not yet)
+    and the handle of this coefficient: every trial shares one compiled plant.
     """
-    term = ExpressionTerm(on=lib_term.on, expression=lib_term.expression, coefficient=float(start))
-    label = term.name
+    extra = list(base.model.terms[len(base.model.base_terms):])
+    if not any(t.name == library_term.NAME for t in extra):
+        extra.append(library_term.library_term())
+    handle = library_term.DiscoveredTerm(lib_term)
+    label = handle.name
     engine.specs.setdefault(label, _spec(label, lib_term))
-    extra = list(base.model.terms[len(base.model.base_terms):]) + [term]
-    model = FitModel(engine.rig, extra)
+    model = FitModel(engine.rig, extra + [handle])
     model.free = copy.deepcopy(base.model.free)
-    model.add_term_param(label, "coefficient", max(0.3 * abs(start), 1e-12))
-    model.free[f"{label}.coefficient"].nominal = 0.0
+    library_term.add_coefficient(model, lib_term, max(0.3 * abs(start), 1e-12))
     values = dict(base.values)
     values[f"{label}.coefficient"] = float(start)
     names = engine.nominal_names(model)
