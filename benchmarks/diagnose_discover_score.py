@@ -1,7 +1,7 @@
 """Score term discovery (issue 14) on the discovery suite and on an independent generator's recordings.
 
     nice -n 10 .venv/bin/python benchmarks/diagnose_discover_score.py [--only TEXT ...] [--json OUT.json]
-        [--no-independent | --no-suite] [--duration 16] [--effects NAME ... | all]
+        [--no-independent | --no-suite] [--duration 16] [--effects NAME ... | all | none] [--jobs 1]
 
 For every case of :mod:`ipb_sim.diagnose.suite_discover` (and, unless
 ``--no-independent``, the cases of ``tests/discover_independent_plant.py``,
@@ -23,7 +23,10 @@ and prints one row per case:
   sees), at 0.1, 0.2 and 0.3 s filter windows.
 
 Targets: right family in >= 80 % of group 1 with the coefficient within
-25 %; no term proposed on the nulls and group 2 in >= 90 %.
+25 %; no term proposed on the nulls and group 2 in >= 90 %.  Group
+"absorbed" (the offset centre of mass, which the nominal refit explains to
+the noise level: :data:`ipb_sim.diagnose.suite_discover.COM_FACTOR`) is
+correct when nothing is proposed, and counted on its own line.
 """
 import argparse
 import json
@@ -148,13 +151,36 @@ def independent_rows(only, effects):
     from ipb_msgs.rig import load_rig
     rig = load_rig("thesis")
     for case in ip.CASES:
-        if only and not any(o in case["name"] for o in only):
+        if only and not any(o in "indep_" + case["name"] for o in only):
             continue
         t, q, u = ip.record(case)
         rec = uniform_recording(t, q, t, u, name=case["name"])
         truth = {"family": case.get("family", ""), "on": case.get("on", ""),
                  "coefficient": case.get("coefficient", 0.0)}
         yield run_case("indep_" + case["name"], case["group"], rec, rig, truth, effects)
+
+
+def _names(args):
+    from ipb_sim.diagnose.suite_discover import discover_cases
+    import discover_independent_plant as ip
+    names = [] if args.no_suite else [dc.case.name for dc in discover_cases(duration=args.duration)]
+    names += [] if args.no_independent else ["indep_" + c["name"] for c in ip.CASES]
+    return [n for n in names if not args.only or any(o in n for o in args.only)]
+
+
+def _one(job):
+    name, duration, effects = job
+    warnings.filterwarnings("ignore", module="pysindy")
+    gen = independent_rows([name], effects) if name.startswith("indep_") else suite_rows([name], duration, effects)
+    return [r for r in gen if r["case"] == name]
+
+
+def _parallel(args, effects):
+    from concurrent.futures import ProcessPoolExecutor
+    jobs = [(n, args.duration, effects) for n in _names(args)]
+    with ProcessPoolExecutor(args.jobs) as pool:
+        for rows in pool.map(_one, jobs):
+            yield from rows
 
 
 def fmt(row):
@@ -180,6 +206,7 @@ def main():
     ap.add_argument("--from-json", nargs="+", metavar="ROWS.json",
                     help="print the table and summary of rows saved by earlier runs (--json) instead of running")
     ap.add_argument("--duration", type=float, default=16.0)
+    ap.add_argument("--jobs", type=int, default=1, help="cases scored in parallel processes (rows in suite order)")
     ap.add_argument("--effects", nargs="+", default=EFFECTS, help="catalogue effects tried first ('all': every one, 'none': no catalogue search)")
     args = ap.parse_args()
     effects = None if args.effects == ["all"] else [] if args.effects == ["none"] else list(args.effects)
@@ -191,6 +218,8 @@ def main():
     gens = [] if args.no_suite else [suite_rows(args.only, args.duration, effects)]
     if not args.no_independent:
         gens.append(independent_rows(args.only, effects))
+    if args.jobs > 1 and not args.from_json:
+        gens = [_parallel(args, effects)]
     if args.from_json:
         gens = [[{**r, "force_error": {float(k): v for k, v in (r.get("force_error") or {}).items()}}
                  for f in args.from_json for r in json.loads(Path(f).read_text())]]
@@ -200,7 +229,7 @@ def main():
             print(fmt(row), flush=True)
             if args.json and not args.from_json:
                 Path(args.json).write_text(json.dumps(rows, indent=1))
-    for group in ("library", "outside", "null"):
+    for group in ("library", "outside", "null", "absorbed"):
         g = [r for r in rows if r["group"] == group]
         if g:
             ok = sum(r["correct"] for r in g)
@@ -210,7 +239,7 @@ def main():
     if lib:
         named = sum(r["family_named"] for r in lib)
         print(f"library: family named in {named}/{len(lib)}")
-    nulls = [r for r in rows if r["group"] != "library"]
+    nulls = [r for r in rows if r["group"] in ("outside", "null")]
     if nulls:
         ok = sum(r["correct"] for r in nulls)
         print(f"nulls + outside: {ok}/{len(nulls)} = {100 * ok / len(nulls):.0f} % no term proposed")

@@ -8,10 +8,13 @@ accepts) or, for the offset centre of mass, a changed rig value.
 
 * **Group 1, in the library** (:data:`IN_LIBRARY`): pivot springs (linear,
   stiffening), cos(theta)-dependent pivot damping, pivot friction growing
-  with the bearing load, an offset centre of mass (gravity torque), a cart
+  with the bearing load, a cart
   spring, position-dependent cart friction, cart friction growing with the
-  pendulum's load, a position-dependent motor gain, quadratic cart drag.
-  The diagnoser must name the family with the coefficient within 25 %.
+  pendulum's load, a position-dependent motor gain, quadratic cart drag, a
+  gravity-like torque (:data:`IN_LIBRARY_LATER`).  The diagnoser must name
+  the family with the coefficient within 25 %.
+* **Absorbed**: an offset centre of mass, which the nominal refit explains to
+  the noise level (:data:`COM_FACTOR`); nothing may be proposed.
 * **Group 2, outside both** (:data:`OUTSIDE`): a detent at the pivot, pivot
   cogging, a pivot torque growing with cart position times angle, belt-tooth
   ripple at two pitches, a bump on the track, a magnet at the track centre,
@@ -37,7 +40,7 @@ class DiscoverCase:
     """One case: its :class:`suite.Case`, group, and the truth the scoring compares with."""
 
     case: suite.Case
-    group: str                   # "library", "outside", "null"
+    group: str                   # "library", "outside", "null", "absorbed" (the refit explains it)
     family: str = ""             # library family of the truth (group "library")
     on: str = ""
     coefficient: float = 0.0     # the truth's coefficient in the library term's form
@@ -67,7 +70,19 @@ IN_LIBRARY = {
     "cart_quadratic_drag": ("cart", "x_dot*abs(x_dot)", -50.0, "cart_quadratic_drag", "steps"),
 }
 
+#: Library cases added later (seeds after the nulls'): a gravity-like torque, which (unlike the offset
+#: centre of mass below) changes m g l without changing m l.
+IN_LIBRARY_LATER = {
+    "extra_gravity_torque": ("pivot", "sin(theta)", -0.01, "gravity_torque", "steps_swing"),
+}
+
 #: Offset centre of mass: com_distance x this factor (inertia about the centre of mass unchanged).
+#: Group "absorbed": the nominal refit explains it to the noise level (refit residual 1.0x the
+#: encoder noise), because the pivot equation divided by m l,
+#: ``(J / m l) theta'' + cos(theta) x'' - g sin(theta) + (b / m l) theta' = 0``, is matched exactly by
+#: the refit's free pivot inertia and viscous friction scaled by 1 / COM_FACTOR; only the pendulum's
+#: reaction on the cart (4 % of m l theta'') differs, and the drive's back-EMF damping hides it.  The
+#: right answer is that nothing is missing (no term proposed).
 COM_FACTOR = 1.04
 
 #: name -> (on, expression, coefficient, excitation): physics neither the catalogue nor the library has.
@@ -105,10 +120,14 @@ def discover_cases(seed=0, duration=16.0):
     base = suite.load_rig("thesis")
     m, l, g = base.pendulum["mass"], base.pendulum["com_distance"], base.gravity
     out.append(DiscoverCase(suite.Case("offset_centre_of_mass", [], "steps_swing", s, duration, perturb),
-                            "library", "gravity_torque", "pivot", -m * g * l * (COM_FACTOR - 1)))
+                            "absorbed", "gravity_torque", "pivot", -m * g * l * (COM_FACTOR - 1)))
     for name, (on, expr, coef, exc) in OUTSIDE.items():
         out.append(DiscoverCase(suite.Case(name, [_term(on, expr, coef)], exc, seed_k(), duration), "outside",
                                 on=on, coefficient=coef))
     for j, exc in enumerate(NULLS, 1):
         out.append(DiscoverCase(suite.Case(f"null_{j}_{exc}", [], exc, seed_k(), duration), "null"))
+    # Added after the others so that their seeds stay as they were.
+    for name, (on, expr, coef, family, exc) in IN_LIBRARY_LATER.items():
+        out.append(DiscoverCase(suite.Case(name, [_term(on, expr, coef)], exc, seed_k(), duration),
+                                "library", family, on, coef))
     return out

@@ -21,7 +21,7 @@ import numpy as np
 
 from .. import verdict
 from ..errors import DiagnoseError
-from . import force_estimate, sparse_fit, words
+from . import force_estimate, score_test, sparse_fit, words
 from .trial import fit_term, rig_effect
 
 #: At most this many candidate terms are fitted alone, and at most ``MAX_TERMS`` accepted (the best
@@ -105,6 +105,22 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
             if lib_term.key not in seen:
                 seen.add(lib_term.key)
                 cands.append((lib_term, coef))
+    # The score test in the shooting problem adds the terms it predicts to pass the dBIC criterion
+    # (the cart's force estimate misses small terms); all are tried in the order of its predicted gain.
+    try:
+        ranked = score_test.rank(engine, base, est)
+    except (DiagnoseError, np.linalg.LinAlgError, ValueError) as exc:
+        say(f"discover: score test not available ({exc})")
+        ranked = []
+    share = {r.term.key: r.share for r in ranked}
+    for r in score_test.candidates(ranked):
+        if r.term.key not in seen:
+            seen.add(r.term.key)
+            cands.append((r.term, r.coefficient))
+    if ranked:
+        say("discover: score test (predicted dBIC): " + ", ".join(
+            f"{r.term.expression} on the {r.term.on} {r.delta_bic:.0f}" for r in ranked[:4]))
+    cands.sort(key=lambda c: -share.get(c[0].key, 0.0))
     cands = cands[:MAX_TRIALS]
     tried = []
 

@@ -15,13 +15,17 @@ from ..catalogue import EffectSpec
 from ..model import FitModel
 from . import library_term
 
+#: Levenberg-Marquardt iterations of a trial (the catalogue's 12 stopped a cart spring at +33 %: the
+#: nominal refit had absorbed part of it into the drive parameters, and walking back takes longer).
+MAX_ITER = 30
+
 
 def _spec(label, lib_term):
     return EffectSpec(label, lib_term.words, f"the form {lib_term.expression} on the {lib_term.on}", (),
                       grid=lambda ctx: [], scale=lambda ctx, start: {}, structural=True)
 
 
-def fit_term(engine, base, lib_term, start, max_iter=12):
+def fit_term(engine, base, lib_term, start, max_iter=MAX_ITER):
     """Score of ``base`` plus ``lib_term`` (a LibraryTerm) with coefficient started at ``start``.
 
     Returns ``(label, score)``; ``label`` is the term's name in the model
