@@ -111,11 +111,15 @@ def run_case(name, group, rec, rig, truth, effects, hidden=None, states=None, u=
            "tried": [{"expression": t["expression"], "finding": t["finding"],
                       "heldout_improvement": t["evidence"]["heldout_improvement"]}
                      for t in res["fit"]["discovery"]["tried"]],
+           "partial": [{"family": d["family"], "on": d["on"], "expression": d["expression"],
+                        "coefficient": d["coefficient"]} for d in res["fit"]["discovery"].get("partial", [])],
+           "final_over_noise": max(res["fit"]["holdout"]["improved_rms"][k] / res["fit"]["nominal"]["noise_rms"][k]
+                                   for k in res["fit"]["holdout"]["improved_rms"]),
            "auto": res["fit"]["discovery"]["reason"], "residual_ratio": ratio, "aggregates_matched": matched,
            "verdict": res["fit"]["verdict"]}
     # Would the search have run by itself: does the model with the catalogue findings leave
     # more than 2x the noise (the discovered term, if any, removed)?
-    row["auto_would_run"] = bool(significant_residual(_catalogue_score(diag), quantisation_rms(rig)))
+    row["auto_would_run"] = bool(significant_residual(_catalogue_score(diag), quantisation_rms(rig), diag.cut))
     if group == "library":
         hit = [d for d in disc if d["family"] == truth["family"]]
         row["family_named"] = bool(hit)
@@ -243,6 +247,22 @@ def main():
     if nulls:
         ok = sum(r["correct"] for r in nulls)
         print(f"nulls + outside: {ok}/{len(nulls)} = {100 * ok / len(nulls):.0f} % no term proposed")
+    auto = [r for r in rows if "auto_would_run" in r]
+    if auto:
+        # The default path (no --discover): the search runs only where it would have run by itself.
+        lib_a = [r for r in auto if r["group"] == "library"]
+        oth_a = [r for r in auto if r["group"] in ("outside", "null")]
+        print(f"default path (search only when it triggers by itself): library "
+              f"{sum(r['correct'] and r['auto_would_run'] for r in lib_a)}/{len(lib_a)} right; nulls + outside "
+              f"{sum(r['correct'] or not r['auto_would_run'] for r in oth_a)}/{len(oth_a)} no term proposed; "
+              f"triggered on {sum(r['auto_would_run'] for r in auto)}/{len(auto)} cases")
+    part = [r for r in rows if r.get("partial")]
+    if part:
+        print("partial explanations (not proposed): " + ", ".join(
+            f"{r['case']}: {'; '.join(p['expression'] for p in r['partial'])}" for r in part))
+    secs = [r["seconds"] for r in rows]
+    print(f"seconds per case (whole diagnosis): median {np.median(secs):.0f}, max {np.max(secs):.0f}, "
+          f"total {np.sum(secs):.0f}")
     fe_rows = [r["force_error"] for r in rows if r.get("force_error")]
     if fe_rows:
         for w in WINDOWS:

@@ -139,3 +139,31 @@ def test_attach_extends_the_verdict(findings, discovered, ran, expect):
     attach(result, disc)
     assert result["fit"]["verdict"] == expect
     assert result["discovered"] == discovered and result["fit"]["discovery"]["ran"] == ran
+
+
+def _prune_by_lstsq(X, y, support, max_vif=sparse_fit.MAX_VIF):
+    """The pruning rule written out on the samples (what the Gram-matrix version must reproduce)."""
+    supp = list(support)
+    while len(supp) >= 2:
+        vif = np.diag(np.linalg.inv(np.corrcoef(X[:, supp].T)))
+        high = [j for j in range(len(supp)) if vif[j] > max_vif]
+        if not high:
+            break
+        rss = []
+        for j in high:
+            keep = [k for i, k in enumerate(supp) if i != j]
+            c = np.linalg.lstsq(X[:, keep], y, rcond=None)[0]
+            rss.append(float(np.sum((y - X[:, keep] @ c) ** 2)))
+        del supp[high[int(np.argmin(rss))]]
+    return tuple(supp)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_collinear_pruning_on_the_gram_matrix_matches_the_sample_rule(seed):
+    rng = np.random.default_rng(seed)
+    th = rng.uniform(-0.4, 0.4, 3000)
+    X = np.column_stack([th, th ** 3 * 10, np.sin(th), rng.normal(size=3000), th + 0.01 * rng.normal(size=3000)])
+    y = -0.02 * th + 0.1 * X[:, 3] + rng.normal(0, 1e-3, 3000)
+    support = (0, 1, 2, 3, 4)
+    assert sparse_fit.prune_collinear(X, y, support) == _prune_by_lstsq(X, y, support)
+    assert len(sparse_fit.prune_collinear(X, y, support)) < len(support)

@@ -45,6 +45,7 @@ class Discovery:
     estimate: object = None
     text: str = ""
     base: object = None  # the Score the search started from (catalogue findings only)
+    partial: list = field(default_factory=list)  # findings that left > NOISE_FACTOR x the noise
 
     def to_json(self):
         """The ``fit.discovery`` block of the diagnosis JSON."""
@@ -62,14 +63,29 @@ class Discovery:
                         "unit": "N" if on == "cart" else "N m"} for on in e.coordinates()}
             est["window_s"] = float(e.window * (e.t[1] - e.t[0]))
         return {"ran": self.ran, "reason": self.reason, "verdict": self.text, "selections": sel,
-                "tried": self.tried, "force_estimate": est}
+                "tried": self.tried, "partial": list(self.partial), "force_estimate": est}
 
 
-def significant_residual(score, noise_rms):
-    """True when ``score``'s fit-part residual exceeds ``verdict.NOISE_FACTOR`` x the noise (any signal)."""
+def residual_over_noise(score, noise_rms, cut=None):
+    """Largest RMS over the encoder noise of ``score``'s fit-part residual and (with ``cut``) held-out one."""
     sig = score.model.signals()
-    rms = np.sqrt(np.mean(score.train_residual ** 2, axis=0))
-    return any(rms[s] > verdict.NOISE_FACTOR * noise_rms[s] for s in sig)
+    parts = [score.train_residual] + ([score.holdout_residual[cut:]] if cut is not None else [])
+    return max(float(np.sqrt(np.mean(p[:, s] ** 2))) / noise_rms[s] for p in parts for s in sig)
+
+
+def significant_residual(score, noise_rms, cut=None):
+    """True when ``score`` leaves more than ``verdict.NOISE_FACTOR`` x the noise (any signal).
+
+    On the fit part and, with ``cut`` (the first held-out sample), on the held-out part too: the
+    same two residuals the verdict reads before it says the model explains the recording to the
+    noise level (:func:`ipb_sim.diagnose.result.build_result`).
+    """
+    return residual_over_noise(score, noise_rms, cut) > verdict.NOISE_FACTOR
+
+
+def passive(lib_term, coefficient):
+    """False for a dissipative library term fitted with the sign that would put energy in."""
+    return not lib_term.dissipative or coefficient * lib_term.sign > 0
 
 
 def run(engine, base, rec, noise_rms, mode=None, progress=None):
@@ -80,7 +96,7 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
     say = progress or (lambda msg: None)
     if mode is False:
         return Discovery(False, "not requested", base)
-    if mode is None and not significant_residual(base, noise_rms):
+    if mode is None and not significant_residual(base, noise_rms, engine.cut):
         return Discovery(False, "the model explains the recording to the noise level", base)
     try:
         est = force_estimate.estimate(base, rec, noise_rms)
@@ -127,15 +143,18 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
     def trial(ref, lib_term, coef, stage):
         label, cand = fit_term(engine, ref, lib_term, coef)
         ev = engine.evidence(cand, ref)
-        ok = verdict.is_finding(ev)
         value = float(cand.values[f"{label}.coefficient"])
+        energy_in = not passive(lib_term, value)
+        ok = verdict.is_finding(ev) and not energy_in
         se = float(ev["_stderr"].get("coefficient", float("nan")))
         tried.append({"on": lib_term.on, "expression": lib_term.expression, "family": lib_term.family,
                       "stage": stage, "start": float(coef), "coefficient": value, "stderr": se,
-                      "finding": bool(ok), "evidence": {k: float(v) for k, v in ev.items() if not k.startswith("_")}})
+                      "finding": bool(ok), "energy_input": energy_in,
+                      "evidence": {k: float(v) for k, v in ev.items() if not k.startswith("_")}})
         say(f"discover: term {value:.4g} * {lib_term.expression} on the {lib_term.on} ({stage}): held-out error "
             f"{-100 * ev['heldout_improvement']:+.1f} %, t {ev['heldout_t']:.1f}, "
-            f"dBIC {ev['delta_bic']:.0f}{' (finding)' if ok else ''}")
+            f"dBIC {ev['delta_bic']:.0f}{' (finding)' if ok else ''}"
+            f"{' (a friction that would put energy in: not that friction)' if energy_in else ''}")
         return (lib_term, label, cand, ev, value, se) if ok else None
 
     # Stage 1: each candidate alone on the reference model; the best held-out finding is kept.
@@ -156,12 +175,22 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
                       "rig_effect": rig_effect(cand, label),
                       "summary": words.describe(lib_term, value, se, ev["heldout_improvement"])})
         cur = cand
+    partial, left = [], residual_over_noise(cur, noise_rms, engine.cut)
+    if found and left > verdict.NOISE_FACTOR:
+        # The terms help but the model with them still leaves more than the noise level the
+        # search started from: they stand in for physics the library does not have (a hint,
+        # not a discovery; the improved model stays without them).
+        say(f"discover: with {', '.join(f['expression'] for f in found)} the model still leaves {left:.1f}x "
+            f"the encoder noise: a partial explanation, not proposed")
+        partial, found, cur = found, [], base
     if found:
         text = " ".join(f["summary"] for f in found)
+    elif partial:
+        text = words.partial(partial, left)
     else:
         text = words.nothing_passed([t["expression"] for t in tried], hints)
     return Discovery(True, "requested" if mode else "the catalogue left a significant residual", cur,
-                     found, tried, selections, est, text, base)
+                     found, tried, selections, est, text, base, partial)
 
 
 def improved_rig(score, specs):

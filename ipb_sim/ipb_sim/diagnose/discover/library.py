@@ -85,6 +85,10 @@ class LibraryTerm:
         Sign of the coefficient the words describe (+1 or -1).
     catalogue : str
         Name of the catalogue effect with this form ("" if none): never proposed.
+    dissipative : bool
+        A friction or drag: with the sign ``sign`` it takes energy out of the motion at every
+        state, with the other sign it would put energy in.  Such a fit is not that friction
+        (it stands in for something else, e.g. a drive nonlinearity) and is never a finding.
     """
 
     on: str
@@ -95,6 +99,7 @@ class LibraryTerm:
     hint: str = ""
     sign: int = -1
     catalogue: str = ""
+    dissipative: bool = False
 
     def function(self):
         """``f(x, theta, x_dot, theta_dot, u) -> array`` of the expression."""
@@ -144,18 +149,18 @@ _TERMS = [
                 "cart position", "N/m^3", "a cable that tightens near the track ends"),
     LibraryTerm("cart", "x**2*x_dot", "position_dependent_cart_friction", "viscous cart friction growing "
                 "with the distance from the track centre (x^2)", "N s/m^3",
-                "a rail that is dirtier or tighter towards its ends"),
+                "a rail that is dirtier or tighter towards its ends", dissipative=True),
     LibraryTerm("cart", f"abs(x)*tanh(x_dot/{_CART_EPS})", "position_dependent_cart_coulomb",
                 "dry cart friction growing with the distance from the track centre", "N/m",
-                "a rail that is tighter towards its ends"),
+                "a rail that is tighter towards its ends", dissipative=True),
     LibraryTerm("cart", f"theta_dot**2*tanh(x_dot/{_CART_EPS})", "pendulum_load_cart_friction",
                 "dry cart friction growing with the pendulum's centripetal load (theta_dot^2)", "N s^2/rad^2",
-                "cart bearings loaded by the swinging pendulum"),
+                "cart bearings loaded by the swinging pendulum", dissipative=True),
     LibraryTerm("cart", f"cos(theta)*tanh(x_dot/{_CART_EPS})", "pendulum_weight_cart_friction",
                 "dry cart friction that follows the pendulum's weight on the cart (cos theta)", "N",
                 "cart bearings loaded by the pendulum"),
     LibraryTerm("cart", "x_dot*abs(x_dot)", "cart_quadratic_drag", "quadratic drag on the cart", "N s^2/m^2",
-                "air drag or a cable dragged along"),
+                "air drag or a cable dragged along", dissipative=True),
     LibraryTerm("cart", "x*u", "position_dependent_motor_gain", "a motor force per volt that changes along "
                 "the track", "N/(V m)", "a belt whose tension (or a pulley whose radius) varies along the track",
                 sign=1),

@@ -11,9 +11,12 @@ terms, named like the ``term`` effect they become (``term_<on>_<hash>``,
 is skipped at run time, so the term with one coefficient free *is* the model
 with that one ``term`` effect; with two free, the model with both.  The
 class is cached by the library's content: one compile per process and model
-structure serves every candidate, the "on top" trials and every later
-diagnosis.  The improved rig still carries each accepted term as a
-``term`` effect (:func:`rig_effects`).
+structure serves every candidate, the "on top" trials, the score test
+(:mod:`.score_test`) and every later diagnosis.  In a model each accepted
+coefficient has a :class:`DiscoveredTerm` handle (no force of its own)
+named like the ``term`` effect, so the rest of the diagnosis sees the
+usual label and parameter (``term_pivot_e5e8450f.coefficient``), and the
+improved rig carries each accepted term as a ``term`` effect.
 """
 import math
 

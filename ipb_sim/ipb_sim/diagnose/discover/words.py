@@ -43,3 +43,13 @@ def nothing_passed(tried, hints):
                      f"drive's lag or the pendulum's mass and centre-of-mass distance)")
     parts.append("the residual-force plots of the report show where to look")
     return "; ".join(parts)
+
+
+def partial(found, left):
+    """Verdict words when terms passed the held-out test but the model with them still leaves
+    ``left`` times the encoder noise (more than the search's trigger)."""
+    forms = "; ".join(f"{f['coefficient']:.3g} * {f['expression']} on the {f['on']} (held-out error "
+                      f"-{100 * f['evidence']['heldout_improvement']:.0f} %)" for f in found)
+    return (f"no library term explains the residual: the best ({forms}) still leave {left:.1f}x the encoder "
+            f"noise, so they stand in for physics outside the library (not proposed; a hint of where to look, "
+            f"with the residual-force plots of the report)")
