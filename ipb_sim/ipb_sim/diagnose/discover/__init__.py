@@ -30,6 +30,14 @@ MAX_TRIALS = 3
 MAX_TERMS = 2
 #: Near-collinear alternatives of a proposal tried with it (the best held-out one is kept).
 MAX_ALTERNATIVES = 1
+#: Accepted terms that leave the model above ``verdict.NOISE_FACTOR`` x the encoder noise must at
+#: least cut the excess RMS over the noise to this share of where it started, else they are a
+#: partial explanation (not proposed).  On the discovery suite the right library terms left <= 0.02
+#: of it (a stiffening pivot spring: 2.4x of 136x, its large swings fit to a little above the
+#: noise), the library's stand-ins for outside physics >= 0.35 (x*u for a cos(theta)*u gain: 6.8x of
+#: 17.5x; theta**3 for an x*theta torque: 13.5x of 18.8x); chosen on that suite, so its numbers
+#: are in-sample for this rule.
+MAX_LEFT_SHARE = 0.1
 
 
 @dataclass
@@ -176,10 +184,12 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
                       "summary": words.describe(lib_term, value, se, ev["heldout_improvement"])})
         cur = cand
     partial, left = [], residual_over_noise(cur, noise_rms, engine.cut)
-    if found and left > verdict.NOISE_FACTOR:
+    start = residual_over_noise(base, noise_rms, engine.cut)
+    if found and left > verdict.NOISE_FACTOR and left - 1.0 > MAX_LEFT_SHARE * (start - 1.0):
         # The terms help but the model with them still leaves more than the noise level the
-        # search started from: they stand in for physics the library does not have (a hint,
-        # not a discovery; the improved model stays without them).
+        # search triggers at, and more than MAX_LEFT_SHARE of the excess it started from: they
+        # stand in for physics the library does not have (a hint, not a discovery; the
+        # improved model stays without them).
         say(f"discover: with {', '.join(f['expression'] for f in found)} the model still leaves {left:.1f}x "
             f"the encoder noise: a partial explanation, not proposed")
         partial, found, cur = found, [], base
