@@ -166,11 +166,19 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
         return (lib_term, label, cand, ev, value, se) if ok else None
 
     # Stage 1: each candidate alone on the reference model; the best held-out finding is kept.
-    alone = [r for r in (trial(base, t, c, "alone") for t, c in cands) if r is not None]
+    # A finding that leaves the model at the noise level ends the search (the candidates after it
+    # rank lower in the score test and can only tie with it; each trial is a whole shooting fit).
+    alone = []
+    for t, c in cands:
+        r = trial(base, t, c, "alone")
+        if r is not None:
+            alone.append(r)
+            if not significant_residual(r[2], noise_rms, engine.cut):
+                break
     alone.sort(key=lambda r: -r[3]["heldout_improvement"])
     cur, found = base, []
     for k, r in enumerate(alone):
-        if len(found) >= MAX_TERMS:
+        if len(found) >= MAX_TERMS or (found and not significant_residual(cur, noise_rms, engine.cut)):
             break
         if k > 0:  # Stage 2: the other findings must pass again on top of those accepted so far.
             r = trial(cur, r[0], r[4], "on top")
