@@ -21,7 +21,7 @@ import numpy as np
 
 from .. import verdict
 from ..errors import DiagnoseError
-from . import force_estimate, sparse_fit, words
+from . import force_estimate, score_test, sparse_fit, words
 from .trial import fit_term, rig_effect
 
 #: At most this many candidate terms are fitted alone, and at most ``MAX_TERMS`` accepted (the best
@@ -30,6 +30,14 @@ MAX_TRIALS = 3
 MAX_TERMS = 2
 #: Near-collinear alternatives of a proposal tried with it (the best held-out one is kept).
 MAX_ALTERNATIVES = 1
+#: Accepted terms that leave the model above ``verdict.NOISE_FACTOR`` x the encoder noise must at
+#: least cut the excess RMS over the noise to this share of where it started, else they are a
+#: partial explanation (not proposed).  On the discovery suite the right library terms left <= 0.02
+#: of it (a stiffening pivot spring: 2.4x of 136x, its large swings fit to a little above the
+#: noise), the library's stand-ins for outside physics >= 0.35 (x*u for a cos(theta)*u gain: 6.8x of
+#: 17.5x; theta**3 for an x*theta torque: 13.5x of 18.8x); chosen on that suite, so its numbers
+#: are in-sample for this rule.
+MAX_LEFT_SHARE = 0.1
 
 
 @dataclass
@@ -45,6 +53,7 @@ class Discovery:
     estimate: object = None
     text: str = ""
     base: object = None  # the Score the search started from (catalogue findings only)
+    partial: list = field(default_factory=list)  # findings that left > NOISE_FACTOR x the noise
 
     def to_json(self):
         """The ``fit.discovery`` block of the diagnosis JSON."""
@@ -62,14 +71,29 @@ class Discovery:
                         "unit": "N" if on == "cart" else "N m"} for on in e.coordinates()}
             est["window_s"] = float(e.window * (e.t[1] - e.t[0]))
         return {"ran": self.ran, "reason": self.reason, "verdict": self.text, "selections": sel,
-                "tried": self.tried, "force_estimate": est}
+                "tried": self.tried, "partial": list(self.partial), "force_estimate": est}
 
 
-def significant_residual(score, noise_rms):
-    """True when ``score``'s fit-part residual exceeds ``verdict.NOISE_FACTOR`` x the noise (any signal)."""
+def residual_over_noise(score, noise_rms, cut=None):
+    """Largest RMS over the encoder noise of ``score``'s fit-part residual and (with ``cut``) held-out one."""
     sig = score.model.signals()
-    rms = np.sqrt(np.mean(score.train_residual ** 2, axis=0))
-    return any(rms[s] > verdict.NOISE_FACTOR * noise_rms[s] for s in sig)
+    parts = [score.train_residual] + ([score.holdout_residual[cut:]] if cut is not None else [])
+    return max(float(np.sqrt(np.mean(p[:, s] ** 2))) / noise_rms[s] for p in parts for s in sig)
+
+
+def significant_residual(score, noise_rms, cut=None):
+    """True when ``score`` leaves more than ``verdict.NOISE_FACTOR`` x the noise (any signal).
+
+    On the fit part and, with ``cut`` (the first held-out sample), on the held-out part too: the
+    same two residuals the verdict reads before it says the model explains the recording to the
+    noise level (:func:`ipb_sim.diagnose.result.build_result`).
+    """
+    return residual_over_noise(score, noise_rms, cut) > verdict.NOISE_FACTOR
+
+
+def passive(lib_term, coefficient):
+    """False for a dissipative library term fitted with the sign that would put energy in."""
+    return not lib_term.dissipative or coefficient * lib_term.sign > 0
 
 
 def run(engine, base, rec, noise_rms, mode=None, progress=None):
@@ -80,7 +104,7 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
     say = progress or (lambda msg: None)
     if mode is False:
         return Discovery(False, "not requested", base)
-    if mode is None and not significant_residual(base, noise_rms):
+    if mode is None and not significant_residual(base, noise_rms, engine.cut):
         return Discovery(False, "the model explains the recording to the noise level", base)
     try:
         est = force_estimate.estimate(base, rec, noise_rms)
@@ -105,29 +129,56 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
             if lib_term.key not in seen:
                 seen.add(lib_term.key)
                 cands.append((lib_term, coef))
+    # The score test in the shooting problem adds the terms it predicts to pass the dBIC criterion
+    # (the cart's force estimate misses small terms); all are tried in the order of its predicted gain.
+    try:
+        ranked = score_test.rank(engine, base, est)
+    except (DiagnoseError, np.linalg.LinAlgError, ValueError) as exc:
+        say(f"discover: score test not available ({exc})")
+        ranked = []
+    share = {r.term.key: r.share for r in ranked}
+    for r in score_test.candidates(ranked):
+        if r.term.key not in seen:
+            seen.add(r.term.key)
+            cands.append((r.term, r.coefficient))
+    if ranked:
+        say("discover: score test (predicted dBIC): " + ", ".join(
+            f"{r.term.expression} on the {r.term.on} {r.delta_bic:.0f}" for r in ranked[:4]))
+    cands.sort(key=lambda c: -share.get(c[0].key, 0.0))
     cands = cands[:MAX_TRIALS]
     tried = []
 
     def trial(ref, lib_term, coef, stage):
         label, cand = fit_term(engine, ref, lib_term, coef)
         ev = engine.evidence(cand, ref)
-        ok = verdict.is_finding(ev)
         value = float(cand.values[f"{label}.coefficient"])
+        energy_in = not passive(lib_term, value)
+        ok = verdict.is_finding(ev) and not energy_in
         se = float(ev["_stderr"].get("coefficient", float("nan")))
         tried.append({"on": lib_term.on, "expression": lib_term.expression, "family": lib_term.family,
                       "stage": stage, "start": float(coef), "coefficient": value, "stderr": se,
-                      "finding": bool(ok), "evidence": {k: float(v) for k, v in ev.items() if not k.startswith("_")}})
+                      "finding": bool(ok), "energy_input": energy_in,
+                      "evidence": {k: float(v) for k, v in ev.items() if not k.startswith("_")}})
         say(f"discover: term {value:.4g} * {lib_term.expression} on the {lib_term.on} ({stage}): held-out error "
             f"{-100 * ev['heldout_improvement']:+.1f} %, t {ev['heldout_t']:.1f}, "
-            f"dBIC {ev['delta_bic']:.0f}{' (finding)' if ok else ''}")
+            f"dBIC {ev['delta_bic']:.0f}{' (finding)' if ok else ''}"
+            f"{' (a friction that would put energy in: not that friction)' if energy_in else ''}")
         return (lib_term, label, cand, ev, value, se) if ok else None
 
     # Stage 1: each candidate alone on the reference model; the best held-out finding is kept.
-    alone = [r for r in (trial(base, t, c, "alone") for t, c in cands) if r is not None]
+    # A finding that leaves the model at the noise level ends the search (the candidates after it
+    # rank lower in the score test and can only tie with it; each trial is a whole shooting fit).
+    alone = []
+    for t, c in cands:
+        r = trial(base, t, c, "alone")
+        if r is not None:
+            alone.append(r)
+            if not significant_residual(r[2], noise_rms, engine.cut):
+                break
     alone.sort(key=lambda r: -r[3]["heldout_improvement"])
     cur, found = base, []
     for k, r in enumerate(alone):
-        if len(found) >= MAX_TERMS:
+        if len(found) >= MAX_TERMS or (found and not significant_residual(cur, noise_rms, engine.cut)):
             break
         if k > 0:  # Stage 2: the other findings must pass again on top of those accepted so far.
             r = trial(cur, r[0], r[4], "on top")
@@ -140,12 +191,24 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
                       "rig_effect": rig_effect(cand, label),
                       "summary": words.describe(lib_term, value, se, ev["heldout_improvement"])})
         cur = cand
+    partial, left = [], residual_over_noise(cur, noise_rms, engine.cut)
+    start = residual_over_noise(base, noise_rms, engine.cut)
+    if found and left > verdict.NOISE_FACTOR and left - 1.0 > MAX_LEFT_SHARE * (start - 1.0):
+        # The terms help but the model with them still leaves more than the noise level the
+        # search triggers at, and more than MAX_LEFT_SHARE of the excess it started from: they
+        # stand in for physics the library does not have (a hint, not a discovery; the
+        # improved model stays without them).
+        say(f"discover: with {', '.join(f['expression'] for f in found)} the model still leaves {left:.1f}x "
+            f"the encoder noise: a partial explanation, not proposed")
+        partial, found, cur = found, [], base
     if found:
         text = " ".join(f["summary"] for f in found)
+    elif partial:
+        text = words.partial(partial, left)
     else:
         text = words.nothing_passed([t["expression"] for t in tried], hints)
     return Discovery(True, "requested" if mode else "the catalogue left a significant residual", cur,
-                     found, tried, selections, est, text, base)
+                     found, tried, selections, est, text, base, partial)
 
 
 def improved_rig(score, specs):
