@@ -91,7 +91,8 @@ def levenberg_marquardt(fun, jac, x0, lower, upper, max_iter=20, ftol=1e-6, lam0
             x_new = np.clip(x + step, lower, upper)
             r_new = fun(x_new)
             nfev += 1
-            cost_new = 0.5 * float(r_new @ r_new)
+            with np.errstate(over="ignore", invalid="ignore"):  # a diverging trial step: rejected below
+                cost_new = 0.5 * float(r_new @ r_new)
             if np.isfinite(cost_new) and cost_new < cost:
                 rel = (cost - cost_new) / max(cost, 1e-300)
                 x, r, cost = x_new, r_new, cost_new
