@@ -4,7 +4,7 @@ import math
 import pytest
 
 from ipb_msgs.cdr import (CdrError, JointStateDecoder, JointStateEncoder, decode_float64,
-                          encode_float64)
+                          encode_float64, encode_uint8)
 
 
 def _js(stamp, names, position, velocity=(), effort=(), frame_id=""):
@@ -101,3 +101,12 @@ def test_float64_matches_rclpy(value):
 def test_float64_refuses_short_bytes():
     with pytest.raises(CdrError):
         decode_float64(b"\x00\x01\x00\x00\x00")
+
+
+@pytest.mark.parametrize("value", [0, 7, 255])
+def test_uint8_matches_rclpy(value):
+    from rclpy.serialization import deserialize_message, serialize_message
+    from std_msgs.msg import UInt8
+
+    assert deserialize_message(encode_uint8(value), UInt8).data == value
+    assert len(encode_uint8(value)) == len(serialize_message(UInt8(data=value)))

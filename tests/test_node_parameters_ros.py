@@ -15,15 +15,12 @@ NODES = [("ipb_sim.nodes.plant_node", "PlantNode"), ("ipb_control.nodes.controll
 RCLPY_OWN = {"use_sim_time", "start_type_description_service"}
 
 
-@pytest.mark.parametrize("module, cls", NODES)
-def test_every_parameter_has_a_descriptor(module, cls, tmp_path):
+def _build(module, cls, context):
+    """``module.cls()`` created in ``context`` (the node classes take no context argument)."""
     import importlib
 
     import rclpy
 
-    context = rclpy.Context()
-    rclpy.init(context=context, args=["--ros-args", "-p", f"output:={tmp_path / 'r.mcap'}",
-                                      "-p", f"port:={tmp_path / 'no_such_port'}"])
     node_class = getattr(importlib.import_module(module), cls)
     original = rclpy.node.Node.__init__
 
@@ -32,14 +29,44 @@ def test_every_parameter_has_a_descriptor(module, cls, tmp_path):
 
     rclpy.node.Node.__init__ = in_context
     try:
-        node = node_class()
+        return node_class()
     finally:
         rclpy.node.Node.__init__ = original
+
+
+@pytest.mark.parametrize("module, cls", NODES)
+def test_every_parameter_has_a_descriptor(module, cls, tmp_path):
+    import rclpy
+
+    context = rclpy.Context()
+    rclpy.init(context=context, args=["--ros-args", "-p", f"output:={tmp_path / 'r.mcap'}",
+                                      "-p", f"port:={tmp_path / 'no_such_port'}"])
+    node = _build(module, cls, context)
     try:
         names = [n for n in node.list_parameters([], 0).names if n not in RCLPY_OWN]
         assert names
         for name in names:
             assert node.describe_parameter(name).description, f"{cls}: {name} has no description"
+    finally:
+        if hasattr(node, "close"):
+            node.close()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+@pytest.mark.parametrize("module, cls", NODES[:1] + NODES[1:2] + NODES[3:4])
+def test_realtime_priority_is_declared_off_by_default(module, cls, tmp_path):
+    """Plant, controller and bridge: ``realtime_priority`` (read at start, 0 = normal scheduling)."""
+    import rclpy
+
+    context = rclpy.Context()
+    rclpy.init(context=context, args=["--ros-args", "-p", f"port:={tmp_path / 'no_such_port'}"])
+    node = _build(module, cls, context)
+    try:
+        assert node.get_parameter("realtime_priority").value == 0
+        d = node.describe_parameter("realtime_priority")
+        assert d.read_only and "SCHED_FIFO" in d.description
+        assert node.fast.realtime_priority == 0
     finally:
         if hasattr(node, "close"):
             node.close()

@@ -39,6 +39,14 @@ def encode_float64(value):
     return ENCAPSULATION_LE + _F64.pack(value)
 
 
+def encode_uint8(value):
+    """``std_msgs/UInt8`` with ``data = value`` (0..255) as CDR bytes.
+
+    Padded to 8 bytes with zeros, the length ``rmw_fastrtps_cpp`` sends.
+    """
+    return ENCAPSULATION_LE + bytes((value, 0, 0, 0))
+
+
 def decode_float64(data):
     """The ``data`` field [float] of a serialized ``std_msgs/Float64``."""
     if len(data) < 12 or data[:2] != b"\x00\x01":

@@ -28,6 +28,8 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.guard_condition import GuardCondition
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
+from .realtime import apply_to_loop_thread, check_priority, name_native_thread
+
 #: Longest single wait [s]: the loop checks for shutdown at least this often.
 MAX_WAIT_S = 0.1
 
@@ -67,6 +69,11 @@ class FastLoop:
         The node the entities belong to.
     name : str
         Thread name.
+    realtime_priority : int
+        0 (default): normal scheduling.  1..99: the loop thread (and the DDS
+        threads the process has when it starts, which deliver its messages)
+        run under ``SCHED_FIFO`` at this priority (:mod:`ipb_msgs.realtime`);
+        if the OS refuses, one warning says why and the loop runs as before.
 
     Attributes
     ----------
@@ -77,13 +84,15 @@ class FastLoop:
         Wake-ups that handled at least one message.
     """
 
-    def __init__(self, node, name="ipb-fast-loop"):
+    def __init__(self, node, name="ipb-fast-loop", realtime_priority=0):
         self.node = node
         self.name = name
+        self.realtime_priority = check_priority(realtime_priority)
+        self.realtime = None  # after start: True/False whether SCHED_FIFO was granted
         self.lock = threading.RLock()
         self.locked = LockedCallbacks(self.lock)
         self._group = _NeverInExecutor()
-        self._subs = []    # (subscription, callback(bytes))
+        self._subs = []    # (subscription, callback(bytes), drain)
         self._timers = []  # (timer, callback())
         self._guard = GuardCondition(None, None, context=node.context)
         self._version = 0  # bumped by each subscribe/timer: the loop rebuilds its wait set
@@ -92,17 +101,20 @@ class FastLoop:
         self.batches = 0
         self.error = None
 
-    def subscribe(self, msg_type, topic, callback, qos):
+    def subscribe(self, msg_type, topic, callback, qos, drain=True):
         """Subscribe ``topic``; ``callback(data: bytes)`` gets each serialized message.
 
         May be called while the loop runs (the recorder discovers topics);
-        the loop rebuilds its wait set at its next wake-up.
+        the loop rebuilds its wait set at its next wake-up.  ``drain`` takes
+        every queued message per wake-up (bursts: one wait for many); False
+        takes one (a steady stream of one message per wake-up, such as the
+        controller's JointStates, saves the take that finds the queue empty).
         """
         quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
         sub = self.node.create_subscription(msg_type, topic, _never_called, qos, raw=True,
                                             callback_group=self._group, event_callbacks=quiet)
         with self.lock:
-            self._subs.append((sub, callback))
+            self._subs.append((sub, callback, drain))
             self._version += 1
         self._wake()
         return sub
@@ -139,54 +151,65 @@ class FastLoop:
         self._thread = None
 
     def _run(self):
+        self.realtime = apply_to_loop_thread(self.realtime_priority, self.name, self.node.get_logger())
+        name_native_thread(self.name)
         context = self.node.context
+        guard = self._guard.handle
+        timeout_ns = int(MAX_WAIT_S * 1e9)
         built = None
         try:
-            while not self._stopping and context.ok():
+            while not self._stopping:
                 if built != self._version:  # (re)build for the current entities
                     with self.lock:
                         built = self._version
-                        subs = [(s.handle, s.msg_type, cb) for s, cb in self._subs]
+                        subs = [(s.handle, s.msg_type, cb, drain) for s, cb, drain in self._subs]
                         timers = [(t.handle, cb) for t, cb in self._timers]
                     with context.handle:
                         wait_set = _rclpy.WaitSet(len(subs), 1, len(timers), 0, 0, 0, context.handle)
+                # One iteration per wake-up, measured at 1 kHz (thread CPU time): the wait
+                # itself ~40 us, a take ~8 us, a Float64 publish over shared memory ~55 us;
+                # readiness is asked by index (no lists of pointers built per wake-up).
                 with context.handle:
+                    if not context.handle.ok():
+                        break
                     wait_set.clear_entities()
-                    for handle, _, _ in subs:
-                        wait_set.add_subscription(handle)
-                    for handle, _ in timers:
-                        wait_set.add_timer(handle)
-                    wait_set.add_guard_condition(self._guard.handle)
-                    wait_set.wait(int(MAX_WAIT_S * 1e9))
-                if self._stopping or not context.ok():
+                    for sub in subs:
+                        wait_set.add_subscription(sub[0])
+                    for tmr in timers:
+                        wait_set.add_timer(tmr[0])
+                    wait_set.add_guard_condition(guard)
+                    wait_set.wait(timeout_ns)
+                    alive = context.handle.ok()
+                if self._stopping or not alive:
                     break
-                ready_subs = wait_set.get_ready_entities("subscription")
-                ready_timers = wait_set.get_ready_entities("timer")
-                if ready_timers:
-                    for handle, cb in timers:
-                        if handle.pointer in ready_timers:
-                            handle.call_timer()
-                            with self.lock:
-                                cb()
-                if ready_subs:
+                for i, (handle, cb) in enumerate(timers):
+                    if wait_set.is_ready("timer", i):
+                        handle.call_timer()
+                        with self.lock:
+                            cb()
+                woke = False
+                for i, (handle, msg_type, cb, drain) in enumerate(subs):
+                    if wait_set.is_ready("subscription", i):
+                        woke = True
+                        self._take(handle, msg_type, cb, drain)
+                if woke:
                     self.batches += 1
-                    for handle, msg_type, cb in subs:
-                        if handle.pointer in ready_subs:
-                            self._drain(handle, msg_type, cb)
         except Exception as exc:  # noqa: BLE001 - decided below
             if context.ok() and not self._stopping:
                 self.error = exc
                 raise
             # shutdown raced a publish or a take ("context is invalid"): a clean stop
 
-    def _drain(self, handle, msg_type, cb):
-        """Every message queued on one subscription, oldest first."""
+    def _take(self, handle, msg_type, cb, drain):
+        """The oldest queued message of one subscription, or all of them with ``drain``."""
         while True:
             got = handle.take_message(msg_type, True)
             if got is None:
                 return
             with self.lock:
                 cb(got[0])
+            if not drain:  # more queued: the subscription is still ready at the next wait
+                return
 
 
 def _never_called(*_args):

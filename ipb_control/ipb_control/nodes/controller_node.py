@@ -42,10 +42,9 @@ from std_msgs.msg import Bool, Empty, Float64, String, UInt8
 from std_srvs.srv import Trigger
 from sensor_msgs.msg import JointState
 
-from ipb_msgs import contract, qos
+from ipb_msgs import contract, qos, realtime
 from ipb_msgs.contract import relative
-from ipb_msgs.cdr import CdrError, JointStateDecoder, encode_float64
-from ipb_msgs.convert import make_joint_state
+from ipb_msgs.cdr import CdrError, JointStateDecoder, JointStateEncoder, encode_float64, encode_uint8
 from ipb_msgs.diagnostics import DiagnosticsPublisher, status
 from ipb_msgs.fast_loop import FastLoop
 from ipb_msgs.node_main import run
@@ -79,6 +78,7 @@ PARAMETERS = (
     ("trigger", "timer", "timer: law on the timer; state: law on each JointState arrival", True, None),
     ("internals_every", 5, "publish law demand, envelope reason and state estimate every Nth cycle "
      "(0: never; each cycle costs about as much CPU again as the loop itself)", True, (0, 1000000)),
+    ("realtime_priority", 0, realtime.PARAMETER_DESCRIPTION, True, (0, realtime.MAX_PRIORITY)),
 )
 
 
@@ -127,9 +127,10 @@ class ControllerNode(Node):
             self.estimate_pub = self.create_publisher(JointState, relative(contract.CONTROL_STATE_ESTIMATE),
                                                       qos.SENSOR, **quiet_pub)
         self.diagnostics = DiagnosticsPublisher(self)
-        self.fast = FastLoop(self, "ipb-controller-loop")
-        self.decoder = JointStateDecoder()
-        self.fast.subscribe(JointState, relative(contract.JOINT_STATES), self.on_state, qos.SENSOR)
+        self.fast = FastLoop(self, "ipb-controller-loop", int(p["realtime_priority"]))
+        self.decoder, self.encoder = JointStateDecoder(), JointStateEncoder()
+        # one JointState per wake-up: take one (a burst after a stall is taken one per wake-up)
+        self.fast.subscribe(JointState, relative(contract.JOINT_STATES), self.on_state, qos.SENSOR, drain=False)
         locked = self.fast.locked  # executor-side callbacks share the loop's state
         self.create_subscription(Bool, relative(contract.LIMIT_LEFT),
                                  locked(lambda m: self.loop.on_limits(left=m.data)), qos.LATCHED, **quiet_sub)
@@ -229,10 +230,10 @@ class ControllerNode(Node):
         self.health.cycle(time.monotonic(), loop.reason, loop.envelope.latched, loop.last_error)
         self.cycle += 1
         if self.internals and self.cycle % self.internals == 0:
-            self.demand_pub.publish(Float64(data=float(loop.u_law)))
-            self.reason_pub.publish(UInt8(data=REASON_CODES.get(loop.reason, 255)))
+            self.demand_pub.publish(encode_float64(float(loop.u_law)))
+            self.reason_pub.publish(encode_uint8(REASON_CODES.get(loop.reason, 255)))
             if loop.state is not None and self.t_state is not None:
-                self.estimate_pub.publish(make_joint_state(self.t_state, loop.state[:2], loop.state[2:]))
+                self.estimate_pub.publish(self.encoder.encode(self.t_state, loop.state[:2], loop.state[2:]))
         # Saturation comes and goes every few cycles; the status reports safety states only.
         reason = "ok" if loop.reason == "saturated" else loop.reason
         key = (loop.controller_name, reason, loop.envelope.latched, loop.version)

@@ -24,7 +24,7 @@ from ipb_daq import protocol as P
 from ipb_daq.bridge_core import CLEAR_LATCH_SERVICE, CommandPolicy, DiagnosticsJudge, TelemetryDecoder
 from ipb_daq.conversions import CountScale
 from ipb_daq.serial_link import SerialLink
-from ipb_msgs import contract, qos
+from ipb_msgs import contract, qos, realtime
 from ipb_msgs.cdr import JointStateEncoder, decode_float64
 from ipb_msgs.commanders import CommanderGuard
 from ipb_msgs.contract import relative
@@ -49,6 +49,7 @@ PARAMETERS = {
     "pendulum_sign": "+1 or -1: pivot encoder direction",
     "reconnect_period": "retry a lost port this often [s]",
     "stats_file": "write publish/command counts and stamps here at exit ('' = none)",
+    "realtime_priority": realtime.PARAMETER_DESCRIPTION + " (here: the command thread)",
 }
 
 
@@ -61,7 +62,8 @@ class BridgeNode(Node):
         p = {name: param(name, default) for name, default in (
             ("port", "/dev/ttyACM0"), ("baud", 1000000), ("rig", "thesis"), ("supply_voltage", 0.0),
             ("command_timeout", 0.1), ("velocity_cutoff_hz", 50.0), ("cart_zero_counts", 0),
-            ("cart_sign", 1), ("pendulum_sign", 1), ("reconnect_period", 1.0), ("stats_file", ""))}
+            ("cart_sign", 1), ("pendulum_sign", 1), ("reconnect_period", 1.0), ("stats_file", ""),
+            ("realtime_priority", 0))}
         self.stats_file = p["stats_file"]
         rig = load_rig(p["rig"])
         scale = CountScale.from_rig(rig, cart_zero=p["cart_zero_counts"], cart_sign=p["cart_sign"],
@@ -72,7 +74,7 @@ class BridgeNode(Node):
         self.pub_left = self.create_publisher(Bool, relative(contract.LIMIT_LEFT), qos.LATCHED)
         self.pub_right = self.create_publisher(Bool, relative(contract.LIMIT_RIGHT), qos.LATCHED)
         self.diagnostics = DiagnosticsPublisher(self)
-        self.fast = FastLoop(self, "ipb-bridge-commands")
+        self.fast = FastLoop(self, "ipb-bridge-commands", p["realtime_priority"])
         self.fast.subscribe(Float64, relative(contract.MOTOR_VOLTAGE), self.on_voltage, qos.COMMAND)
         self.encoder = JointStateEncoder()
         self.published = 0

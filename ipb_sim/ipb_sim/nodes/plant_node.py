@@ -29,7 +29,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64
 
-from ipb_msgs import contract, qos
+from ipb_msgs import contract, qos, realtime
 from ipb_msgs.cdr import JointStateEncoder, decode_float64
 from ipb_msgs.commanders import CommanderGuard
 from ipb_msgs.contract import relative
@@ -60,6 +60,7 @@ PARAMETERS = {
     "wait_timeout": "start anyway after this long [s, wall]",
     "max_lag": "largest backlog the paced plant catches up on [s]; beyond it the sim clock slows",
     "stats_file": "write publish/command counts and stamps here at exit ('' = none)",
+    "realtime_priority": realtime.PARAMETER_DESCRIPTION,
 }
 
 
@@ -96,7 +97,7 @@ class PlantNode(Node):
         self.pub_right = self.create_publisher(Bool, relative(contract.LIMIT_RIGHT), qos.LATCHED)
         self.pub_clock = self.create_publisher(Clock, "/clock", 10) if self.publish_clock else None
         # the sample timer and the command arrive in one wait-set thread, as raw CDR bytes
-        self.fast = FastLoop(self, "ipb-plant-loop")
+        self.fast = FastLoop(self, "ipb-plant-loop", param("realtime_priority", 0))
         self.encoder = JointStateEncoder()
         self.sub_voltage = self.fast.subscribe(Float64, relative(contract.MOTOR_VOLTAGE), self.on_voltage,
                                                qos.COMMAND)
