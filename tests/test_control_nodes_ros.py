@@ -106,3 +106,39 @@ def test_limit_switch_latches_zero_volts_until_the_reset_service(ros_node):
         assert spin_until(ros_node, future.done, timeout=5.0)
         assert future.result().success and "limit_right" in future.result().message
         assert spin_until(ros_node, lambda: volts[-1] == 3.0, timeout=5.0)
+
+
+def test_state_trigger_watchdog_commands_zero_while_stale_and_resumes(ros_node):
+    """``trigger:=state``: the watchdog timer brings 0 V at the control rate once states stop."""
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64, String
+    from ipb_msgs import qos
+    from ipb_msgs.convert import make_joint_state
+
+    volts, status, sending = [], [], [True]
+    ros_node.create_subscription(Float64, "/ipb/motor/voltage", lambda m: volts.append(m.data), qos.COMMAND)
+    ros_node.create_subscription(String, "/ipb/control/status",
+                                 lambda m: status.append(json.loads(m.data)), qos.LATCHED)
+    states = ros_node.create_publisher(JointState, "/ipb/joint_states", qos.SENSOR)
+    stamp = [0.0]
+
+    def send():
+        if sending[0]:
+            stamp[0] += 0.01
+            states.publish(make_joint_state(stamp[0], [0.0, math.pi], [0.0, 0.0]))
+
+    ros_node.create_timer(0.01, send)
+    control = NodeSpec("ipb_control", "controller", {"rig": "upgraded", "controller": "profile", "rate": 100.0,
+                                                     "trigger": "state", "profile.kind": "step",
+                                                     "profile.amplitude": 3.0})
+    with Graph([control]) as graph:
+        assert spin_until(ros_node, lambda: volts and volts[-1] == 3.0, timeout=30.0), graph.failed()
+        sending[0] = False
+        assert spin_until(ros_node, lambda: status and status[-1]["reason"] == "stale_state", timeout=10.0)
+        n = len(volts)
+        assert spin_until(ros_node, lambda: len(volts) > n + 20, timeout=10.0)  # 0 V every period
+        assert set(volts[n:]) == {0.0}
+        sending[0] = True
+        assert spin_until(ros_node, lambda: volts[-1] == 3.0 and status[-1]["reason"] == "ok", timeout=10.0)
+        n = len(volts)  # and goes on answering the states (the watchdog watches again)
+        assert spin_until(ros_node, lambda: len(volts) > n + 20 and volts[-1] == 3.0, timeout=10.0)

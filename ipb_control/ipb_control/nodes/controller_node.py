@@ -23,7 +23,10 @@ law's reason, which ``ros2 param set`` prints.  ``trigger:=state``
 computes and publishes on each JointState arrival instead of on the timer
 (lower latency when the DAQ's sample clock is the loop's clock); the timer
 then only publishes the 0 V of a stale input, and the law's time is the
-state's stamp (the sample clock), so a PID's dt is the sampling interval.
+state's stamp (the sample clock), so a PID's dt is the sampling interval; that timer is a
+watchdog each arrival resets (one wake-up per sample instead of two).  ``realtime_priority``
+(default 0, off) puts the loop thread and its DDS threads under ``SCHED_FIFO``
+(:mod:`ipb_msgs.realtime`; docs/control.md).
 The JointState subscription and the control timer are served by an
 :class:`ipb_msgs.fast_loop.FastLoop` thread on raw CDR bytes (issue 11: the
 executor and message objects cost most of a core at 1 kHz); the executor
@@ -142,7 +145,14 @@ class ControllerNode(Node):
         self.create_service(Trigger, relative(RESET_TOPIC), locked(self.on_reset_service))
         self.add_on_set_parameters_callback(locked(self.on_parameters))
         self.last_status = None
-        self.fast.timer(1.0 / p["rate"], self.on_timer)
+        self.period_ns = int(round(1e9 / p["rate"]))
+        # trigger:=state: the timer is a watchdog that each arrival resets, so a steady stream wakes
+        # the loop once per sample (a free-running timer woke it a second time in most periods);
+        # it fires after the periods that make the input stale, then every period (0 V) until
+        # a state arrives again.
+        self.watch_ticks = int(p["stale_periods"]) + 1 if self.on_arrival else 1
+        self.watching = self.on_arrival
+        self.timer = self.fast.timer(self.watch_ticks / p["rate"], self.on_timer)
         self.create_timer(1.0, locked(self.on_diagnostics))
         self.get_logger().info(f"controller {p['controller']} on rig {rig.name} at {p['rate']:g} Hz: "
                                f"{self.loop.controller.describe()}")
@@ -200,6 +210,10 @@ class ControllerNode(Node):
         self.loop.on_state(t, pos, vel)
         self.t_state = t
         if self.on_arrival:
+            if not self.watching:  # the input is back: the timer watches again
+                self.watching = True
+                self.timer.timer_period_ns = self.period_ns * self.watch_ticks
+            self.timer.reset()
             self.publish_command(timer=False)
 
     def on_calibration(self, msg):
@@ -215,11 +229,16 @@ class ControllerNode(Node):
 
     def on_timer(self):
         if self.on_arrival:
-            self.loop.timer_tick()
+            for _ in range(self.watch_ticks if self.watching else 1):
+                self.loop.timer_tick()  # the periods the watchdog waited
             if self.loop.fresh() or self.t_state is None:
                 # Commands go out as states arrive; the timer only covers an input that went
                 # stale (before the first state a 0 V would only be taken as an answer to it).
                 return
+            if self.watching:  # stale: 0 V every period from now on
+                self.watching = False
+                self.timer.timer_period_ns = self.period_ns
+                self.timer.reset()
         self.publish_command(timer=not self.on_arrival)
 
     def publish_command(self, timer=True):
