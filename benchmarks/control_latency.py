@@ -287,7 +287,7 @@ def main(argv=None):
                         help="run stress-ng --cpu N beside the whole run (default 0: none)")
     parser.add_argument("--domain-id", type=int, default=100 + os.getpid() % 100)
     args = parser.parse_args(argv)
-    floor_s = min(args.duration, 10.0)
+    floor_s = args.duration  # as many periods as each measured run
     stress = None
     if args.stress_cpu:
         runs = len(args.realtime_priorities) * len(args.rates) * (len(args.triggers) * (args.duration + 8) + floor_s)
