@@ -21,8 +21,10 @@ computed from.  Reported per rate:
 
 Who missed what (the totals above charge this process's own lateness to the
 node): of the samples published *on time* (within one period of their due
-time), the **node's misses** are those answered more than one period after
-their publish, or never; ``node share`` is that fraction of the on-time
+time), the **node's misses** are those answered more than one period
+(``trigger:=state``; two with the timer, whose tick is up to a period away)
+after their publish, or never (with the timer that includes samples a newer
+one superseded before the tick); ``node share`` is that fraction of the on-time
 samples, and ``ratio`` divides it by the floor's fraction of missed periods
 (measured just before, in this process, at the same priority).  The arrival
 stamps come from this process's receiving thread, so a stall of that thread
@@ -101,7 +103,7 @@ def per_thread_percent(before, after, elapsed):
     return {n: round(u, 1) for n, u in sorted(use.items(), key=lambda kv: -kv[1]) if u > 0.5}
 
 
-def attribute(due, published, latency, period):
+def attribute(due, published, latency, period, deadline):
     """Split the samples' misses between this process (late publish) and the node.
 
     Parameters
@@ -112,20 +114,24 @@ def attribute(due, published, latency, period):
         Publish -> answer [s], NaN when never answered.
     period : float
         Control period [s].
+    deadline : float
+        Publish -> answer beyond which an on-time sample counts as the node's miss [s]:
+        one period with ``trigger:=state``, two with the timer (which waits up to a
+        period for its tick by design).
 
     Returns
     -------
     dict
         ``late_publishes`` (published more than a period late), ``on_time``,
-        ``node_late`` / ``node_never`` (on-time samples answered more than a
-        period after their publish / never), ``node_share`` (their fraction of
+        ``node_late`` / ``node_never`` (on-time samples answered after the
+        deadline / never), ``node_share`` (their fraction of
         the on-time samples) and the on-time samples' latency p50/p99 [ms].
     """
     late_pub = published - due > period
     on_time = ~late_pub
     lat = latency[on_time]
     never = np.isnan(lat)
-    late = ~never & (np.nan_to_num(lat, nan=0.0) > period)
+    late = ~never & (np.nan_to_num(lat, nan=0.0) > deadline)
     answered = lat[~never] * 1e3
     n_on = int(on_time.sum())
     return {"late_publishes": int(late_pub.sum()), "on_time": n_on, "node_late": int(late.sum()),
@@ -232,7 +238,7 @@ def measure(rate, duration, domain_id, trigger="timer", priority=0):
     gaps = np.diff(arr_t)
     missed = int(np.sum(np.maximum(0, np.round(gaps[gaps > 1.5 * period] / period) - 1)))
     lat = latency[~np.isnan(latency)] * 1e3
-    return {**attribute(due_times, publish_times, latency, period),
+    return {**attribute(due_times, publish_times, latency, period, period * (2 if trigger == "timer" else 1)),
             "rate": rate, "trigger": trigger, "priority": priority, "samples": n, "commands": len(arrivals),
             "p50_ms": float(np.percentile(lat, 50)), "p99_ms": float(np.percentile(lat, 99)),
             "max_ms": float(lat.max()), "unanswered": unanswered, "missed_cycles": missed,
