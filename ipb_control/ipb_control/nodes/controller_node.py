@@ -24,7 +24,9 @@ computes and publishes on each JointState arrival instead of on the timer
 (lower latency when the DAQ's sample clock is the loop's clock); the timer
 then only publishes the 0 V of a stale input, and the law's time is the
 state's stamp (the sample clock), so a PID's dt is the sampling interval; that timer is a
-watchdog each arrival resets (one wake-up per sample instead of two).  ``realtime_priority``
+watchdog each arrival resets (one wake-up per sample instead of two): its first tick comes 1.5
+periods after a state, then one per period, so the input is stale half a period later than with
+a free-running timer.  ``realtime_priority``
 (default 0, off) puts the loop thread and its DDS threads under ``SCHED_FIFO``
 (:mod:`ipb_msgs.realtime`; docs/control.md).
 The JointState subscription and the control timer are served by an
@@ -64,6 +66,8 @@ from ..plugin import ControllerError, law_namespace, parameter_specs
 STATUS_TOPIC = contract.CONTROL_STATUS
 RESET_TOPIC = contract.CONTROL_RESET
 REASON_CODES = {reason: code for code, reason in enumerate(contract.ENVELOPE_REASONS)}
+#: ``trigger:=state``: control periods after a JointState before the watchdog's first tick.
+WATCH_PERIODS = 1.5
 
 #: (name, default, description, read_only, range) of the node's own parameters.
 PARAMETERS = (
@@ -147,12 +151,11 @@ class ControllerNode(Node):
         self.last_status = None
         self.period_ns = int(round(1e9 / p["rate"]))
         # trigger:=state: the timer is a watchdog that each arrival resets, so a steady stream wakes
-        # the loop once per sample (a free-running timer woke it a second time in most periods);
-        # it fires after the periods that make the input stale, then every period (0 V) until
-        # a state arrives again.
-        self.watch_ticks = int(p["stale_periods"]) + 1 if self.on_arrival else 1
+        # the loop once per sample (a free-running timer woke it a second time in most periods).
+        # Its first tick comes WATCH_PERIODS after a state (a state a little late is no tick),
+        # then one every period as before; each fire is one tick, also when sim time jumped.
         self.watching = self.on_arrival
-        self.timer = self.fast.timer(self.watch_ticks / p["rate"], self.on_timer)
+        self.timer = self.fast.timer((WATCH_PERIODS if self.on_arrival else 1.0) / p["rate"], self.on_timer)
         self.create_timer(1.0, locked(self.on_diagnostics))
         self.get_logger().info(f"controller {p['controller']} on rig {rig.name} at {p['rate']:g} Hz: "
                                f"{self.loop.controller.describe()}")
@@ -212,7 +215,7 @@ class ControllerNode(Node):
         if self.on_arrival:
             if not self.watching:  # the input is back: the timer watches again
                 self.watching = True
-                self.timer.timer_period_ns = self.period_ns * self.watch_ticks
+                self.timer.timer_period_ns = int(self.period_ns * WATCH_PERIODS)
             self.timer.reset()
             self.publish_command(timer=False)
 
@@ -229,16 +232,15 @@ class ControllerNode(Node):
 
     def on_timer(self):
         if self.on_arrival:
-            for _ in range(self.watch_ticks if self.watching else 1):
-                self.loop.timer_tick()  # the periods the watchdog waited
+            self.loop.timer_tick()
+            if self.watching:  # no state for WATCH_PERIODS: from now on a tick every period
+                self.watching = False
+                self.timer.timer_period_ns = self.period_ns
+                self.timer.reset()
             if self.loop.fresh() or self.t_state is None:
                 # Commands go out as states arrive; the timer only covers an input that went
                 # stale (before the first state a 0 V would only be taken as an answer to it).
                 return
-            if self.watching:  # stale: 0 V every period from now on
-                self.watching = False
-                self.timer.timer_period_ns = self.period_ns
-                self.timer.reset()
         self.publish_command(timer=not self.on_arrival)
 
     def publish_command(self, timer=True):
