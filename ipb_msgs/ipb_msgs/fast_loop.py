@@ -21,6 +21,7 @@ shuts down (SIGINT): a publish that fails because the context just went
 away ends the loop quietly instead of raising ``RCLError: publisher's
 context is invalid``.
 """
+import sys
 import threading
 
 from rclpy.callback_groups import CallbackGroup
@@ -32,6 +33,8 @@ from .realtime import apply_to_loop_thread, check_priority, name_native_thread
 
 #: Longest single wait [s]: the loop checks for shutdown at least this often.
 MAX_WAIT_S = 0.1
+#: GIL switch interval [s] of a process with a loop (Python's default is 5 ms).
+SWITCH_INTERVAL_S = 2e-4
 
 
 class _NeverInExecutor(CallbackGroup):
@@ -129,7 +132,14 @@ class FastLoop:
         return tmr
 
     def start(self):
-        """Start the loop thread (after the node created everything)."""
+        """Start the loop thread (after the node created everything).
+
+        Also shortens the process's GIL switch interval to :data:`SWITCH_INTERVAL_S`:
+        with Python's default (5 ms) a loop thread woken while the executor thread
+        runs Python code waits up to 5 ms for the interpreter.
+        """
+        if sys.getswitchinterval() > SWITCH_INTERVAL_S:
+            sys.setswitchinterval(SWITCH_INTERVAL_S)
         self._thread = threading.Thread(target=self._run, name=self.name, daemon=True)
         self._thread.start()
         return self

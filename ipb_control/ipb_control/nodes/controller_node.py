@@ -156,7 +156,8 @@ class ControllerNode(Node):
         # then one every period as before; each fire is one tick, also when sim time jumped.
         self.watching = self.on_arrival
         self.timer = self.fast.timer((WATCH_PERIODS if self.on_arrival else 1.0) / p["rate"], self.on_timer)
-        self.create_timer(1.0, locked(self.on_diagnostics))
+        # not under the loop's lock as a whole: only the report's snapshot is (on_diagnostics)
+        self.create_timer(1.0, self.on_diagnostics)
         self.get_logger().info(f"controller {p['controller']} on rig {rig.name} at {p['rate']:g} Hz: "
                                f"{self.loop.controller.describe()}")
         self.fast.start()
@@ -269,7 +270,10 @@ class ControllerNode(Node):
                  "law": loop_record(loop, "state" if self.on_arrival else "timer")})))
 
     def on_diagnostics(self):
-        level, message, values = self.health.report(self.loop.controller_name)
+        # Building and publishing the DiagnosticArray takes a while in this (normal priority)
+        # thread; holding the loop's lock meanwhile delayed the loop once a second.
+        with self.fast.lock:
+            level, message, values = self.health.report(self.loop.controller_name)
         self.diagnostics.publish("control loop", level, message, values)
 
     def reset(self):

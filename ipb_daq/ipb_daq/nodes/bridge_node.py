@@ -88,7 +88,7 @@ class BridgeNode(Node):
         self.fast.timer(self.policy.keepalive / 2, self.on_tick)
         self.create_timer(1.0, self.on_diagnostics)
         self.commanders = CommanderGuard()  # two controllers must not fight: brake and say who
-        self.create_timer(0.2, self.fast.locked(self.check_commanders))
+        self.create_timer(0.2, self.check_commanders)  # the graph query outside the loop's lock
         self.fast.start()
         self.link.start()
 
@@ -125,7 +125,8 @@ class BridgeNode(Node):
 
     def check_commanders(self):
         if self.commanders.check(self) and self.commanders.conflict:
-            self.link.write(self.policy.brake(self.now_s()))
+            with self.fast.lock:
+                self.link.write(self.policy.brake(self.now_s()))
 
     def on_voltage(self, data):
         if self.commanders.conflict:

@@ -103,7 +103,9 @@ class PlantNode(Node):
                                                qos.COMMAND)
         self.diagnostics = DiagnosticsPublisher(self)
         self.window = {"samples": 0, "timeouts": 0, "lockstep": 0, "wall": time.monotonic()}
-        self.create_timer(1.0, self.fast.locked(self.on_diagnostics))
+        # the executor's timers take the loop's lock only around shared state (not the graph
+        # query or the publish): a lock held by this normal-priority thread delays the loop
+        self.create_timer(1.0, self.on_diagnostics)
         self.t0_stamp = 0.0 if self.publish_clock else time.time()
         self.limits = None
         self.answered, self.sent_wall, self.lockstep_timeouts = True, 0.0, 0
@@ -112,15 +114,16 @@ class PlantNode(Node):
         self.started = not (self.wait_for or self.wait_for_truth or self.wait_command)
         self.fast.timer(self.bench.dt / self.time_scale, self.on_tick)
         self.commanders = CommanderGuard()  # two controllers must not fight: brake and say who
-        self.create_timer(0.2, self.fast.locked(self.check_commanders))
+        self.create_timer(0.2, self.check_commanders)
         self.fast.start()
         self.get_logger().info(f"plant: rig {self.bench.plant.rig.name}, {rate:g} Hz, "
                                f"initial state {list(initial)}")
 
     def check_commanders(self):
-        self.commanders.check(self)
+        self.commanders.check(self)  # the graph query, outside the lock (the loop reads .conflict)
         if self.commanders.conflict:
-            self.bench.command(0.0, self.bench.t)  # 0 V across the motor: it brakes
+            with self.fast.lock:
+                self.bench.command(0.0, self.bench.t)  # 0 V across the motor: it brakes
 
     def on_voltage(self, data):
         self.got_command = self.answered = True
@@ -207,10 +210,11 @@ class PlantNode(Node):
             self.pub_right.publish(Bool(data=s.limit_right))
 
     def on_diagnostics(self):
-        now, w = time.monotonic(), self.window
-        level, message, values = plant_report(w["samples"], now - w["wall"], 1.0 / self.bench.dt,
-                                              self.time_scale, w["timeouts"], w["lockstep"], self.started)
-        self.window = {"samples": 0, "timeouts": 0, "lockstep": 0, "wall": now}
+        with self.fast.lock:
+            now, w = time.monotonic(), self.window
+            level, message, values = plant_report(w["samples"], now - w["wall"], 1.0 / self.bench.dt,
+                                                  self.time_scale, w["timeouts"], w["lockstep"], self.started)
+            self.window = {"samples": 0, "timeouts": 0, "lockstep": 0, "wall": now}
         self.diagnostics.publish("simulation", level, message, values, hardware_id=self.bench.plant.rig.name)
 
 
