@@ -135,10 +135,11 @@ def test_state_trigger_watchdog_commands_zero_while_stale_and_resumes(ros_node):
         assert spin_until(ros_node, lambda: volts and volts[-1] == 3.0, timeout=30.0), graph.failed()
         sending[0] = False
         assert spin_until(ros_node, lambda: status and status[-1]["reason"] == "stale_state", timeout=10.0)
+        # 0 V every period while no state comes (the commands keep coming: the watchdog ticks)
+        assert spin_until(ros_node, lambda: set(volts[-20:]) == {0.0}, timeout=10.0)
         n = len(volts)
-        assert spin_until(ros_node, lambda: volts[n:].count(0.0) > 20, timeout=10.0)  # 0 V every period
-        tail = volts[n:]  # (a last 3 V may be taken after the status on a starved test process)
-        assert set(tail[tail.index(0.0):]) == {0.0}
+        assert spin_until(ros_node, lambda: len(volts) > n + 20, timeout=10.0)
+        assert set(volts[n:]) == {0.0}
         sending[0] = True
         assert spin_until(ros_node, lambda: volts[-1] == 3.0 and status[-1]["reason"] == "ok", timeout=10.0)
         n = len(volts)  # and goes on answering the states (the watchdog watches again)
