@@ -24,11 +24,13 @@ its turn is not real-time).
 """
 import os
 
+from .errors import IpbError
+
 #: Highest ``SCHED_FIFO`` priority Linux accepts.
 MAX_PRIORITY = 99
 
 
-class RealtimeError(ValueError):
+class RealtimeError(IpbError, ValueError):
     """A priority outside 0..99 (0 means: leave the scheduling alone)."""
 
 
