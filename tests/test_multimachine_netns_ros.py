@@ -97,8 +97,8 @@ def test_three_machines_survive_loss_and_a_cut(tmp_path, ros_env):
             marks["cut"] = time.time()
             lab.cut("ctl", "bench")
             time.sleep(PHASES["cut"])
+            marks["after"] = time.time()  # before healing: commands flow again while heal() returns
             lab.heal("ctl")
-            marks["after"] = time.time()
             time.sleep(PHASES["after"])
             marks["end"] = time.time()
         finally:
