@@ -23,7 +23,12 @@ law's reason, which ``ros2 param set`` prints.  ``trigger:=state``
 computes and publishes on each JointState arrival instead of on the timer
 (lower latency when the DAQ's sample clock is the loop's clock); the timer
 then only publishes the 0 V of a stale input, and the law's time is the
-state's stamp (the sample clock), so a PID's dt is the sampling interval.
+state's stamp (the sample clock), so a PID's dt is the sampling interval; that timer is a
+watchdog each arrival resets (one wake-up per sample instead of two): its first tick comes 1.5
+periods after a state, then one per period, so the input is stale half a period later than with
+a free-running timer.  ``realtime_priority``
+(default 0, off) puts the loop thread and its DDS threads under ``SCHED_FIFO``
+(:mod:`ipb_msgs.realtime`; docs/control.md).
 The JointState subscription and the control timer are served by an
 :class:`ipb_msgs.fast_loop.FastLoop` thread on raw CDR bytes (issue 11: the
 executor and message objects cost most of a core at 1 kHz); the executor
@@ -42,10 +47,9 @@ from std_msgs.msg import Bool, Empty, Float64, String, UInt8
 from std_srvs.srv import Trigger
 from sensor_msgs.msg import JointState
 
-from ipb_msgs import contract, qos
+from ipb_msgs import contract, qos, realtime
 from ipb_msgs.contract import relative
-from ipb_msgs.cdr import CdrError, JointStateDecoder, encode_float64
-from ipb_msgs.convert import make_joint_state
+from ipb_msgs.cdr import CdrError, JointStateDecoder, JointStateEncoder, encode_float64, encode_uint8
 from ipb_msgs.diagnostics import DiagnosticsPublisher, status
 from ipb_msgs.fast_loop import FastLoop
 from ipb_msgs.node_main import run
@@ -62,6 +66,8 @@ from ..plugin import ControllerError, law_namespace, parameter_specs
 STATUS_TOPIC = contract.CONTROL_STATUS
 RESET_TOPIC = contract.CONTROL_RESET
 REASON_CODES = {reason: code for code, reason in enumerate(contract.ENVELOPE_REASONS)}
+#: ``trigger:=state``: control periods after a JointState before the watchdog's first tick.
+WATCH_PERIODS = 1.5
 
 #: (name, default, description, read_only, range) of the node's own parameters.
 PARAMETERS = (
@@ -79,6 +85,7 @@ PARAMETERS = (
     ("trigger", "timer", "timer: law on the timer; state: law on each JointState arrival", True, None),
     ("internals_every", 5, "publish law demand, envelope reason and state estimate every Nth cycle "
      "(0: never; each cycle costs about as much CPU again as the loop itself)", True, (0, 1000000)),
+    ("realtime_priority", 0, realtime.PARAMETER_DESCRIPTION, True, (0, realtime.MAX_PRIORITY)),
 )
 
 
@@ -127,9 +134,10 @@ class ControllerNode(Node):
             self.estimate_pub = self.create_publisher(JointState, relative(contract.CONTROL_STATE_ESTIMATE),
                                                       qos.SENSOR, **quiet_pub)
         self.diagnostics = DiagnosticsPublisher(self)
-        self.fast = FastLoop(self, "ipb-controller-loop")
-        self.decoder = JointStateDecoder()
-        self.fast.subscribe(JointState, relative(contract.JOINT_STATES), self.on_state, qos.SENSOR)
+        self.fast = FastLoop(self, "ipb-controller-loop", int(p["realtime_priority"]))
+        self.decoder, self.encoder = JointStateDecoder(), JointStateEncoder()
+        # one JointState per wake-up: take one (a burst after a stall is taken one per wake-up)
+        self.fast.subscribe(JointState, relative(contract.JOINT_STATES), self.on_state, qos.SENSOR, drain=False)
         locked = self.fast.locked  # executor-side callbacks share the loop's state
         self.create_subscription(Bool, relative(contract.LIMIT_LEFT),
                                  locked(lambda m: self.loop.on_limits(left=m.data)), qos.LATCHED, **quiet_sub)
@@ -141,8 +149,15 @@ class ControllerNode(Node):
         self.create_service(Trigger, relative(RESET_TOPIC), locked(self.on_reset_service))
         self.add_on_set_parameters_callback(locked(self.on_parameters))
         self.last_status = None
-        self.fast.timer(1.0 / p["rate"], self.on_timer)
-        self.create_timer(1.0, locked(self.on_diagnostics))
+        self.period_ns = int(round(1e9 / p["rate"]))
+        # trigger:=state: the timer is a watchdog that each arrival resets, so a steady stream wakes
+        # the loop once per sample (a free-running timer woke it a second time in most periods).
+        # Its first tick comes WATCH_PERIODS after a state (a state a little late is no tick),
+        # then one every period as before; each fire is one tick, also when sim time jumped.
+        self.watching = self.on_arrival
+        self.timer = self.fast.timer((WATCH_PERIODS if self.on_arrival else 1.0) / p["rate"], self.on_timer)
+        # not under the loop's lock as a whole: only the report's snapshot is (on_diagnostics)
+        self.create_timer(1.0, self.on_diagnostics)
         self.get_logger().info(f"controller {p['controller']} on rig {rig.name} at {p['rate']:g} Hz: "
                                f"{self.loop.controller.describe()}")
         self.fast.start()
@@ -199,6 +214,10 @@ class ControllerNode(Node):
         self.loop.on_state(t, pos, vel)
         self.t_state = t
         if self.on_arrival:
+            if not self.watching:  # the input is back: the timer watches again
+                self.watching = True
+                self.timer.timer_period_ns = int(self.period_ns * WATCH_PERIODS)
+            self.timer.reset()
             self.publish_command(timer=False)
 
     def on_calibration(self, msg):
@@ -215,6 +234,10 @@ class ControllerNode(Node):
     def on_timer(self):
         if self.on_arrival:
             self.loop.timer_tick()
+            if self.watching:  # no state for WATCH_PERIODS: from now on a tick every period
+                self.watching = False
+                self.timer.timer_period_ns = self.period_ns
+                self.timer.reset()
             if self.loop.fresh() or self.t_state is None:
                 # Commands go out as states arrive; the timer only covers an input that went
                 # stale (before the first state a 0 V would only be taken as an answer to it).
@@ -229,10 +252,10 @@ class ControllerNode(Node):
         self.health.cycle(time.monotonic(), loop.reason, loop.envelope.latched, loop.last_error)
         self.cycle += 1
         if self.internals and self.cycle % self.internals == 0:
-            self.demand_pub.publish(Float64(data=float(loop.u_law)))
-            self.reason_pub.publish(UInt8(data=REASON_CODES.get(loop.reason, 255)))
+            self.demand_pub.publish(encode_float64(float(loop.u_law)))
+            self.reason_pub.publish(encode_uint8(REASON_CODES.get(loop.reason, 255)))
             if loop.state is not None and self.t_state is not None:
-                self.estimate_pub.publish(make_joint_state(self.t_state, loop.state[:2], loop.state[2:]))
+                self.estimate_pub.publish(self.encoder.encode(self.t_state, loop.state[:2], loop.state[2:]))
         # Saturation comes and goes every few cycles; the status reports safety states only.
         reason = "ok" if loop.reason == "saturated" else loop.reason
         key = (loop.controller_name, reason, loop.envelope.latched, loop.version)
@@ -247,7 +270,10 @@ class ControllerNode(Node):
                  "law": loop_record(loop, "state" if self.on_arrival else "timer")})))
 
     def on_diagnostics(self):
-        level, message, values = self.health.report(self.loop.controller_name)
+        # Building and publishing the DiagnosticArray takes a while in this (normal priority)
+        # thread; holding the loop's lock meanwhile delayed the loop once a second.
+        with self.fast.lock:
+            level, message, values = self.health.report(self.loop.controller_name)
         self.diagnostics.publish("control loop", level, message, values)
 
     def reset(self):
