@@ -85,3 +85,27 @@ def test_bringup_summarizes_a_bag_its_killed_recorder_left(tmp_path):
     n = int(text.split("; recovered ")[1].split()[0])
     assert 30 <= n < 50  # the torn last chunk is lost
     assert f"Encoders: {n} samples" in text and (tmp_path / "run_recovered.mcap").exists()
+
+
+def _graph_args(argv):
+    import argparse
+    from ipb_bringup import cli_bringup
+    parser = argparse.ArgumentParser()
+    cli_bringup.add_arguments(parser)
+    return cli_bringup, parser.parse_args(argv)
+
+
+def test_param_reaches_the_bridge_in_hil_mode(tmp_path):
+    # realtime_priority for HIL on the bench PC (docs/control.md) is passed this way
+    cli_bringup, args = _graph_args(["hil", "--param", "bridge:realtime_priority=10",
+                                     "--param", "controller:realtime_priority=10"])
+    nodes = {n.executable: n for n in cli_bringup.graph_nodes(args, str(tmp_path / "r.mcap"))}
+    assert nodes["bridge"].parameters["realtime_priority"] == 10
+    assert nodes["controller"].parameters["realtime_priority"] == 10
+
+
+def test_param_for_the_bridge_in_sim_mode_is_a_usage_error(tmp_path):
+    from ipb_msgs.errors import UsageError
+    cli_bringup, args = _graph_args(["sim", "--param", "bridge:realtime_priority=10"])
+    with pytest.raises(UsageError, match="only in hil mode"):
+        cli_bringup.graph_nodes(args, str(tmp_path / "r.mcap"))
