@@ -150,6 +150,8 @@ def test_cart_only_force_input_rig():
 class _ScriptedEngine:
     """Engine stand-in for :func:`try_pairs`: fits are labels, evidence is looked up."""
 
+    specs = {}  # no effect spec: no physical-range check
+
     def __init__(self, evidence):
         self.table = evidence
         self.fits = []

@@ -23,6 +23,8 @@ class FakeScore:
 class ScriptedEngine:
     """``gain[(effect, frozenset(base))]``: held-out gain of ``effect`` on top of ``base``."""
 
+    specs = {}  # no effect spec: no physical-range check
+
     def __init__(self, gain):
         self.gain = gain
         self.fits = []

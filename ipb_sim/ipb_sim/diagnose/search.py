@@ -82,7 +82,7 @@ def candidate(engine, name, score, ref):
     up = guards.params_at_lower_bound(score, [name], side="upper")
     ev["at_upper_bound"] = float(bool(up))
     ev["_at_upper_bound"] = up
-    spec = getattr(engine, "specs", {}).get(name)  # scripted test engines have none
+    spec = engine.specs.get(name)
     why = None
     if spec is not None and spec.implausible is not None:
         term = score.model.terms[score.model.term_index(name)]
