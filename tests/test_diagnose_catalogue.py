@@ -116,3 +116,19 @@ def test_discrete_parameter_walks_to_the_lowest_cost_neighbour():
     values, fit = engine._profile_fixed(prob, "pendulum_encoder_slip", {key: 5.0}, start, [], grid, 5)
     assert values[key] == 2.0 and fit.cost == 1.0
     assert prob.calls == [4.0, 3.0, 2.0, 1.0]  # down while it improves; 3 is known to be worse
+
+
+@pytest.mark.parametrize("stiffness, damping, plausible", [
+    (2e4, 20.0, True),     # the suites' belts: damping ratio ~0.08
+    (1.0e4, 177.0, True),  # just under critical (zeta 0.996 with the upgraded rig's 0.79 kg)
+    (1565.0, 138.0, False),  # what mimicked a 4 ms delay on a balancing run: zeta 2
+])
+def test_a_belt_damped_beyond_critical_is_outside_its_physical_range(stiffness, damping, plausible):
+    rig = load_rig("upgraded")
+    model = FitModel(rig, [term_class("belt_compliance")(stiffness=stiffness, damping=damping)])
+    m_cart = model.plant.core[7] + model.plant.core[1]
+    zeta = damping / (2 * np.sqrt(stiffness * m_cart))
+    why = SPECS["belt_compliance"].implausible({"stiffness": stiffness, "damping": damping}, model)
+    assert (why is None) == plausible == (zeta <= 1.0)
+    if not plausible:
+        assert "delay" in why

@@ -65,3 +65,9 @@ def test_unexplained_verdict_says_whether_pairs_were_tried(pairs, words):
     text = verdict.unexplained(7.2, ", most at pendulum velocity reversals", pairs)
     assert text.startswith("no catalogue effect explains the remaining mismatch") and "7x" in text
     assert words in text
+
+
+@pytest.mark.parametrize("flag", ["at_upper_bound", "implausible"])
+def test_an_effect_at_the_edge_or_outside_of_its_physical_range_is_never_a_finding(flag):
+    assert verdict.is_finding(GOOD)
+    assert not verdict.is_finding({**GOOD, flag: 1.0})

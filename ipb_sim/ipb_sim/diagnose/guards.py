@@ -72,7 +72,12 @@ def refit_failure(score, noise, cut, q_all):
     return "; ".join(reasons) if reasons else None
 
 
-def params_at_lower_bound(score, effects, side="lower"):
+def params_at_lower_bound(score, effects):
+    """Names ``effect.param`` of the fitted (non-fixed) sizes of ``effects`` on their lower bound."""
+    return params_on_bound(score, effects, "lower")
+
+
+def params_on_bound(score, effects, side):
     """Names ``effect.param`` of the fitted (non-fixed) sizes of ``effects`` on their ``side`` bound."""
     model = getattr(score, "model", None)
     if model is None:

@@ -79,7 +79,7 @@ def candidate(engine, name, score, ref):
     at = guards.params_at_lower_bound(score, [name])
     ev["at_lower_bound"] = float(bool(at))
     ev["_at_lower_bound"] = at
-    up = guards.params_at_lower_bound(score, [name], side="upper")
+    up = guards.params_on_bound(score, [name], "upper")
     ev["at_upper_bound"] = float(bool(up))
     ev["_at_upper_bound"] = up
     spec = engine.specs.get(name)
