@@ -22,6 +22,9 @@ from . import stepwise, ties as ties_rule
 #: absorb something else.
 MIN_PIVOT_RATE_RMS = {"pendulum_air_drag": 0.5}
 
+#: Most LM steps of the final refit of the model with every finding (:func:`_converged`).
+FINAL_MAX_ITER = 100
+
 #: When no effect alone is a finding, pairs among this many effects are tried (those that
 #: alone lowered the fit-part error most): at most 6 pair fits.
 PAIR_POOL = 4
@@ -121,6 +124,8 @@ def search(engine, nominal, specs, say, max_findings=3):
             # No effect alone is a finding: two effects may only show together (e.g. one
             # hides the other's signature), so pairs are tried before giving up.
             out.findings, out.pairs = try_pairs(engine, nominal, out.scored, say)
+            if out.findings:
+                out.final = _converged(engine, out.findings[-1].score)
         return out
     # The tie rule (.ties): correlated runners-up are fitted on top of the best and back.
     best, dropped, tied, out.head_to_head = ties_rule.resolve(
@@ -155,7 +160,19 @@ def search(engine, nominal, specs, say, max_findings=3):
     out.ties += more_ties
     out.head_to_head += records
     out.findings, out.final, out.backward = stepwise.backward(engine, out.findings, base, candidate, say)
+    out.final = _converged(engine, out.final)
     return out
+
+
+def _converged(engine, score):
+    """``score`` refitted until the fit converges (at most ``FINAL_MAX_ITER`` steps): the reported model.
+
+    The decisions above compare fits of a fixed number of steps; the parameters a finding
+    reports are the converged ones (a stiff belt stood at 15.5e3 N/m and 14 N s/m after 30
+    steps and at 20.1e3 and 20.2 after 100; truth 20e3 and 20).
+    """
+    again = engine.fit(score.effects, score, max_iter=FINAL_MAX_ITER)  # stops early when converged
+    return again if again.train_cost < score.train_cost else score
 
 
 def _polished(engine, c, ref):
