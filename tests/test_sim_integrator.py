@@ -125,3 +125,22 @@ def test_the_python_reference_needs_no_cache_folder(tmp_path, monkeypatch):
     assert rk4(s, 1.0, 0.002, Plant(load_rig("upgraded"), terms=terms).params,
                Plant(load_rig("upgraded"), terms=terms).core).shape == (4,)
     assert not (tmp_path / "never").exists()
+
+
+def _session_spring(x, th, xd, thd, u, p, i):
+    return 0.0, -p[i] * th
+
+
+def test_a_term_class_made_in_a_session_builds_and_runs(tmp_path, monkeypatch):
+    # a user's plug-in defined in a notebook: its module is not importable, so the cache key
+    # falls back to the kernel's code
+    from ipb_sim.terms import Term
+    monkeypatch.setenv("IPB_CACHE_DIR", str(tmp_path))
+    cls = type("SessionSpring", (Term,), {"name": "session_spring", "param_names": ("k",),
+                                          "units": {"k": "N m/rad"}, "__module__": "not_importable",
+                                          "force": staticmethod(_session_spring)})
+    rig = load_rig("upgraded")
+    plant = Plant(rig, terms=list(nominal_terms(rig)) + [cls(k=0.01)]).compile()
+    t = np.arange(100) / RATE
+    traj = plant._run(np.array([0.0, 0.1, 0.0, 0.0]), t, np.zeros(100), plant.params, plant.core, 1.0 / RATE)
+    assert np.all(np.isfinite(traj)) and abs(traj[-1, 1]) < 0.1  # swinging back from 0.1 rad

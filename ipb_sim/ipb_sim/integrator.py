@@ -142,10 +142,10 @@ def _fingerprint(text, glob):
     import numba
     h = hashlib.sha256(text.encode())
     h.update(f"{numba.__version__} {sys.version}".encode())
-    for mod in [dynamics] + [sys.modules[cls.__module__] for cls in glob.values()]:
+    for mod in [dynamics] + [sys.modules.get(cls.__module__) for cls in glob.values()]:
         try:
             h.update(inspect.getsource(mod).encode())
-        except (OSError, TypeError):  # no source file (built in a session): hash the kernels' code
+        except (OSError, TypeError):  # no module or source file (a class made in a session): the code below
             pass
     for cls in glob.values():
         code = cls.force.__code__
