@@ -128,8 +128,10 @@ def search(engine, nominal, specs, say, max_findings=3):
                 out.final = _converged(engine, out.findings[-1].score)
         return out
     # The tie rule (.ties): correlated runners-up are fitted on top of the best and back.
-    best, dropped, tied, out.head_to_head = ties_rule.resolve(
-        engine, nominal, ranked, lambda a, b: signature_correlation(nominal, a, b, engine.weights), say)
+    def correlation(a, b):
+        return signature_correlation(nominal, a, b, engine.weights)
+
+    best, dropped, tied, out.head_to_head = ties_rule.resolve(engine, nominal, ranked, correlation, say)
     best = _polished(engine, best, nominal)
     out.findings.append(best)
     out.ties = [[best.name, r.name] for r in tied]
@@ -153,7 +155,6 @@ def search(engine, nominal, specs, say, max_findings=3):
         base = out.findings[-1].score
         rest = [r for r in rest if r.name != good[0].name and any(g.name == r.name for g in good[1:])]
     # Step 3 (.stepwise): decisions made before the later findings were modelled are revisited.
-    correlation = lambda a, b: signature_correlation(nominal, a, b, engine.weights)  # noqa: E731
     beaten = [c for c in out.scored if c.name in dropped]
     out.findings, base, more_ties, records = stepwise.recontest(engine, out.findings, base, beaten,
                                                                 correlation, candidate, say)
@@ -164,14 +165,15 @@ def search(engine, nominal, specs, say, max_findings=3):
     return out
 
 
-def _converged(engine, score):
-    """``score`` refitted until the fit converges (at most ``FINAL_MAX_ITER`` steps): the reported model.
+def _converged(engine, score, max_iter=FINAL_MAX_ITER):
+    """``score`` refitted from itself until the fit converges (at most ``max_iter`` steps) when
+    that lowers its cost, else ``score``: the reported model.
 
     The decisions above compare fits of a fixed number of steps; the parameters a finding
     reports are the converged ones (a stiff belt stood at 15.5e3 N/m and 14 N s/m after 30
     steps and at 20.1e3 and 20.2 after 100; truth 20e3 and 20).
     """
-    again = engine.fit(score.effects, score, max_iter=FINAL_MAX_ITER)  # stops early when converged
+    again = engine.fit(score.effects, score, max_iter=max_iter)  # stops early when converged
     return again if again.train_cost < score.train_cost else score
 
 
@@ -182,10 +184,8 @@ def _polished(engine, c, ref):
     converged, every effect tried on top of it "improved" the held-out error by ~100 % (a
     belt on a balancing run) by finishing that fit, not by its physics.
     """
-    again = engine.fit(c.score.effects, c.score, max_iter=30)  # stops early when converged
-    if again.train_cost >= c.score.train_cost:
-        return c
-    return candidate(engine, c.name, again, ref)
+    again = _converged(engine, c.score, max_iter=30)
+    return c if again is c.score else candidate(engine, c.name, again, ref)
 
 
 def _not_excited(name, rec):

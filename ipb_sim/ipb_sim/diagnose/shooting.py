@@ -109,10 +109,6 @@ class ShootingProblem:
             else self.sample_idx[-1]
 
     @property
-    def _bounds_i(self):
-        return np.asarray(self.bounds, dtype=np.int64)
-
-    @property
     def n_segments(self):
         return self.bounds.size - 1
 
@@ -130,7 +126,7 @@ class ShootingProblem:
         t = self.rec.t
         u = self.model.input_for(t, self.rec.u.copy(), transforms)
         traj, ends = self.model.plant._run_segments(np.ascontiguousarray(states, dtype=float), t,
-                                                    np.ascontiguousarray(u, dtype=float), self._bounds_i,
+                                                    np.ascontiguousarray(u, dtype=float), self.bounds,
                                                     params, core, self.max_step)
         return traj, ends, offset, transforms
 
@@ -333,7 +329,7 @@ def open_loop(score, rec, values=None):
 
 def _bounds(i0, i1, dt, segment_s):
     nseg = max(1, int(round((i1 - i0) * dt / segment_s)))
-    return np.linspace(i0, i1, nseg + 1).round().astype(int)
+    return np.linspace(i0, i1, nseg + 1).round().astype(np.int64)  # the compiled integrator's index type
 
 
 def check_recording_fits_rig(rec, model):
