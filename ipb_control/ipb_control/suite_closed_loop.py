@@ -30,14 +30,14 @@ import ``ipb_control``); ``ipb bench-suite --closed-loop`` finds
 """
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ipb_msgs.rig import load_rig
 from ipb_sim.diagnose.errors import DiagnoseError
-from ipb_sim.diagnose.suite import JITTER_S, RATE_HZ, true_rig, write_case
+from ipb_sim.diagnose.suite import JITTER_S, RATE_HZ, Case, true_rig, write_case
 from ipb_sim.plant import Plant
 from ipb_sim.sensors import Encoders
 
@@ -53,15 +53,10 @@ PID_PARAMS = {"kp": 60.0, "ki": 20.0, "kd": 6.0, "kx": -12.0, "kxd": -14.0}
 
 
 @dataclass
-class ClosedLoopCase:
-    """One closed-loop suite recording."""
+class ClosedLoopCase(Case):
+    """One closed-loop suite recording: a :class:`~ipb_sim.diagnose.suite.Case` of 20 s, marked closed."""
 
-    name: str
-    effects: list
-    excitation: str
-    seed: int
     duration: float = 20.0
-    perturb: dict = field(default_factory=dict)
     loop: str = "closed"
 
 
