@@ -18,13 +18,13 @@ import json
 import math
 import sys
 import time
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from independent_plant import CART_FORCE, THESIS, Generator, square_wave, voltage_steps  # noqa: E402
+from case_pool import each_result  # noqa: E402
 
 CART_FORCE_RIG = {"name": "cart_force", "gravity": 9.81, "cart": {"mass": 2.0, "viscous_friction": 4.0},
                   "actuator": {"type": "force", "gain": 5.0, "input_limit": 10.0},
@@ -180,13 +180,8 @@ def main(argv=None):
         if args.out:
             Path(args.out).write_text(json.dumps(rows, indent=2, default=float))
 
-    if args.jobs > 1:
-        with get_context("spawn").Pool(args.jobs) as pool:
-            for row in pool.imap(run_case, names):
-                keep(row)
-    else:
-        for n in names:
-            keep(run_case(n))
+    for row in each_result(run_case, names, args.jobs):
+        keep(row)
     s = score(rows)
     for row in rows:
         found = ", ".join(f"{f['effect']} {_fmt(f)}" for f in row["findings"]) or "(none)"

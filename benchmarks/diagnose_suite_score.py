@@ -28,10 +28,11 @@ import os
 import sys
 import time
 from collections import Counter, defaultdict
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
+
+from case_pool import each_result
 
 
 def _closed_loop_concealment(entry, diag, residual_ratio):
@@ -276,13 +277,8 @@ def main(argv=None):
         if args.out:
             Path(args.out).write_text(json.dumps(rows, indent=2))
 
-    if args.jobs > 1:
-        with get_context("spawn").Pool(args.jobs) as pool:
-            for row in pool.imap_unordered(_run_case, jobs):
-                keep(row)
-    else:
-        for job in jobs:
-            keep(_run_case(job))
+    for row in each_result(_run_case, jobs, args.jobs, ordered=False):
+        keep(row)
     return _report(rows, manifest, args, t0)
 
 
