@@ -56,39 +56,36 @@ def _single(name, gain):
     return Candidate(name, FakeScore((name,), np.zeros(4)), {"heldout_improvement": gain})
 
 
+PIVOT = "pendulum_coulomb_friction"
+
+
+def _belt_then_friction(belt_on_top, delay_on_top, delay_alone, delay):
+    """Recontest of findings [belt, pivot Coulomb] against the delay it beat; the gains on top of
+    the other (belt / delay with the friction) and of the delay with the friction alone."""
+    gain = {("belt_compliance", frozenset({PIVOT, "input_delay"})): belt_on_top,
+            ("input_delay", frozenset({PIVOT, "belt_compliance"})): delay_on_top,
+            ("belt_compliance", frozenset({PIVOT})): 0.8,
+            ("input_delay", frozenset({PIVOT})): delay_alone}
+    final = FakeScore(("belt_compliance", PIVOT))
+    findings = [Candidate("belt_compliance", FakeScore(("belt_compliance",)), {}), Candidate(PIVOT, final, {})]
+    return final, stepwise.recontest(ScriptedEngine(gain), findings, final, [delay], lambda a, b: 0.99, make, say)
+
+
 def test_recontest_swaps_a_belt_that_only_won_while_the_friction_was_unmodelled():
     # closed-loop pair "pivot Coulomb + 4 ms delay": the belt won the tie rule against the delay
     # alone; on top of the friction the delay explains what the belt does and the belt adds nothing
-    gain = {("belt_compliance", frozenset({"pendulum_coulomb_friction", "input_delay"})): 0.001,
-            ("input_delay", frozenset({"pendulum_coulomb_friction", "belt_compliance"})): 0.05,
-            ("belt_compliance", frozenset({"pendulum_coulomb_friction"})): 0.8,
-            ("input_delay", frozenset({"pendulum_coulomb_friction"})): 0.8}
-    engine = ScriptedEngine(gain)
-    final = FakeScore(("belt_compliance", "pendulum_coulomb_friction"))
-    findings = [Candidate("belt_compliance", FakeScore(("belt_compliance",)), {}),
-                Candidate("pendulum_coulomb_friction", final, {})]
     delay = _single("input_delay", 0.83)
-    out, new_final, ties, records = stepwise.recontest(engine, findings, final, [delay],
-                                                       lambda a, b: 0.99, make, say)
-    assert [c.name for c in out] == ["input_delay", "pendulum_coulomb_friction"]
-    assert set(new_final.effects) == {"input_delay", "pendulum_coulomb_friction"}
+    _, (out, new_final, ties, records) = _belt_then_friction(0.001, 0.05, 0.8, delay)
+    assert [c.name for c in out] == ["input_delay", PIVOT]
+    assert set(new_final.effects) == {"input_delay", PIVOT}
     assert out[0].evidence is delay.evidence  # the first finding keeps its evidence against the nominal
     assert ties == [] and records[0]["outcome"] == "keep_second"
-    assert records[0]["on_top_of"] == ["pendulum_coulomb_friction"]
+    assert records[0]["on_top_of"] == [PIVOT]
 
 
 def test_recontest_keeps_the_first_finding_when_it_still_wins():
-    gain = {("belt_compliance", frozenset({"pendulum_coulomb_friction", "input_delay"})): 0.05,
-            ("input_delay", frozenset({"pendulum_coulomb_friction", "belt_compliance"})): 0.001,
-            ("belt_compliance", frozenset({"pendulum_coulomb_friction"})): 0.8,
-            ("input_delay", frozenset({"pendulum_coulomb_friction"})): 0.75}
-    engine = ScriptedEngine(gain)
-    final = FakeScore(("belt_compliance", "pendulum_coulomb_friction"))
-    findings = [Candidate("belt_compliance", FakeScore(("belt_compliance",)), {}),
-                Candidate("pendulum_coulomb_friction", final, {})]
-    out, new_final, _, records = stepwise.recontest(engine, findings, final, [_single("input_delay", 0.8)],
-                                                    lambda a, b: 0.99, make, say)
-    assert [c.name for c in out] == ["belt_compliance", "pendulum_coulomb_friction"]
+    final, (out, new_final, _, records) = _belt_then_friction(0.05, 0.001, 0.75, _single("input_delay", 0.8))
+    assert [c.name for c in out] == ["belt_compliance", PIVOT]
     assert new_final is final and records[0]["outcome"] == "keep_first"
 
 
