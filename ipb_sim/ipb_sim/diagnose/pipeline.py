@@ -28,7 +28,7 @@ from .errors import DiagnoseError
 from .model import MODES
 from .refit import quantisation_rms
 from .result import build_result, model_rig
-from .search import SearchResult, search
+from .search import search
 from .shooting import check_recording_fits_rig
 
 SIGNALS = ("x", "theta")
