@@ -16,6 +16,8 @@ computed from.  Reported per rate:
 * node CPU %: the controller process's CPU time over the run (100 % = one core);
 * late publishes: samples this process itself published more than one period
   after their due time (its own stalls; they also show up as missed cycles);
+* node wake-ups per sample by thread: voluntary context switches of each of the
+  node's threads over the run per sample (what a cycle costs beyond its instructions);
 * machine floor (printed first): missed periods of a loop in this process
   that only sleeps to the same grid, no ROS at all.
 
@@ -95,6 +97,36 @@ def thread_cpu(pid):
             continue
         out[name] = out.get(name, 0.0) + t.user_time + t.system_time
     return out
+
+
+def thread_wakeups(pid):
+    """{thread name: voluntary context switches so far} of process ``pid``'s threads (Linux ``/proc``).
+
+    A thread that blocks in a wait and is woken counts one each time: the
+    difference over a run, divided by the samples, is that thread's wake-ups
+    per sample.
+    """
+    out = {}
+    try:
+        tids = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return out
+    for tid in tids:
+        try:
+            with open(f"/proc/{pid}/task/{tid}/comm") as f:
+                name = f.read().strip()
+            with open(f"/proc/{pid}/task/{tid}/status") as f:
+                switches = next(int(line.split()[1]) for line in f if line.startswith("voluntary_ctxt_switches"))
+        except (OSError, StopIteration, ValueError):
+            continue
+        out[name] = out.get(name, 0) + switches
+    return out
+
+
+def per_thread_wakeups(before, after, samples):
+    """Wake-ups per sample by thread name (names with more than 0.05 per sample)."""
+    use = {n: (after[n] - before.get(n, 0)) / samples for n in after}
+    return {n: round(u, 2) for n, u in sorted(use.items(), key=lambda kv: -kv[1]) if u > 0.05}
 
 
 def per_thread_percent(before, after, elapsed):
@@ -196,6 +228,7 @@ def measure(rate, duration, domain_id, trigger="timer", priority=0):
         arrivals.clear()
         cpu0 = controller.cpu_times()
         threads0 = thread_cpu(controller.pid)
+        wakes0 = thread_wakeups(controller.pid)
         wall0 = time.perf_counter()
         period = 1.0 / rate
         n = int(duration * rate)
@@ -215,6 +248,7 @@ def measure(rate, duration, domain_id, trigger="timer", priority=0):
             due_times[k] = target
         cpu1 = controller.cpu_times()
         threads1 = thread_cpu(controller.pid)
+        wakes1 = thread_wakeups(controller.pid)
         elapsed = time.perf_counter() - wall0
         cpu_percent = 100.0 * ((cpu1.user + cpu1.system) - (cpu0.user + cpu0.system)) / elapsed
         time.sleep(0.2)
@@ -247,6 +281,7 @@ def measure(rate, duration, domain_id, trigger="timer", priority=0):
             "gaps_over_10ms": int(np.sum(gaps > 0.010)),
             "controller_cpu_percent": cpu_percent,
             "thread_cpu_percent": per_thread_percent(threads0, threads1, elapsed),
+            "thread_wakeups_per_sample": per_thread_wakeups(wakes0, wakes1, n),
             "max_publish_lateness_ms": float(np.max(publish_times - due_times) * 1e3)}
 
 
@@ -333,6 +368,7 @@ def main(argv=None):
                           f"{r['on_time_p99_ms']:11.3f} {r['longest_gap_ms']:7.1f} "
                           f"{r['controller_cpu_percent']:6.1f}", flush=True)
                     print(f"     node CPU by thread [% of a core]: {r['thread_cpu_percent']}", flush=True)
+                    print(f"     node wake-ups per sample by thread: {r['thread_wakeups_per_sample']}", flush=True)
     finally:
         if stress is not None:
             stress.terminate()

@@ -81,3 +81,17 @@ def test_seven_participants_all_discover_each_other(tmp_path):
             except subprocess.TimeoutExpired:
                 p.kill()
     assert counts == [n] * n
+
+
+def test_profile_tunes_the_motor_command_writer_by_its_topic_name():
+    """rmw_fastrtps applies a data_writer profile named like the ROS topic: it must name the real one."""
+    from ipb_msgs import contract
+
+    root = ET.parse(dds.profile_path()).getroot()
+    writers = {w.get("profile_name"): w for w in root.iterfind("f:data_writer", NS)}
+    assert set(writers) == {contract.MOTOR_VOLTAGE}
+    w = writers[contract.MOTOR_VOLTAGE]
+    assert w.findtext("f:qos/f:disable_heartbeat_piggyback", namespaces=NS) == "true"
+    nack = w.find("f:times/f:nackSupressionDuration", NS)
+    seconds = int(nack.findtext("f:sec", namespaces=NS)) + int(nack.findtext("f:nanosec", namespaces=NS)) * 1e-9
+    assert 0 < seconds < 1

@@ -35,4 +35,21 @@
       </builtin>
     </rtps>
   </participant>
+  <!-- The motor command (reliable, depth 1, 500-1000 per second; rmw_fastrtps applies the data_writer
+       profile named like the ROS topic).  Fast DDS's defaults cost the controller two wake-ups of its
+       event thread per command: a reliable writer restarts its NACK-suppression timer for every sample
+       to every reader in another process (0 s: it fires at once), and with a depth-1 history every
+       sample carries a piggyback heartbeat that each reader answers with an ACKNACK (a wake-up of the
+       writer's receive thread every few samples).  Suppressing NACKs for 20 ms and heartbeating only
+       periodically (default period, 3 s) took those from 1.4 and 0.18 per command to 0.1 and 0
+       (docs/results.md, "Controller cycle at 1 kHz"); a lost command is still NACKed and resent, but
+       with depth 1 a newer one has replaced it long before. -->
+  <data_writer profile_name="/ipb/motor/voltage">
+    <qos>
+      <disable_heartbeat_piggyback>true</disable_heartbeat_piggyback>
+    </qos>
+    <times>
+      <nackSupressionDuration><sec>0</sec><nanosec>20000000</nanosec></nackSupressionDuration>
+    </times>
+  </data_writer>
 </profiles>
