@@ -97,3 +97,109 @@ def test_context_shutdown_ends_the_loop_quietly():
     assert not thread.is_alive() and loop.error is None
     loop.stop()
     node.destroy_node()
+
+
+def test_direct_subscription_is_served_outside_the_loop_thread_until_stop(ros_node):
+    from std_msgs.msg import Float64
+    from ipb_msgs import qos
+    from ipb_msgs.fast_loop import FastLoop
+
+    got, threads = [], set()
+    loop = FastLoop(ros_node)
+    loop.subscribe(Float64, "/ipb_test/direct", lambda data: (got.append(decode_float64(data)),
+                                                              threads.add(threading.current_thread().name)),
+                   qos.RECORD_RELIABLE, direct=True)
+    # every DDS entity before start(): creating one while a direct callback waits for the GIL deadlocks
+    pub = ros_node.create_publisher(Float64, "/ipb_test/direct", qos.RECORD_RELIABLE)
+    loop.start()
+    try:
+        assert _wait(lambda: pub.get_subscription_count() > 0)
+        for k in range(100):
+            pub.publish(encode_float64(float(k)))
+        assert _wait(lambda: len(got) == 100), len(got)
+    finally:
+        loop.stop()
+    assert got == [float(k) for k in range(100)]
+    assert "ipb-fast-loop" not in threads and loop.batches == 0  # never the loop thread's work
+    assert loop._direct[0].calls >= 1
+    pub.publish(encode_float64(-1.0))  # unregistered by stop(): nobody takes it any more
+    time.sleep(0.1)
+    assert got[-1] == 99.0
+
+
+def test_direct_subscription_after_start_is_refused(ros_node):
+    from std_msgs.msg import Float64
+    from ipb_msgs import qos
+    from ipb_msgs.fast_loop import FastLoop, FastLoopError
+
+    loop = FastLoop(ros_node).start()
+    try:
+        with pytest.raises(FastLoopError, match="before start"):
+            loop.subscribe(Float64, "/ipb_test/direct_late", lambda data: None, qos.SENSOR, direct=True)
+    finally:
+        loop.stop()
+
+
+def test_direct_callback_errors_are_kept_not_raised_into_dds(ros_node):
+    from std_msgs.msg import Float64
+    from ipb_msgs import qos
+    from ipb_msgs.fast_loop import FastLoop
+
+    def boom(_data):
+        raise ZeroDivisionError("law failed")
+
+    loop = FastLoop(ros_node)
+    loop.subscribe(Float64, "/ipb_test/direct_err", boom, qos.RECORD_RELIABLE, direct=True)
+    pub = ros_node.create_publisher(Float64, "/ipb_test/direct_err", qos.RECORD_RELIABLE)
+    loop.start()
+    try:
+        assert _wait(lambda: pub.get_subscription_count() > 0)
+        pub.publish(encode_float64(1.0))
+        assert _wait(lambda: loop.error is not None)
+    finally:
+        loop.stop()
+    assert isinstance(loop.error, ZeroDivisionError)
+
+
+def test_watchdog_fires_once_unfed_then_each_period_and_feeding_postpones_it(ros_node):
+    from ipb_msgs.fast_loop import FastLoop
+
+    fires = []
+    loop = FastLoop(ros_node)
+    dog = loop.watchdog(0.005, 0.002, lambda: fires.append(loop.lock._is_owned()))
+    loop.start()
+    try:
+        assert dog.steady  # no sim time: a kernel timer, re-armed without a wake-up
+        assert _wait(lambda: len(fires) >= 5)  # unfed: first tick, then one per period
+        dog.first_ns = int(60e9)  # from now on a feed postpones the next tick by a minute
+        dog.feed()
+        seen = len(fires)
+        time.sleep(0.2)
+        assert len(fires) <= seen + 1  # at most the tick that was already running
+    finally:
+        loop.stop()
+    assert all(fires)  # every tick under the loop's lock
+
+
+def test_watchdog_on_sim_time_is_a_ros_timer_of_the_loop():
+    import rclpy
+    from rclpy.parameter import Parameter
+    from ipb_msgs.fast_loop import FastLoop
+
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("ipb_test_fast_sim_dog", context=context,
+                             parameter_overrides=[Parameter("use_sim_time", value=True)])
+    try:
+        loop = FastLoop(node)
+        dog = loop.watchdog(0.015, 0.01, lambda: None)
+        assert not dog.steady and len(loop._timers) == 1
+        assert loop._timers[0][0].timer_period_ns == 15_000_000
+        dog._fire()  # the first tick switches it to one per period; a feed back to the first delay
+        assert loop._timers[0][0].timer_period_ns == 10_000_000
+        dog.feed()
+        assert loop._timers[0][0].timer_period_ns == 15_000_000
+        loop.stop()
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)

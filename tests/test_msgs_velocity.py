@@ -47,3 +47,14 @@ def test_repeated_stamp_keeps_last_velocity_and_bad_cutoff_raises():
     assert f.update(0.001, [5.0]) == pytest.approx(v1)
     with pytest.raises(VelocityError):
         FilteredDifference(0.0)
+
+
+@pytest.mark.parametrize("cutoff", [20.0, math.inf])
+def test_float_step_matches_array_update(cutoff):
+    rng = np.random.default_rng(3)
+    a, b = FilteredDifference(cutoff, 2), FilteredDifference(cutoff, 2)
+    t = np.cumsum(rng.uniform(0.5e-3, 1.5e-3, 50))
+    for tk, q in zip(t, rng.normal(size=(50, 2))):
+        stepped = b.step(tk, (q[0], q[1]))
+        assert isinstance(stepped, tuple)
+        assert a.update(tk, q) == pytest.approx(np.array(stepped), rel=1e-12, abs=1e-12)

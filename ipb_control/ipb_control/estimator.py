@@ -7,6 +7,8 @@ low-pass of cut-off ``cutoff_hz`` (quantised encoder differences are noisy:
 one count over 2 ms is 9.4 mm/s of cart speed on the thesis rig).
 Velocities present in the message are used as they are.
 """
+import math
+
 import numpy as np
 
 from ipb_msgs.velocity import FilteredDifference
@@ -33,12 +35,14 @@ class VelocityEstimator:
         self._t = None
 
     def update(self, t, position, velocity):
-        """State ``[x, theta, x_dot, theta_dot]`` for the sample at stamp ``t`` [s]."""
-        q = np.asarray(position, dtype=float)
-        v_meas = np.asarray(velocity, dtype=float)
+        """State ``[x, theta, x_dot, theta_dot]`` for the sample at stamp ``t`` [s].
+
+        Plain float arithmetic (numpy on 2-element arrays cost three times as much per sample).
+        """
+        x, theta = float(position[0]), float(position[1])
         if self._t is not None and t < self._t:
             self.reset()  # time went backwards (sim restart): start over
         self._t = t
-        v = self._diff.update(t, q)
-        v = np.where(np.isfinite(v_meas), v_meas, v)
-        return np.array([q[0], q[1], v[0], v[1]])
+        diff = self._diff.step(t, (x, theta))
+        v = [float(m) if math.isfinite(m) else d for m, d in zip(velocity, diff)]
+        return np.array([x, theta, v[0], v[1]])

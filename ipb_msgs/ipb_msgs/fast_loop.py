@@ -16,6 +16,13 @@ executor (``rclpy.spin`` in :mod:`ipb_msgs.node_main`) keeps serving
 parameters, services, latched topics and slow timers.  Callbacks of both
 run under :attr:`FastLoop.lock`, so node code needs no other locking.
 
+A subscription made with ``direct=True`` is not in the wait set at all: its
+callback runs in the DDS library's receive thread, called by rcl's "on new
+message" callback (:mod:`ipb_msgs.rcl_callbacks`), so a message costs one
+thread wake-up instead of two.  :meth:`FastLoop.watchdog` gives a timer that
+each message re-arms without waking anything (:class:`Watchdog`: a kernel
+timerfd, :mod:`ipb_msgs.deadline`; a ROS timer on simulated time).
+
 The loop stops on :meth:`stop` (the node's ``close``) or when the context
 shuts down (SIGINT): a publish that fails because the context just went
 away ends the loop quietly instead of raising ``RCLError: publisher's
@@ -29,12 +36,19 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.guard_condition import GuardCondition
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
+from . import deadline as _deadline
+from .errors import IpbError
+from .rcl_callbacks import on_new_message
 from .realtime import apply_to_loop_thread, check_priority, name_native_thread
 
 #: Longest single wait [s]: the loop checks for shutdown at least this often.
 MAX_WAIT_S = 0.1
 #: GIL switch interval [s] of a process with a loop (Python's default is 5 ms).
 SWITCH_INTERVAL_S = 2e-4
+
+
+class FastLoopError(IpbError, RuntimeError):
+    """A loop used in a way that would deadlock or lose messages."""
 
 
 class _NeverInExecutor(CallbackGroup):
@@ -97,6 +111,9 @@ class FastLoop:
         self._group = _NeverInExecutor()
         self._subs = []    # (subscription, callback(bytes), drain)
         self._timers = []  # (timer, callback())
+        self._direct_pending = []  # (subscription, take-all) registered by start()
+        self._direct = []  # rcl_callbacks.Registration of direct subscriptions
+        self._watchdogs = []
         self._guard = GuardCondition(None, None, context=node.context)
         self._version = 0  # bumped by each subscribe/timer: the loop rebuilds its wait set
         self._stopping = False
@@ -104,7 +121,7 @@ class FastLoop:
         self.batches = 0
         self.error = None
 
-    def subscribe(self, msg_type, topic, callback, qos, drain=True):
+    def subscribe(self, msg_type, topic, callback, qos, drain=True, direct=False):
         """Subscribe ``topic``; ``callback(data: bytes)`` gets each serialized message.
 
         May be called while the loop runs (the recorder discovers topics);
@@ -112,10 +129,23 @@ class FastLoop:
         every queued message per wake-up (bursts: one wait for many); False
         takes one (a steady stream of one message per wake-up, such as the
         controller's JointStates, saves the take that finds the queue empty).
+        ``direct``: the callback runs in the DDS thread that received the
+        message (under :attr:`lock`, every queued message per call), not in
+        the loop thread; the subscription is then not in the wait set.
         """
         quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
         sub = self.node.create_subscription(msg_type, topic, _never_called, qos, raw=True,
                                             callback_group=self._group, event_callbacks=quiet)
+        if direct:
+            if self._thread is not None:
+                raise FastLoopError("direct subscriptions must be made before start()")
+            handle = sub.handle
+
+            def take_all():
+                with handle:
+                    self._take(handle, msg_type, callback, True)
+            self._direct_pending.append((sub, take_all))
+            return sub
         with self.lock:
             self._subs.append((sub, callback, drain))
             self._version += 1
@@ -131,6 +161,19 @@ class FastLoop:
         self._wake()
         return tmr
 
+    def watchdog(self, first, period, callback):
+        """A :class:`Watchdog`: ``callback()`` ``first`` s after its last feed, then every ``period`` s."""
+        dog = Watchdog(self, first, period, callback)
+        self._watchdogs.append(dog)
+        return dog
+
+    def _direct_failed(self, exc):
+        if self._stopping or not self.node.context.ok():
+            return  # shutdown raced a take or a publish: a clean stop
+        if self.error is None:
+            self.error = exc
+            self.node.get_logger().error(f"{self.name}: {type(exc).__name__}: {exc}")
+
     def start(self):
         """Start the loop thread (after the node created everything).
 
@@ -140,6 +183,14 @@ class FastLoop:
         """
         if sys.getswitchinterval() > SWITCH_INTERVAL_S:
             sys.setswitchinterval(SWITCH_INTERVAL_S)
+        # Direct callbacks from here on.  Not earlier: creating a DDS reader, writer or service
+        # waits for the receive threads to be idle, and a receive thread inside a direct callback
+        # waits for the GIL, which the creating thread holds (rclpy does not release it there) -
+        # a deadlock seen in 3 of 8 start-ups when the callbacks were registered in subscribe().
+        # So the node must create no DDS entity after start() either.
+        for sub, take_all in self._direct_pending:
+            self._direct.append(on_new_message(sub, take_all, self._direct_failed))
+        self._direct_pending = []
         self._thread = threading.Thread(target=self._run, name=self.name, daemon=True)
         self._thread.start()
         return self
@@ -153,8 +204,15 @@ class FastLoop:
             pass
 
     def stop(self, timeout=2.0):
-        """Stop and join the loop thread; idempotent."""
+        """Stop and join the loop thread (direct callbacks and watchdogs first); idempotent."""
         self._stopping = True
+        for reg in self._direct:
+            try:
+                reg.clear()
+            except Exception:  # noqa: BLE001 - the subscription is already destroyed
+                pass
+        for dog in self._watchdogs:
+            dog.close()
         self._wake()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout)
@@ -220,6 +278,67 @@ class FastLoop:
                 cb(got[0])
             if not drain:  # more queued: the subscription is still ready at the next wait
                 return
+
+
+class Watchdog:
+    """``callback()`` ``first`` s after the last :meth:`feed`, then every ``period`` s until fed again.
+
+    On the steady clock a kernel timer (:class:`ipb_msgs.deadline.Deadline`, its
+    own thread at the loop's priority) that :meth:`feed` re-arms without waking
+    any thread; on simulated time (``use_sim_time``) a ROS timer of the loop
+    that follows ``/clock`` and that :meth:`feed` resets (each reset wakes the
+    loop once).  Armed from creation.  The callback runs under the loop's lock.
+    """
+
+    def __init__(self, loop, first, period, callback):
+        self.loop = loop
+        self.first_ns, self.period_ns = int(round(first * 1e9)), int(round(period * 1e9))
+        self.callback = callback
+        self._deadline = self._timer = None
+        self._watching = True
+        if not _uses_sim_time(loop.node) and _deadline.available():
+            self._deadline = _deadline.Deadline(self._fire_locked, name=loop.name[:11] + "-wdog",
+                                                priority=loop.realtime_priority)
+            self._deadline.arm(self.first_ns, self.period_ns)
+        else:
+            self._timer = loop.timer(first, self._fire)
+
+    @property
+    def steady(self):
+        """True when a kernel timer (not a ROS timer) serves this watchdog."""
+        return self._deadline is not None
+
+    def feed(self):
+        """Postpone the next call to ``first`` s from now (then every ``period`` s)."""
+        if self._deadline is not None:
+            self._deadline.arm(self.first_ns, self.period_ns)
+            return
+        if not self._watching:
+            self._watching = True
+            self._timer.timer_period_ns = self.first_ns
+        self._timer.reset()
+
+    def _fire(self):  # the loop thread, under the lock (ROS timer)
+        if self._watching:  # after the first tick: one per period
+            self._watching = False
+            self._timer.timer_period_ns = self.period_ns
+            self._timer.reset()
+        self.callback()
+
+    def _fire_locked(self):  # the Deadline's thread
+        with self.loop.lock:
+            self.callback()
+
+    def close(self):
+        if self._deadline is not None:
+            self._deadline.close()
+
+
+def _uses_sim_time(node):
+    try:
+        return bool(node.get_parameter("use_sim_time").value)
+    except Exception:  # noqa: BLE001 - a node without the parameter runs on its own clock
+        return False
 
 
 def _never_called(*_args):

@@ -43,19 +43,26 @@ class FilteredDifference:
         """Forget the history (new connection)."""
         self._t = None
         self._q = None
-        self._v = np.zeros(self.n)
+        self._v = (0.0,) * self.n
+
+    def step(self, t, q):
+        """:meth:`update` on plain floats: ``q`` a sequence of n floats, returns a tuple.
+
+        The per-sample path of the controller (a 2-vector at 1 kHz): numpy's
+        per-call overhead on 2-element arrays was most of the estimator's cost.
+        """
+        q = tuple(float(x) for x in q)
+        if self._t is None:
+            self._t, self._q = t, q
+            return self._v
+        dt = t - self._t
+        if dt <= 0:
+            return self._v
+        alpha = 1.0 if math.isinf(self.cutoff_hz) else 1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * dt)
+        self._v = tuple(v + alpha * ((qk - q0) / dt - v) for v, qk, q0 in zip(self._v, q, self._q))
+        self._t, self._q = t, q
+        return self._v
 
     def update(self, t, q):
         """Feed position ``q`` [units] at firmware time ``t`` [s]; returns the velocity [units/s]."""
-        q = np.asarray(q, dtype=float)
-        if self._t is None:
-            self._t, self._q = t, q
-            return self._v.copy()
-        dt = t - self._t
-        if dt <= 0:
-            return self._v.copy()
-        raw = (q - self._q) / dt
-        alpha = 1.0 if math.isinf(self.cutoff_hz) else 1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * dt)
-        self._v = self._v + alpha * (raw - self._v)
-        self._t, self._q = t, q
-        return self._v.copy()
+        return np.array(self.step(t, np.ravel(np.asarray(q, dtype=float))))

@@ -24,15 +24,17 @@ computes and publishes on each JointState arrival instead of on the timer
 (lower latency when the DAQ's sample clock is the loop's clock); the timer
 then only publishes the 0 V of a stale input, and the law's time is the
 state's stamp (the sample clock), so a PID's dt is the sampling interval; that timer is a
-watchdog each arrival resets (one wake-up per sample instead of two): its first tick comes 1.5
+watchdog each arrival re-arms (:class:`ipb_msgs.fast_loop.Watchdog`: a kernel timer that
+re-arming does not wake; a ROS timer on sim time): its first tick comes 1.5
 periods after a state, then one per period, so the input is stale half a period later than with
 a free-running timer.  ``realtime_priority``
 (default 0, off) puts the loop thread and its DDS threads under ``SCHED_FIFO``
 (:mod:`ipb_msgs.realtime`; docs/control.md).
-The JointState subscription and the control timer are served by an
-:class:`ipb_msgs.fast_loop.FastLoop` thread on raw CDR bytes (issue 11: the
-executor and message objects cost most of a core at 1 kHz); the executor
-serves the rest under the loop's lock.
+The JointState subscription is taken raw (CDR bytes) and answered in the DDS thread that
+received it (a direct subscription of an :class:`ipb_msgs.fast_loop.FastLoop`: one thread
+wake-up per sample; issue 11: the executor and message objects cost most of a core at 1 kHz),
+the control timer runs in the loop's thread, and the executor serves the rest under the loop's
+lock.  No DDS entity may be created after the loop started (see ``FastLoop.start``).
 ``excitation.levels`` / ``.hold`` / ``.dither`` / ``.dither_hold`` / ``.seed``
 (given at start) add set-point steps and a dither (:mod:`ipb_control.excitation`).
 """
@@ -136,8 +138,8 @@ class ControllerNode(Node):
         self.diagnostics = DiagnosticsPublisher(self)
         self.fast = FastLoop(self, "ipb-controller-loop", int(p["realtime_priority"]))
         self.decoder, self.encoder = JointStateDecoder(), JointStateEncoder()
-        # one JointState per wake-up: take one (a burst after a stall is taken one per wake-up)
-        self.fast.subscribe(JointState, relative(contract.JOINT_STATES), self.on_state, qos.SENSOR, drain=False)
+        # taken and answered in the DDS thread that received it: one wake-up per JointState
+        self.fast.subscribe(JointState, relative(contract.JOINT_STATES), self.on_state, qos.SENSOR, direct=True)
         locked = self.fast.locked  # executor-side callbacks share the loop's state
         self.create_subscription(Bool, relative(contract.LIMIT_LEFT),
                                  locked(lambda m: self.loop.on_limits(left=m.data)), qos.LATCHED, **quiet_sub)
@@ -149,13 +151,15 @@ class ControllerNode(Node):
         self.create_service(Trigger, relative(RESET_TOPIC), locked(self.on_reset_service))
         self.add_on_set_parameters_callback(locked(self.on_parameters))
         self.last_status = None
-        self.period_ns = int(round(1e9 / p["rate"]))
-        # trigger:=state: the timer is a watchdog that each arrival resets, so a steady stream wakes
-        # the loop once per sample (a free-running timer woke it a second time in most periods).
+        # trigger:=state: the timer is a watchdog each arrival re-arms (ipb_msgs.fast_loop.Watchdog: a
+        # kernel timer that re-arming does not wake; a ROS timer on sim time), so a steady stream costs
+        # no timer wake-up (a free-running timer woke the loop a second time in most periods).
         # Its first tick comes WATCH_PERIODS after a state (a state a little late is no tick),
         # then one every period as before; each fire is one tick, also when sim time jumped.
-        self.watching = self.on_arrival
-        self.timer = self.fast.timer((WATCH_PERIODS if self.on_arrival else 1.0) / p["rate"], self.on_timer)
+        if self.on_arrival:
+            self.watchdog = self.fast.watchdog(WATCH_PERIODS / p["rate"], 1.0 / p["rate"], self.on_timer)
+        else:
+            self.timer = self.fast.timer(1.0 / p["rate"], self.on_timer)
         # not under the loop's lock as a whole: only the report's snapshot is (on_diagnostics)
         self.create_timer(1.0, self.on_diagnostics)
         self.get_logger().info(f"controller {p['controller']} on rig {rig.name} at {p['rate']:g} Hz: "
@@ -214,10 +218,7 @@ class ControllerNode(Node):
         self.loop.on_state(t, pos, vel)
         self.t_state = t
         if self.on_arrival:
-            if not self.watching:  # the input is back: the timer watches again
-                self.watching = True
-                self.timer.timer_period_ns = int(self.period_ns * WATCH_PERIODS)
-            self.timer.reset()
+            self.watchdog.feed()
             self.publish_command(timer=False)
 
     def on_calibration(self, msg):
@@ -234,10 +235,6 @@ class ControllerNode(Node):
     def on_timer(self):
         if self.on_arrival:
             self.loop.timer_tick()
-            if self.watching:  # no state for WATCH_PERIODS: from now on a tick every period
-                self.watching = False
-                self.timer.timer_period_ns = self.period_ns
-                self.timer.reset()
             if self.loop.fresh() or self.t_state is None:
                 # Commands go out as states arrive; the timer only covers an input that went
                 # stale (before the first state a 0 V would only be taken as an answer to it).
