@@ -202,13 +202,15 @@ def measure(rate, duration, domain_id, trigger="timer", priority=0):
         set_priority(priority)
         rclpy.init()
         node = rclpy.create_node("ipb_latency_bench")
-        # This side must cost less than the node it measures: raw bytes, a wait-set loop
-        # (ipb_msgs.fast_loop), no executor; stopped before the node is destroyed.
+        # This side must cost less than the node it measures: raw bytes taken in the DDS thread
+        # that received them (a direct subscription of ipb_msgs.fast_loop: no second wake-up,
+        # so the arrival stamp is the receive thread's), no executor; stopped before the node is
+        # destroyed.  Every DDS entity of this process exists before receiver.start().
         receiver = FastLoop(node, "latency-bench-receiver", realtime_priority=int(priority))
         receiver.subscribe(Float64, contract.MOTOR_VOLTAGE,
                            lambda data: arrivals.append((time.perf_counter(),
                                                          decode(decode_float64(data)))),
-                           qos.COMMAND)
+                           qos.COMMAND, direct=True)
         pub = node.create_publisher(JointState, contract.JOINT_STATES, qos.SENSOR)
         encoder = JointStateEncoder()
         import gc
