@@ -22,6 +22,14 @@
    allow: what data and model share (the excitation, the phase of a swing)
    cancels.
 
+3. **Aggregate fit** (the closed-loop suite's KPI fit, open loop): the
+   nominal model's values are tuned inside the tolerance of the rig file's
+   values (:data:`TOLERANCE`) until its open-loop run reproduces each of the
+   effect's aggregates within ``Z_TOLERANCE`` standard errors of the paired
+   blocks (:func:`aggregate_fit`): the effect is then indistinguishable, by
+   what it does to the whole recording, from nominal values that are off by
+   no more than the rig file's own uncertainty.
+
 Aggregates (all from measured positions only):
 
 =================  =========================================================  ======
@@ -68,6 +76,23 @@ EFFECT_AGGREGATES = {
     "belt_compliance": ("response_lag",),
     "pendulum_encoder_slip": ("mean_angle",),
 }
+
+#: Multiplicative range [low, high] around the rig file's value of each nominal parameter the
+#: aggregate fit may tune (why each is uncertain: ``closed_loop_concealment.TOLERANCE``):
+#: pivot inertia +-20 % (the one-figure 0.005 kg m^2 of table 3.9 is 88 % of it), B2 x0.5-2
+#: (hand-tuned, table 3.8), the motor gains +-10 % (Kt / Ra is what the cart feels; Ra +-10 %
+#: is a 25 K warm-up of the copper), the moving mass +-15 % (dominated by the gear-scaled rotor
+#: inertia Jm of the grey-box fit, table 3.4: assumed +-15 %).  The encoder offset stays at its
+#: refit value.
+TOLERANCE = {
+    "pendulum.pivot_inertia": (0.8, 1.2),
+    "pendulum.viscous_friction": (0.5, 2.0),
+    "actuator.torque_constant": (0.9, 1.1),
+    "actuator.back_emf_constant": (0.9, 1.1),
+    "cart.moving_mass": (0.85, 1.15),
+}
+#: Open-loop runs one aggregate fit may spend.
+AGGREGATE_FIT_MAX_RUNS = 200
 
 UNITS = {"decay_time": "s", "speed_per_volt": "m/(V s)", "drift_speed": "m/s", "response_lag": "s",
          "mean_angle": "rad"}
@@ -376,6 +401,130 @@ def concealment(effects, rec, score, rms_over_noise):
         agg_ok = False  # a null case has no effect to conceal; its matches only check the comparison
     if agg_ok:
         by.append("aggregate")
+    fit = None
+    if effects and not by and not unmeasurable:
+        fit = aggregate_fit(names, rec, score)
+        if fit["concealed"]:
+            by.append("aggregate_fit")
     return {"residual_ratio": ratio, "residual_concealed": ratio <= NOISE_FACTOR,
             "aggregates": [m.to_dict() for m in matches] + unmeasurable, "aggregate_concealed": agg_ok,
-            "concealed_by": by}
+            "aggregate_fit": fit, "concealed_by": by}
+
+
+def aggregate_fit(names, rec, score, tolerance=None, max_runs=AGGREGATE_FIT_MAX_RUNS):
+    """Tune the nominal values inside their tolerance until the aggregates ``names`` match the data.
+
+    :func:`tolerance_search` over the factors (of the rig file's values;
+    ranges ``tolerance``, default :data:`TOLERANCE`) of the free nominal
+    parameters the model has, starting from the refit's values, on the z of
+    the paired differences, each over the standard error of the refit's
+    paired blocks (held fixed; no refit covariance: the tuned model is one
+    model, not an estimate).
+
+    Returns
+    -------
+    dict
+        ``{"factors": {key: factor of the rig value}, "z": {aggregate: z}, "runs": int,
+        "concealed": bool}`` of the best model found.
+    """
+    from ipb_sim.diagnose.model import FitModel
+    tolerance = dict(TOLERANCE if tolerance is None else tolerance)
+    fresh = FitModel(score.model.rig)
+    fresh.add_nominal_params()
+    rig_values = fresh.nominal_values()
+    keys = [k for k in sorted(tolerance) if k in score.values and rig_values.get(k)]
+    # The standard errors stay those of the refit's paired blocks: were they re-measured for
+    # every tuned model, the search could "match" by making the model scatter more.
+    q_refit = open_loop_prediction(score, rec)
+    se = {n: paired_difference(n, rec.t, rec.q, q_refit, rec.u)[1] for n in names}
+
+    def z_of(factors):
+        values = dict(score.values)
+        values.update({k: rig_values[k] * f for k, f in factors.items()})
+        q_model = open_loop_prediction(score, rec, values)
+        try:
+            d = {n: paired_difference(n, rec.t, rec.q, q_model, rec.u)[0] for n in names}
+        except ConcealmentError:
+            return None
+        return {n: d[n] / se[n] if se[n] > 0 else (0.0 if d[n] == 0 else math.copysign(1e6, d[n]))
+                for n in names}
+
+    x0 = {k: score.values[k] / rig_values[k] for k in keys}
+    return tolerance_search(z_of, {k: tolerance[k] for k in keys}, x0, max_runs)
+
+
+def tolerance_search(z_of, tolerance, start=None, max_runs=AGGREGATE_FIT_MAX_RUNS, progress=None):
+    """Factors inside ``tolerance`` that bring every z of ``z_of(factors)`` within ``Z_TOLERANCE``.
+
+    Works on the logarithms of the factors, from ``start`` (default: all 1;
+    clipped into range).  First bounded least squares on the signed z
+    (``scipy.optimize.least_squares``, trust region reflective, forward
+    differences of 2 %: quick where the z are smooth in the factors), with a
+    third of the budget; then Nelder-Mead on the sum of squared z from the
+    best point so far (robust where a closed loop makes them jagged), its
+    first simplex halfway to each factor's farther bound, restarted with
+    half the steps when it stalls.  It stops at the first model that matches
+    or after ``max_runs`` evaluations of ``z_of``.  ``z_of`` returns
+    ``{name: signed z}``, or ``None`` when the model cannot be compared
+    (counted as far off).
+
+    Returns
+    -------
+    dict
+        ``{"factors": {key: factor}, "z": {name: |z|}, "runs": int, "concealed": bool}`` of the
+        best model found.
+    """
+    from scipy.optimize import least_squares, minimize
+
+    keys = sorted(tolerance)
+    lo = np.log([tolerance[k][0] for k in keys])
+    hi = np.log([tolerance[k][1] for k in keys])
+    # Strictly inside: least_squares needs lo < x0 < hi.
+    x0 = np.clip(np.log([(start or {}).get(k, 1.0) for k in keys]), lo + 1e-9, hi - 1e-9)
+    best = {"cost": math.inf, "runs": 0, "names": None, "x": x0}
+
+    class _Done(Exception):
+        pass
+
+    def residual(v, budget):
+        v = np.clip(v, lo, hi)
+        factors = {k: float(f) for k, f in zip(keys, np.exp(v))}
+        z = z_of(factors)
+        best["runs"] += 1
+        if z is not None and best["names"] is None:
+            best["names"] = sorted(z)
+        if z is None:
+            r = np.full(len(best["names"] or [0]), 1e6)
+        else:
+            r = np.array([z[n] for n in best["names"]], dtype=float)
+            if float(r @ r) < best["cost"]:
+                best.update(cost=float(r @ r), z={n: abs(z[n]) for n in z}, factors=factors, x=v)
+                if progress:
+                    progress(f"run {best['runs']}: max z {max(abs(r)):.2f}")
+            if max(abs(r)) <= Z_TOLERANCE:
+                raise _Done
+        if best["runs"] >= max_runs:
+            raise _Done
+        if best["runs"] >= budget:
+            raise StopIteration
+        return r
+
+    try:
+        try:
+            least_squares(residual, x0, bounds=(lo, hi), method="trf", diff_step=0.02,
+                          max_nfev=max_runs, kwargs={"budget": max(len(keys) + 2, max_runs // 3)})
+        except StopIteration:
+            pass
+        step = 0.5
+        while True:
+            x = best["x"]
+            far = np.where(hi - x >= x - lo, hi, lo)
+            simplex = np.vstack([x] + [x + np.eye(len(keys))[i] * step * (far[i] - x[i])
+                                       for i in range(len(keys))])
+            minimize(lambda v: float(np.sum(residual(v, max_runs + 1) ** 2)), x, method="Nelder-Mead",
+                     options={"initial_simplex": simplex, "maxfev": max_runs, "xatol": 1e-3, "fatol": 1e-3})
+            step *= 0.5
+    except _Done:
+        pass
+    return {"factors": best.get("factors", {}), "z": best.get("z") or {}, "runs": best["runs"],
+            "concealed": bool(best.get("z")) and max(best["z"].values()) <= Z_TOLERANCE}

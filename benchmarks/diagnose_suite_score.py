@@ -41,9 +41,11 @@ def _closed_loop_concealment(entry, diag, residual_ratio):
     Criteria: ``residual`` (refit RMS <= 2x quantisation), ``kpi`` (every KPI
     of the recording within 2 standard errors of the same closed-loop run of
     the true nominal rig), ``kpi_refit`` (... of the diagnosis's refit nominal
-    rig).  Returned in the open-loop layout, the KPIs as ``aggregates``.
+    rig), ``kpi_fit`` (... of the rig file's model with its values tuned inside
+    their tolerance, ``closed_loop_concealment.kpi_fit``; tried only when the
+    others do not conceal).  Returned in the open-loop layout, the KPIs as ``aggregates``.
     """
-    from closed_loop_concealment import Z_TOLERANCE, concealment
+    from closed_loop_concealment import Z_TOLERANCE, concealment, kpi_fit
     from ipb_sim.diagnose.result import model_rig
     from ipb_control.suite_closed_loop import ClosedLoopCase
     case = ClosedLoopCase(**{k: v for k, v in entry.items() if k != "bag"})
@@ -56,9 +58,14 @@ def _closed_loop_concealment(entry, diag, residual_ratio):
     refit_z = {r["kpi"]: r["z"] for r in by_refit["kpis"]}
     by = [name for name, ok in (("residual", residual_ratio <= 2.0), ("kpi", by_true["concealed"]),
                                 ("kpi_refit", by_refit["concealed"])) if ok]
+    fit = None
+    if entry["effects"] and not by:  # the costlier criterion only where the others do not conceal
+        fit = kpi_fit(case)
+        if fit["concealed"]:
+            by.append("kpi_fit")
     return {"residual_ratio": residual_ratio, "aggregates": aggregates,
             "aggregate_concealed": by_true["concealed"] or by_refit["concealed"],
-            "refit_twin_z": refit_z, "concealed_by": by if entry["effects"] else []}
+            "refit_twin_z": refit_z, "kpi_fit": fit, "concealed_by": by if entry["effects"] else []}
 
 
 def _run_case(args):
@@ -199,6 +206,11 @@ def _score(rows):
     return confusion, correct, tie_ok, null_false, null_n, all_errs
 
 
+#: Column labels of the concealment criteria.
+_SHORT = {"residual": "res", "aggregate": "agg", "aggregate_fit": "aggfit", "kpi": "kpi",
+          "kpi_refit": "kpiref", "kpi_fit": "kpifit"}
+
+
 def _print_concealment(rows, n_eff, concealed):
     eff = [r for r in rows if r["truth"]]
     by_agg = [r for r in eff if r["concealment_detail"]["aggregate_concealed"]]
@@ -206,6 +218,15 @@ def _print_concealment(rows, n_eff, concealed):
     ratios = [r["concealment"] for r in eff]
     print(f"concealment: by the residual criterion (refit RMS <= 2x quantisation) {concealed}/{n_eff}; "
           f"by the aggregate criterion {len(by_agg)}/{n_eff}; by at least one {len(either)}/{n_eff}")
+    per_criterion = Counter(b for r in eff for b in r["concealment_detail"]["concealed_by"])
+    print("  cases concealed per criterion (the fits are tried only where the others do not conceal): "
+          + ", ".join(f"{k} {v}" for k, v in sorted(per_criterion.items())))
+    for r in eff:
+        fit = r["concealment_detail"].get("kpi_fit") or r["concealment_detail"].get("aggregate_fit")
+        if fit:
+            print(f"  {r['name']}: tuned nominal {'conceals' if fit['concealed'] else 'does NOT conceal'} "
+                  f"after {fit['runs']} runs, max z {max(fit['z'].values(), default=math.nan):.2f}, factors "
+                  + ", ".join(f"{k.split('.')[-1]} x{v:.3f}" for k, v in sorted(fit["factors"].items())))
     if eff:
         print(f"  residual ratio over effect cases {min(ratios):.2f} .. {max(ratios):.2f} "
               f"(median {float(np.median(ratios)):.2f})")
@@ -224,7 +245,7 @@ def _print_concealment(rows, n_eff, concealed):
               f"aggregates matched, z {min(a['z'] for a in nulls):.2f} .. {max(a['z'] for a in nulls):.2f}")
     missed = [r["name"] for r in eff if not r["concealment_detail"]["concealed_by"]]
     if missed:
-        print(f"  NOT concealed by either criterion: {', '.join(missed)}")
+        print(f"  NOT concealed by any criterion: {', '.join(missed)}")
 
 
 def _print_coverage(rows):
@@ -284,14 +305,14 @@ def main(argv=None):
 
 def _report(rows, manifest, args, t0):
     confusion, correct, tie_ok, null_false, null_n, errs = _score(rows)
-    print(f"{'case':52s} {'resid':>5s} {'aggr z':>6s} {'by':9s} {'top finding':26s} ok  parameter errors")
+    print(f"{'case':52s} {'resid':>5s} {'aggr z':>6s} {'by':13s} {'top finding':26s} ok  parameter errors")
     for row in rows:
         top = row["findings"][0] if row["findings"] else "(none)"
         perr = ", ".join(f"{k.split('.')[-1]} {100 * v:+.0f} %" for k, v in row["param_errors"].items())
         c = row["concealment_detail"]
         zmax = max((a["z"] for a in c["aggregates"]), default=math.nan)
-        by = "+".join(b[:5] for b in c["concealed_by"]) or ("-" if row["truth"] else "(null)")
-        print(f"{row['name']:52s} {c['residual_ratio']:5.2f} {zmax:6.2f} {by:9s} {top:26s} "
+        by = "+".join(_SHORT.get(b, b) for b in c["concealed_by"]) or ("-" if row["truth"] else "(null)")
+        print(f"{row['name']:52s} {c['residual_ratio']:5.2f} {zmax:6.2f} {by:13s} {top:26s} "
               f"{'Y' if row['correct'] else 'n'}   {perr}")
     print("\naggregates per case (data, refit nominal model open loop, |difference| / sigma; "
           "decay-time differences are of decay rates)")

@@ -186,3 +186,56 @@ def test_null_case_aggregates_match_and_report_both_criteria(null_steps_case):
     assert all(a["sigma_refit"] > 0 for a in res["aggregates"])
     tilt = cc.concealment(["track_tilt"], rec, nominal, ratio)
     assert [a["aggregate"] for a in tilt["aggregates"]] == ["drift_speed", "mean_angle"]
+
+
+@pytest.mark.slow
+def test_aggregate_fit_starts_at_the_refit_and_conceals_what_it_already_matches(null_steps_case):
+    rec, nominal, _ = null_steps_case
+    fit = cc.aggregate_fit(["response_lag", "speed_per_volt"], rec, nominal)
+    assert fit["concealed"] and fit["runs"] == 1
+    assert set(fit["factors"]) <= set(cc.TOLERANCE)
+    assert all(cc.TOLERANCE[k][0] <= f <= cc.TOLERANCE[k][1] for k, f in fit["factors"].items())
+
+
+@pytest.mark.slow
+def test_aggregate_fit_cannot_hide_a_lag_beyond_the_tolerance(null_steps_case):
+    # The data's cart 100 ms late against the refit's input (its response lag is ~85 ms): no
+    # moving mass or motor gain within the rig file's tolerance slows the thesis rig that much.
+    from dataclasses import replace
+    rec, nominal, _ = null_steps_case
+    shift = int(round(0.1 / rec.dt))
+    q = rec.q.copy()
+    q[shift:, 0] = rec.q[:-shift, 0]
+    q[:shift, 0] = rec.q[0, 0]
+    fit = cc.aggregate_fit(["response_lag"], replace(rec, q=q), nominal, max_runs=60)
+    assert not fit["concealed"]
+    assert fit["z"]["response_lag"] > cc.Z_TOLERANCE
+
+
+def _z_towards(target, width):
+    """A z that is 0 at factors ``target`` and grows by 1 per ``width`` of log-factor away from it."""
+    return lambda f: {k: abs(math.log(f[k] / v)) / width for k, v in target.items()}
+
+
+@pytest.mark.parametrize("tolerance, concealed", [({"a": (0.8, 1.3), "b": (0.5, 2.0)}, True),
+                                                  ({"a": (0.9, 1.1), "b": (0.5, 2.0)}, False)])
+def test_tolerance_search_finds_a_match_inside_the_ranges_only(tolerance, concealed):
+    fit = cc.tolerance_search(_z_towards({"a": 1.2, "b": 0.7}, 0.01), tolerance, max_runs=150)
+    assert fit["concealed"] is concealed
+    assert all(tolerance[k][0] <= f <= tolerance[k][1] for k, f in fit["factors"].items())
+    if concealed:
+        assert max(fit["z"].values()) <= cc.Z_TOLERANCE and fit["runs"] < 150
+        assert fit["factors"]["a"] == pytest.approx(1.2, rel=0.03)
+    else:
+        assert fit["factors"]["a"] == pytest.approx(1.1, rel=1e-3)  # it ends on the bound
+
+
+def test_tolerance_search_starts_at_the_given_factors_and_counts_failures_as_far_off():
+    calls = []
+
+    def z_of(f):
+        calls.append(dict(f))
+        return None if f["a"] > 1.0 else {"x": 0.0}
+    fit = cc.tolerance_search(z_of, {"a": (0.5, 2.0)}, {"a": 1.5}, max_runs=20)
+    assert calls[0] == {"a": 1.5}
+    assert fit["concealed"] and fit["factors"]["a"] <= 1.0

@@ -205,7 +205,10 @@ SINGLE = {
     "cart_coulomb_friction": [{"force": v} for v in (0.1, 0.2, 0.4)],
     "input_delay": [{"delay": v} for v in (0.002, 0.006, 0.010)],
     "voltage_deadzone": [{"threshold": v} for v in (0.1, 0.2, 0.4)],
-    "belt_compliance": [{"stiffness": k, "damping": c} for k, c in ((2e4, 20.0), (1e4, 15.0), (5e3, 10.0))],
+    # The softest belt was 5e3 N/m, 10 N s/m: the LQR designed on a rigid drive chatters on it
+    # (command RMS 9.0 V against 5.3 V, concealed by no criterion: a student sees it at once);
+    # 7e3 N/m with 14 N s/m is the softest of the scanned sizes that balances without chattering.
+    "belt_compliance": [{"stiffness": k, "damping": c} for k, c in ((2e4, 20.0), (1e4, 15.0), (7e3, 14.0))],
     "track_tilt": [{"angle": a} for a in (0.002, -0.004, 0.008)],
 }
 #: Excitation of each single case, by size index (the three sizes run under different excitations).
@@ -218,7 +221,9 @@ PAIRS = [
      "push"),
     ({"name": "belt_compliance", "stiffness": 1e4, "damping": 15.0},
      {"name": "cart_coulomb_friction", "force": 0.2}, "steps"),
-    ({"name": "input_delay", "delay": 0.006}, {"name": "track_tilt", "angle": -0.004}, "pid"),
+    # Tilt -0.004 rad here moved the PID's centred cart by more than any nominal value within
+    # its tolerance does (KPI z 2.05 after the KPI fit); -0.002 is the suite's smallest tilt.
+    ({"name": "input_delay", "delay": 0.006}, {"name": "track_tilt", "angle": -0.002}, "pid"),
     ({"name": "pendulum_coulomb_friction", "torque": 4e-4}, {"name": "cart_coulomb_friction", "force": 0.2},
      "swingup"),
 ]
