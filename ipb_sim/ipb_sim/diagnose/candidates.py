@@ -25,7 +25,7 @@ with the findings accepted so far):
 """
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -177,7 +177,29 @@ class Engine:
 
     # --- fits -------------------------------------------------------------------------------
     def nominal(self):
-        """Nominal refit (two passes, balanced weights) scored on the held-out part."""
+        """Nominal refit scored on the held-out part; refitted once if it shows pushes (kicks.py).
+
+        The pushes found are kept in ``self.rec.meta["kicks"]`` (times [s]):
+        every later fit starts a shooting segment there.
+        """
+        score = self._nominal()
+        if "kicks" in self.rec.meta:
+            return score
+        from .kicks import rate_jumps
+        bounds = self.problem(score.model, self.rec, cut=self.cut).bounds
+        jumps = rate_jumps(self.rec.t, score.holdout_residual[:, 1], bounds[1:-1])
+        self.rec = replace(self.rec, meta={**self.rec.meta, "kicks": tuple(t for t, _ in jumps),
+                                           "kick_sizes": tuple(j for _, j in jumps)})
+        if not jumps:
+            return score
+        self.progress(f"{len(jumps)} push(es) of the pendulum (rate jumps of "
+                      f"{min(abs(j) for _, j in jumps):.2g} .. {max(abs(j) for _, j in jumps):.2g} rad/s): "
+                      "a shooting segment starts at each; nominal refit again")
+        self.train = self.rec.slice(0, self.cut, " [fit]")
+        self.held = {}
+        return self._nominal()
+
+    def _nominal(self):
         from .refit import refit_nominal
         model = self.model_for(())
         names = self.nominal_names(model)

@@ -6,7 +6,8 @@
      "indistinguishable": [[NAME, NAME], ...],
      "mismatch": {"windows": [{"start", "end", "signal", "rms"}], "regions": [...]},
      "fit": {"verdict", "nominal": {..., "held": {name: reason}, "failure": text or null,
-                         "failure_without_findings": text or null},
+                         "failure_without_findings": text or null,
+                         "pushes": [{"time" s, "rate_jump" rad/s}] (kicks.py)},
              "improved": {...}, "holdout": {...}, "candidates": [...], ...}}
 """
 
@@ -120,6 +121,9 @@ def build_result(diag_in, found, improved):
     cut = engine.cut
     noise_d = {SIGNALS[s]: float(d.noise[s]) for s in signals}
     nominal_json = _nominal_part(nominal, signals, noise_d, engine.held, d.failure, d.failure_without_findings)
+    meta = engine.rec.meta
+    nominal_json["pushes"] = [{"time": float(t), "rate_jump": float(j)}
+                              for t, j in zip(meta.get("kicks", ()), meta.get("kick_sizes", ()))]
     out_findings = [finding_json(c, improved, d.specs, engine) for c in found.findings]
     candidates = [_candidate_json(c) for c in found.scored]
     candidates += [{"effect": name, "finding": False, "skipped": why} for name, why in found.skipped.items()]

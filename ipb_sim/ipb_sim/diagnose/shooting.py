@@ -97,6 +97,10 @@ class ShootingProblem:
         else:  # a segment boundary exactly at the fit / held-out split
             self.bounds = np.concatenate([_bounds(0, cut, rec.dt, segment_s)[:-1],
                                           _bounds(cut, n - 1, rec.dt, segment_s)])
+        # Pushes (kicks.py): a segment starts at each, its rates not tied to the one before.
+        self.bounds, free = _with_kicks(self.bounds, rec, cut, segment_s)
+        self._gap_scale = np.ones((self.bounds.size - 2 if self.bounds.size > 1 else 0, 6))
+        self._gap_scale[free, 2] = self._gap_scale[free, 3] = 0.0
         self.stride = max(1, int(stride))
         self.signals = model.signals()
         self.dims = model.state_dims()
@@ -143,7 +147,7 @@ class ShootingProblem:
         gaps = []
         for j in range(self.n_segments - 1):
             for d in self.dims:
-                gaps.append((ends[j, d] - states[j + 1, d]) * self._gap_weight(d))
+                gaps.append((ends[j, d] - states[j + 1, d]) * self._gap_weight(d) * self._gap_scale[j, d])
         return np.concatenate(parts + [np.asarray(gaps)])
 
     # --- packing ------------------------------------------------------------------
@@ -245,15 +249,16 @@ class ShootingProblem:
                         # Gap rows (j, d'): segment j's end (the perturbed simulation) ...
                         w_next = self._gap_weight(self.dims[di]) * sc[self.dims[di]]
                         gap_rows = nsamp + seg_next[:, None] * nd + np.arange(nd)[None, :]
+                        tied = self._gap_scale[:, self.dims[di]]
                         block = dr[gap_rows].copy()
-                        block[:, di] += w_next  # remove the -w*h of segment j+1 from dr
+                        block[:, di] += w_next * tied  # remove the -w*h of segment j+1 from dr
                         rows.append(gap_rows.ravel())
                         cols.append(np.repeat(ng + seg_next * nd + di, nd))
                         vals.append(block.ravel())
-                        # ... and segment j+1's start (coefficient -w exactly).
+                        # ... and segment j+1's start (coefficient -w exactly; 0 across a push).
                         rows.append(nsamp + seg_next * nd + di)
                         cols.append(ng + (seg_next + 1) * nd + di)
-                        vals.append(np.full(nseg - 1, -w_next))
+                        vals.append(-w_next * tied)
             J = sparse.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                                   shape=(r0.size, z.size)).tocsr()
             J.eliminate_zeros()
@@ -325,6 +330,39 @@ def open_loop(score, rec, values=None):
     """
     prob = ShootingProblem(score.model, rec, np.ones(2), segment_s=4.0 * rec.duration + 1.0, stride=1)
     return prob.predict(score.values if values is None else values, np.asarray(score.states)[:1])
+
+
+#: A regular segment boundary closer than this share of a segment to a push is dropped.
+KICK_MERGE_SHARE = 0.3
+
+
+def _with_kicks(bounds, rec, cut, segment_s):
+    """``bounds`` with a boundary at each push of ``rec.meta["kicks"]`` (times [s]), and the mask
+    (one entry per inner boundary) of those whose rates are free.
+
+    A regular boundary within ``KICK_MERGE_SHARE`` of a segment of a push
+    moves to it; the recording's ends and the fit / held-out ``cut`` stay,
+    and a push that close to one of them frees that boundary instead.
+    """
+    kicks = rec.meta.get("kicks") or ()
+    n = rec.t.size
+    if not len(kicks) or bounds.size < 2:
+        return bounds, np.zeros(max(bounds.size - 2, 0), dtype=bool)
+    near = max(1, int(round(KICK_MERGE_SHARE * segment_s / rec.dt)))
+    fixed = {0, n - 1} | ({int(cut)} if cut is not None else set())
+    idx = sorted({int(round((tk - rec.t[0]) / rec.dt)) for tk in kicks})
+    idx = [k for k in idx if 0 < k < n - 1]
+    out, free = set(int(b) for b in bounds), set()
+    for k in idx:
+        pinned = [f for f in fixed if abs(f - k) < near]
+        if pinned:
+            free.add(pinned[0])
+            continue
+        out = {b for b in out if b in fixed or abs(b - k) >= near}
+        out.add(k)
+        free.add(k)
+    new = np.array(sorted(out), dtype=np.int64)
+    return new, np.isin(new[1:-1], sorted(free))
 
 
 def _bounds(i0, i1, dt, segment_s):
