@@ -15,6 +15,7 @@ import ctypes
 import os
 import threading
 
+from .errors import IpbError
 from .realtime import make_realtime, name_native_thread
 
 CLOCK_MONOTONIC = 1
@@ -29,8 +30,12 @@ class _Itimerspec(ctypes.Structure):
     _fields_ = [("it_interval", _Timespec), ("it_value", _Timespec)]
 
 
-class DeadlineError(OSError):
-    """The kernel refused a timerfd call."""
+class DeadlineError(IpbError, ValueError):
+    """The kernel refused a timerfd call (``errno`` holds its error number)."""
+
+    def __init__(self, errno, message):
+        super().__init__(message)
+        self.errno = errno
 
 
 _libc = None

@@ -47,7 +47,7 @@ MAX_WAIT_S = 0.1
 SWITCH_INTERVAL_S = 2e-4
 
 
-class FastLoopError(IpbError, RuntimeError):
+class FastLoopError(IpbError, ValueError):
     """A loop used in a way that would deadlock or lose messages."""
 
 

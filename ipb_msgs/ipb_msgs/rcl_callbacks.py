@@ -23,6 +23,8 @@ import atexit
 import ctypes
 import threading
 
+from .errors import IpbError
+
 #: ``void (*)(const void * user_data, size_t number_of_events)`` (rcl_event_callback_t).
 EVENT_CALLBACK = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_size_t)
 
@@ -32,7 +34,7 @@ _live = set()    # registrations not yet cleared
 _guard = threading.Lock()
 
 
-class CallbackError(RuntimeError):
+class CallbackError(IpbError, ValueError):
     """rcl refused to (un)register the callback."""
 
 
