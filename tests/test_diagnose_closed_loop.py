@@ -55,10 +55,11 @@ def _lqr(p, Q=(100.0, 400.0, 0.0, 0.0), R=1.0 / 144.0):
     return (B.T @ P / R).reshape(-1)
 
 
-def independent_closed_loop(truth, duration=20.0, seed=0, substeps=4, delay_samples=0):
+def independent_closed_loop(truth, duration=20.0, seed=0, substeps=4, delay_samples=0, pushes=None):
     """``(t, q_measured, u)``: LQR (designed on the rig values) balancing ``truth``, steps + dither.
 
     ``delay_samples``: the plant receives each logged command that many samples late.
+    ``pushes``: ``{time s: pendulum rate jump rad/s}``, a tap on the rod just before that sample.
     """
     rng = np.random.default_rng(seed)
     K = _lqr(UPGRADED)
@@ -74,7 +75,10 @@ def independent_closed_loop(truth, duration=20.0, seed=0, substeps=4, delay_samp
     u = np.empty(n)
     prev, vel = None, np.zeros(2)
     alpha = 1.0 - math.exp(-2 * math.pi * 80.0 * dt)
+    taps = {int(round(tp * RATE)): jump for tp, jump in (pushes or {}).items()}
     for k in range(n):
+        if k in taps:
+            s = s + np.array([0.0, 0.0, 0.0, taps[k]])
         meas = np.array([np.round(s[0] / res_x) * res_x, np.round(s[1] / res_th) * res_th])
         q[k] = meas
         if prev is not None:
@@ -180,3 +184,20 @@ def test_a_large_input_delay_is_found_where_the_nominal_refit_alone_fails_the_gu
     assert [f["effect"] for f in res["findings"]][:1] == ["input_delay"]
     assert res["findings"][0]["parameters"]["delay"] == pytest.approx(0.010, abs=0.002)
     assert "with these findings it does" in res["fit"]["verdict"]
+
+
+def test_pushes_on_an_independent_balancing_run_are_found_and_the_refit_fits_to_the_noise():
+    # Taps on the rod (rate jumps the plant has no term for) at three instants: the refit finds
+    # them at their samples, starts a segment at each, and fits as well as without taps.
+    from ipb_sim.diagnose.data import uniform_recording
+    taps = {2.0: 0.5, 6.004: -0.6, 9.7: 0.45}
+    t, q, u = independent_closed_loop(TRUTH, duration=12.0, seed=5, pushes=taps)
+    engine = _engine(uniform_recording(t, q, t, u, name="independent LQR, three taps"))
+    nominal = engine.nominal()
+    np.testing.assert_allclose(engine.rec.meta["kicks"], sorted(taps), atol=2.5 / RATE)
+    np.testing.assert_allclose(engine.rec.meta["kick_sizes"], [taps[k] for k in sorted(taps)], rtol=0.2)
+    noise = engine.noise_rms
+    train = np.sqrt(np.mean(nominal.train_residual ** 2, axis=0)) / noise
+    hold = np.sqrt(np.mean(nominal.holdout_residual[engine.cut:] ** 2, axis=0)) / noise
+    assert np.all(train < 2.0) and np.all(hold < 2.0)
+    assert nominal.values["actuator.torque_constant"] == pytest.approx(TRUTH["Kt"], rel=0.03)

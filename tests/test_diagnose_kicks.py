@@ -129,3 +129,10 @@ def test_the_nominal_refit_finds_the_pushes_and_then_fits_to_the_noise(pushed_ba
     # unmodelled dry friction is small); without, ~20x the noise in theta.
     theta_rms = float(np.sqrt(np.mean(nominal.train_residual[:, 1] ** 2)))
     assert theta_rms < 3.0 * noise[1]
+
+
+def test_merge_keeps_one_push_per_window_the_larger_jump():
+    a = [(1.0, 0.4), (3.0, -0.5)]
+    b = [(1.004, 0.45), (2.0, 0.3)]
+    assert kicks.merge_jumps(a, b, DT) == [(1.004, 0.45), (2.0, 0.3), (3.0, -0.5)]
+    assert kicks.merge_jumps([], [], DT) == []

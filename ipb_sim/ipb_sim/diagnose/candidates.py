@@ -185,9 +185,15 @@ class Engine:
         score = self._nominal()
         if "kicks" in self.rec.meta:
             return score
-        from .kicks import rate_jumps
+        from .kicks import merge_jumps, rate_jumps
+        # Windows over a segment boundary are blind (each segment starts afresh): the residual
+        # of segments shifted by half a segment sees what those windows miss.
         bounds = self.problem(score.model, self.rec, cut=self.cut).bounds
         jumps = rate_jumps(self.rec.t, score.holdout_residual[:, 1], bounds[1:-1])
+        half = ShootingProblem(score.model, self.rec, self.weights, self.segment_s(), stride_for(self.rec),
+                               cut=self.cut, half_phase=True)
+        shifted = half.fit(score.values, [], max_nfev=8).residual
+        jumps = merge_jumps(jumps, rate_jumps(self.rec.t, shifted[:, 1], half.bounds[1:-1]), self.rec.dt)
         self.rec = replace(self.rec, meta={**self.rec.meta, "kicks": tuple(t for t, _ in jumps),
                                            "kick_sizes": tuple(j for _, j in jumps)})
         if not jumps:

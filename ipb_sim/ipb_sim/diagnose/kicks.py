@@ -16,7 +16,9 @@ encoder slip) within ``MAX_LEVEL_SIGMAS`` of their level scatter and each
 fits its window within ``MAX_MISFIT_RATIO`` of the median line misfit (a
 step inside a window is no straight line).  Samples
 whose windows reach over a shooting-segment boundary are skipped (each
-segment starts afresh, so its residual kinks there by construction).
+segment starts afresh, so its residual kinks there by construction); the
+engine therefore also looks at the residual of segments shifted by half a
+segment, and merges what both show (:func:`merge_jumps`).
 
 :class:`~.shooting.ShootingProblem` then starts a segment at each push and
 does not tie the rates across it (``rec.meta["kicks"]``, times [s]).
@@ -130,4 +132,16 @@ def rate_jumps(t, residual, bounds=(), window_s=WINDOW_S):
         best = max(group, key=lambda i: abs(jump[i]))
         out.append((float(t[best]), float(jump[best])))
         k += 1
+    return out
+
+
+def merge_jumps(a, b, dt, window_s=WINDOW_S):
+    """Pushes found in either list, one per push: of two within ``window_s``, the larger jump."""
+    out = []
+    for tk, jk in sorted(list(a) + list(b)):
+        if out and tk - out[-1][0] <= window_s + 0.5 * dt:
+            if abs(jk) > abs(out[-1][1]):
+                out[-1] = (tk, jk)
+            continue
+        out.append((tk, jk))
     return out

@@ -82,13 +82,17 @@ class ShootingProblem:
         ``1 / sigma`` of [x, theta] residuals [1/m, 1/rad].
     segment_s : float
         Segment length [s].
+    half_phase : bool
+        Put the boundaries half-way between the regular ones (the ends and
+        ``cut`` stay).
     stride : int
         Use every ``stride``-th sample in the residual.
     continuity_weight : float
         Weight of a continuity gap, in equivalent samples.
     """
 
-    def __init__(self, model, rec, weights, segment_s=2.0, stride=5, continuity_weight=10.0, cut=None):
+    def __init__(self, model, rec, weights, segment_s=2.0, stride=5, continuity_weight=10.0, cut=None,
+                 half_phase=False):
         self.model, self.rec = model, rec
         self.weights = np.asarray(weights, dtype=float)
         n = rec.t.size
@@ -97,6 +101,10 @@ class ShootingProblem:
         else:  # a segment boundary exactly at the fit / held-out split
             self.bounds = np.concatenate([_bounds(0, cut, rec.dt, segment_s)[:-1],
                                           _bounds(cut, n - 1, rec.dt, segment_s)])
+        if half_phase:  # boundaries half-way between the regular ones (kicks.py looks at both)
+            b = self.bounds
+            keep = {int(b[0]), int(b[-1])} | ({int(cut)} if cut is not None else set())
+            self.bounds = np.array(sorted(keep | set(((b[:-1] + b[1:]) // 2).tolist())), dtype=np.int64)
         # Pushes (kicks.py): a segment starts at each, its rates not tied to the one before.
         self.bounds, free = _with_kicks(self.bounds, rec, cut, segment_s)
         self._gap_scale = np.ones((self.bounds.size - 2 if self.bounds.size > 1 else 0, 6))
