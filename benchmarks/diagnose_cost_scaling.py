@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/diagnose_cost_scaling.py [--durations 40 160 600] [--loop open|closed]
+    python benchmarks/diagnose_cost_scaling.py [--durations 40 160 600] [--loop open|closed] [--full]
 
 For each duration it makes one recording (``open``: the thesis rig driven by
 voltage steps while swinging, the open-loop suite's generator; ``closed``:
@@ -12,7 +12,11 @@ candidate repeats: multiple shooting, sparse Jacobian, LM) and one candidate
 fit (pivot Coulomb friction from its grid) in CPU seconds of this process
 (``time.process_time``, not disturbed by other load) and wall seconds, and
 prints the cost per recorded second and its ratio to the shortest duration's.
-Linear cost: the per-second column stays flat.
+Linear cost: the per-second column stays flat.  With ``--full`` it also times
+the whole diagnosis (``ipb_sim.diagnose.pipeline.diagnose``, defaults: the
+search, pairs, the converged final model and the held-out scoring) and
+prints its CPU and wall seconds over the recording's length (the issue's aim:
+no longer than the recording itself, ratio <= 1).
 """
 import argparse
 import os
@@ -45,12 +49,13 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--durations", type=float, nargs="+", default=[40.0, 160.0, 600.0])
     parser.add_argument("--loop", choices=("open", "closed"), default="open")
+    parser.add_argument("--full", action="store_true", help="also time the whole diagnosis")
     args = parser.parse_args(argv)
     from ipb_sim.diagnose.candidates import Engine
     from ipb_sim.diagnose.pipeline import _specs_for
     from ipb_sim.diagnose.refit import quantisation_rms, segment_length, stride_for
     from ipb_msgs.rig import load_rig
-    rows = []
+    rows, full = [], []
     for duration in args.durations:
         rec, rig_name = _recording(duration, args.loop)
         rig = load_rig(rig_name)
@@ -68,6 +73,14 @@ def main(argv=None):
         print(f"{duration:6.0f} s: nominal refit {c_nom:7.1f} s CPU ({w_nom:7.1f} s wall), one candidate fit "
               f"{c_cand:7.1f} s CPU ({w_cand:7.1f} s wall); {nseg} segments of {seg:.2f} s, stride "
               f"{stride_for(engine.train)}", flush=True)
+        if args.full:
+            from ipb_sim.diagnose.pipeline import diagnose
+            diag, c_all, w_all = _time(lambda: diagnose(rec, rig))
+            found = [f["effect"] for f in diag.result["findings"]] or "none"
+            full.append((duration, c_all, w_all))
+            print(f"{duration:6.0f} s: whole diagnosis {c_all:7.1f} s CPU ({w_all:7.1f} s wall) = "
+                  f"{c_all / duration:.2f} (wall {w_all / duration:.2f}) x the recording; findings {found}",
+                  flush=True)
     base = rows[0]
     print(f"\n{args.loop} loop; CPU seconds per recorded second (ratio to {base[0]:.0f} s); "
           f"load average {os.getloadavg()[0]:.1f}")
@@ -75,6 +88,8 @@ def main(argv=None):
     for d, c_nom, _, c_cand, _, _, _ in rows:
         print(f"{d:9.0f} {c_nom / d:9.3f} {c_nom / d / (base[1] / base[0]):6.2f} {c_cand / d:9.3f} "
               f"{c_cand / d / (base[3] / base[0]):6.2f}")
+    for d, c_all, w_all in full:
+        print(f"whole diagnosis of {d:.0f} s: {c_all / d:.2f} CPU s per recorded s (wall {w_all / d:.2f})")
     return 0
 
 
