@@ -7,7 +7,9 @@
    STLSQ) after projecting out the nominal model's own features;
 3. :mod:`.trial` — each proposed term is fitted into the model as a ``term``
    effect with the nominal parameters and scored on held-out data with the
-   catalogue's criteria; :mod:`.words` says what an accepted one is.
+   catalogue's criteria; :mod:`.constancy` then requires that the held-out part alone gives
+   it the same coefficient (a stand-in for another function does not: a detent fitted as a
+   cubic spring); :mod:`.words` says what an accepted one is.
 
 :func:`run` is the one call the diagnosis pipeline makes.  It runs when
 asked (``ipb diagnose --discover``) or, by default, when the model with the
@@ -21,7 +23,7 @@ import numpy as np
 
 from .. import verdict
 from ..errors import DiagnoseError
-from . import force_estimate, score_test, sparse_fit, words
+from . import constancy, force_estimate, score_test, sparse_fit, words
 from .trial import fit_term, rig_effect
 
 #: At most this many candidate terms are fitted alone, and at most ``MAX_TERMS`` accepted (the best
@@ -155,14 +157,25 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
         energy_in = not passive(lib_term, value)
         ok = verdict.is_finding(ev) and not energy_in
         se = float(ev["_stderr"].get("coefficient", float("nan")))
+        const = None
+        if ok:  # the held-out part alone must give the term the same coefficient (.constancy)
+            try:
+                const = constancy.check(engine, cand, f"{label}.coefficient")
+            except (DiagnoseError, np.linalg.LinAlgError, ValueError) as exc:
+                say(f"discover: held-out coefficient of {lib_term.expression} not available ({exc})")
+            ok = const is None or const.constant
         tried.append({"on": lib_term.on, "expression": lib_term.expression, "family": lib_term.family,
                       "stage": stage, "start": float(coef), "coefficient": value, "stderr": se,
                       "finding": bool(ok), "energy_input": energy_in,
+                      "constancy": None if const is None else const.to_json(),
                       "evidence": {k: float(v) for k, v in ev.items() if not k.startswith("_")}})
+        drift = "" if const is None or const.constant else (
+            f" (not a constant coefficient: the held-out part alone gives {const.heldout:.4g}, "
+            f"{100 * const.drift:+.0f} %, z {const.z:.1f}: it stands in for another function)")
         say(f"discover: term {value:.4g} * {lib_term.expression} on the {lib_term.on} ({stage}): held-out error "
             f"{-100 * ev['heldout_improvement']:+.1f} %, t {ev['heldout_t']:.1f}, "
             f"dBIC {ev['delta_bic']:.0f}{' (finding)' if ok else ''}"
-            f"{' (a friction that would put energy in: not that friction)' if energy_in else ''}")
+            f"{' (a friction that would put energy in: not that friction)' if energy_in else ''}{drift}")
         return (lib_term, label, cand, ev, value, se) if ok else None
 
     # Stage 1: each candidate alone on the reference model; the best held-out finding is kept.
@@ -206,7 +219,9 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
     elif partial:
         text = words.partial(partial, left)
     else:
-        text = words.nothing_passed([t["expression"] for t in tried], hints)
+        unstable = [(t["expression"], t["constancy"]["fit"], t["constancy"]["heldout"]) for t in tried
+                    if t["constancy"] and not t["constancy"]["constant"]]
+        text = words.nothing_passed([t["expression"] for t in tried], hints, unstable)
     return Discovery(True, "requested" if mode else "the catalogue left a significant residual", cur,
                      found, tried, selections, est, text, base, partial)
 

@@ -70,9 +70,11 @@ def section(diag, table, figs):
         parts.append(table([(t["on"], t["expression"], f"{t['coefficient']:.4g} ± {t['stderr']:.2g}",
                              "FINDING" if t["finding"] else "-",
                              f"{100 * t['evidence']['heldout_improvement']:.1f} %",
-                             f"{t['evidence']['heldout_t']:.1f}", f"{t['evidence']['delta_bic']:.0f}")
+                             f"{t['evidence']['heldout_t']:.1f}", f"{t['evidence']['delta_bic']:.0f}",
+                             _held(t.get("constancy")))
                             for t in info["tried"]],
-                           ["on", "term", "coefficient", "verdict", "held-out gain", "t", "dBIC"]))
+                           ["on", "term", "coefficient", "verdict", "held-out gain", "t", "dBIC",
+                            "held-out part alone"]))
     for d in res["discovered"]:
         parts.append(f"<p><b>Found:</b> {html.escape(d['summary'])}</p>")
     if not res["discovered"]:
@@ -82,3 +84,10 @@ def section(diag, table, figs):
             parts.append(f'<p><img alt="{name}" src="data:image/png;base64,{base64.b64encode(figs[name]).decode()}">'
                          f"</p>")
     return parts
+
+
+def _held(c):
+    """The held-out-only coefficient of a tried term (:mod:`.constancy`), or "-" when not refitted."""
+    if not c:
+        return "-"
+    return f"{c['heldout']:.4g} ({100 * c['drift']:+.0f} %, z {c['z']:.1f}){'' if c['constant'] else ': not constant'}"

@@ -27,17 +27,26 @@ def describe(lib_term, coef, stderr, heldout_improvement):
             f"{lib_term.words}); it {gain}.")
 
 
-def nothing_passed(tried, hints):
+def nothing_passed(tried, hints, unstable=()):
     """Verdict words when no proposed term is a finding.
 
     ``tried``: expressions fitted and rejected; ``hints``: words of selected
-    hint columns (drive lag, m l) that no ``term`` can express.
+    hint columns (drive lag, m l) that no ``term`` can express; ``unstable``:
+    ``(expression, fit coefficient, held-out coefficient)`` of terms that passed
+    the held-out test but whose coefficient the held-out part alone does not
+    reproduce (:mod:`.constancy`).
     """
     parts = []
-    if tried:
-        parts.append(f"the library's best candidates ({', '.join(tried)}) did not pass the held-out test")
-    else:
+    rest = [e for e in tried if e not in {u[0] for u in unstable}]
+    if rest:
+        parts.append(f"the library's best candidates ({', '.join(dict.fromkeys(rest))}) did not pass the "
+                     f"held-out test")
+    elif not unstable:
         parts.append("no term of the library explains the residual force")
+    for expr, c_fit, c_held in unstable:
+        parts.append(f"{expr} predicts the held-out part, but its coefficient is not constant ({c_fit:.3g} on "
+                     f"the fit part, {c_held:.3g} on the held-out part alone): it stands in for a different "
+                     f"function of the state, outside the library")
     if hints:
         parts.append(f"the residual force follows {', '.join(hints)} (not expressible as a term: check the "
                      f"drive's lag or the pendulum's mass and centre-of-mass distance)")
