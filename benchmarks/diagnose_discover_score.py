@@ -18,6 +18,9 @@ and prints one row per case:
   aggregates (decay time; speed per volt, drift, response lag) the refit
   nominal model reproduces within 2 standard errors
   (:mod:`ipb_sim.diagnose.concealment`);
+* every term that passed the held-out test: its coefficient refitted on the held-out part alone
+  over the fit part's, with the z of the difference (:mod:`ipb_sim.diagnose.discover.constancy`;
+  "NOT CONSTANT" ones are not proposed);
 * force-estimate error on group 1: RMS of (estimate - truth) over RMS of the
   truth, both with the nominal features projected out (what the regression
   sees), at 0.1, 0.2 and 0.3 s filter windows.
@@ -109,7 +112,8 @@ def run_case(name, group, rec, rig, truth, effects, hidden=None, states=None, u=
            "discovered": [{"family": d["family"], "on": d["on"], "expression": d["expression"],
                            "coefficient": d["coefficient"], "stderr": d["stderr"]} for d in disc],
            "tried": [{"expression": t["expression"], "finding": t["finding"],
-                      "heldout_improvement": t["evidence"]["heldout_improvement"]}
+                      "heldout_improvement": t["evidence"]["heldout_improvement"],
+                      "coefficient": t["coefficient"], "constancy": t.get("constancy")}
                      for t in res["fit"]["discovery"]["tried"]],
            "partial": [{"family": d["family"], "on": d["on"], "expression": d["expression"],
                         "coefficient": d["coefficient"]} for d in res["fit"]["discovery"].get("partial", [])],
@@ -260,6 +264,13 @@ def main():
     if part:
         print("partial explanations (not proposed): " + ", ".join(
             f"{r['case']}: {'; '.join(p['expression'] for p in r['partial'])}" for r in part))
+    const = [(r["case"], t) for r in rows for t in r["tried"] if t.get("constancy")]
+    if const:
+        # Every term that passed the held-out test: its coefficient refitted on the held-out part
+        # alone (discover.constancy); "not constant" ones were not proposed.
+        print("held-out coefficient / fit-part coefficient (z) of the terms that passed the held-out test: " + ", ".join(
+            f"{c}: {t['expression']} {1 + t['constancy']['drift']:.2f} ({t['constancy']['z']:+.1f})"
+            f"{'' if t['constancy']['constant'] else ' NOT CONSTANT'}" for c, t in const))
     secs = [r["seconds"] for r in rows]
     print(f"seconds per case (whole diagnosis): median {np.median(secs):.0f}, max {np.max(secs):.0f}, "
           f"total {np.sum(secs):.0f}")

@@ -94,6 +94,17 @@ def test_words_follow_the_sign():
     assert "plots" in words.nothing_passed([], [])
 
 
+@pytest.mark.parametrize("tried,unstable,has,lacks", [
+    (["theta**3"], [("theta**3", 1.1e-3, 8.1e-4)], ["theta**3 predicts the held-out part", "0.0011", "0.00081"],
+     ["did not pass the held-out test", "no term of the library"]),
+    (["theta**3", "theta"], [("theta**3", 1.1e-3, 8.1e-4)], ["candidates (theta) did not pass", "not constant"], []),
+    (["x", "x"], [], ["candidates (x) did not pass"], ["not constant"]),
+])
+def test_words_name_a_term_whose_coefficient_is_not_constant(tried, unstable, has, lacks):
+    text = words.nothing_passed(tried, [], unstable)
+    assert all(h in text for h in has) and not any(x in text for x in lacks)
+
+
 @pytest.mark.slow
 def test_cli_discovers_a_pivot_spring_and_the_rig_simulates(tmp_path, capsys):
     from ipb_sim import cli_simulate
