@@ -1,7 +1,7 @@
 """Score term discovery (issue 14) on the discovery suite and on an independent generator's recordings.
 
     nice -n 10 .venv/bin/python benchmarks/diagnose_discover_score.py [--only TEXT ...] [--json OUT.json]
-        [--no-independent | --no-suite] [--duration 16] [--effects NAME ... | all | none] [--jobs 1]
+        [--no-independent | --no-suite] [--duration 16] [--seed 0] [--effects NAME ... | all | none] [--jobs 1]
 
 For every case of :mod:`ipb_sim.diagnose.suite_discover` (and, unless
 ``--no-independent``, the cases of ``tests/discover_independent_plant.py``,
@@ -136,14 +136,14 @@ def run_case(name, group, rec, rig, truth, effects, hidden=None, states=None, u=
     return row
 
 
-def suite_rows(only, duration, effects):
+def suite_rows(only, duration, effects, seed=0):
     from ipb_sim.diagnose import suite
     from ipb_sim.diagnose.data import uniform_recording
     from ipb_sim.diagnose.suite_discover import discover_cases
     from ipb_msgs.rig import load_rig
     from ipb_sim.terms import nominal_terms
     rig = load_rig("thesis")
-    for dc in discover_cases(duration=duration):
+    for dc in discover_cases(seed=seed, duration=duration):
         if only and not any(o in dc.case.name for o in only):
             continue
         stamps, q, t_u, u, states = suite.simulate_case(dc.case)
@@ -171,21 +171,21 @@ def independent_rows(only, effects):
 def _names(args):
     from ipb_sim.diagnose.suite_discover import discover_cases
     import discover_independent_plant as ip
-    names = [] if args.no_suite else [dc.case.name for dc in discover_cases(duration=args.duration)]
+    names = [] if args.no_suite else [dc.case.name for dc in discover_cases(seed=args.seed, duration=args.duration)]
     names += [] if args.no_independent else ["indep_" + c["name"] for c in ip.CASES]
     return [n for n in names if not args.only or any(o in n for o in args.only)]
 
 
 def _one(job):
-    name, duration, effects = job
+    name, duration, effects, seed = job
     warnings.filterwarnings("ignore", module="pysindy")
-    gen = independent_rows([name], effects) if name.startswith("indep_") else suite_rows([name], duration, effects)
+    gen = independent_rows([name], effects) if name.startswith("indep_") else suite_rows([name], duration, effects, seed)
     return [r for r in gen if r["case"] == name]
 
 
 def _parallel(args, effects):
     from concurrent.futures import ProcessPoolExecutor
-    jobs = [(n, args.duration, effects) for n in _names(args)]
+    jobs = [(n, args.duration, effects, args.seed) for n in _names(args)]
     with ProcessPoolExecutor(args.jobs) as pool:
         for rows in pool.map(_one, jobs):
             yield from rows
@@ -214,6 +214,8 @@ def main():
     ap.add_argument("--from-json", nargs="+", metavar="ROWS.json",
                     help="print the table and summary of rows saved by earlier runs (--json) instead of running")
     ap.add_argument("--duration", type=float, default=16.0)
+    ap.add_argument("--seed", type=int, default=0, help="suite seed (recordings seeded seed * 1000 + 500 + k; "
+                    "the independent generator's cases keep their own seeds)")
     ap.add_argument("--jobs", type=int, default=1, help="cases scored in parallel processes (rows in suite order)")
     ap.add_argument("--effects", nargs="+", default=EFFECTS, help="catalogue effects tried first ('all': every one, 'none': no catalogue search)")
     args = ap.parse_args()
@@ -223,7 +225,7 @@ def main():
     print("| case | group | truth | discovered | coef. error | catalogue findings | refit/noise | "
           "aggregates matched | force-estimate error 0.1/0.2/0.3 s | correct | s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
-    gens = [] if args.no_suite else [suite_rows(args.only, args.duration, effects)]
+    gens = [] if args.no_suite else [suite_rows(args.only, args.duration, effects, args.seed)]
     if not args.no_independent:
         gens.append(independent_rows(args.only, effects))
     if args.jobs > 1 and not args.from_json:

@@ -41,7 +41,9 @@ quadratic cart drag, all others <= 0.9); the
 detents' softening cubics 0.73 (z = 12.5) and 0.59 (z = 11.6), the anti-springs ``+0.0026 theta``
 and ``+0.0031 theta`` that were tried next 0.95 (z = 19.5) and 0.96 (z = 5.7).  ``MAX_Z = 3`` is
 the conventional 3 sigma, picked with these numbers in view (so the suite's counts are in-sample
-for this rule; the margins are wide on both sides).  A coefficient that really drifts (with
+for this rule; the margins are wide on both sides).  Out of sample, on the suite's recordings at
+seed 1: the right terms 0.99-1.01 at ``|z|`` <= 1.0, the detent's cubic 0.48 (z = 13.0), its
+anti-spring 0.97 (z = 6.8) (docs/results.md).  A coefficient that really drifts (with
 temperature, say) over the recording is reported as not constant too, with both values.
 """
 import math
