@@ -44,7 +44,11 @@ the conventional 3 sigma, picked with these numbers in view (so the suite's coun
 for this rule; the margins are wide on both sides).  Out of sample, on the suite's recordings at
 seed 1: the right terms 0.99-1.01 at ``|z|`` <= 1.0, the detent's cubic 0.48 (z = 13.0), its
 anti-spring 0.97 (z = 6.8) (docs/results.md).  A coefficient that really drifts (with
-temperature, say) over the recording is reported as not constant too, with both values.
+temperature, say) over the recording is reported as not constant too, with both values.  So is a
+real term whose form is only approximately right: on the real MultiArm swing the same test says the
+catalogue's own dry friction and air drag (found there with 78 % and 75 % held-out gains) are not
+constant (the small swings at the end want 21 % and 84 % more; docs/results.md,
+``benchmarks/diagnose_constancy_of_findings.py``).
 """
 import math
 from dataclasses import dataclass
