@@ -99,6 +99,7 @@ def test_words_follow_the_sign():
      ["did not pass the held-out test", "no term of the library"]),
     (["theta**3", "theta"], [("theta**3", 1.1e-3, 8.1e-4)], ["candidates (theta) did not pass", "not constant"], []),
     (["x", "x"], [], ["candidates (x) did not pass"], ["not constant"]),
+    (["x"], [("x", -1.0, None)], ["-1 on the fit part, no value (the refit failed) on the held-out"], []),
 ])
 def test_words_name_a_term_whose_coefficient_is_not_constant(tried, unstable, has, lacks):
     text = words.nothing_passed(tried, [], unstable)

@@ -33,6 +33,7 @@ def test_a_failed_refit_is_not_constant(held):
 def test_zero_error_with_a_drift_is_infinitely_significant():
     c = constancy.Constancy(1.0, 0.0, 1.1, 0.0)
     assert c.z == math.inf and not c.constant
+    assert c.to_json()["z"] is None and c.to_json()["constant"] is False   # strict JSON: no inf
 
 
 def test_too_short_a_recording_is_a_diagnose_error():

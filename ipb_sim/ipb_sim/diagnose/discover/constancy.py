@@ -93,10 +93,12 @@ class Constancy:
         return abs(self.z) <= MAX_Z
 
     def to_json(self):
-        """Plain dict for the diagnosis JSON."""
-        return {"fit": float(self.fit), "fit_stderr": float(self.fit_stderr), "heldout": float(self.heldout),
-                "heldout_stderr": float(self.heldout_stderr), "z": float(self.z), "drift": float(self.drift),
-                "constant": bool(self.constant)}
+        """Plain dict for the diagnosis JSON (a non-finite number as None: strict JSON has no inf)."""
+        vals = {"fit": self.fit, "fit_stderr": self.fit_stderr, "heldout": self.heldout,
+                "heldout_stderr": self.heldout_stderr, "z": self.z, "drift": self.drift}
+        out = {k: float(v) if math.isfinite(v) else None for k, v in vals.items()}
+        out["constant"] = bool(self.constant)
+        return out
 
 
 def conditional_coefficient(engine, cand, name, rec=None, states=None, max_iter=MAX_ITER):

@@ -90,4 +90,8 @@ def _held(c):
     """The held-out-only coefficient of a tried term (:mod:`.constancy`), or "-" when not refitted."""
     if not c:
         return "-"
-    return f"{c['heldout']:.4g} ({100 * c['drift']:+.0f} %, z {c['z']:.1f}){'' if c['constant'] else ': not constant'}"
+    if c["heldout"] is None:
+        return "refit failed: not constant"
+    drift = "-" if c["drift"] is None else f"{100 * c['drift']:+.0f} %"
+    z = "inf" if c["z"] is None else f"{c['z']:.1f}"
+    return f"{c['heldout']:.4g} ({drift}, z {z}){'' if c['constant'] else ': not constant'}"

@@ -27,6 +27,10 @@ def describe(lib_term, coef, stderr, heldout_improvement):
             f"{lib_term.words}); it {gain}.")
 
 
+def _num(v):
+    return "no value (the refit failed)" if v is None else f"{v:.3g}"
+
+
 def nothing_passed(tried, hints, unstable=()):
     """Verdict words when no proposed term is a finding.
 
@@ -44,8 +48,8 @@ def nothing_passed(tried, hints, unstable=()):
     elif not unstable:
         parts.append("no term of the library explains the residual force")
     for expr, c_fit, c_held in unstable:
-        parts.append(f"{expr} predicts the held-out part, but its coefficient is not constant ({c_fit:.3g} on "
-                     f"the fit part, {c_held:.3g} on the held-out part alone): it stands in for a different "
+        parts.append(f"{expr} predicts the held-out part, but its coefficient is not constant ({_num(c_fit)} on "
+                     f"the fit part, {_num(c_held)} on the held-out part alone): it stands in for a different "
                      f"function of the state, outside the library")
     if hints:
         parts.append(f"the residual force follows {', '.join(hints)} (not expressible as a term: check the "
