@@ -1,7 +1,7 @@
 """Score term discovery (issue 14) on the discovery suite and on an independent generator's recordings.
 
     nice -n 10 .venv/bin/python benchmarks/diagnose_discover_score.py [--only TEXT ...] [--json OUT.json]
-        [--no-independent | --no-suite] [--duration 16] [--effects NAME ... | all | none] [--jobs 1]
+        [--no-independent | --no-suite] [--duration 16] [--seed 0] [--effects NAME ... | all | none] [--jobs 1]
 
 For every case of :mod:`ipb_sim.diagnose.suite_discover` (and, unless
 ``--no-independent``, the cases of ``tests/discover_independent_plant.py``,
@@ -18,6 +18,9 @@ and prints one row per case:
   aggregates (decay time; speed per volt, drift, response lag) the refit
   nominal model reproduces within 2 standard errors
   (:mod:`ipb_sim.diagnose.concealment`);
+* every term that passed the held-out test: its coefficient refitted on the held-out part alone
+  over the fit part's, with the z of the difference (:mod:`ipb_sim.diagnose.discover.constancy`;
+  "NOT CONSTANT" ones are not proposed);
 * force-estimate error on group 1: RMS of (estimate - truth) over RMS of the
   truth, both with the nominal features projected out (what the regression
   sees), at 0.1, 0.2 and 0.3 s filter windows.
@@ -109,7 +112,8 @@ def run_case(name, group, rec, rig, truth, effects, hidden=None, states=None, u=
            "discovered": [{"family": d["family"], "on": d["on"], "expression": d["expression"],
                            "coefficient": d["coefficient"], "stderr": d["stderr"]} for d in disc],
            "tried": [{"expression": t["expression"], "finding": t["finding"],
-                      "heldout_improvement": t["evidence"]["heldout_improvement"]}
+                      "heldout_improvement": t["evidence"]["heldout_improvement"],
+                      "coefficient": t["coefficient"], "constancy": t.get("constancy")}
                      for t in res["fit"]["discovery"]["tried"]],
            "partial": [{"family": d["family"], "on": d["on"], "expression": d["expression"],
                         "coefficient": d["coefficient"]} for d in res["fit"]["discovery"].get("partial", [])],
@@ -132,14 +136,14 @@ def run_case(name, group, rec, rig, truth, effects, hidden=None, states=None, u=
     return row
 
 
-def suite_rows(only, duration, effects):
+def suite_rows(only, duration, effects, seed=0):
     from ipb_sim.diagnose import suite
     from ipb_sim.diagnose.data import uniform_recording
     from ipb_sim.diagnose.suite_discover import discover_cases
     from ipb_msgs.rig import load_rig
     from ipb_sim.terms import nominal_terms
     rig = load_rig("thesis")
-    for dc in discover_cases(duration=duration):
+    for dc in discover_cases(seed=seed, duration=duration):
         if only and not any(o in dc.case.name for o in only):
             continue
         stamps, q, t_u, u, states = suite.simulate_case(dc.case)
@@ -167,21 +171,21 @@ def independent_rows(only, effects):
 def _names(args):
     from ipb_sim.diagnose.suite_discover import discover_cases
     import discover_independent_plant as ip
-    names = [] if args.no_suite else [dc.case.name for dc in discover_cases(duration=args.duration)]
+    names = [] if args.no_suite else [dc.case.name for dc in discover_cases(seed=args.seed, duration=args.duration)]
     names += [] if args.no_independent else ["indep_" + c["name"] for c in ip.CASES]
     return [n for n in names if not args.only or any(o in n for o in args.only)]
 
 
 def _one(job):
-    name, duration, effects = job
+    name, duration, effects, seed = job
     warnings.filterwarnings("ignore", module="pysindy")
-    gen = independent_rows([name], effects) if name.startswith("indep_") else suite_rows([name], duration, effects)
+    gen = independent_rows([name], effects) if name.startswith("indep_") else suite_rows([name], duration, effects, seed)
     return [r for r in gen if r["case"] == name]
 
 
 def _parallel(args, effects):
     from concurrent.futures import ProcessPoolExecutor
-    jobs = [(n, args.duration, effects) for n in _names(args)]
+    jobs = [(n, args.duration, effects, args.seed) for n in _names(args)]
     with ProcessPoolExecutor(args.jobs) as pool:
         for rows in pool.map(_one, jobs):
             yield from rows
@@ -210,6 +214,8 @@ def main():
     ap.add_argument("--from-json", nargs="+", metavar="ROWS.json",
                     help="print the table and summary of rows saved by earlier runs (--json) instead of running")
     ap.add_argument("--duration", type=float, default=16.0)
+    ap.add_argument("--seed", type=int, default=0, help="suite seed (recordings seeded seed * 1000 + 500 + k; "
+                    "the independent generator's cases keep their own seeds)")
     ap.add_argument("--jobs", type=int, default=1, help="cases scored in parallel processes (rows in suite order)")
     ap.add_argument("--effects", nargs="+", default=EFFECTS, help="catalogue effects tried first ('all': every one, 'none': no catalogue search)")
     args = ap.parse_args()
@@ -219,7 +225,7 @@ def main():
     print("| case | group | truth | discovered | coef. error | catalogue findings | refit/noise | "
           "aggregates matched | force-estimate error 0.1/0.2/0.3 s | correct | s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|", flush=True)
-    gens = [] if args.no_suite else [suite_rows(args.only, args.duration, effects)]
+    gens = [] if args.no_suite else [suite_rows(args.only, args.duration, effects, args.seed)]
     if not args.no_independent:
         gens.append(independent_rows(args.only, effects))
     if args.jobs > 1 and not args.from_json:
@@ -260,6 +266,13 @@ def main():
     if part:
         print("partial explanations (not proposed): " + ", ".join(
             f"{r['case']}: {'; '.join(p['expression'] for p in r['partial'])}" for r in part))
+    const = [(r["case"], t) for r in rows for t in r["tried"] if t.get("constancy")]
+    if const:
+        # Every term that passed the held-out test: its coefficient refitted on the held-out part
+        # alone (discover.constancy); "not constant" ones were not proposed.
+        print("held-out coefficient / fit-part coefficient (z) of the terms that passed the held-out test: " + ", ".join(
+            f"{c}: {t['expression']} {1 + t['constancy']['drift']:.2f} ({t['constancy']['z']:+.1f})"
+            f"{'' if t['constancy']['constant'] else ' NOT CONSTANT'}" for c, t in const))
     secs = [r["seconds"] for r in rows]
     print(f"seconds per case (whole diagnosis): median {np.median(secs):.0f}, max {np.max(secs):.0f}, "
           f"total {np.sum(secs):.0f}")
