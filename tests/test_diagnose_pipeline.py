@@ -190,19 +190,6 @@ def test_pairs_are_tried_among_the_likeliest_and_need_both_members():
 
 def test_no_pair_passing_gives_no_findings():
     from ipb_sim.diagnose.search import Candidate, try_pairs
-    scored = [Candidate(n, (n,), {**_BAD, "fit_improvement": 0.01}) for n in ("a", "b")]
+    scored = [Candidate(n, (n,), _BAD) for n in ("a", "b")]
     findings, trials = try_pairs(_ScriptedEngine({}), "nominal", scored, lambda msg: None)
     assert findings == [] and len(trials) == 1 and not trials[0]["finding"]
-
-
-@pytest.mark.parametrize("support, fits", [((0.0, 0.0, 0.0), []), ((0.01, 0.0005, 0.0), []),
-                                           ((0.01, 0.002, 0.0005), [("a", "b")])])
-def test_only_effects_that_lower_the_fit_error_alone_are_paired(support, fits):
-    # verdict.MIN_FIT_FOR_SECOND_ROUND (0.1 %): below it an effect has no signature to share.
-    from ipb_sim.diagnose.search import Candidate, try_pairs
-    scored = [Candidate(n, (n,), {**_BAD, "fit_improvement": f}) for n, f in zip("abc", support)]
-    engine = _ScriptedEngine({})
-    said = []
-    findings, trials = try_pairs(engine, "nominal", scored, said.append)
-    assert findings == [] and engine.fits == fits and len(trials) == len(fits)
-    assert bool(fits) or "no pairs tried" in said[0]

@@ -204,8 +204,7 @@ def try_pairs(engine, nominal, scored, say):
     """Fit pairs of effects when none alone is a finding.
 
     Pairs are formed from the ``PAIR_POOL`` candidates whose single fits
-    lowered the fit-part error most, among those that lowered it by at least
-    ``verdict.MIN_FIT_FOR_SECOND_ROUND`` (none tried with fewer than two).  A pair is accepted when, against the
+    lowered the fit-part error most.  A pair is accepted when, against the
     nominal refit, it meets every finding criterion (:func:`verdict.is_finding`)
     *and* each of its effects meets them on top of the other one alone (so
     neither rides on its partner).  The pair with the larger held-out gain
@@ -222,15 +221,7 @@ def try_pairs(engine, nominal, scored, say):
         against the nominal refit, and each member's held-out gain on top of
         the other.
     """
-    # As in the greedy search's first round: an effect that alone does not lower the fit-part
-    # error by MIN_FIT_FOR_SECOND_ROUND has no signature to share (on a null recording at the
-    # noise level none has, and six pair fits were half of a 160 s diagnosis).
-    pool = [c for c in sorted(scored, key=lambda c: -c.evidence["fit_improvement"])
-            if c.evidence["fit_improvement"] >= verdict.MIN_FIT_FOR_SECOND_ROUND][:PAIR_POOL]
-    if len(pool) < 2:
-        say(f"no pairs tried: {len(pool)} effect(s) alone lowered the fit-part error by "
-            f">= {100 * verdict.MIN_FIT_FOR_SECOND_ROUND:g} %")
-        return [], []
+    pool = sorted(scored, key=lambda c: -c.evidence["fit_improvement"])[:PAIR_POOL]
     alone = {c.name: c.score for c in pool}
     trials, best = [], None
     for i, a in enumerate(pool):
