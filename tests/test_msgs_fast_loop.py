@@ -203,3 +203,16 @@ def test_watchdog_on_sim_time_is_a_ros_timer_of_the_loop():
     finally:
         node.destroy_node()
         rclpy.shutdown(context=context)
+
+
+def test_watchdog_without_kernel_timer_is_a_ros_timer_of_the_loop(ros_node):
+    # Normal priority: the controller keeps its watchdog in the loop thread with its states.
+    from ipb_msgs.fast_loop import FastLoop
+
+    loop = FastLoop(ros_node)
+    dog = loop.watchdog(0.015, 0.01, lambda: None, kernel=False)
+    try:
+        assert not dog.steady and len(loop._timers) == 1
+        assert loop._timers[0][0].timer_period_ns == 15_000_000
+    finally:
+        loop.stop()

@@ -161,9 +161,13 @@ class FastLoop:
         self._wake()
         return tmr
 
-    def watchdog(self, first, period, callback):
-        """A :class:`Watchdog`: ``callback()`` ``first`` s after its last feed, then every ``period`` s."""
-        dog = Watchdog(self, first, period, callback)
+    def watchdog(self, first, period, callback, kernel=True):
+        """A :class:`Watchdog`: ``callback()`` ``first`` s after its last feed, then every ``period`` s.
+
+        ``kernel``: serve it by a kernel timer in its own thread where it can
+        (see :class:`Watchdog`); False: always a ROS timer of the loop thread.
+        """
+        dog = Watchdog(self, first, period, callback, kernel)
         self._watchdogs.append(dog)
         return dog
 
@@ -283,20 +287,20 @@ class FastLoop:
 class Watchdog:
     """``callback()`` ``first`` s after the last :meth:`feed`, then every ``period`` s until fed again.
 
-    On the steady clock a kernel timer (:class:`ipb_msgs.deadline.Deadline`, its
+    With ``kernel`` (the default), on the steady clock a kernel timer (:class:`ipb_msgs.deadline.Deadline`, its
     own thread at the loop's priority) that :meth:`feed` re-arms without waking
     any thread; on simulated time (``use_sim_time``) a ROS timer of the loop
     that follows ``/clock`` and that :meth:`feed` resets (each reset wakes the
-    loop once).  Armed from creation.  The callback runs under the loop's lock.
+    loop once), as also with ``kernel=False``.  Armed from creation.  The callback runs under the loop's lock.
     """
 
-    def __init__(self, loop, first, period, callback):
+    def __init__(self, loop, first, period, callback, kernel=True):
         self.loop = loop
         self.first_ns, self.period_ns = int(round(first * 1e9)), int(round(period * 1e9))
         self.callback = callback
         self._deadline = self._timer = None
         self._watching = True
-        if not _uses_sim_time(loop.node) and _deadline.available():
+        if kernel and not _uses_sim_time(loop.node) and _deadline.available():
             self._deadline = _deadline.Deadline(self._fire_locked, name=loop.name[:11] + "-wdog",
                                                 priority=loop.realtime_priority)
             self._deadline.arm(self.first_ns, self.period_ns)

@@ -138,8 +138,16 @@ class ControllerNode(Node):
         self.diagnostics = DiagnosticsPublisher(self)
         self.fast = FastLoop(self, "ipb-controller-loop", int(p["realtime_priority"]))
         self.decoder, self.encoder = JointStateDecoder(), JointStateEncoder()
-        # taken and answered in the DDS thread that received it: one wake-up per JointState
-        self.fast.subscribe(JointState, relative(contract.JOINT_STATES), self.on_state, qos.SENSOR, direct=True)
+        # Real-time: each JointState is taken and answered in the DDS thread that received it (one
+        # wake-up per sample) and the watchdog is a kernel timer in its own thread.  At normal
+        # priority on a loaded machine those threads get the CPU independently, so the watchdog
+        # can tick while a state that arrived is not yet delivered; with that path the pendulum
+        # fell in a 5-min HIL run (load 3-8: 0 V stale-input commands in bursts) and in a 5 s HIL
+        # test.  There, states and watchdog share the loop thread (a ROS timer), so a starved
+        # loop takes its queued state before its tick, as before 2026-12-16 evening.
+        self.one_thread_per_sample = int(p["realtime_priority"]) > 0
+        self.fast.subscribe(JointState, relative(contract.JOINT_STATES), self.on_state, qos.SENSOR,
+                            drain=False, direct=self.one_thread_per_sample)
         locked = self.fast.locked  # executor-side callbacks share the loop's state
         self.create_subscription(Bool, relative(contract.LIMIT_LEFT),
                                  locked(lambda m: self.loop.on_limits(left=m.data)), qos.LATCHED, **quiet_sub)
@@ -157,7 +165,8 @@ class ControllerNode(Node):
         # Its first tick comes WATCH_PERIODS after a state (a state a little late is no tick),
         # then one every period as before; each fire is one tick, also when sim time jumped.
         if self.on_arrival:
-            self.watchdog = self.fast.watchdog(WATCH_PERIODS / p["rate"], 1.0 / p["rate"], self.on_timer)
+            self.watchdog = self.fast.watchdog(WATCH_PERIODS / p["rate"], 1.0 / p["rate"], self.on_timer,
+                                               kernel=self.one_thread_per_sample)
         else:
             self.timer = self.fast.timer(1.0 / p["rate"], self.on_timer)
         # not under the loop's lock as a whole: only the report's snapshot is (on_diagnostics)
