@@ -513,8 +513,8 @@ def tolerance_search(z_of, tolerance, start=None, max_runs=AGGREGATE_FIT_MAX_RUN
         try:
             least_squares(residual, x0, bounds=(lo, hi), method="trf", diff_step=0.02,
                           max_nfev=max_runs, kwargs={"budget": max(len(keys) + 2, max_runs // 3)})
-        except StopIteration:
-            pass
+        except (StopIteration, ValueError):  # budget spent, or a first model that failed fixed
+            pass                             # the residual's length wrongly: Nelder-Mead goes on
         step = 0.5
         while True:
             x = best["x"]

@@ -239,3 +239,10 @@ def test_tolerance_search_starts_at_the_given_factors_and_counts_failures_as_far
     fit = cc.tolerance_search(z_of, {"a": (0.5, 2.0)}, {"a": 1.5}, max_runs=20)
     assert calls[0] == {"a": 1.5}
     assert fit["concealed"] and fit["factors"]["a"] <= 1.0
+
+
+def test_tolerance_search_survives_a_failed_first_model_with_several_z():
+    def z_of(f):
+        return None if f["a"] > 1.0 else {"x": 0.5, "y": 0.1}
+    fit = cc.tolerance_search(z_of, {"a": (0.5, 2.0)}, {"a": 1.5}, max_runs=30)
+    assert fit["concealed"] and fit["factors"]["a"] <= 1.0 and set(fit["z"]) == {"x", "y"}
