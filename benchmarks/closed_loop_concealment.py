@@ -29,6 +29,7 @@ import math
 
 import numpy as np
 
+from diagnose_concealment import signed_z, tolerance_search
 from ipb_sim.diagnose.errors import DiagnoseError
 from ipb_sim.plant import PlantError
 
@@ -107,7 +108,7 @@ def _kpi_z(a, b, signed=False):
     for k in a:
         se = float(np.std(a[k], ddof=1) / math.sqrt(BLOCKS))
         d = float(np.mean(a[k]) - np.mean(b[k]))
-        z = d / se if se > 0 else (0.0 if d == 0 else math.copysign(1e6, d))
+        z = signed_z(d, se)
         out[k] = z if signed else abs(z)
     return out
 
@@ -129,21 +130,15 @@ def kpi_fit(case, base="upgraded", tolerance=None, max_runs=KPI_FIT_MAX_RUNS, pr
     """
     from dataclasses import replace
 
-    from diagnose_concealment import tolerance_search
-    from ipb_msgs.rig import load_rig
     from ipb_sim.diagnose.suite import RATE_HZ
     from ipb_control.suite_closed_loop import reference, simulate_case
-    rig = load_rig(base)
-    _, q, t, u, _ = simulate_case(case)
+    _, q, t, u, _ = simulate_case(case, base)
     x_ref = reference(case, t)
     start = balance_start(q, RATE_HZ)
-    twin_case = replace(case, effects=[], perturb=dict(case.perturb))
-    data = rig.to_dict()
 
     def z_of(factors):
-        over = {k: data[k.split(".")[0]][k.split(".")[1]] * f for k, f in factors.items()}
-        try:
-            _, q2, _, u2, _ = simulate_case(twin_case, plant_rig=rig.with_overrides(over))
+        try:  # the case's schedule and seed on the rig file's values times ``factors`` (suite.true_rig)
+            _, q2, _, u2, _ = simulate_case(replace(case, effects=[], perturb=dict(factors)), base)
         except (DiagnoseError, PlantError):  # the law lost the twin (envelope tripped, diverged)
             return None
         s0 = max(start, balance_start(q2, RATE_HZ))

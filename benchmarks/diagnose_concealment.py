@@ -403,7 +403,7 @@ def concealment(effects, rec, score, rms_over_noise):
         by.append("aggregate")
     fit = None
     if effects and not by and not unmeasurable:
-        fit = aggregate_fit(names, rec, score)
+        fit = aggregate_fit(names, rec, score, {m.name: m.sigma_data for m in matches})
         if fit["concealed"]:
             by.append("aggregate_fit")
     return {"residual_ratio": ratio, "residual_concealed": ratio <= NOISE_FACTOR,
@@ -411,15 +411,22 @@ def concealment(effects, rec, score, rms_over_noise):
             "aggregate_fit": fit, "concealed_by": by}
 
 
-def aggregate_fit(names, rec, score, tolerance=None, max_runs=AGGREGATE_FIT_MAX_RUNS):
+def signed_z(d, se):
+    """``d / se``; with no scatter (``se`` 0) 0 when ``d`` is 0, else 1e6 standard errors of ``d``'s sign."""
+    return d / se if se > 0 else (0.0 if d == 0 else math.copysign(1e6, d))
+
+
+def aggregate_fit(names, rec, score, se, tolerance=None, max_runs=AGGREGATE_FIT_MAX_RUNS):
     """Tune the nominal values inside their tolerance until the aggregates ``names`` match the data.
 
     :func:`tolerance_search` over the factors (of the rig file's values;
     ranges ``tolerance``, default :data:`TOLERANCE`) of the free nominal
     parameters the model has, starting from the refit's values, on the z of
-    the paired differences, each over the standard error of the refit's
-    paired blocks (held fixed; no refit covariance: the tuned model is one
-    model, not an estimate).
+    the paired differences, each over ``se[name]``, the standard error of the
+    refit's paired blocks (:class:`AggregateMatch` ``sigma_data``; held fixed:
+    were it re-measured for every tuned model, the search could "match" by
+    making the model scatter more; no refit covariance: the tuned model is
+    one model, not an estimate).
 
     Returns
     -------
@@ -433,11 +440,6 @@ def aggregate_fit(names, rec, score, tolerance=None, max_runs=AGGREGATE_FIT_MAX_
     fresh.add_nominal_params()
     rig_values = fresh.nominal_values()
     keys = [k for k in sorted(tolerance) if k in score.values and rig_values.get(k)]
-    # The standard errors stay those of the refit's paired blocks: were they re-measured for
-    # every tuned model, the search could "match" by making the model scatter more.
-    q_refit = open_loop_prediction(score, rec)
-    se = {n: paired_difference(n, rec.t, rec.q, q_refit, rec.u)[1] for n in names}
-
     def z_of(factors):
         values = dict(score.values)
         values.update({k: rig_values[k] * f for k, f in factors.items()})
@@ -446,8 +448,7 @@ def aggregate_fit(names, rec, score, tolerance=None, max_runs=AGGREGATE_FIT_MAX_
             d = {n: paired_difference(n, rec.t, rec.q, q_model, rec.u)[0] for n in names}
         except ConcealmentError:
             return None
-        return {n: d[n] / se[n] if se[n] > 0 else (0.0 if d[n] == 0 else math.copysign(1e6, d[n]))
-                for n in names}
+        return {n: signed_z(d[n], se[n]) for n in names}
 
     x0 = {k: score.values[k] / rig_values[k] for k in keys}
     return tolerance_search(z_of, {k: tolerance[k] for k in keys}, x0, max_runs)

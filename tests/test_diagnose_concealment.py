@@ -188,10 +188,17 @@ def test_null_case_aggregates_match_and_report_both_criteria(null_steps_case):
     assert [a["aggregate"] for a in tilt["aggregates"]] == ["drift_speed", "mean_angle"]
 
 
+def _paired_se(names, rec, nominal):
+    """The standard errors ``concealment`` hands the aggregate fit: the refit's paired blocks."""
+    q_model = cc.open_loop_prediction(nominal, rec)
+    return {m.name: m.sigma_data for m in cc.compare(names, rec.t, rec.q, q_model, rec.u)}
+
+
 @pytest.mark.slow
 def test_aggregate_fit_starts_at_the_refit_and_conceals_what_it_already_matches(null_steps_case):
     rec, nominal, _ = null_steps_case
-    fit = cc.aggregate_fit(["response_lag", "speed_per_volt"], rec, nominal)
+    names = ["response_lag", "speed_per_volt"]
+    fit = cc.aggregate_fit(names, rec, nominal, _paired_se(names, rec, nominal))
     assert fit["concealed"] and fit["runs"] == 1
     assert set(fit["factors"]) <= set(cc.TOLERANCE)
     assert all(cc.TOLERANCE[k][0] <= f <= cc.TOLERANCE[k][1] for k, f in fit["factors"].items())
@@ -207,7 +214,9 @@ def test_aggregate_fit_cannot_hide_a_lag_beyond_the_tolerance(null_steps_case):
     q = rec.q.copy()
     q[shift:, 0] = rec.q[:-shift, 0]
     q[:shift, 0] = rec.q[0, 0]
-    fit = cc.aggregate_fit(["response_lag"], replace(rec, q=q), nominal, max_runs=60)
+    late = replace(rec, q=q)
+    fit = cc.aggregate_fit(["response_lag"], late, nominal, _paired_se(["response_lag"], late, nominal),
+                           max_runs=60)
     assert not fit["concealed"]
     assert fit["z"]["response_lag"] > cc.Z_TOLERANCE
 

@@ -24,17 +24,19 @@ computes and publishes on each JointState arrival instead of on the timer
 (lower latency when the DAQ's sample clock is the loop's clock); the timer
 then only publishes the 0 V of a stale input, and the law's time is the
 state's stamp (the sample clock), so a PID's dt is the sampling interval; that timer is a
-watchdog each arrival re-arms (:class:`ipb_msgs.fast_loop.Watchdog`: a kernel timer that
-re-arming does not wake; a ROS timer on sim time): its first tick comes 1.5
+watchdog each arrival re-arms (:class:`ipb_msgs.fast_loop.Watchdog`: real-time, a kernel timer
+that re-arming does not wake; otherwise a ROS timer of the loop): its first tick comes 1.5
 periods after a state, then one per period, so the input is stale half a period later than with
 a free-running timer.  ``realtime_priority``
 (default 0, off) puts the loop thread and its DDS threads under ``SCHED_FIFO``
 (:mod:`ipb_msgs.realtime`; docs/control.md).
-The JointState subscription is taken raw (CDR bytes) and answered in the DDS thread that
-received it (a direct subscription of an :class:`ipb_msgs.fast_loop.FastLoop`: one thread
-wake-up per sample; issue 11: the executor and message objects cost most of a core at 1 kHz),
-the control timer runs in the loop's thread, and the executor serves the rest under the loop's
-lock.  No DDS entity may be created after the loop started (see ``FastLoop.start``).
+The JointState subscription is taken raw (CDR bytes) by an :class:`ipb_msgs.fast_loop.FastLoop`
+(issue 11: the executor and message objects cost most of a core at 1 kHz): with
+``realtime_priority`` > 0 it is answered in the DDS thread that received it (a direct
+subscription: one thread wake-up per sample) and the watchdog is a kernel timer; at normal
+priority both run in the loop's thread (see the comment in ``__init__``).  The executor serves
+the rest under the loop's lock.  No DDS entity may be created after the loop started (see
+``FastLoop.start``).
 ``excitation.levels`` / ``.hold`` / ``.dither`` / ``.dither_hold`` / ``.seed``
 (given at start) add set-point steps and a dither (:mod:`ipb_control.excitation`).
 """
@@ -159,9 +161,9 @@ class ControllerNode(Node):
         self.create_service(Trigger, relative(RESET_TOPIC), locked(self.on_reset_service))
         self.add_on_set_parameters_callback(locked(self.on_parameters))
         self.last_status = None
-        # trigger:=state: the timer is a watchdog each arrival re-arms (ipb_msgs.fast_loop.Watchdog: a
-        # kernel timer that re-arming does not wake; a ROS timer on sim time), so a steady stream costs
-        # no timer wake-up (a free-running timer woke the loop a second time in most periods).
+        # trigger:=state: the timer is a watchdog each arrival re-arms (ipb_msgs.fast_loop.Watchdog:
+        # real-time a kernel timer that re-arming does not wake; else a ROS timer of the loop whose
+        # reset wakes it once), not a free-running timer that woke the loop a second time per period.
         # Its first tick comes WATCH_PERIODS after a state (a state a little late is no tick),
         # then one every period as before; each fire is one tick, also when sim time jumped.
         if self.on_arrival:
