@@ -192,7 +192,7 @@ def test_sigint_ends_a_node_cleanly():
     graph = Graph([NodeSpec("ipb_vision", "tracker", {"source": "topic"})]).start()
     time.sleep(4.0)  # let it get into spin
     assert graph.failed() == []
-    codes = graph.stop(grace=5.0)
+    codes = graph.stop()
     assert codes == {"tracker": 0}
 
 

@@ -16,20 +16,21 @@ was ("0.62x real time") and where samples or commands were lost
 (:mod:`ipb_bringup.delivery`).  The run's clock starts at the first
 command: a run in which no command reached the graph fails (exit 1).
 """
-import collections
 import math
 import os
+import signal
 import sys
-import threading
 import time
 
 from ipb_msgs import bag, contract
 from ipb_msgs.dds import apply_loopback_env
 from ipb_msgs.errors import UsageError
+from . import bringup_checks
 from .delivery import delivery_report, read_stats, stats_path
 from .graph import Graph, NodeSpec
 
 IMAGE_TOPIC = contract.CAMERA_IMAGE
+from .monitor import Monitor
 from .summary import summarize
 
 #: The main job: LQR holding the pendulum up on the `upgraded` rig after a 5° disturbance.
@@ -193,7 +194,7 @@ def _literal(text):
         try:
             return yaml.safe_load(text)
         except yaml.YAMLError:
-            raise ValueError(f"--param value {text!r}: not a valid list") from None
+            raise bringup_checks.BringupError(f"--param value {text!r}: not a valid list") from None
     for cast in (int, float):
         try:
             return cast(text)
@@ -202,71 +203,29 @@ def _literal(text):
     return {"true": True, "false": False}.get(text.lower(), text)
 
 
-class _Monitor:
-    """Subscribes to the measurement and command in this process for the status line."""
-
-    def __init__(self):
-        import rclpy
-        from sensor_msgs.msg import JointState
-        from std_msgs.msg import Float64
-        from ipb_msgs import contract, qos
-
-        import rclpy.executors
-
-        rclpy.init()
-        self.rclpy = rclpy
-        self.node = rclpy.create_node("ipb_bringup_monitor")
-        self.state = None
-        self.volts = float("nan")
-        self.commands = 0
-        self.marks = collections.deque(maxlen=64)  # (wall, sample time) twice a second
-        self.node.create_subscription(JointState, contract.JOINT_STATES, self._on_js, qos.SENSOR)
-        self.node.create_subscription(Float64, contract.MOTOR_VOLTAGE, self._on_v, qos.COMMAND)
-        # A spinning thread keeps up with 500 Hz; a spin_once loop would not.
-        self.executor = rclpy.executors.SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _on_js(self, msg):
-        self.state = (msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, msg.position[0],
-                      msg.position[1])
-
-    def _on_v(self, msg):
-        self.volts = msg.data
-        self.commands += 1
-
-    def factor(self):
-        """Sample seconds per wall second over the last ~2 s (nan until known)."""
-        now = time.monotonic()
-        if self.state is not None and (not self.marks or now - self.marks[-1][0] >= 0.25):
-            self.marks.append((now, self.state[0]))
-        recent = [m for m in self.marks if now - m[0] <= 2.0]
-        if len(recent) < 2 or recent[-1][0] <= recent[0][0]:
-            return float("nan")
-        return (recent[-1][1] - recent[0][1]) / (recent[-1][0] - recent[0][0])
-
-    def _spin(self):
-        try:
-            self.executor.spin()
-        except Exception:  # shutdown while spinning
-            pass
-
-    def close(self):
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        self.rclpy.try_shutdown()
-        self.thread.join(timeout=2.0)
-
-
 def default_record(mode):
     """The bag ``ipb bringup MODE`` (and its launch file) records to without ``--record``."""
     return time.strftime(f"out/ipb_{mode}_%Y%m%d_%H%M%S.mcap")
 
 
+def partial_path(record):
+    """Where the recorder writes until the run succeeded (then renamed to ``record``)."""
+    stem, ext = os.path.splitext(record)
+    return stem + ".partial" + (ext or ".mcap")
+
+
+def _interrupt(signum, _frame):
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def _stop_requested(signum, _frame):
+    """A second request while the graph is stopping: it is already being stopped within its budget."""
+
+
 def main(args):
     record = args.record or default_record(args.mode)
-    os.makedirs(os.path.dirname(os.path.abspath(record)), exist_ok=True)
+    state = initial_state(args)
+    bringup_checks.check(args, record, state)  # BringupError: one line, exit 2, nothing started
     log_dir = os.path.splitext(os.path.abspath(record))[0] + "_logs"
     in_lockstep = lockstep(args)  # UsageError: the CLI's one-line error, exit 2
     nodes = graph_nodes(args, record, log_dir)
@@ -274,21 +233,35 @@ def main(args):
         if spec.executable == "viewer":
             check_ports_free(spec.parameters.get("host", "127.0.0.1"),
                              [spec.parameters.get("port", 8765), spec.parameters.get("http_port", 8766)])
+    partial = partial_path(os.path.abspath(record))
+    for spec in nodes:
+        if spec.executable == "recorder":
+            spec.parameters["output"] = partial
     os.makedirs(log_dir, exist_ok=True)
     for node in ("plant", "emulator", "bridge", "recorder"):  # no stale counts from an earlier run
         if os.path.exists(stats_path(log_dir, node)):
             os.unlink(stats_path(log_dir, node))
     apply_loopback_env(args.domain_id)
-    graph = Graph(nodes, domain_id=args.domain_id, log_dir=log_dir).start()
-    mode = "lockstep" if in_lockstep else ("free-running" if args.mode == "sim" else "serial link")
-    print(f"ipb bringup {args.mode} ({mode}): rig {args.rig}, controller {args.controller}, "
-          f"{args.duration:g} s, recording {record} (node logs in {log_dir})", flush=True)
-    monitor = _Monitor()
-    t_first = None
-    failure = None
-    start = wall_end = time.monotonic()
-    t_last = None
+    # SIGTERM and a closed terminal (SIGHUP) stop the graph as Ctrl-C does
+    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     try:
+        return _run(args, record, partial, log_dir, nodes, in_lockstep)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _run(args, record, partial, log_dir, nodes, in_lockstep):
+    graph = Graph(nodes, domain_id=args.domain_id, log_dir=log_dir)
+    monitor = None
+    t_first = t_last = failure = interrupted = None
+    start = wall_end = time.monotonic()
+    try:
+        graph.start()
+        mode = "lockstep" if in_lockstep else ("free-running" if args.mode == "sim" else "serial link")
+        print(f"ipb bringup {args.mode} ({mode}): rig {args.rig}, controller {args.controller}, "
+              f"{args.duration:g} s, recording {record} (node logs in {log_dir})", flush=True)
+        monitor = Monitor()
         # The run's clock starts with the first command answering a sample: node start-up
         # takes seconds on a loaded machine, and a run that never commanded is no run.
         deadline = time.monotonic() + args.start_timeout
@@ -320,38 +293,62 @@ def main(args):
                 print(f"  t={t - t_first:6.2f} s  x={x:+.4f} m  theta={math.degrees(th):+8.2f}° "
                       f"(from upright {dev:+7.2f}°)  V={monitor.volts:+6.2f}{speed}", flush=True)
             time.sleep(min(0.05, max(0.0, wall_limit - (time.monotonic() - start))))
+    except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM, SIGHUP: stop the graph and report
+        interrupted = str(exc) or "SIGINT"
     finally:
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # the stop runs to its end
+            signal.signal(sig, _stop_requested)
         wall_end = time.monotonic()
-        commands = monitor.commands
+        commands = monitor.commands if monitor is not None else 0
         try:
-            monitor.close()
+            if monitor is not None:
+                monitor.close()
         finally:
             codes = graph.stop(first=("plant", "emulator", "bridge"))
-    print(f"stopped: {', '.join(f'{k} exit {v}' for k, v in codes.items())}")
+    stopped = ", ".join(f"{k} exit {v}" for k, v in codes.items())
+    if graph.killed:
+        stopped += f"; killed {', '.join(graph.killed)} (did not stop on SIGINT/SIGTERM)"
+    print(f"stopped: {stopped}")
+    if interrupted:
+        print(f"ipb bringup: interrupted ({interrupted}); the graph is stopped", file=sys.stderr)
     if failure:
         print(f"ipb bringup: error: {failure}; see {log_dir}", file=sys.stderr)
-    if not os.path.exists(record):
+    code = 130 if interrupted else 1 if failure else 0
+    return _report(record, partial, log_dir, codes, commands, failure, interrupted, code,
+                   wall_end - start, (t_last - t_first) if t_first is not None and t_last is not None else None)
+
+
+def _report(record, partial, log_dir, codes, commands, failure, interrupted, code, wall_s, sim_s):
+    """Summary of the bag; it gets its name only when the run succeeded (else stays ``.partial``)."""
+    if not os.path.exists(partial):
         print(f"ipb bringup: error: no bag written ({record})", file=sys.stderr)
-        return 1
+        return code or 1
+    if not failure and codes.get("recorder") == 0 and (commands or interrupted):
+        os.replace(partial, record)
+        path = record
+    else:
+        path = partial
     try:
-        text, _ = summarize(record)
+        text, facts = summarize(path)
     except bag.BagError as exc:  # a killed recorder leaves its last chunk incomplete
-        text = summarize_incomplete(record, codes.get("recorder"), exc)
+        text, facts = summarize_incomplete(path, codes.get("recorder"), exc), None
         if not failure:  # else the early exit was already reported in one line
-            failure = f"the recorder (exit {codes.get('recorder')}) did not close {record}"
+            failure = f"the recorder (exit {codes.get('recorder')}) did not close {path}"
             print(f"ipb bringup: error: {failure}", file=sys.stderr)
-    sim_s = (t_last - t_first) if t_first is not None and t_last is not None else None
     try:
-        stamps = bag.read_joint_states(record)[0]
+        stamps = bag.read_joint_states(path)[0]
     except bag.BagError:
         stamps = None
-    delivery, _ = delivery_report(read_stats(log_dir), wall_s=wall_end - start, sim_s=sim_s,
-                                  recorded_stamps=stamps)
+    delivery, _ = delivery_report(read_stats(log_dir), wall_s=wall_s, sim_s=sim_s, recorded_stamps=stamps)
     print("\nSummary: " + text + (" " + delivery if delivery else ""))
-    if not failure and commands == 0:
+    if not failure and not interrupted and commands == 0:
         failure = "no command reached the graph"
         print(f"ipb bringup: error: {failure}; see {log_dir}", file=sys.stderr)
-    return 1 if failure else 0
+    if path == partial and facts is not None and not sum(facts["messages"].values()):
+        os.unlink(partial)  # an empty stub says nothing: no file rather than a misleading one
+    elif path == partial:
+        print(f"(the run failed: the bag stays at {partial}, not {record})")
+    return code or (1 if failure else 0)
 
 
 def summarize_incomplete(record, recorder_code, exc):

@@ -1,47 +1,85 @@
 """The one ``main`` every ipb node uses (ros2/examples style).
 
 It puts DDS on loopback before rclpy starts (see :mod:`ipb_msgs.dds`), builds
-the node, spins it and shuts down quietly on Ctrl-C or external shutdown.
+the node, spins it and shuts down quietly on SIGINT, SIGTERM or external
+shutdown, with no traceback.
 
+Stops go through one path (:class:`ipb_msgs.lifeline.Stopper`), not rclpy's
+signal handlers: those shut the context down inside the signal, so a node
+could no longer publish its last 0 V, and Python's own SIGINT handler raised
+``KeyboardInterrupt`` wherever the main thread was (inside ``destroy_node``,
+when the terminal and ``ros2 launch`` both sent SIGINT).  On a stop request
+the stopper thread calls the node's ``on_stop()`` (the controller commands
+0 V, the DAQ bridge brakes) while the context is still up, then shuts the
+context down; ``rclpy.spin`` returns, ``close()`` finishes the node's files
+and the node is destroyed once.  When the launcher of the graph died
+(:mod:`ipb_msgs.lifeline`), the process ends right after ``close()`` and
+within :data:`ipb_msgs.lifeline.DEATH_BUDGET_S` in any case.
 """
 import gc
 import sys
 
 from .dds import apply_loopback_env
+from .lifeline import Stopper
 
 
 def spin_node(node_class, args=None):
-    """Create ``node_class()`` and spin it until interrupted; returns the exit code."""
+    """Create ``node_class()`` and spin it until stopped; returns the exit code."""
     apply_loopback_env()
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
 
-    node = None
+    holder = {}
+
+    def on_stop(reason):
+        node = holder.get("node")
+        if node is not None and hasattr(node, "on_stop"):
+            node.on_stop()
+        rclpy.try_shutdown()  # wakes the executor: rclpy.spin returns
+
+    stopper = Stopper(on_stop).install()
     # Jazzy's rclpy.init() is not yet a context manager (that came in Kilted).
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    code = 0
     try:
-        node = node_class()
+        if stopper.reason is None:
+            holder["node"] = node_class()
         # Everything imported and built so far (numpy, scipy, numba, the rig) lives for the
         # whole run: move it out of the collector's reach, so a full collection is not a
         # 100 ms stall in the middle of a 1 kHz loop.
         gc.collect()
         gc.freeze()
-        rclpy.spin(node)
+        if stopper.reason is None and "node" in holder:
+            rclpy.spin(holder["node"])
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
-        # SIGINT/SIGTERM shut the context down while a callback was publishing
+        # A stop shut the context down while a callback was publishing
         # ("publisher's context is invalid"): that is a clean stop, anything else is not.
-        if rclpy.ok():
+        if stopper.reason is None:
             raise
     finally:
-        # Nodes that hold files (the recorder) finish them here, also on SIGINT/SIGTERM.
-        if node is not None:
-            if hasattr(node, "close"):
-                node.close()
-            node.destroy_node()
+        node = holder.pop("node", None)
+        code = _finish(node, stopper)
         rclpy.try_shutdown()
-    return 0
+    return code
+
+
+def _finish(node, stopper):
+    """``close()`` (files), then ``destroy_node()`` once; returns the exit code."""
+    code = 0
+    if node is None:
+        return code
+    try:
+        if hasattr(node, "close"):  # nodes that hold files (the recorder) finish them here
+            node.close()
+    except OSError as exc:  # e.g. its output folder was removed under it
+        print(f"{node.get_name()}: could not finish: {exc}", file=sys.stderr, flush=True)
+        code = 1
+    stopper.finished(code)  # the launcher is gone: nothing to tell the graph, exit now
+    node.destroy_node()
+    return code
 
 
 def run(node_class):

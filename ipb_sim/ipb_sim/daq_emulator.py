@@ -134,6 +134,8 @@ class FirmwareEmulator:
         self.rx = P.FrameParser(lengths=dict(P.COMMAND_PAYLOAD_LEN), sequenced=False,
                                 start_synced=True)
         self.rejected = 0
+        self.brake_commands = 0   # BRAKE commands accepted (a host that stops brakes first)
+        self.last_command = None  # type of the last accepted command (protocol.CMD_*)
         self.seq = 0
         self.driver_fault = False
         self._last_us = now_us & 0xFFFFFFFF
@@ -157,8 +159,12 @@ class FirmwareEmulator:
             cmd = P.unpack_command(payload)
             if not self.safety.command(cmd, now_us & 0xFFFFFFFF, self.cart.count):
                 self.rejected += 1
-            elif cmd.type == P.CMD_SET_VOLTAGE:
+                continue
+            self.last_command = cmd.type
+            if cmd.type == P.CMD_SET_VOLTAGE:
                 self.holding = False
+            elif cmd.type == P.CMD_BRAKE:
+                self.brake_commands += 1
 
     @property
     def rx_bad(self):

@@ -19,11 +19,13 @@ import argparse
 import json
 import math
 import os
-import signal
 import sys
 import time
 import tty
 from dataclasses import asdict, dataclass
+
+from ipb_daq import protocol as P
+from ipb_msgs.lifeline import Stopper
 
 from .daq_emulator import EmulatorError, FirmwareEmulator
 
@@ -74,6 +76,35 @@ class PtyEndpoint:
                 pass
 
 
+class StopWhenHostDone:
+    """``run``'s stop test: after a stop request (or the launcher's death), the host's BRAKE.
+
+    The real firmware outlives its host; the emulator plays it, so when the
+    graph stops (the DAQ bridge with it) it keeps serving until the bridge
+    has braked the motor, or :data:`LINGER_S` passed (within the lifeline's
+    budget when the launcher died).
+    """
+
+    LINGER_S = 0.25
+
+    def __init__(self, emulator, stopping):
+        self.emulator, self.stopping = emulator, stopping
+        self.asked_at = self.brakes_then = None
+
+    def __call__(self):
+        if not self.stopping:
+            return False
+        if self.asked_at is None:
+            self.asked_at, self.brakes_then = time.monotonic(), self.emulator.brake_commands
+        return (self.emulator.brake_commands > self.brakes_then
+                or time.monotonic() - self.asked_at >= self.LINGER_S)
+
+
+#: protocol command type -> name (the exit line and the stats file say which came last).
+COMMAND_NAMES = {P.CMD_SET_VOLTAGE: "SET_VOLTAGE", P.CMD_BRAKE: "BRAKE", P.CMD_CLEAR_LATCH: "CLEAR_LATCH",
+                 P.CMD_START_HOMING: "START_HOMING"}
+
+
 def wall_us():
     """Firmware clock of the emulator: wall-clock microseconds modulo 2**32."""
     return (time.time_ns() // 1000) & 0xFFFFFFFF
@@ -121,6 +152,8 @@ class RunStats:
         return self.sent / self.rate / self.wall_s if self.wall_s > 0 else float("nan")
 
     def describe(self):
+        if not math.isfinite(self.realtime_factor):
+            return f"{self.sent} frames (no real-time factor)"
         return (f"{self.sent} frames, ran at {self.realtime_factor:.2f}x real time "
                 f"({self.slips} stalls longer than the catch-up burst, {self.slipped_s:.3f} s slipped)")
 
@@ -240,25 +273,31 @@ def main(argv=None):
         print(f"ipb_sim emulator: error: {exc}", file=sys.stderr)
         return 2
     stopping = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stopping.append(True))
+    Stopper(stopping.append).install()
     endpoint = PtyEndpoint(args.link or None)
     print(f"ipb_sim emulator: rig {emu.rig.name}, {args.rate:g} Hz on {endpoint.path}"
           + (f" (link {args.link})" if args.link else ""), flush=True)
     late = Lateness()
     try:
-        stats = run(emu, endpoint, args.rate, args.duration, stop=lambda: bool(stopping), lateness=late)
+        stats = run(emu, endpoint, args.rate, args.duration, stop=StopWhenHostDone(emu, stopping),
+                    lateness=late)
     finally:
         endpoint.close()
     print(f"ipb_sim emulator: {stats.describe()}, {endpoint.dropped_bytes} bytes dropped, "
-          f"{emu.rx.stats.frames_ok} commands, rx_bad {emu.rx_bad}, write lateness "
+          f"{emu.rx.stats.frames_ok} commands ({emu.brake_commands} BRAKE, last "
+          f"{COMMAND_NAMES.get(emu.last_command, 'none')}), rx_bad {emu.rx_bad}, write lateness "
           f"p50 {late.percentile(50) * 1e6:.0f} us p99 {late.percentile(99) * 1e6:.0f} us", flush=True)
     if args.stats_file:  # read by `ipb bringup` for its delivery summary
         facts = dict(asdict(stats), realtime_factor=stats.realtime_factor, commands=emu.rx.stats.frames_ok,
                      dropped_bytes=endpoint.dropped_bytes, rx_bad=emu.rx_bad,
+                     brake_commands=emu.brake_commands, last_command=COMMAND_NAMES.get(emu.last_command),
                      lateness_p99_s=late.percentile(99))
-        with open(args.stats_file, "w") as f:
-            json.dump(facts, f)
+        try:
+            with open(args.stats_file, "w") as f:
+                json.dump(facts, f)
+        except OSError as exc:  # e.g. the run's folder was removed under it
+            print(f"ipb_sim emulator: could not write {args.stats_file}: {exc.strerror}", file=sys.stderr)
+            return 1
     return 0
 
 

@@ -98,7 +98,9 @@ class Pacer:
         return (s1 - s0) / (w1 - w0) if w1 > w0 else math.nan
 
     def describe(self):
-        """One line: the factor, slips and late samples."""
+        """One line: the factor, slips and late samples ("0 samples" before the first one, not nan)."""
+        if not math.isfinite(self.realtime_factor):
+            return "0 samples paced (no real-time factor)"
         return (f"ran at {self.realtime_factor:.2f}x real time ({self.sim_t:.2f} s of sim time; "
                 f"clock slipped {self.slips} times, {self.slipped_wall:.2f} s in all; "
                 f"{self.late} samples left late)")

@@ -321,6 +321,11 @@ class ControllerNode(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
+    def on_stop(self):
+        """A stop (or the launcher's death): no law any more, and 0 V while the context is up."""
+        self.fast.stop()
+        self.pub.publish(encode_float64(0.0))
+
     def close(self):
         """Stop the loop thread before the node's handles go (``ipb_msgs.node_main``)."""
         self.fast.stop()

@@ -151,6 +151,11 @@ class BridgeNode(Node):
         level, text = self.judge.judge(values, self.now_s())
         self.diagnostics.publish("serial link", level, text, values, hardware_id=self.link.port)
 
+    def on_stop(self):
+        """A stop (or the launcher's death): forward no more voltages and brake the motor now."""
+        self.fast.stop()
+        self.link.write(self.policy.brake(self.now_s()))
+
     def close(self):
         self.fast.stop()
         self.link.stop()
