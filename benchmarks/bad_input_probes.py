@@ -76,6 +76,22 @@ PROBES = [
 ]
 
 
+# ---- bringup: checked before any node starts (issue 21 part 3; owner: the bringup lifecycle work) ----
+#: ``ipb bringup`` probes: every one must fail in validation, exit 2 with one line, start nothing.
+BRINGUP_PROBES = [
+    (f"bringup {' '.join(extra)}", ["bringup", mode, *extra, "--record", "{dir}/bringup_probe.mcap"], "error")
+    for mode, extra in (
+        ("sim", ["--rate", "0"]), ("sim", ["--rate", "nan"]), ("sim", ["--rate", "1e9"]),
+        ("sim", ["--controller", "nosuch"]), ("sim", ["--rig", "nosuch"]), ("sim", ["--rig", "{binary}"]),
+        ("sim", ["--rig", "{bomb}"]), ("sim", ["--theta0", "nan"]), ("sim", ["--initial-state", "nan,0,0,0"]),
+        ("sim", ["--start-timeout", "0"]), ("sim", ["--domain-id", "999"]), ("sim", ["--domain-id", "-1"]),
+        ("sim", ["--duration", "-1"]), ("sim", ["--duration", "nan"]), ("sim", ["--param", "controller:x=[1,"]),
+        ("hil", ["--port", "/dev/ttyNOPE0"]))
+] + [("bringup --record onto an existing bag", ["bringup", "sim", "--record", "{rec}"], "error")]
+PROBES += BRINGUP_PROBES
+# ---- end of the bringup block ----
+
+
 def _write_recording(path, n=1500, rate=500.0, nan_rows=(), theta_nan_everywhere=False):
     """A pendulum swinging at 0.7 Hz plus its voltage, written with ipb_msgs.bag (no ipb_sim)."""
     from ipb_msgs import bag, contract

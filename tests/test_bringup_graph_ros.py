@@ -187,13 +187,22 @@ def test_calibration_homes_through_the_daq_latch(tmp_path, ros_env, ros_node):
     assert results[0]["track_length_m"] == pytest.approx(1.48, abs=0.005)
 
 
-def test_sigint_ends_a_node_cleanly():
-    """SIGINT (what Graph.stop sends first) ends a node with exit code 0, not by escalation."""
-    graph = Graph([NodeSpec("ipb_vision", "tracker", {"source": "topic"})]).start()
-    time.sleep(4.0)  # let it get into spin
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize("spec", [NodeSpec("ipb_vision", "tracker", {"source": "topic"}),
+                                  NodeSpec("ipb_control", "controller", {"controller": "lqr", "rig": "thesis"})],
+                         ids=["tracker", "controller"])
+def test_a_stop_signal_ends_a_node_cleanly(spec, sig, tmp_path):
+    """SIGINT or SIGTERM alone ends a node with exit code 0 and no traceback, not by escalation."""
+    graph = Graph([spec], log_dir=str(tmp_path)).start()
+    log = tmp_path / f"{spec.executable}.log"
+    end = time.monotonic() + 60
+    while time.monotonic() < end and "[INFO]" not in log.read_text():  # built and spinning
+        time.sleep(0.1)
     assert graph.failed() == []
+    os.killpg(graph.pids[0], sig)
     codes = graph.stop()
-    assert codes == {"tracker": 0}
+    assert codes == {spec.executable: 0} and graph.killed == []
+    assert "Traceback" not in log.read_text()
 
 
 def test_plant_publishes_sim_clock(ros_node):

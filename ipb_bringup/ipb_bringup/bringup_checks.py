@@ -61,12 +61,12 @@ def check_state(values):
 
 def check_law(name):
     """The control law, against the plug-in registry (built-ins, entry points, module:Class)."""
-    from ipb_control.plugin import ControllerError, controller_class, registered_names
+    from ipb_control.plugin import ControllerError, controller_class
 
     try:
         controller_class(name)
-    except ControllerError as exc:
-        raise BringupError(f"--controller {name!r}: {exc} (have: {', '.join(registered_names())})") from None
+    except ControllerError as exc:  # says which laws there are
+        raise BringupError(f"--controller: {exc}") from None
 
 
 def check_rig(name):

@@ -163,6 +163,10 @@ class Stopper:
         self.reason, self.launcher_died = reason, died
         if died:
             self._force_exit_later()
+        # in a thread of its own, so that the watcher still sees a second request or the death
+        threading.Thread(target=self._call_on_stop, args=(reason,), name="ipb-stop", daemon=True).start()
+
+    def _call_on_stop(self, reason):
         try:
             self.on_stop(reason)
         except Exception as exc:  # noqa: BLE001 - the stop must go on
