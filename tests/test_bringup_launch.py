@@ -1,8 +1,8 @@
 """The launch files: ``ipb bringup``'s defaults and nodes, loaded without launch_ros.
 
-``ros2 launch`` itself cannot run on a pip-only machine (see docs/ros.md), so the launch
-files are correct by construction: they declare ``ipb bringup``'s options with its parser's
-defaults and start the NodeSpecs of :func:`ipb_bringup.cli_bringup.graph_nodes`.
+The launch files are correct by construction: they declare ``ipb bringup``'s options with
+its parser's defaults and start the NodeSpecs of :func:`ipb_bringup.cli_bringup.graph_nodes`.
+``ros2 launch`` itself runs in tests/test_bringup_ros2_launch.py.
 """
 import argparse
 import importlib.util
@@ -73,9 +73,17 @@ def test_vision_launch_is_the_camera_and_tracker_of_bringup_sim_vision(tmp_path)
     assert [s.executable for s in specs] == ["camera", "tracker"]
 
 
+def _ros2_sources():
+    spec = importlib.util.spec_from_file_location("prepare_ros2", LAUNCH_DIR.parents[1] / "scripts" / "prepare_ros2.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.sources()
+
+
 @pytest.mark.parametrize("mode", MODES)
 def test_launch_description_builds_where_launch_ros_exists(mode):
-    pytest.importorskip("launch_ros", reason="launch_ros needs composition_interfaces (no wheel)")
+    if _ros2_sources() is None:  # with ../shared/ros2, scripts/setup.sh prepared launch_ros: no skip
+        pytest.importorskip("launch_ros", reason="no launch_ros and no ../shared/ros2 to prepare it from")
     description = _load(mode).generate_launch_description()
     names = {a.name for a in description.entities if hasattr(a, "default_value")}
     assert "namespace" in names

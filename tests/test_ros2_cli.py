@@ -6,8 +6,8 @@ without them the test is skipped.  They are pip-installed once into a target dir
 kept in the venv (keyed by the archives' hash), and the six packages are ``colcon build``-t
 into an install tree once per session; every command then runs with that tree on
 ``AMENT_PREFIX_PATH``/``PYTHONPATH`` exactly as after ``source install/setup.bash``.
-``ros2 launch`` cannot run on a pip-only machine (launch_ros needs composition_interfaces,
-which has no wheel; see ../shared/ros2/README.md).
+``ros2 launch`` (launch_ros needs composition_interfaces, which has no wheel) is prepared by
+scripts/setup.sh (scripts/prepare_ros2.py) and tested in test_bringup_ros2_launch.py.
 """
 import hashlib
 import os

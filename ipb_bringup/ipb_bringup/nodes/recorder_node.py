@@ -12,6 +12,7 @@ their publishers' counts.  Each topic's offered QoS goes into the bag.
 """
 import collections
 import json
+import os
 import time
 
 from rclpy.node import Node
@@ -49,6 +50,8 @@ class RecorderNode(Node):
         self.exclude = set(param("exclude", [""])) - {""}
         period = param("discovery_period", 0.2)
         self.stats_file = param("stats_file", "")
+        folder = os.path.dirname(os.path.abspath(self.output))
+        os.makedirs(folder, exist_ok=True)  # ros2 launch's default out/ need not exist yet
         self.bag = BagWriter(self.output)
         self.subs = {}
         self.counts = collections.Counter()
