@@ -199,6 +199,7 @@ def bringup_recorder_killed(folder, duration=6.0):
     import psutil
 
     record = Path(folder) / "killed.mcap"
+    written = Path(folder) / "killed.partial.mcap"  # the recorder's name for it until the run succeeded
     start = time.monotonic()
     proc = subprocess.Popen([sys.executable, "-m", "ipb_bringup.cli", "bringup", "sim", "--duration",
                              str(duration), "--record", str(record), "--quiet"],
@@ -206,7 +207,7 @@ def bringup_recorder_killed(folder, duration=6.0):
     killed = False
     end = time.monotonic() + 120
     while proc.poll() is None and time.monotonic() < end and not killed:
-        if record.exists() and record.stat().st_size > 200_000:
+        if written.exists() and written.stat().st_size > 200_000:
             for child in psutil.Process(proc.pid).children(recursive=True):
                 if "recorder" in " ".join(child.cmdline()):
                     child.send_signal(signal.SIGKILL)

@@ -109,3 +109,25 @@ def test_param_for_the_bridge_in_sim_mode_is_a_usage_error(tmp_path):
     cli_bringup, args = _graph_args(["sim", "--param", "bridge:realtime_priority=10"])
     with pytest.raises(UsageError, match="only in hil mode"):
         cli_bringup.graph_nodes(args, str(tmp_path / "r.mcap"))
+
+
+@pytest.mark.parametrize("record, partial", [("out/run.mcap", "out/run.partial.mcap"), ("run", "run.partial.mcap"),
+                                             ("/a.b/run.v2.mcap", "/a.b/run.v2.partial.mcap")])
+def test_the_recorder_writes_a_partial_name_until_the_run_succeeded(record, partial):
+    from ipb_bringup.cli_bringup import partial_path
+
+    assert partial_path(record) == partial
+
+
+def test_a_killed_recorders_partial_bag_is_recovered_beside_the_bag_asked_for(tmp_path):
+    from ipb_bringup.cli_bringup import summarize_incomplete
+    from ipb_msgs import bag, contract
+
+    written = tmp_path / "run.partial.mcap"
+    writer = bag.BagWriter(written, chunk_size=256)
+    for k in range(50):
+        writer.write_joint_state(contract.JOINT_STATES, 0.01 * k, [0.0, 3.1])
+    writer._stream.close()  # killed: chunks on disk, no summary or footer
+    text = summarize_incomplete(str(tmp_path / "run.mcap"), -9, "truncated", written=str(written))
+    assert text.startswith(f"The recorder (exit -9) did not close {written}; recovered ")
+    assert (tmp_path / "run_recovered.mcap").exists() and not (tmp_path / "run.mcap").exists()

@@ -331,7 +331,7 @@ def _report(record, partial, log_dir, codes, commands, failure, interrupted, cod
     try:
         text, facts = summarize(path)
     except bag.BagError as exc:  # a killed recorder leaves its last chunk incomplete
-        text, facts = summarize_incomplete(path, codes.get("recorder"), exc), None
+        text, facts = summarize_incomplete(record, codes.get("recorder"), exc, written=path), None
         if not failure:  # else the early exit was already reported in one line
             failure = f"the recorder (exit {codes.get('recorder')}) did not close {path}"
             print(f"ipb bringup: error: {failure}", file=sys.stderr)
@@ -351,16 +351,19 @@ def _report(record, partial, log_dir, codes, commands, failure, interrupted, cod
     return code or (1 if failure else 0)
 
 
-def summarize_incomplete(record, recorder_code, exc):
+def summarize_incomplete(record, recorder_code, exc, written=None):
     """Summary of a bag the recorder did not close: recover it beside ``record`` and summarize that.
 
-    Returns the summary text, saying first what was recovered (or that
-    nothing could be, and why).
+    ``written`` is the file the recorder wrote (``record`` itself, or its
+    partial name, :func:`partial_path`); the recovered bag is
+    ``<record>_recovered.mcap``.  Returns the summary text, saying first what
+    was recovered (or that nothing could be, and why).
     """
+    written = written or record
     fixed = os.path.splitext(record)[0] + "_recovered.mcap"
-    why = f"The recorder (exit {recorder_code}) did not close {record}"
+    why = f"The recorder (exit {recorder_code}) did not close {written}"
     try:
-        n = bag.recover(record, fixed)
+        n = bag.recover(written, fixed)
         text, _ = summarize(fixed)
     except bag.BagError as again:
         return f"{why} and nothing is recoverable ({again}; reading it: {exc})."
