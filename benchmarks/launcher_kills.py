@@ -1,7 +1,8 @@
 """Kill ``ipb bringup``'s launcher every way it can die and count the node processes left.
 
-Scenarios (issue 21): ``sigkill`` (SIGKILL to the launcher), ``int-term``
-(SIGINT to the launcher's process group, SIGTERM 2 s later), ``rm-output``
+Scenarios (issue 21): ``sigkill`` (SIGKILL to the launcher), ``sigterm``
+(SIGTERM to the launcher alone), ``int-term`` (SIGINT to the launcher's
+process group, SIGTERM 2 s later), ``rm-output``
 (the output folder removed mid-run, then SIGINT).  Modes: ``sim``,
 ``sim-view`` (with the viewer on free ports) and ``hil`` (emulator + DAQ
 bridge; the emulator's stats say whether it saw the motor braked).  Each
@@ -30,10 +31,10 @@ import time
 from pathlib import Path
 
 MODES = {"sim": ["sim"], "sim-view": ["sim", "--view"], "hil": ["hil"]}
-SCENARIOS = ("sigkill", "int-term", "rm-output")
+SCENARIOS = ("sigkill", "sigterm", "int-term", "rm-output")
 #: how long the graph may take to go: the issue's 1 s after the launcher's death, and
 #: 5 s (the stop budget) + 1 s after a stop request
-DEADLINE_S = {"sigkill": 1.0, "int-term": 6.0, "rm-output": 6.0}
+DEADLINE_S = {"sigkill": 1.0, "sigterm": 6.0, "int-term": 6.0, "rm-output": 6.0}
 START_TIMEOUT_S = 120.0
 
 
@@ -133,8 +134,8 @@ def run_once(mode, scenario, folder, env=None):
     result = {"mode": mode, "scenario": scenario, "started": launcher.wait_running()}
     procs = launcher.graph()
     result["nodes"] = sorted(_name(p) for p in procs)
-    if scenario == "sigkill":
-        os.kill(launcher.proc.pid, signal.SIGKILL)
+    if scenario in ("sigkill", "sigterm"):
+        os.kill(launcher.proc.pid, signal.SIGKILL if scenario == "sigkill" else signal.SIGTERM)
         t0 = time.monotonic()
     elif scenario == "int-term":
         os.killpg(launcher.proc.pid, signal.SIGINT)

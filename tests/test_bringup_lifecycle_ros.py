@@ -1,8 +1,8 @@
 """No node outlives ``ipb bringup``'s launcher, however it ends (issue 21).
 
 Runs the scenarios of benchmarks/launcher_kills.py once each: SIGKILL of
-the launcher (nothing of the graph left 1 s later), SIGINT to its process
-group then SIGTERM 2 s later, and the output folder removed mid-run then
+the launcher (nothing of the graph left 1 s later), SIGTERM to the launcher
+alone, SIGINT to its process group then SIGTERM 2 s later, and the output folder removed mid-run then
 SIGINT (nothing left 6 s later: the 4.5 s stop budget and a margin).  On
 ``hil`` the emulator must have seen the motor braked.  The waits are polls
 bounded by those deadlines (the issue's targets), not sleeps.
@@ -21,10 +21,11 @@ _SPEC.loader.exec_module(kills)
 
 slow = pytest.mark.slow
 CASES = [("sim", "sigkill"), ("hil", "sigkill"), pytest.param("sim-view", "sigkill", marks=slow),
+         ("sim", "sigterm"), pytest.param("hil", "sigterm", marks=slow),
          ("sim", "int-term"), pytest.param("hil", "int-term", marks=slow),
          pytest.param("sim-view", "int-term", marks=slow),
          ("sim", "rm-output"), pytest.param("hil", "rm-output", marks=slow)]
-LAUNCHER_EXIT = {"sigkill": -9, "int-term": 130, "rm-output": 130}
+LAUNCHER_EXIT = {"sigkill": -9, "sigterm": 130, "int-term": 130, "rm-output": 130}
 
 
 @pytest.mark.parametrize("mode, scenario", CASES)
