@@ -110,19 +110,27 @@ def alive(procs):
     return left
 
 
-def wait_gone(procs, deadline_s):
-    """Poll until every process of ``procs`` is gone or ``deadline_s`` passed: ``(left, seconds)``."""
+def wait_gone(procs, deadline_s, gone_at=None):
+    """Poll until every process of ``procs`` is gone or ``deadline_s`` passed: ``(left, seconds)``.
+
+    ``gone_at``, a dict, receives ``{pid: seconds}`` of each exit seen.
+    """
     start = time.monotonic()
     left = alive(procs)
     while left and time.monotonic() - start < deadline_s:
         time.sleep(0.01)
-        left = alive(left)
+        still = alive(left)
+        if gone_at is not None:
+            gone_at.update({p.pid: time.monotonic() - start for p in left if p not in still})
+        left = still
     return left, time.monotonic() - start
 
 
 def _name(p):
     try:
         cmd = p.cmdline()
+        if "ipb_msgs.lifeline" in cmd:
+            return "reaper"
         return cmd[cmd.index("run") + 2] if "run" in cmd else " ".join(cmd[:3])
     except Exception:  # noqa: BLE001 - gone meanwhile
         return str(p.pid)
@@ -131,9 +139,19 @@ def _name(p):
 def run_once(mode, scenario, folder, env=None):
     """One launch and kill; returns a dict of what happened (``left`` = names of processes left)."""
     launcher = Launcher(mode, folder, env)
+    try:
+        return _kill_and_watch(launcher, mode, scenario)
+    finally:  # interrupted: nothing of this run may stay behind
+        if launcher.proc.poll() is None:
+            os.killpg(launcher.proc.pid, signal.SIGKILL)
+            launcher.proc.wait(10)
+
+
+def _kill_and_watch(launcher, mode, scenario):
     result = {"mode": mode, "scenario": scenario, "started": launcher.wait_running()}
     procs = launcher.graph()
-    result["nodes"] = sorted(_name(p) for p in procs)
+    names = {p.pid: _name(p) for p in procs}
+    result["nodes"] = sorted(n for n in names.values() if n != "reaper")
     if scenario in ("sigkill", "sigterm"):
         os.kill(launcher.proc.pid, signal.SIGKILL if scenario == "sigkill" else signal.SIGTERM)
         t0 = time.monotonic()
@@ -149,9 +167,12 @@ def run_once(mode, scenario, folder, env=None):
         time.sleep(0.5)  # the graph runs on without its folder for a moment
         os.kill(launcher.proc.pid, signal.SIGINT)
         t0 = time.monotonic()
-    left, _ = wait_gone(procs, DEADLINE_S[scenario] - (time.monotonic() - t0))
+    gone_at, waited = {}, time.monotonic() - t0
+    left, _ = wait_gone(procs, DEADLINE_S[scenario] - waited, gone_at)
     result["seconds"] = time.monotonic() - t0
-    result["left"] = sorted(_name(p) for p in left)
+    # the nodes alone (the reaper waits REAP_AFTER_S before it looks, then goes too)
+    result["nodes_seconds"] = waited + max((t for pid, t in gone_at.items() if names[pid] != "reaper"), default=0.0)
+    result["left"] = sorted(names[p.pid] for p in left)
     for p in left:  # never leave them running, whatever the result
         try:
             p.kill()
@@ -182,6 +203,8 @@ def main(argv=None):
     from ipb_msgs.dds import loopback_env
 
     env = dict(loopback_env(domain_id=101 + os.getpid() % 115), PYTHONUNBUFFERED="1")
+    signal.signal(signal.SIGTERM, signal.default_int_handler)  # a stop of the benchmark cleans up
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # (also when started with SIGINT ignored)
     stress = subprocess.Popen(["stress-ng", "--cpu", "2", "--quiet"], start_new_session=True) if args.stress else None
     rows = []
     try:
@@ -192,15 +215,17 @@ def main(argv=None):
                         r = run_once(mode, scenario, folder, env)
                     rows.append(r)
                     print(f"{mode:8s} {scenario:9s} #{i + 1:2d}: started {r['started']}, left {r['left'] or 0}, "
-                          f"gone in {r['seconds']:.3f} s, launcher exit {r['launcher_exit']}"
+                          f"nodes gone in {r['nodes_seconds']:.3f} s, all in {r['seconds']:.3f} s, "
+                          f"launcher exit {r['launcher_exit']}"
                           + (f", braked {r['braked']}" if "braked" in r else "")
                           + (", TRACEBACK" if r["traceback"] else ""), flush=True)
     finally:
         if stress is not None:
             os.killpg(stress.pid, signal.SIGTERM)
             stress.wait(10)
-    print("\n| mode | scenario | runs | started | processes left | slowest exit [s] | braked | tracebacks |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("\n| mode | scenario | runs | started | processes left | slowest node exit [s] | slowest exit incl. "
+          "reaper [s] | braked | tracebacks |")
+    print("|---|---|---|---|---|---|---|---|---|")
     bad = 0
     for mode in args.modes:
         for scenario in args.scenarios:
@@ -210,7 +235,7 @@ def main(argv=None):
             tb = sum(r["traceback"] for r in rs)
             bad += left + tb + sum(not r["started"] for r in rs) + sum(not b for b in braked)
             print(f"| {mode} | {scenario} | {len(rs)} | {sum(r['started'] for r in rs)} | {left} | "
-                  f"{max(r['seconds'] for r in rs):.3f} | "
+                  f"{max(r['nodes_seconds'] for r in rs):.3f} | {max(r['seconds'] for r in rs):.3f} | "
                   f"{f'{sum(braked)}/{len(braked)}' if braked else '-'} | {tb} |")
     return 1 if bad else 0
 

@@ -37,9 +37,21 @@ import os, subprocess, sys, time
 from ipb_msgs.lifeline import Lifeline
 line = Lifeline()
 child = subprocess.Popen([sys.executable, "-c", sys.argv[1], sys.argv[2]], env=dict(os.environ, **line.env()),
-                         pass_fds=line.fds, stdout=open(sys.argv[3], "w"))
-line.children_started()
+                         pass_fds=line.fds, stdout=open(sys.argv[3], "w"), start_new_session=True)
+line.children_started([child.pid] if sys.argv[2] == "deaf" else [])
 print(child.pid, flush=True)
+if sys.argv[2] == "deaf":
+    sys.stdin.readline()  # the test says when to close the lifeline normally
+    line.close()
+    print("closed", flush=True)
+time.sleep(600)
+"""
+#: a node that never watches its lifeline (stuck): only the reaper ends it
+DEAF = """
+import signal, time
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+signal.signal(signal.SIGTERM, signal.SIG_IGN)
+print("ready", flush=True)
 time.sleep(600)
 """
 
@@ -62,8 +74,8 @@ def _gone(pid):
 class Pair:
     def __init__(self, tmp_path, mode="normal"):
         self.out = tmp_path / "child.txt"
-        self.launcher = subprocess.Popen([sys.executable, "-c", LAUNCHER, CHILD, mode, str(self.out)],
-                                         stdout=subprocess.PIPE, text=True)
+        self.launcher = subprocess.Popen([sys.executable, "-c", LAUNCHER, DEAF if mode == "deaf" else CHILD, mode,
+                                          str(self.out)], stdout=subprocess.PIPE, stdin=subprocess.PIPE, text=True)
         self.child = int(self.launcher.stdout.readline())
         assert _poll(lambda: "ready" in self.text()), self.text()
 
@@ -161,3 +173,29 @@ def test_closing_the_lifeline_twice_is_harmless():
     line.close()
     line.close()
     assert line.read_fd is None and line.write_fd is None
+
+
+@pytest.mark.parametrize("pair", ["deaf"], indirect=True)
+def test_the_reaper_kills_a_node_that_cannot_stop_itself(pair):
+    os.kill(pair.launcher.pid, signal.SIGKILL)
+    assert _poll(lambda: _gone(pair.child))
+
+
+@pytest.mark.parametrize("pair", ["deaf"], indirect=True)
+def test_a_normal_close_stops_the_reaper_first(pair):
+    pair.launcher.stdin.write("\n")
+    pair.launcher.stdin.flush()
+    assert pair.launcher.stdout.readline().strip() == "closed"
+    time.sleep(2 * lifeline.REAP_AFTER_S)  # what the reaper would have waited before killing
+    assert not _gone(pair.child)
+
+
+def test_start_time_tells_processes_apart():
+    me = lifeline.start_time(os.getpid())
+    assert me == lifeline.start_time(os.getpid()) and me >= 0
+    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(5)"])
+    try:
+        assert lifeline.start_time(other.pid) >= me
+    finally:
+        other.kill()
+        other.wait()

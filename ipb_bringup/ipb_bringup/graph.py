@@ -94,7 +94,7 @@ class Graph:
                                     stderr=subprocess.STDOUT if out else None,
                                     start_new_session=True, pass_fds=self.lifeline.fds)
             self.procs.append((spec, proc, out))
-        self.lifeline.children_started()
+        self.lifeline.children_started([p.pid for _, p, _ in self.procs])
         return self
 
     @property
@@ -115,6 +115,8 @@ class Graph:
         the executables that needed it.
         """
         t0 = time.monotonic()
+        if self.lifeline is not None:
+            self.lifeline.stop_reaper()
         early = [p for spec, p, _ in self.procs if spec.executable in first]
         if early:
             self._signal(early, signal.SIGINT)

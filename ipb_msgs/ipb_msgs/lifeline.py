@@ -14,7 +14,13 @@ Two halves, no rclpy here (see :mod:`ipb_msgs.node_main` for the node's use):
   second request came, ends the process after :data:`DEATH_BUDGET_S` whatever
   the node is doing.
 
-A second, independent path: the child also asks the kernel for a
+* the reaper (:func:`reap`), a small process the launcher starts beside the
+  nodes: it watches the same pipe and SIGKILLs, :data:`REAP_AFTER_S` after
+  the launcher's death, every node still there.  A node's own stop needs the
+  GIL; a node stuck holding it (a garbage collection of a big heap under CPU
+  load took over 1 s) would otherwise outlive the launcher.
+
+A second, independent path into the child: it also asks the kernel for a
 parent-death signal (``prctl(PR_SET_PDEATHSIG)``, Linux).  The kernel sends it
 when the *thread* that forked the child exits, not the process, so the
 launcher asks for it only when it forks from its main thread
@@ -26,8 +32,10 @@ import ctypes
 import os
 import select
 import signal
+import subprocess
 import sys
 import threading
+import time
 
 ENV_FD = "IPB_LIFELINE_FD"
 ENV_PARENT = "IPB_LIFELINE_PARENT"
@@ -36,6 +44,8 @@ ENV_PDEATHSIG = "IPB_LIFELINE_PDEATHSIG"
 DEATH_SIGNAL = signal.SIGRTMIN + 2
 #: After the launcher's death (or a second stop request) the process is gone within this [s].
 DEATH_BUDGET_S = 0.3
+#: ...and the reaper kills what is still there this long after the launcher's death [s].
+REAP_AFTER_S = 0.4
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 LAUNCHER_DIED = "the launcher died"
 
@@ -45,6 +55,7 @@ class Lifeline:
 
     def __init__(self):
         self.read_fd, self.write_fd = os.pipe()  # both close-on-exec: only pass_fds hands one on
+        self.reaper = None
 
     @property
     def fds(self):
@@ -56,11 +67,29 @@ class Lifeline:
         main = threading.current_thread() is threading.main_thread()
         return {ENV_FD: str(self.read_fd), ENV_PARENT: str(os.getpid()), ENV_PDEATHSIG: "1" if main else "0"}
 
-    def children_started(self):
-        """The launcher needs no read end once every child holds one."""
+    def children_started(self, pids=()):
+        """Every child holds a read end: start the reaper of ``pids``, then drop the launcher's read end.
+
+        The reaper (:func:`reap`, a small process of its own) also watches the
+        lifeline, and SIGKILLs what is left of ``pids`` :data:`REAP_AFTER_S`
+        after the launcher's death: a node whose interpreter is stuck holding
+        the GIL (a long garbage collection, a native call) cannot run its own
+        stop, and the kernel timer is armed only by that stop.
+        """
+        if pids:
+            targets = [f"{pid}:{start_time(pid)}" for pid in pids]
+            self.reaper = subprocess.Popen([sys.executable, "-m", "ipb_msgs.lifeline", str(self.read_fd), *targets],
+                                           pass_fds=self.fds, start_new_session=True, stdin=subprocess.DEVNULL)
         self._close("read_fd")
 
+    def stop_reaper(self):
+        """A normal stop: the reaper must not outlive the graph (nor kill a reused pid later)."""
+        if self.reaper is not None and self.reaper.poll() is None:
+            self.reaper.kill()
+            self.reaper.wait()
+
     def close(self):
+        self.stop_reaper()
         self._close("read_fd")
         self._close("write_fd")
 
@@ -195,3 +224,27 @@ def _exit_now(code):
         except Exception:  # noqa: BLE001 - a closed or removed log: exit anyway
             pass
     os._exit(code)
+
+
+def start_time(pid):
+    """The kernel's start time of ``pid`` (clock ticks since boot): tells a reused pid apart."""
+    with open(f"/proc/{pid}/stat") as f:
+        return int(f.read().rsplit(")", 1)[1].split()[19])
+
+
+def reap(fd, targets, after_s=None):
+    """Block until the lifeline ``fd`` closes, wait ``after_s``, SIGKILL the ``(pid, start time)`` left."""
+    while os.read(fd, 64):
+        pass
+    time.sleep(REAP_AFTER_S if after_s is None else after_s)
+    for pid, started in targets:
+        try:
+            if start_time(pid) == started:
+                os.killpg(pid, signal.SIGKILL)  # each node leads its own process group
+        except (OSError, ValueError, IndexError):
+            pass  # gone already
+
+
+if __name__ == "__main__":  # the reaper: python -m ipb_msgs.lifeline FD PID:START ...
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # only the lifeline ends it (or the launcher's SIGKILL)
+    reap(int(sys.argv[1]), [tuple(int(v) for v in t.split(":")) for t in sys.argv[2:]])
