@@ -102,3 +102,36 @@ def test_commands_are_read_before_every_sample_of_a_burst():
         max_burst_s=0.04)
     frames = [P.unpack_telemetry(p) for p in P.FrameParser().feed(b"\x00" + b"".join(ep.frames))]
     assert not any(f.has(P.FLAG_WATCHDOG) for f in frames[1:])
+
+
+def test_a_run_that_sent_nothing_says_so_without_nan():
+    from ipb_sim.daq_emulator_main import RunStats
+
+    assert RunStats(rate=1000.0).describe() == "0 frames (no real-time factor)"
+
+
+@pytest.mark.parametrize("brakes_after, waited, stops", [(1, 0.0, True), (0, 0.0, False), (0, 1.0, True)])
+def test_the_emulator_serves_on_after_a_stop_until_the_hosts_brake(brakes_after, waited, stops, monkeypatch):
+    """Like the firmware, it outlives its host: a stop ends it once the bridge braked (or LINGER_S)."""
+    from ipb_sim import daq_emulator_main as m
+
+    class Emu:
+        brake_commands = 0
+
+    emu, stopping, now = Emu(), [], [100.0]
+    monkeypatch.setattr(m.time, "monotonic", lambda: now[0])
+    stop = m.StopWhenHostDone(emu, stopping)
+    assert stop() is False  # no stop asked
+    stopping.append("SIGINT")
+    assert stop() is False  # asked: wait for the brake
+    emu.brake_commands += brakes_after
+    now[0] += waited * m.StopWhenHostDone.LINGER_S
+    assert stop() is stops
+
+
+def test_the_emulator_counts_the_brakes_it_accepted():
+    emu = FirmwareEmulator("thesis", [0.0, 0.0, 0.0, 0.0])
+    emu.receive(P.pack_command(P.set_voltage(1.0, emu.supply)), 1000)
+    assert (emu.brake_commands, emu.last_command) == (0, P.CMD_SET_VOLTAGE)
+    emu.receive(P.pack_command(P.brake()), 2000)
+    assert (emu.brake_commands, emu.last_command) == (1, P.CMD_BRAKE)

@@ -56,3 +56,8 @@ def test_bad_arguments_are_refused():
     with pytest.raises(ValueError):
         Pacer(0.0)
     assert math.isnan(Pacer(0.002).realtime_factor)
+
+
+def test_a_pacer_that_paced_nothing_says_so_without_nan():
+    text = Pacer(0.002).describe()
+    assert text == "0 samples paced (no real-time factor)" and "nan" not in text
