@@ -15,6 +15,14 @@ for timing studies.  The status line and the summary say how fast the run
 was ("0.62x real time") and where samples or commands were lost
 (:mod:`ipb_bringup.delivery`).  The run's clock starts at the first
 command: a run in which no command reached the graph fails (exit 1).
+
+Every option is checked before a node starts (:mod:`ipb_bringup.bringup_checks`:
+one line, exit 2).  SIGINT, SIGTERM and SIGHUP stop the graph within 4.5 s
+and the summary names any node that had to be killed (exit 130); no node
+outlives this process, however it dies (:mod:`ipb_msgs.lifeline`,
+docs/ros.md "Lifecycle").  The recorder writes ``NAME.partial.mcap``, renamed
+to ``--record`` only when the run succeeded; an existing bag is never
+overwritten.
 """
 import math
 import os
@@ -28,9 +36,9 @@ from ipb_msgs.errors import UsageError
 from . import bringup_checks
 from .delivery import delivery_report, read_stats, stats_path
 from .graph import Graph, NodeSpec
+from .monitor import Monitor
 
 IMAGE_TOPIC = contract.CAMERA_IMAGE
-from .monitor import Monitor
 from .summary import summarize
 
 #: The main job: LQR holding the pendulum up on the `upgraded` rig after a 5° disturbance.
