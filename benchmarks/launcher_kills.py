@@ -187,9 +187,11 @@ def _kill_and_watch(launcher, mode, scenario):
         stats = Path(stats_path(str(launcher.record.parent / "run_logs"), "emulator"))
         try:
             facts = json.loads(stats.read_text())
+            # the bridge's own BRAKE came last; braked at all (that, or the firmware's watchdog)
             result["braked"] = facts.get("brake_commands", 0) > 0 and facts.get("last_command") == "BRAKE"
+            result["motor_braked"] = bool(facts.get("braked_at_exit"))
         except (OSError, ValueError):
-            result["braked"] = None if scenario == "rm-output" else False
+            result["braked"] = result["motor_braked"] = None if scenario == "rm-output" else False
     return result
 
 
@@ -217,26 +219,28 @@ def main(argv=None):
                     print(f"{mode:8s} {scenario:9s} #{i + 1:2d}: started {r['started']}, left {r['left'] or 0}, "
                           f"nodes gone in {r['nodes_seconds']:.3f} s, all in {r['seconds']:.3f} s, "
                           f"launcher exit {r['launcher_exit']}"
-                          + (f", braked {r['braked']}" if "braked" in r else "")
+                          + (f", BRAKE last {r['braked']}, motor braked {r['motor_braked']}" if "braked" in r else "")
                           + (", TRACEBACK" if r["traceback"] else ""), flush=True)
     finally:
         if stress is not None:
             os.killpg(stress.pid, signal.SIGTERM)
             stress.wait(10)
     print("\n| mode | scenario | runs | started | processes left | slowest node exit [s] | slowest exit incl. "
-          "reaper [s] | braked | tracebacks |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "reaper [s] | bridge's BRAKE last | motor braked at exit | tracebacks |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     bad = 0
     for mode in args.modes:
         for scenario in args.scenarios:
             rs = [r for r in rows if r["mode"] == mode and r["scenario"] == scenario]
             left = sum(len(r["left"]) for r in rs)
             braked = [r.get("braked") for r in rs if r.get("braked") is not None]
+            motor = [r.get("motor_braked") for r in rs if r.get("motor_braked") is not None]
             tb = sum(r["traceback"] for r in rs)
-            bad += left + tb + sum(not r["started"] for r in rs) + sum(not b for b in braked)
+            bad += left + tb + sum(not r["started"] for r in rs) + sum(not b for b in motor)
             print(f"| {mode} | {scenario} | {len(rs)} | {sum(r['started'] for r in rs)} | {left} | "
                   f"{max(r['nodes_seconds'] for r in rs):.3f} | {max(r['seconds'] for r in rs):.3f} | "
-                  f"{f'{sum(braked)}/{len(braked)}' if braked else '-'} | {tb} |")
+                  f"{f'{sum(braked)}/{len(braked)}' if braked else '-'} | "
+                  f"{f'{sum(motor)}/{len(motor)}' if motor else '-'} | {tb} |")
     return 1 if bad else 0
 
 

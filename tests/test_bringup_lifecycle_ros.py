@@ -4,7 +4,9 @@ Runs the scenarios of benchmarks/launcher_kills.py once each: SIGKILL of
 the launcher (nothing of the graph left 1 s later), SIGTERM to the launcher
 alone, SIGINT to its process group then SIGTERM 2 s later, and the output folder removed mid-run then
 SIGINT (nothing left 6 s later: the 4.5 s stop budget and a margin).  On
-``hil`` the emulator must have seen the motor braked.  The waits are polls
+``hil`` the emulator must have seen the motor braked (the bridge's BRAKE, or
+the firmware watchdog's when the bridge was reaped before it could send one;
+how often which: benchmarks/launcher_kills.py).  The waits are polls
 bounded by those deadlines (the issue's targets), not sleeps.
 """
 import importlib.util
@@ -39,4 +41,5 @@ def test_no_node_outlives_the_launcher(mode, scenario, tmp_path, ros_env):
     if scenario == "rm-output":
         assert "no bag written" in r["stderr"]
     if mode == "hil" and scenario != "rm-output":  # (its stats went with the folder)
-        assert r["braked"], "the emulator saw no BRAKE as the last command"
+        # braked by the bridge's BRAKE or, if the bridge was reaped first, by the firmware watchdog
+        assert r["motor_braked"], "the emulator's motor driver was not braked at its exit"

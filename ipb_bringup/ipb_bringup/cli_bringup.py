@@ -251,12 +251,15 @@ def main(args):
             os.unlink(stats_path(log_dir, node))
     apply_loopback_env(args.domain_id)
     # SIGTERM and a closed terminal (SIGHUP) stop the graph as Ctrl-C does
-    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    previous = signal.signal(signal.SIGINT, _interrupt)
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, _interrupt)
     try:
         return _run(args, record, partial, log_dir, nodes, in_lockstep)
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        # SIGTERM/SIGHUP stay ignored (_stop_requested): one arriving while this process exits
+        # must not turn the finished stop into a kill by signal
+        signal.signal(signal.SIGINT, previous)
 
 
 def _run(args, record, partial, log_dir, nodes, in_lockstep):
