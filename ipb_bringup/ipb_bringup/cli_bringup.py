@@ -257,8 +257,11 @@ def main(args):
     try:
         return _run(args, record, partial, log_dir, nodes, in_lockstep)
     finally:
-        # SIGTERM/SIGHUP stay ignored (_stop_requested): one arriving while this process exits
-        # must not turn the finished stop into a kill by signal
+        # SIGTERM/SIGHUP stay ignored: one arriving while this process exits must not turn the
+        # finished stop into a kill by signal (SIG_IGN, since Python resets its own handlers to
+        # the default action when the interpreter finalizes)
+        for sig in (signal.SIGTERM, signal.SIGHUP):
+            signal.signal(sig, signal.SIG_IGN)
         signal.signal(signal.SIGINT, previous)
 
 
