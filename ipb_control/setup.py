@@ -27,8 +27,5 @@ setup(
     maintainer_email="ipb@example.org",
     description=_DESCRIPTION,
     license="MIT",
-    entry_points={"console_scripts": ['controller = ipb_control.nodes.controller_node:main', 'calibration = ipb_control.nodes.calibration_node:main'],
-                  # ipb_sim finds the closed-loop replay here (ipb_sim must not import ipb_control)
-                  "ipb.closed_loop": ["replay = ipb_control.replay:closed_loop_replay",
-                                      "write_suite = ipb_control.suite_closed_loop:write_suite"]},
+    entry_points={"console_scripts": ['controller = ipb_control.nodes.controller_node:main', 'calibration = ipb_control.nodes.calibration_node:main']},
 )

@@ -7,7 +7,10 @@
   <maintainer email="ipb@example.org">ipb developers</maintainer>
   <license>MIT</license>
 
-  <exec_depend>rclpy</exec_depend>
+  <!-- the tested range of the private fast paths (ipb_msgs/private_api.py: _rclpy.WaitSet, rcl's
+       on-new-message callback); outside it the nodes fall back to the public executor path -->
+  <exec_depend version_gte="7.1.0" version_lt="7.2.0">rclpy</exec_depend>
+  <exec_depend version_gte="9.2.0" version_lt="9.3.0">rcl</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>

@@ -49,11 +49,11 @@ def test_the_reference_is_the_schedule_the_law_followed():
 
 
 def test_bench_suite_closed_loop_writes_bags_and_the_manifest(tmp_path):
-    # ipb_sim's CLI finds the writer through the ipb.closed_loop entry point (no ipb_control import).
+    # `ipb bench-suite` is ipb_control's command: ipb_sim's open-loop half knows nothing of the laws.
     import argparse
     import json
 
-    from ipb_sim.diagnose import cli_bench_suite
+    from ipb_control import cli_bench_suite
     parser = argparse.ArgumentParser()
     cli_bench_suite.add_arguments(parser)
     args = parser.parse_args([str(tmp_path), "--closed-loop", "--only", "cl_null_1_", "--duration", "1.0"])

@@ -108,8 +108,8 @@ def test_words_name_a_term_whose_coefficient_is_not_constant(tried, unstable, ha
 
 @pytest.mark.slow
 def test_cli_discovers_a_pivot_spring_and_the_rig_simulates(tmp_path, capsys):
-    from ipb_sim import cli_simulate
-    from ipb_sim.diagnose import cli, suite
+    from ipb_control import cli_diagnose as cli, cli_simulate
+    from ipb_sim.diagnose import suite
     from ipb_msgs.rig import load_rig
     case = suite.Case("spring", [{"name": "term", "on": "pivot", "expression": "theta", "coefficient": -0.02}],
                       "steps_swing", 7, duration=16.0)

@@ -8,7 +8,7 @@ import pytest
 from ipb_control.closed_loop import run_closed_loop
 from ipb_control.excitation import Excitation
 from ipb_control.replay import recording_from_run
-from ipb_sim.diagnose import cli
+from ipb_control import cli_diagnose as cli
 from ipb_sim.loop_recording import save_loop_recording
 from ipb_msgs.rig import load_rig
 

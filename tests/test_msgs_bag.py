@@ -66,6 +66,14 @@ def test_recover_truncated_bag(tmp_path):
     np.testing.assert_allclose(pos[:, 0], 0.001 * np.arange(len(t)))
 
 
+def test_recover_into_an_unwritable_place_names_the_real_reason(tmp_path):
+    path = write_sample(tmp_path / "e.mcap", n=5)
+    fixed = tmp_path / "no-such-folder" / "fixed.mcap"
+    with pytest.raises(bag.BagError, match=r"fixed.mcap: cannot write \(No such file or directory\)"):
+        bag.recover(path, fixed)
+    assert not fixed.exists()
+
+
 @pytest.mark.parametrize("content", [b"", b"not an mcap at all" * 10])
 def test_garbage_is_a_bag_error(tmp_path, content):
     path = tmp_path / "g.mcap"

@@ -121,7 +121,7 @@ def test_direct_subscription_is_served_outside_the_loop_thread_until_stop(ros_no
         loop.stop()
     assert got == [float(k) for k in range(100)]
     assert "ipb-fast-loop" not in threads and loop.batches == 0  # never the loop thread's work
-    assert loop._direct[0].calls >= 1
+    assert loop._direct[0][0].calls >= 1 and loop.fallbacks == []
     pub.publish(encode_float64(-1.0))  # unregistered by stop(): nobody takes it any more
     time.sleep(0.1)
     assert got[-1] == 99.0
@@ -216,3 +216,115 @@ def test_watchdog_without_kernel_timer_is_a_ros_timer_of_the_loop(ros_node):
         assert loop._timers[0][0].timer_period_ns == 15_000_000
     finally:
         loop.stop()
+
+
+def _diagnostic_warnings(node, topic="/diagnostics"):
+    from diagnostic_msgs.msg import DiagnosticArray
+    got = []
+    node.create_subscription(DiagnosticArray, topic, lambda m: got.extend(
+        (s.name, s.level, s.message) for s in m.status), 10)
+    return got
+
+
+def test_forced_executor_path_serves_subscriptions_and_timers_and_warns(ros_node, monkeypatch):
+    import rclpy
+    from std_msgs.msg import Float64
+    from ipb_msgs import qos
+    from ipb_msgs.diagnostics import WARN
+    from ipb_msgs.fast_loop import FastLoop
+
+    monkeypatch.setenv("IPB_PRIVATE_API", "0")
+    warnings = _diagnostic_warnings(ros_node)
+    got, ticks = [], []
+    loop = FastLoop(ros_node)
+    assert loop.path == "executor" and "IPB_PRIVATE_API=0" in loop.fallbacks[0]
+    loop.subscribe(Float64, "/ipb_test/public", lambda data: got.append(decode_float64(data)),
+                   qos.RECORD_RELIABLE, direct=True)  # direct too: the executor serves it
+    loop.timer(0.01, lambda: ticks.append(loop.lock._is_owned()))
+    pub = ros_node.create_publisher(Float64, "/ipb_test/public", qos.RECORD_RELIABLE)
+    loop.start()
+    try:
+        assert loop._thread is None  # no thread of its own: the executor runs everything
+        assert _wait(lambda: pub.get_subscription_count() > 0)
+        for k in range(50):
+            pub.publish(encode_float64(float(k)))
+        end = time.monotonic() + 20
+        while time.monotonic() < end and (len(got) < 50 or len(ticks) < 3 or not warnings):
+            rclpy.spin_once(ros_node, timeout_sec=0.05)
+    finally:
+        loop.stop()
+    assert got == [float(k) for k in range(50)] and loop.batches == 50
+    assert ticks and all(ticks)  # timer callbacks under the loop's lock
+    assert any(name.endswith(": fast path") and level == WARN and "executor" in msg
+               for name, level, msg in warnings), warnings
+
+
+def test_untested_rclpy_version_falls_back_to_the_executor(ros_node, monkeypatch):
+    from ipb_msgs import private_api
+    from ipb_msgs.fast_loop import FastLoop
+
+    real = private_api.package_version
+    monkeypatch.setattr(private_api, "package_version",
+                        lambda name: "8.0.0" if name == "rclpy" else real(name))
+    loop = FastLoop(ros_node)
+    loop.stop()
+    assert loop.path == "executor" and "rclpy 8.0.0 is not the tested 7.1.x" in loop.fallbacks[0]
+
+
+class _UnsupportedRcl:
+    """librcl stand-in whose rmw answers RCL_RET_UNSUPPORTED."""
+
+    @staticmethod
+    def rcl_subscription_set_on_new_message_callback(*_args):
+        from ipb_msgs.private_api import RCL_RET_UNSUPPORTED
+        return RCL_RET_UNSUPPORTED
+
+
+def _served_in_order(node, loop, topic, count=50):
+    from std_msgs.msg import Float64
+    from ipb_msgs import qos
+
+    got = []
+    loop.subscribe(Float64, topic, lambda data: got.append(decode_float64(data)), qos.RECORD_RELIABLE,
+                   direct=True)
+    pub = node.create_publisher(Float64, topic, qos.RECORD_RELIABLE)
+    loop.start()
+    try:
+        assert _wait(lambda: pub.get_subscription_count() > 0)
+        for k in range(count):
+            pub.publish(encode_float64(float(k)))
+        assert _wait(lambda: len(got) == count), len(got)
+    finally:
+        loop.stop()
+    return got == [float(k) for k in range(count)]
+
+
+def test_unsupported_callback_moves_the_subscription_to_the_wait_set(ros_node, monkeypatch):
+    from ipb_msgs import rcl_callbacks
+    from ipb_msgs.fast_loop import FastLoop
+
+    monkeypatch.setattr(rcl_callbacks, "_rcl", lambda: _UnsupportedRcl)
+    loop = FastLoop(ros_node)
+    assert _served_in_order(ros_node, loop, "/ipb_test/unsupported")
+    assert loop.path == "waitset" and loop._direct == [] and loop.batches >= 1
+    assert "RCL_RET_UNSUPPORTED" in loop.fallbacks[0] and "wait set" in loop.fallbacks[0]
+
+
+def test_callback_that_never_fires_is_detected_and_the_wait_set_takes_over(ros_node, monkeypatch):
+    from ipb_msgs import fast_loop, rcl_callbacks
+
+    # an rmw that accepts the callback (returns OK) and never calls it
+    monkeypatch.setattr(rcl_callbacks.Registration, "_set", lambda self, callback, missing_ok=False: None)
+    monkeypatch.setattr(fast_loop, "DIRECT_TIMEOUT_S", 0.3)
+    loop = fast_loop.FastLoop(ros_node)
+    assert _served_in_order(ros_node, loop, "/ipb_test/silent")
+    assert loop._direct == [] and "never fired" in loop.fallbacks[0]
+
+
+def test_waitset_only_setting_keeps_the_loop_but_not_the_callback(ros_node, monkeypatch):
+    from ipb_msgs.fast_loop import FastLoop
+
+    monkeypatch.setenv("IPB_PRIVATE_API", "waitset")
+    loop = FastLoop(ros_node)
+    assert _served_in_order(ros_node, loop, "/ipb_test/waitset_only")
+    assert loop.path == "waitset" and "IPB_PRIVATE_API=waitset" in loop.fallbacks[0]

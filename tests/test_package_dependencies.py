@@ -41,7 +41,7 @@ def imports(pkg):
 
 def declared(pkg):
     xml = (ROOT / pkg / "package.xml").read_text()
-    keys = set(re.findall(r"<(?:exec_)?depend>([^<]+)</(?:exec_)?depend>", xml))
+    keys = set(re.findall(r"<(?:exec_)?depend(?:\s[^>]*)?>([^<]+)</(?:exec_)?depend>", xml))
     setup = (ROOT / pkg / "setup.py").read_text()
     requires = re.search(r"install_requires=\[([^\]]*)\]", setup).group(1)
     return keys, {r.split("=")[0].split("<")[0].split(">")[0].strip() for r in re.findall(r'"([^"]+)"', requires)}

@@ -110,3 +110,18 @@ def test_no_module_import_circle():
         if mod not in state:
             visit(mod)
     assert not circles, "\n".join(circles)
+
+
+#: Entry-point groups: plug-ins that users add (laws, plant effects), not a package's own core.
+PLUGIN_GROUPS = {"console_scripts", "ipb.controllers", "ipb.effects"}
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_entry_points_are_only_plugins(package):
+    """An entry point may not stand in for an import the layering forbids (a circle the graph cannot see)."""
+    tree = ast.parse((ROOT / package / "setup.py").read_text())
+    groups = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.keyword) and node.arg == "entry_points" and isinstance(node.value, ast.Dict):
+            groups |= {ast.literal_eval(k) for k in node.value.keys}
+    assert groups <= PLUGIN_GROUPS, f"{package}/setup.py declares {sorted(groups - PLUGIN_GROUPS)}"

@@ -1,9 +1,8 @@
-"""Closed-loop recordings as arrays, their bags, and the replay's entry point (ipb_sim.loop_recording)."""
+"""Closed-loop recordings as arrays and their bags (ipb_sim.loop_recording)."""
 import numpy as np
 import pytest
 
-from ipb_sim.loop_recording import (LoopRecording, LoopRecordingError, closed_loop_replayer,
-                                    load_loop_recording, save_loop_recording)
+from ipb_sim.loop_recording import LoopRecording, LoopRecordingError, load_loop_recording, save_loop_recording
 
 
 def _rec(n=6):
@@ -50,8 +49,3 @@ def test_bag_round_trip(tmp_path):
 def test_missing_file_and_empty_bag_are_errors(tmp_path):
     with pytest.raises(LoopRecordingError, match="no such file"):
         load_loop_recording(tmp_path / "none.mcap")
-
-
-def test_ipb_control_provides_the_replay():
-    from ipb_control.replay import closed_loop_replay
-    assert closed_loop_replayer() is closed_loop_replay

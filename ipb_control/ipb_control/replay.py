@@ -21,8 +21,9 @@ the law is the one that ran (near 0 V when it is; a wrong law or gain shows
 as volts).
 
 :func:`closed_loop_replay` is what ``ipb simulate --closed-loop`` and the
-diagnose report call (through the ``ipb.closed_loop`` entry point, see
-:mod:`ipb_sim.loop_recording`).
+diagnose report call; :mod:`ipb_control.cli_simulate` and
+:mod:`ipb_control.cli_diagnose` pass it to ``ipb_sim``'s tools (``ipb_sim``
+never imports ``ipb_control``).
 """
 import math
 from dataclasses import dataclass, field

@@ -25,8 +25,8 @@ The control law and its gains are not part of what the diagnoser gets: it
 sees the joint states and the commanded voltage only.
 
 It lives in ``ipb_control`` because it runs the laws (``ipb_sim`` must not
-import ``ipb_control``); ``ipb bench-suite --closed-loop`` finds
-:func:`write_suite` through the ``ipb.closed_loop`` entry-point group.
+import ``ipb_control``); ``ipb bench-suite`` is :mod:`ipb_control.cli_bench_suite`,
+which calls :func:`write_suite` for ``--closed-loop``.
 """
 import json
 import math

@@ -442,8 +442,9 @@ def recover(broken, fixed):
         if f.read(8) != b"\x89MCAP0\r\n":
             raise BagError(f"{broken}: nothing recoverable (no MCAP magic: not an MCAP bag)")
     n, stopped = 0, []
+    out = BagWriter(fixed)  # a BagError naming the path and the OS's reason when it cannot be opened
     try:
-        with BagWriter(fixed) as out:
+        with out:
             for ch, schema, record in _messages(broken, lenient=True, stopped=stopped):
                 out.write_raw(ch.topic, schema.name, record.data, record.log_time,
                               record.publish_time, schema_text=schema.data.decode(),

@@ -27,24 +27,49 @@ The loop stops on :meth:`stop` (the node's ``close``) or when the context
 shuts down (SIGINT): a publish that fails because the context just went
 away ends the loop quietly instead of raising ``RCLError: publisher's
 context is invalid``.
+
+Both fast paths use rclpy/rcl internals (``_rclpy.WaitSet``, rcl's C callback),
+checked by :mod:`ipb_msgs.private_api` against the tested versions.  Where the
+wait set may not be used, the loop serves everything by the public executor
+path instead: its subscriptions and timers are ordinary rclpy entities (raw
+subscriptions, callbacks under :attr:`FastLoop.lock`) that the node's
+executor runs.  Where only the callback may not be used, where rcl answers
+that the rmw does not support it, or where a message waits
+:data:`DIRECT_TIMEOUT_S` without the callback ever having fired (an rmw that
+accepts the callback and never calls it), a direct subscription is served by
+the loop's wait set, the path every node at normal priority uses.  Each
+fallback is logged once and reported as a WARN status ``<node>: fast path``
+on ``/diagnostics`` every second.
 """
 import sys
 import threading
+import time
 
 from rclpy.callback_groups import CallbackGroup
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.guard_condition import GuardCondition
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-from . import deadline as _deadline
+from . import private_api
+from .diagnostics import WARN, DiagnosticsPublisher
 from .errors import IpbError
-from .rcl_callbacks import on_new_message
+from .rcl_callbacks import CallbackError, on_new_message
+from .watchdog import Watchdog
+
+try:  # a private module of rclpy: private_api.waitset_problem() says whether it may be used
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+except ImportError:  # pragma: no cover - an rclpy without it: the executor path
+    _rclpy = None
 from .realtime import apply_to_loop_thread, check_priority, name_native_thread
 
 #: Longest single wait [s]: the loop checks for shutdown at least this often.
 MAX_WAIT_S = 0.1
 #: GIL switch interval [s] of a process with a loop (Python's default is 5 ms).
 SWITCH_INTERVAL_S = 2e-4
+#: A direct subscription whose callback has never fired, with a message waiting this long after
+#: start() [s], is moved to the wait set (some rmw implementations accept the callback, never call it).
+DIRECT_TIMEOUT_S = 2.0
+#: Period of the WARN status on /diagnostics after a fallback [s].
+FALLBACK_STATUS_PERIOD_S = 1.0
 
 
 class FastLoopError(IpbError, ValueError):
@@ -98,7 +123,11 @@ class FastLoop:
         Held while a loop callback runs; take it in executor callbacks that
         touch the same state (or wrap them with :attr:`locked`).
     batches : int
-        Wake-ups that handled at least one message.
+        Wake-ups that handled at least one message (executor path: messages).
+    path : str
+        ``"waitset"`` (the loop's own wait set) or ``"executor"`` (the public path).
+    fallbacks : list of str
+        Why a fast path is not used, one line each (empty: every path as asked).
     """
 
     def __init__(self, node, name="ipb-fast-loop", realtime_priority=0):
@@ -112,9 +141,18 @@ class FastLoop:
         self._subs = []    # (subscription, callback(bytes), drain)
         self._timers = []  # (timer, callback())
         self._direct_pending = []  # (subscription, take-all) registered by start()
-        self._direct = []  # rcl_callbacks.Registration of direct subscriptions
+        self._direct = []  # (rcl_callbacks.Registration, callback, drain) of direct subscriptions
+        self._unproven = False  # a direct subscription's callback has not fired yet
         self._watchdogs = []
         self._guard = GuardCondition(None, None, context=node.context)
+        self.fallbacks = []
+        self._fallback_timer = None
+        self._diagnostics = DiagnosticsPublisher(node)  # before start(): no DDS entity after it
+        problem = private_api.waitset_problem() if _rclpy is not None else "rclpy has no _rclpy module"
+        self.path = "executor" if problem else "waitset"
+        if problem:
+            self._fell_back(f"wait-set loop not used ({problem}): the executor serves its entities")
+        self._started_at = None
         self._version = 0  # bumped by each subscribe/timer: the loop rebuilds its wait set
         self._stopping = False
         self._thread = None
@@ -134,6 +172,9 @@ class FastLoop:
         the loop thread; the subscription is then not in the wait set.
         """
         quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
+        if self.path == "executor":
+            return self.node.create_subscription(msg_type, topic, self._counted(callback), qos, raw=True,
+                                                 event_callbacks=quiet)
         sub = self.node.create_subscription(msg_type, topic, _never_called, qos, raw=True,
                                             callback_group=self._group, event_callbacks=quiet)
         if direct:
@@ -144,7 +185,7 @@ class FastLoop:
             def take_all():
                 with handle:
                     self._take(handle, msg_type, callback, True)
-            self._direct_pending.append((sub, take_all))
+            self._direct_pending.append((sub, take_all, callback, drain))
             return sub
         with self.lock:
             self._subs.append((sub, callback, drain))
@@ -154,6 +195,8 @@ class FastLoop:
 
     def timer(self, period, callback):
         """A ROS timer of ``period`` [s] on the node's clock (sim time if the node uses it)."""
+        if self.path == "executor":
+            return self.node.create_timer(period, self.locked(callback))
         tmr = self.node.create_timer(period, _never_called, callback_group=self._group)
         with self.lock:
             self._timers.append((tmr, callback))
@@ -192,9 +235,16 @@ class FastLoop:
         # waits for the GIL, which the creating thread holds (rclpy does not release it there) -
         # a deadlock seen in 3 of 8 start-ups when the callbacks were registered in subscribe().
         # So the node must create no DDS entity after start() either.
-        for sub, take_all in self._direct_pending:
-            self._direct.append(on_new_message(sub, take_all, self._direct_failed))
+        self._started_at = time.monotonic()
+        if self.path == "executor":
+            return self
+        for sub, take_all, callback, drain in self._direct_pending:
+            try:
+                self._direct.append((on_new_message(sub, take_all, self._direct_failed), callback, drain))
+            except CallbackError as exc:
+                self._to_wait_set(sub, callback, drain, f"direct callback of {sub.topic_name} not used ({exc})")
         self._direct_pending = []
+        self._unproven = bool(self._direct)
         self._thread = threading.Thread(target=self._run, name=self.name, daemon=True)
         self._thread.start()
         return self
@@ -210,7 +260,7 @@ class FastLoop:
     def stop(self, timeout=2.0):
         """Stop and join the loop thread (direct callbacks and watchdogs first); idempotent."""
         self._stopping = True
-        for reg in self._direct:
+        for reg, _cb, _drain in self._direct:
             try:
                 reg.clear()
             except Exception:  # noqa: BLE001 - the subscription is already destroyed
@@ -254,6 +304,8 @@ class FastLoop:
                     alive = context.handle.ok()
                 if self._stopping or not alive:
                     break
+                if self._unproven:
+                    self._probe_direct()
                 for i, (handle, cb) in enumerate(timers):
                     if wait_set.is_ready("timer", i):
                         handle.call_timer()
@@ -272,6 +324,54 @@ class FastLoop:
                 raise
             # shutdown raced a publish or a take ("context is invalid"): a clean stop
 
+    def _counted(self, callback):
+        def served(data):
+            with self.lock:
+                self.batches += 1
+                callback(data)
+        return served
+
+    def _fell_back(self, reason):
+        """Record and log a fallback; a WARN on /diagnostics every second from now on."""
+        self.fallbacks.append(reason)
+        self.node.get_logger().warning(f"{self.name}: {reason}")
+        if self._fallback_timer is None:
+            self._fallback_timer = self.node.create_timer(FALLBACK_STATUS_PERIOD_S, self._publish_fallbacks)
+        self._publish_fallbacks()
+
+    def _publish_fallbacks(self):
+        try:
+            self._diagnostics.publish("fast path", WARN, "; ".join(self.fallbacks),
+                                      {"path": self.path, "fallbacks": len(self.fallbacks)})
+        except Exception:  # noqa: BLE001 - the context is going away: nothing to report to
+            pass
+
+    def _to_wait_set(self, sub, callback, drain, reason):
+        with self.lock:
+            self._subs.append((sub, callback, drain))
+            self._version += 1
+        self._fell_back(f"{reason}: served by the wait set")
+        self._wake()
+
+    def _probe_direct(self):
+        """Move direct subscriptions whose callback never fired although a message waits."""
+        if time.monotonic() - self._started_at < DIRECT_TIMEOUT_S:
+            return
+        for entry in [e for e in self._direct if e[0].calls == 0]:
+            reg, callback, drain = entry
+            sub = reg.subscription
+            with self.lock:
+                with sub.handle:
+                    got = None if reg.calls else sub.handle.take_message(sub.msg_type, True)
+                if got is None:
+                    continue  # it fired meanwhile, or nothing was published yet: nothing to judge by
+                callback(got[0])  # the oldest message: delivered before any later one
+            reg.clear()  # outside the lock: a call in progress takes it to finish
+            self._direct.remove(entry)
+            self._to_wait_set(sub, callback, drain, f"direct callback of {sub.topic_name} never fired "
+                                                    f"with a message waiting {DIRECT_TIMEOUT_S:g} s after start")
+        self._unproven = any(e[0].calls == 0 for e in self._direct)
+
     def _take(self, handle, msg_type, cb, drain):
         """The oldest queued message of one subscription, or all of them with ``drain``."""
         while True:
@@ -282,67 +382,6 @@ class FastLoop:
                 cb(got[0])
             if not drain:  # more queued: the subscription is still ready at the next wait
                 return
-
-
-class Watchdog:
-    """``callback()`` ``first`` s after the last :meth:`feed`, then every ``period`` s until fed again.
-
-    With ``kernel`` (the default), on the steady clock a kernel timer (:class:`ipb_msgs.deadline.Deadline`, its
-    own thread at the loop's priority) that :meth:`feed` re-arms without waking
-    any thread; on simulated time (``use_sim_time``) a ROS timer of the loop
-    that follows ``/clock`` and that :meth:`feed` resets (each reset wakes the
-    loop once), as also with ``kernel=False``.  Armed from creation.  The callback runs under the loop's lock.
-    """
-
-    def __init__(self, loop, first, period, callback, kernel=True):
-        self.loop = loop
-        self.first_ns, self.period_ns = int(round(first * 1e9)), int(round(period * 1e9))
-        self.callback = callback
-        self._deadline = self._timer = None
-        self._watching = True
-        if kernel and not _uses_sim_time(loop.node) and _deadline.available():
-            self._deadline = _deadline.Deadline(self._fire_locked, name=loop.name[:11] + "-wdog",
-                                                priority=loop.realtime_priority)
-            self._deadline.arm(self.first_ns, self.period_ns)
-        else:
-            self._timer = loop.timer(first, self._fire)
-
-    @property
-    def steady(self):
-        """True when a kernel timer (not a ROS timer) serves this watchdog."""
-        return self._deadline is not None
-
-    def feed(self):
-        """Postpone the next call to ``first`` s from now (then every ``period`` s)."""
-        if self._deadline is not None:
-            self._deadline.arm(self.first_ns, self.period_ns)
-            return
-        if not self._watching:
-            self._watching = True
-            self._timer.timer_period_ns = self.first_ns
-        self._timer.reset()
-
-    def _fire(self):  # the loop thread, under the lock (ROS timer)
-        if self._watching:  # after the first tick: one per period
-            self._watching = False
-            self._timer.timer_period_ns = self.period_ns
-            self._timer.reset()
-        self.callback()
-
-    def _fire_locked(self):  # the Deadline's thread
-        with self.loop.lock:
-            self.callback()
-
-    def close(self):
-        if self._deadline is not None:
-            self._deadline.close()
-
-
-def _uses_sim_time(node):
-    try:
-        return bool(node.get_parameter("use_sim_time").value)
-    except Exception:  # noqa: BLE001 - a node without the parameter runs on its own clock
-        return False
 
 
 def _never_called(*_args):

@@ -18,11 +18,18 @@ the DDS library) and handed to ``on_error``.  :meth:`Registration.clear`
 unregisters (it waits for a running call to finish); an ``atexit`` hook
 clears whatever is still registered before the interpreter shuts down, so a
 late sample never calls into a finalizing interpreter.
+
+This is rcl's C API reached past rclpy: :func:`ipb_msgs.private_api.rcl_callback_problem`
+checks the rcl/rclpy versions and the symbol first, and registration raises
+:class:`CallbackUnavailable` when they are not the tested ones or when the rmw
+answers ``RCL_RET_UNSUPPORTED``; :class:`ipb_msgs.fast_loop.FastLoop` then
+serves the subscription by the public executor path instead.
 """
 import atexit
 import ctypes
 import threading
 
+from . import private_api
 from .errors import IpbError
 
 #: ``void (*)(const void * user_data, size_t number_of_events)`` (rcl_event_callback_t).
@@ -35,7 +42,15 @@ _guard = threading.Lock()
 
 
 class CallbackError(IpbError, ValueError):
-    """rcl refused to (un)register the callback."""
+    """rcl refused to (un)register the callback; ``code`` is rcl's return value (None: not asked)."""
+
+    def __init__(self, message, code=None):
+        super().__init__(message)
+        self.code = code
+
+
+class CallbackUnavailable(CallbackError):
+    """The callback cannot be used here: untested rcl/rclpy, no symbol, or the rmw does not support it."""
 
 
 def _rcl():
@@ -92,8 +107,11 @@ class Registration:
             ret = _rcl().rcl_subscription_set_on_new_message_callback(handle.pointer, callback, None)
         finally:
             handle.__exit__(None, None, None)
+        if ret == private_api.RCL_RET_UNSUPPORTED:
+            raise CallbackUnavailable("the rmw does not support on-new-message callbacks "
+                                      "(RCL_RET_UNSUPPORTED)", ret)
         if ret != 0:
-            raise CallbackError(f"rcl_subscription_set_on_new_message_callback returned {ret}")
+            raise CallbackError(f"rcl_subscription_set_on_new_message_callback returned {ret}", ret)
 
     def clear(self):
         """Unregister (waits for a call in progress); idempotent.
@@ -122,7 +140,16 @@ def on_new_message(subscription, fn, on_error):
     Returns
     -------
     Registration
+
+    Raises
+    ------
+    CallbackUnavailable
+        Not the tested rcl/rclpy (:func:`ipb_msgs.private_api.rcl_callback_problem`), or
+        the rmw does not support the callback.
     """
+    problem = private_api.rcl_callback_problem()
+    if problem:
+        raise CallbackUnavailable(f"rcl on-new-message callback not used: {problem}")
     return Registration(subscription, fn, on_error)
 
 

@@ -37,13 +37,13 @@ def add_arguments(parser):
     parser.add_argument("--out", required=True, help="simulated bag to write")
 
 
-def main(args):
+def main(args, replay_law=None):
     from ipb_msgs import bag
 
     if bool(args.input) == bool(args.closed_loop):
         raise UsageError("give exactly one of --input REC.mcap (open loop) and --closed-loop REC.mcap")
     if args.closed_loop:
-        return closed_loop_main(args)
+        return closed_loop_main(args, replay_law)
     if args.controller or args.law_param or args.command_delay is not None:
         raise UsageError("--controller, --law-param and --command-delay need --closed-loop")
     rig = load_rig(args.rig)
@@ -85,15 +85,18 @@ def parse_law_params(items):
     return out
 
 
-def closed_loop_main(args):
-    """``--closed-loop``: see the module docstring."""
+def closed_loop_main(args, replay_fn):
+    """``--closed-loop``: see the module docstring.
+
+    ``replay_fn`` is :func:`ipb_control.replay.closed_loop_replay` (``ipb simulate`` is
+    :mod:`ipb_control.cli_simulate`, which passes it: ``ipb_sim`` never imports ``ipb_control``).
+    """
     from ipb_msgs import bag
 
-    from .loop_recording import closed_loop_replayer, load_loop_recording
+    from .loop_recording import load_loop_recording
 
-    replay_fn = closed_loop_replayer()
     if replay_fn is None:
-        raise UsageError("--closed-loop needs ipb_control installed (it provides the control laws)")
+        raise UsageError("--closed-loop needs the closed-loop replay of ipb_control (run it as `ipb simulate`)")
     if args.law_param and not args.controller:
         raise UsageError("--law-param needs --controller")
     rig = load_rig(args.rig)

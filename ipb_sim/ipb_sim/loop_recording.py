@@ -19,9 +19,10 @@ compared with receive times only: a lock-step run stamps its samples in sim
 time while the recorder logs wall-clock time.
 
 The replay itself lives in ``ipb_control`` (it needs the control laws), which
-depends on ``ipb_sim``; to keep the dependency one way, ``ipb_control``
-registers it in the entry-point group :data:`ENTRY_POINT_GROUP` and
-:func:`closed_loop_replayer` looks it up.
+depends on ``ipb_sim``; to keep the dependency one way, the tools that replay
+(``ipb simulate --closed-loop``, ``ipb diagnose``) take it as an argument:
+``ipb_control``'s command modules (:mod:`ipb_control.cli_simulate`,
+:mod:`ipb_control.cli_diagnose`) pass :func:`ipb_control.replay.closed_loop_replay`.
 """
 from dataclasses import dataclass, field
 
@@ -30,8 +31,6 @@ import numpy as np
 from ipb_msgs import contract
 from ipb_msgs.errors import IpbError
 
-#: Entry-point group through which ``ipb_control`` provides ``closed_loop_replay``.
-ENTRY_POINT_GROUP = "ipb.closed_loop"
 STATUS_TOPIC = "/ipb/control/status"
 
 
@@ -203,14 +202,3 @@ def save_loop_recording(rec, path):
             out.write(STATUS_TOPIC, "std_msgs/msg/String", {"data": text}, int(round(ts * 1e9)))
 
 
-def closed_loop_replayer():
-    """The installed ``closed_loop_replay(recording, rig, law=None, ...)``, or None.
-
-    Provided by ``ipb_control`` through :data:`ENTRY_POINT_GROUP`.
-    """
-    from ipb_msgs.plugins import resolve
-
-    try:
-        return resolve("replay", {}, ENTRY_POINT_GROUP, LoopRecordingError, "closed-loop replay")
-    except LoopRecordingError:
-        return None

@@ -33,8 +33,12 @@ def add_arguments(parser):
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
-def main(args):
-    """Run the diagnosis; see the module docstring."""
+def main(args, replay=None):
+    """Run the diagnosis; see the module docstring.
+
+    ``replay``: the closed-loop replay for the report (``ipb diagnose`` is
+    :mod:`ipb_control.cli_diagnose`, which passes ``ipb_control``'s).
+    """
     from ipb_msgs.errors import UsageError
 
     from ipb_msgs.rig import load_rig
@@ -48,7 +52,7 @@ def main(args):
     rec = load_bag_recording(args.bag, needs_input=needs_input)
     from .pipeline import diagnose
     diag = diagnose(rec, rig, progress=say, fit_fraction=args.fit_fraction, effects=args.effects,
-                    discover=args.discover)
+                    discover=args.discover, replay=replay)
     rig_out = args.rig_out or (str(Path(args.report) / "improved.yaml") if args.report else None)
     if rig_out:
         Path(rig_out).parent.mkdir(parents=True, exist_ok=True)

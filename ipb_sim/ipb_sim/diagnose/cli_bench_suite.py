@@ -3,40 +3,37 @@
 ``ipb bench-suite OUT_DIR [--rig thesis] [--seed 0] [--only NAME ...]`` writes
 every case of :mod:`ipb_sim.diagnose.suite` (each catalogue effect alone at
 three sizes, pairs, null cases) and a ``manifest.json`` with the truth; score
-it with ``benchmarks/diagnose_suite_score.py OUT_DIR``.  ``--closed-loop``
-writes the closed-loop half instead (:mod:`ipb_control.suite_closed_loop`, found by entry point:
-the ``upgraded`` rig balanced by the real LQR / PID / swing-up laws;
-``--duration`` seconds per case).
+it with ``benchmarks/diagnose_suite_score.py OUT_DIR``.  The command is
+:mod:`ipb_control.cli_bench_suite`, which adds ``--closed-loop`` (the
+closed-loop half, :mod:`ipb_control.suite_closed_loop`: it runs the laws, and
+``ipb_sim`` never imports ``ipb_control``).
 """
 import sys
 
 
 def add_arguments(parser):
-    """Arguments of ``ipb bench-suite``."""
+    """Arguments of the open-loop half of ``ipb bench-suite``."""
     parser.add_argument("out_dir", help="folder for the bags and manifest.json")
     parser.add_argument("--rig", default="thesis", help="rig preset or YAML (default: thesis)")
     parser.add_argument("--seed", type=int, default=0, help="suite seed (default 0)")
     parser.add_argument("--only", nargs="+", metavar="TEXT", help="only cases whose name contains TEXT")
-    parser.add_argument("--closed-loop", action="store_true",
-                        help="the closed-loop half (controller in the loop, rig upgraded; --rig is ignored)")
-    parser.add_argument("--duration", type=float, default=20.0, help="closed-loop case length [s] (default 20)")
+
+
+def progress(message):
+    """The suite writers' progress lines (stderr)."""
+    print(message, file=sys.stderr, flush=True)
+
+
+def report(manifest, out_dir):
+    """The one line on stdout after a suite was written."""
+    print(f"wrote {len(manifest['cases'])} recordings and manifest.json to {out_dir}")
+    return 0
 
 
 def main(args):
-    """Write the suite; see the module docstring."""
+    """Write the open-loop suite; see the module docstring."""
     from ipb_msgs.rig import load_rig
     from .suite import write_suite
 
-    say = lambda m: print(m, file=sys.stderr, flush=True)  # noqa: E731
-    if getattr(args, "closed_loop", False):
-        from ipb_msgs.plugins import resolve
-
-        from .errors import DiagnoseError
-        # In ipb_control (it runs the laws; ipb_sim must not import ipb_control).
-        write_closed = resolve("write_suite", {}, "ipb.closed_loop", DiagnoseError, "closed-loop suite")
-        manifest = write_closed(args.out_dir, args.seed, args.only, progress=say, duration=args.duration)
-    else:
-        load_rig(args.rig)
-        manifest = write_suite(args.out_dir, args.rig, args.seed, args.only, progress=say)
-    print(f"wrote {len(manifest['cases'])} recordings and manifest.json to {args.out_dir}")
-    return 0
+    load_rig(args.rig)
+    return report(write_suite(args.out_dir, args.rig, args.seed, args.only, progress=progress), args.out_dir)

@@ -6,12 +6,12 @@ recording holds the law that ran (``/ipb/control/status``, see
 :mod:`ipb_sim.loop_recording`) the report also closes the loop in the model:
 the rig file as given, the nominal refit and the improved model, each
 started at the recording's initial state with the recorded set-point steps
-and dither (``ipb simulate --closed-loop`` for each).  The replay comes from
-``ipb_control`` through the ``ipb.closed_loop`` entry point.
+and dither (``ipb simulate --closed-loop`` for each).  The replay is
+``ipb_control``'s :func:`~ipb_control.replay.closed_loop_replay`, given by the
+caller (``ipb diagnose`` is :mod:`ipb_control.cli_diagnose`): ``ipb_sim`` never
+imports ``ipb_control``.
 """
 from ipb_msgs.errors import IpbError
-
-from ..loop_recording import closed_loop_replayer
 
 #: Which models are replayed, in the report's order.
 MODELS = ("rig file", "nominal (refit)", "improved")
@@ -20,17 +20,19 @@ MODELS = ("rig file", "nominal (refit)", "improved")
 def closed_loop_section(rec, rigs, replay=None):
     """Closed-loop replays of ``rec`` against each of ``rigs`` (``{label: Rig}``).
 
-    Returns None when ``rec`` is no closed-loop recording (no
-    ``meta["loop"]``), else ``{"traces": {label: ClosedLoopTraces}, "json": {...}}``
-    or, when it cannot be replayed (no law recorded, ``ipb_control`` missing),
+    ``replay`` is ``closed_loop_replay(recording, rig, law_check=...)``
+    (:func:`ipb_control.replay.closed_loop_replay`).  Returns None when ``rec``
+    is no closed-loop recording (no ``meta["loop"]``), else
+    ``{"traces": {label: ClosedLoopTraces}, "json": {...}}`` or, when it cannot
+    be replayed (no law recorded, no ``replay`` given),
     ``{"traces": {}, "json": {"skipped": reason}}``.
     """
     loop = rec.meta.get("loop") if isinstance(rec.meta, dict) else None
     if loop is None or not loop.statuses:
         return None
-    replay = replay or closed_loop_replayer()
     if replay is None:
-        return {"traces": {}, "json": {"skipped": "ipb_control is not installed (it provides the laws)"}}
+        return {"traces": {}, "json": {"skipped": "no closed-loop replay was given (ipb diagnose gives "
+                                                  "ipb_control's, which runs the laws)"}}
     traces, check = {}, None
     try:
         for label, rig in rigs.items():

@@ -94,7 +94,7 @@ def _specs_for(rig, only=None):
 
 
 def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=None, extra_steps=(),
-             discover=None):
+             discover=None, replay=None):
     """Diagnose recording ``rec`` against ``rig``; returns a :class:`Diagnosis`.
 
     Parameters
@@ -115,6 +115,9 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
     discover : bool or None
         Term discovery from the residual (:mod:`.discover`): True always, False never, None
         (default) when the catalogue leaves a significant residual.  Never after a failed refit.
+    replay : callable, optional
+        ``ipb_control.replay.closed_loop_replay``: with it, a closed-loop recording's report also
+        replays its law against each model (:mod:`.closed_loop`); without, that section is skipped.
     """
     say = progress or (lambda msg: None)
     if rec.t.size < MIN_SAMPLES:
@@ -161,7 +164,7 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
     discovery.attach(result, disc)
     result["fit"]["seconds"] = float(time.monotonic() - t_start)
     closed = closed_loop_section(rec, {"rig file": rig, "nominal (refit)": model_rig(nominal, everything),
-                                       "improved": improved_rig if improved.effects else None})
+                                       "improved": improved_rig if improved.effects else None}, replay)
     if closed is not None:
         result["closed_loop"] = closed["json"]
     return Diagnosis(result, rec, engine.cut, nominal, improved, improved_rig, engine.weights, signals,

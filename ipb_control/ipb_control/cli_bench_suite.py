@@ -1,0 +1,29 @@
+"""Write the concealed-effect benchmark suite of recordings (MCAP bags + manifest.json).
+
+``ipb bench-suite OUT_DIR`` writes the open-loop half
+(:mod:`ipb_sim.diagnose.cli_bench_suite`); ``--closed-loop`` writes the
+closed-loop half instead (:mod:`ipb_control.suite_closed_loop`: the
+``upgraded`` rig balanced by the real LQR / PID / swing-up laws, ``--duration``
+seconds per case; ``--rig`` is ignored).  It lives here, above both halves,
+because only ``ipb_control`` may import both.
+"""
+from ipb_sim.diagnose import cli_bench_suite as open_loop
+
+
+def add_arguments(parser):
+    """Arguments of ``ipb bench-suite``."""
+    open_loop.add_arguments(parser)
+    parser.add_argument("--closed-loop", action="store_true",
+                        help="the closed-loop half (controller in the loop, rig upgraded; --rig is ignored)")
+    parser.add_argument("--duration", type=float, default=20.0, help="closed-loop case length [s] (default 20)")
+
+
+def main(args):
+    """Write the suite; see the module docstring."""
+    if not args.closed_loop:
+        return open_loop.main(args)
+    from .suite_closed_loop import write_suite
+
+    manifest = write_suite(args.out_dir, args.seed, args.only, progress=open_loop.progress,
+                           duration=args.duration)
+    return open_loop.report(manifest, args.out_dir)
