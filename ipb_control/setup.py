@@ -21,13 +21,15 @@ setup(
         ("share/" + PACKAGE + "/launch", glob("launch/*.py")),
         ("share/" + PACKAGE + "/config", glob("config/*")),
     ],
-    install_requires=["setuptools", "PyYAML", "control", "numpy", "scipy"],
+    install_requires=["setuptools", "PyYAML", "control", "numpy", "scipy", "osqp"],
     zip_safe=True,
     maintainer="ipb developers",
     maintainer_email="ipb@example.org",
     description=_DESCRIPTION,
     license="MIT",
     entry_points={"console_scripts": ['controller = ipb_control.nodes.controller_node:main', 'calibration = ipb_control.nodes.calibration_node:main'],
+                  # laws beyond plugin.BUILTIN, found by name through this group (ipb_control.plugin)
+                  "ipb.controllers": ["mpc = ipb_control.laws.mpc:MPCController"],
                   # ipb_sim finds the closed-loop replay here (ipb_sim must not import ipb_control)
                   "ipb.closed_loop": ["replay = ipb_control.replay:closed_loop_replay",
                                       "write_suite = ipb_control.suite_closed_loop:write_suite"]},

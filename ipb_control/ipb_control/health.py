@@ -50,11 +50,18 @@ class LoopHealth:
         self.total[key] += 1
         self.window[key] += 1
 
-    def report(self, controller):
-        """``(level, message, values)`` for the cycles since the last report; starts a new window."""
+    def report(self, controller, law_values=None):
+        """``(level, message, values)`` for the cycles since the last report; starts a new window.
+
+        ``law_values`` (:meth:`ipb_control.plugin.Controller.diagnostics`) are added to the
+        values; their ``"warning"``, if any, makes an otherwise OK report a WARN.
+        """
         w, self.window = self.window, dict.fromkeys(self.window, 0)
+        law_values = dict(law_values or {})
+        warning = law_values.pop("warning", "")
         values = {"controller": controller, "reason": self.reason, "latched": self.latched or "",
-                  **{f"{k}_window": v for k, v in w.items()}, **{f"{k}_total": v for k, v in self.total.items()}}
+                  **{f"{k}_window": v for k, v in w.items()}, **{f"{k}_total": v for k, v in self.total.items()},
+                  **law_values}
         if self.error:
             values["error"] = self.error
         if w["cycles"] == 0:
@@ -67,4 +74,6 @@ class LoopHealth:
             return WARN, f"input stale in {w['stale_cycles']} of {w['cycles']} cycles", values
         if w["overruns"]:
             return WARN, f"{w['overruns']} loop overruns in {w['cycles']} cycles", values
+        if warning:
+            return WARN, warning, values
         return OK, f"{controller}: {self.reason}", values

@@ -102,6 +102,14 @@ class Controller:
         """Armature voltage [V] for ``state`` = [x, theta, x_dot, theta_dot] at ``t`` [s]."""
         raise NotImplementedError
 
+    def diagnostics(self):
+        """Law-specific values for the controller's ``/diagnostics`` status (none by default).
+
+        Called about once a second; a law with counters (an MPC's solver fallbacks)
+        returns them here, and a non-empty ``"warning"`` value raises the status to WARN.
+        """
+        return {}
+
     def describe(self):
         """One line for logs: the law's name and parameters (laws add what they derived)."""
         params = getattr(self, "params", {})

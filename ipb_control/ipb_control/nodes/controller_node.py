@@ -281,7 +281,8 @@ class ControllerNode(Node):
         # Building and publishing the DiagnosticArray takes a while in this (normal priority)
         # thread; holding the loop's lock meanwhile delayed the loop once a second.
         with self.fast.lock:
-            level, message, values = self.health.report(self.loop.controller_name)
+            level, message, values = self.health.report(self.loop.controller_name,
+                                                        self.loop.controller.diagnostics())
         self.diagnostics.publish("control loop", level, message, values)
 
     def reset(self):
