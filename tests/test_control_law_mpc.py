@@ -228,3 +228,15 @@ def test_controller_node_swaps_to_mpc_and_reports_it_on_diagnostics(ros_node):
         assert status[-1]["controller"] == "mpc"
         assert max(abs(math.degrees(math.remainder(th - math.pi, 2 * math.pi))) for th in theta[after:]) < 2.0
     assert not graph.failed() or all(code in (0, -2, 130) for _, code in graph.failed())
+
+
+@pytest.mark.slow
+def test_from_15_deg_the_mpc_settles_sooner_on_less_cart_than_the_lqr(upgraded):
+    # the LP floor from 15 deg at 12 V is 0.420 m: neither can keep the 0.20 m budget
+    kpis = {}
+    for law in ("lqr", "mpc"):
+        run = run_closed_loop(upgraded, law, {}, 15.0, 6.0)
+        kpis[law] = recovery_kpis(run.t, run.state[:, 1], run.state[:, 0], run.t, run.u)
+    assert not kpis["mpc"]["fallen"] and kpis["mpc"]["settling_time_s"] is not None
+    assert kpis["mpc"]["settling_time_s"] < kpis["lqr"]["settling_time_s"]
+    assert kpis["mpc"]["peak_cart_excursion_m"] < kpis["lqr"]["peak_cart_excursion_m"]

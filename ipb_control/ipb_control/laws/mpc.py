@@ -17,10 +17,13 @@ period, which is what makes OSQP's warm start cheap.
 
 Constraints
 -----------
-``|u| <= u_max`` (the supply, hard) and ``|x| <= x_max`` (the cart, soft:
-a slack with an exact linear penalty, so it is kept whenever it can be and
-crossed as little as possible when it cannot; ``cart_constraint: hard``
-removes the slack).
+``|u| <= u_max`` (the supply, hard); ``|x| <= x_max`` (the cart, soft: one
+slack, the plan's peak excursion beyond the limit, with a quadratic and an
+optional linear penalty; ``cart_constraint: hard`` removes the slack); and
+the final predicted state must stay within ``recoverable`` of what the
+supply can still catch (hard, see :mod:`ipb_control.laws.mpc_qp`).  The
+default ``horizon`` x ``dt`` = 40 x 0.04 s = 1.6 s covers a recovery from
+15 deg, which is what lets the plan trade cart travel against angle.
 
 Fallback
 --------
@@ -95,7 +98,8 @@ class MPCController(Controller):
     x_max : float
         Cart soft limit [m] about the track centre, capped at the track's end stops.
     slack_linear, slack_quadratic : float
-        Penalties on the cart slack [1/m, 1/m^2].
+        Penalties on the cart slack [1/m, 1/m^2] (the linear one is exact above the constraint's
+        multiplier but slows OSQP down near upright, where the slack sits at 0: off by default).
     cart_constraint : str
         ``soft`` (default) or ``hard``.
     max_iter : int
@@ -106,7 +110,7 @@ class MPCController(Controller):
     upright_only = True
     defaults = {"horizon": 40, "dt": 0.04, "Q": list(LQRController.defaults["Q"]),
                 "R": LQRController.defaults["R"], "u_max": 0.0, "x_max": CART_BUDGET_M,
-                "slack_linear": 0.0, "slack_quadratic": 1.0e3, "cart_constraint": "soft",
+                "slack_linear": 0.0, "slack_quadratic": 1.0e4, "cart_constraint": "soft",
                 "recoverable": 0.5, "max_iter": 400, "eps": 1.0e-3}
     descriptions = {"horizon": "predicted steps N (horizon N * dt)",
                     "dt": "prediction step [s] (the law itself runs at the loop's rate)",

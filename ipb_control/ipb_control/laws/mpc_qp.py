@@ -10,19 +10,22 @@ discrete LQR gain ``K`` of the terminal cost, so the prediction
 
 is diagonal in the perturbations ``v`` (well conditioned for OSQP, and
 ``v = 0``, the LQR, whenever no constraint is active).  The decision vector is
-``z = [v_0 .. v_{N-1}, e_1 .. e_N]`` with one slack ``e_k >= 0`` [m] per
-predicted cart position; it minimises the cost above plus
-``sum_k (w2 e_k^2 + w1 e_k)`` subject to
+``z = [v_0 .. v_{N-1}, e]`` with one slack ``e >= 0`` [m], the peak cart
+excursion beyond the limit over the horizon (the KPI is a peak, not an area);
+it minimises the cost above plus ``w2 e^2 + w1 e`` subject to
 
 * ``|u_k| <= u_max`` for ``k = 0..N-1`` (hard),
-* ``|x_k| <= x_max + e_k`` for ``k = 1..N`` (soft: the linear slack weight
-  ``w1`` is an exact penalty, so the limit is kept whenever it can be;
-  fixing ``e_k = 0`` makes it hard).
+* ``|x_k| <= x_max + e`` for ``k = 1..N`` (soft; fixing ``e = 0`` makes it hard),
+* ``|m_N| <= f |b| u_max / (a - 1)`` (hard, ``f`` = ``recoverable``): the final
+  predicted state's unstable mode ``m = w s`` (:func:`unstable_mode`) stays
+  where the supply can still catch it, with room left for the LQR's tail.
+  Without it a horizon shorter than the recovery parks the cart problem
+  beyond the horizon and hands the LQR a pendulum it cannot catch.
 
-Both are affine in ``s_0`` and ``v``: ``u = Fu s_0 + Mu v``, ``x = Fx s_0 + Mx v``.
-Only the bounds depend on the measured ``s_0``, so the matrices are built and
-factorised once and each cycle calls ``update(l=..., u=...)``; OSQP warm-starts
-from the previous solution (the problem moved by one control period).
+All rows are affine in ``s_0`` and ``v``: ``F s_0 + M v``.  Only the bounds
+depend on the measured ``s_0``, so the matrices are built and factorised once
+and each cycle calls ``update(l=..., u=...)``; OSQP warm-starts from the
+previous solution (the problem moved by one control period).
 """
 import math
 from dataclasses import dataclass
