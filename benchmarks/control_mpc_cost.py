@@ -7,7 +7,9 @@ Usage::
 Each case first runs the closed loop in lockstep (:func:`ipb_control.closed_loop.run_closed_loop`,
 ``upgraded`` rig, 500 Hz) with each law, then replays that run's measured samples into a fresh
 :class:`~ipb_control.loop.ControlLoop` of the same law and times every ``tick`` (law, envelope,
-excitation: the controller node's whole per-cycle logic) with ``perf_counter``.  The laws alternate
+excitation: the controller node's whole per-cycle logic): its CPU time (``thread_time``, what the
+cycle costs the one core it runs on: OSQP is single-threaded) and its wall time (``perf_counter``,
+which on a shared machine also counts the time the process was descheduled).  The laws alternate
 within each repeat, so both see the same machine load; the process is pinned to one core.  The
 LQR's cycle is the machine's floor: the MPC is reported against it as a ratio, next to the 2 ms
 budget of 500 Hz and the OSQP iterations (which do not depend on the load).
@@ -18,9 +20,9 @@ import os
 import time
 
 import numpy as np
+import osqp
 
 from ipb_control.closed_loop import run_closed_loop
-from ipb_control.laws import mpc_qp
 from ipb_control.loop import ControlLoop
 from ipb_msgs.rig import load_rig
 
@@ -28,20 +30,20 @@ BUDGET_S = 1.0 / 500.0  # the bench's control period
 
 
 def replay_costs(rig, law, run, rate=500.0, params=None):
-    """Wall time [s] of each ``ControlLoop.tick``, the OSQP solutions met and the law, replaying ``run``."""
+    """CPU and wall time [s] of each ``ControlLoop.tick`` ((n, 2)), the OSQP solutions met and the law."""
     loop = ControlLoop(rig, law, params or {}, rate)
     solutions = []
     solve = getattr(loop.controller, "qp", None)
     if solve is not None:
         original = solve.solve
         solve.solve = lambda s: solutions.append(original(s)) or solutions[-1]
-    costs = np.empty(run.t.size)
+    costs = np.empty((run.t.size, 2))
     for k, t in enumerate(run.t):
         loop.on_state(t, run.measured[k], run.velocity[k])
-        t0 = time.perf_counter()
+        c0, w0 = time.thread_time_ns(), time.perf_counter_ns()
         loop.tick(t)
-        costs[k] = time.perf_counter() - t0
-    return costs, solutions, loop.controller
+        costs[k] = time.thread_time_ns() - c0, time.perf_counter_ns() - w0
+    return costs * 1e-9, solutions, loop.controller
 
 
 def pct(values, qs=(50, 90, 99, 100)):
@@ -72,30 +74,35 @@ def main():
                     osqp_ms = [1e3 * s.solve_time for s in solutions]
                     fallbacks = ctrl.fallbacks()
         lqr, mpc = np.concatenate(costs["lqr"]), np.concatenate(costs["mpc"])
-        row = {"theta0_deg": theta0, "cycles": int(mpc.size), "lqr_us": [1e6 * v for v in pct(lqr)],
-               "mpc_us": [1e6 * v for v in pct(mpc)], "ratio_p50": float(np.median(mpc) / np.median(lqr)),
-               "ratio_p99": float(np.percentile(mpc, 99) / np.percentile(lqr, 99)),
-               "over_budget": float(np.mean(mpc > BUDGET_S)), "iterations": pct(iters),
-               "osqp_ms": pct(osqp_ms), "fallbacks": int(fallbacks), "horizon": ctrl.horizon, "dt": ctrl.dt}
+        row = {"theta0_deg": theta0, "cycles": int(mpc.shape[0]), "horizon": ctrl.horizon, "dt": ctrl.dt,
+               "iterations": pct(iters), "osqp_ms": pct(osqp_ms), "fallbacks": int(fallbacks)}
+        for i, clock in enumerate(("cpu", "wall")):
+            row[f"lqr_{clock}_us"] = [1e6 * v for v in pct(lqr[:, i])]
+            row[f"mpc_{clock}_us"] = [1e6 * v for v in pct(mpc[:, i])]
+            row[f"ratio_{clock}_p50"] = float(np.median(mpc[:, i]) / np.median(lqr[:, i]))
+            row[f"over_budget_{clock}"] = float(np.mean(mpc[:, i] > BUDGET_S))
         rows.append(row)
-        print(f"{theta0:g} deg: lqr cycle p50/p90/p99/max " + "/".join(f"{v:.0f}" for v in row["lqr_us"])
-              + " us; mpc " + "/".join(f"{v:.0f}" for v in row["mpc_us"])
-              + f" us (x{row['ratio_p50']:.0f} at p50, x{row['ratio_p99']:.0f} at p99); "
-              f"{100 * row['over_budget']:.2f} % of mpc cycles over 2 ms; OSQP iterations p50/p90/p99/max "
-              + "/".join(f"{v:.0f}" for v in row["iterations"]) + f"; fallbacks {fallbacks} of {len(iters)}",
-              flush=True)
+        print(f"{theta0:g} deg: " + "; ".join(
+            f"{clock} lqr p50/p90/p99/max " + "/".join(f"{v:.0f}" for v in row[f"lqr_{clock}_us"])
+            + " us, mpc " + "/".join(f"{v:.0f}" for v in row[f"mpc_{clock}_us"])
+            + f" us (x{row[f'ratio_{clock}_p50']:.0f} at p50, {100 * row[f'over_budget_{clock}']:.2f} % > 2 ms)"
+            for clock in ("cpu", "wall"))
+            + "; OSQP iterations p50/p90/p99/max " + "/".join(f"{v:.0f}" for v in row["iterations"])
+            + f"; fallbacks {fallbacks} of {len(iters)}", flush=True)
     print()
-    print(f"| start | LQR cycle p50 / p99 [us] | MPC cycle p50 / p90 / p99 / max [us] | MPC / LQR (p50) | "
-          f"MPC cycles > 2 ms | rate at MPC p50 / p99 [Hz] | OSQP iterations p50 / p99 / max | fallbacks |")
+    print("| start | LQR cycle CPU p50 / p99 [us] | MPC cycle CPU p50 / p90 / p99 / max [us] | MPC / LQR CPU (p50) | "
+          "MPC cycles > 2 ms CPU / wall | rate at MPC CPU p50 / p99 [Hz] | OSQP iterations p50 / p99 / max | "
+          "fallbacks |")
     print("|---|---|---|---|---|---|---|---|")
     for r in rows:
-        m = r["mpc_us"]
-        print(f"| {r['theta0_deg']:g} deg | {r['lqr_us'][0]:.0f} / {r['lqr_us'][2]:.0f} | "
-              f"{m[0]:.0f} / {m[1]:.0f} / {m[2]:.0f} / {m[3]:.0f} | {r['ratio_p50']:.0f} | "
-              f"{100 * r['over_budget']:.2f} % | {1e6 / m[0]:.0f} / {1e6 / m[2]:.0f} | "
+        m, lq = r["mpc_cpu_us"], r["lqr_cpu_us"]
+        print(f"| {r['theta0_deg']:g} deg | {lq[0]:.0f} / {lq[2]:.0f} | "
+              f"{m[0]:.0f} / {m[1]:.0f} / {m[2]:.0f} / {m[3]:.0f} | {r['ratio_cpu_p50']:.0f} | "
+              f"{100 * r['over_budget_cpu']:.2f} % / {100 * r['over_budget_wall']:.2f} % | "
+              f"{1e6 / m[0]:.0f} / {1e6 / m[2]:.0f} | "
               f"{r['iterations'][0]:.0f} / {r['iterations'][2]:.0f} / {r['iterations'][3]:.0f} | "
               f"{r['fallbacks']} of {r['cycles'] // args.repeats} |")
-    print(f"\nhorizon {rows[0]['horizon']} x {rows[0]['dt']:g} s; {mpc_qp.__name__}; "
+    print(f"\nhorizon {rows[0]['horizon']} x {rows[0]['dt']:g} s; OSQP {osqp.__version__}; "
           f"load average at the end {os.getloadavg()[0]:.1f}")
     if args.json:
         with open(args.json, "w") as fh:

@@ -10,8 +10,8 @@ from ipb_control.closed_loop import run_closed_loop
 from ipb_control.health import WARN, LoopHealth
 from ipb_control.kpi import meets_targets, recovery_kpis
 from ipb_control.laws.lqr import design_model
-from ipb_control.laws.mpc import MPCController, discretize
-from ipb_control.laws.mpc_qp import MpcQP, prediction, unstable_mode
+from ipb_control.laws.mpc import discretize
+from ipb_control.laws.mpc_qp import prediction, unstable_mode
 from ipb_control.loop import ControlLoop
 from ipb_control.plugin import ControllerError, law_namespace, make_controller, registered_names
 from ipb_msgs.rig import load_rig
