@@ -240,3 +240,13 @@ def test_from_15_deg_the_mpc_settles_sooner_on_less_cart_than_the_lqr(upgraded):
     assert not kpis["mpc"]["fallen"] and kpis["mpc"]["settling_time_s"] is not None
     assert kpis["mpc"]["settling_time_s"] < kpis["lqr"]["settling_time_s"]
     assert kpis["mpc"]["peak_cart_excursion_m"] < kpis["lqr"]["peak_cart_excursion_m"]
+
+
+def test_the_15_deg_plan_needs_no_less_cart_than_the_lp_floor(upgraded):
+    from ipb_control.feasibility_bound import min_cart_travel
+
+    ctrl = mpc(upgraded, eps=1e-5, max_iter=100000)
+    s = np.array([0.0, math.radians(15.0), 0.0, 0.0])
+    floor = min_cart_travel(upgraded, 15.0, dt=ctrl.dt, horizon=ctrl.horizon * ctrl.dt).peak_cart_m
+    peak = plan_peak_cart(ctrl, s)
+    assert floor - 1e-3 <= peak <= floor + 0.01  # the plan is at the physical floor, not below it
