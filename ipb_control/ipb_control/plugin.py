@@ -17,6 +17,8 @@ Optional ``descriptions = {"gain": "cart feedback [V/m]"}`` and ``ranges =
 {"gain": (0.0, 100.0)}`` describe the parameters: the controller node declares
 each as ``<name>.<key>`` with that description and range (``ros2 param
 describe``), and ``ros2 param set`` outside the range is refused.
+A law with counters of its own (the ``mpc`` law's solver fallbacks) returns them
+from ``diagnostics()``; the controller node adds them to its ``/diagnostics`` status.
 
 ``state`` follows the plant's order and :mod:`ipb_msgs.contract`: ``x`` [m]
 (0 at the track centre), ``theta`` [rad] (0 hanging, pi upright, CCW
@@ -29,7 +31,8 @@ A law is named by
 * a built-in name (``zero``, ``profile``, ``lqr``, ``pid``, ``pid_thesis``,
   ``swingup``),
 * a name registered by an installed package in the entry-point group
-  ``ipb.controllers`` (``mine = my_pkg.my_module:MyController``), or
+  ``ipb.controllers`` (``mine = my_pkg.my_module:MyController``; ipb_control's own
+  ``setup.py`` registers ``mpc`` this way), or
 * ``my_pkg.my_module:MyController`` directly.
 """
 import numpy as np
