@@ -8,6 +8,10 @@ the held-out 30 %, searches the residual for a term outside the catalogue
 (:mod:`.discover`; by itself when the catalogue leaves more than 2x the
 encoder noise, always with ``--discover``), and prints where the model
 failed, what is missing and how much the improved model gains.  Exit 0 on success, 2 on bad input.
+
+``ipb diagnose runs/*.mcap --out DIR [--workers N | --scheduler tcp://HOST:8786]`` diagnoses many
+recordings (files, folders of them, or quoted globs) on Dask distributed, each into ``DIR/NAME/``,
+skips those already complete in ``DIR`` and prints a summary table (:mod:`.batch`).
 """
 import json
 import sys
@@ -16,7 +20,8 @@ from pathlib import Path
 
 def add_arguments(parser):
     """Arguments of ``ipb diagnose``."""
-    parser.add_argument("bag", help="MCAP recording with /ipb/joint_states (and /ipb/motor/voltage)")
+    parser.add_argument("bag", nargs="+", help="MCAP recording with /ipb/joint_states (and /ipb/motor/voltage); "
+                        "several, a folder of them or a quoted glob with --out")
     parser.add_argument("--rig", default="thesis", help="rig preset name or YAML (default: thesis)")
     parser.add_argument("--json", dest="json_out", metavar="OUT.json", help="write the JSON result here")
     parser.add_argument("--report", metavar="DIR", help="write an HTML report with plots into DIR")
@@ -31,6 +36,8 @@ def add_arguments(parser):
                             "when the catalogue leaves a significant residual)")
     group.add_argument("--no-discover", dest="discover", action="store_false", help="never search for terms")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    from .cli_batch import add_batch_arguments
+    add_batch_arguments(parser)
 
 
 def main(args):
@@ -38,17 +45,17 @@ def main(args):
     from ipb_msgs.errors import UsageError
 
     from ipb_msgs.rig import load_rig
-    from .data import load_bag_recording
 
     if not 0.3 <= args.fit_fraction <= 0.9:
         raise UsageError("--fit-fraction must be between 0.3 and 0.9")
     say = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    from .cli_batch import is_batch, run_batch
+    if is_batch(args):
+        return run_batch(args, say)
     rig = load_rig(args.rig)
-    needs_input = rig.actuator is not None and not rig.cart_fixed
-    rec = load_bag_recording(args.bag, needs_input=needs_input)
-    from .pipeline import diagnose
-    diag = diagnose(rec, rig, progress=say, fit_fraction=args.fit_fraction, effects=args.effects,
-                    discover=args.discover)
+    from .batch import diagnose_file, settings_of
+    diag = diagnose_file(args.bag[0], rig, settings_of(args), say)
+    rec = diag.rec
     rig_out = args.rig_out or (str(Path(args.report) / "improved.yaml") if args.report else None)
     if rig_out:
         Path(rig_out).parent.mkdir(parents=True, exist_ok=True)
