@@ -1,7 +1,7 @@
 """Score term discovery (issue 14) on the discovery suite and on an independent generator's recordings.
 
     nice -n 10 .venv/bin/python benchmarks/diagnose_discover_score.py [--only TEXT ...] [--json OUT.json]
-        [--no-independent | --no-suite] [--duration 16] [--seed 0] [--effects NAME ... | all | none] [--jobs 1]
+        [--no-independent | --no-suite] [--duration 16] [--seed 0] [--effects NAME ... | all | none] [--jobs 1 | --scheduler ADDR]
 
 For every case of :mod:`ipb_sim.diagnose.suite_discover` (and, unless
 ``--no-independent``, the cases of ``tests/discover_independent_plant.py``,
@@ -184,11 +184,10 @@ def _one(job):
 
 
 def _parallel(args, effects):
-    from concurrent.futures import ProcessPoolExecutor
+    from ipb_sim.diagnose.cluster import map_results
     jobs = [(n, args.duration, effects, args.seed) for n in _names(args)]
-    with ProcessPoolExecutor(args.jobs) as pool:
-        for rows in pool.map(_one, jobs):
-            yield from rows
+    for rows in map_results(_one, jobs, args.jobs, args.scheduler):
+        yield from rows
 
 
 def fmt(row):
@@ -216,7 +215,9 @@ def main():
     ap.add_argument("--duration", type=float, default=16.0)
     ap.add_argument("--seed", type=int, default=0, help="suite seed (recordings seeded seed * 1000 + 500 + k; "
                     "the independent generator's cases keep their own seeds)")
-    ap.add_argument("--jobs", type=int, default=1, help="cases scored in parallel processes (rows in suite order)")
+    ap.add_argument("--jobs", type=int, default=1,
+                    help="cases scored on a Dask LocalCluster of this many workers (rows in suite order)")
+    ap.add_argument("--scheduler", help="cases scored on the Dask scheduler at this address (tcp://HOST:8786)")
     ap.add_argument("--effects", nargs="+", default=EFFECTS, help="catalogue effects tried first ('all': every one, 'none': no catalogue search)")
     args = ap.parse_args()
     effects = None if args.effects == ["all"] else [] if args.effects == ["none"] else list(args.effects)
@@ -228,7 +229,7 @@ def main():
     gens = [] if args.no_suite else [suite_rows(args.only, args.duration, effects, args.seed)]
     if not args.no_independent:
         gens.append(independent_rows(args.only, effects))
-    if args.jobs > 1 and not args.from_json:
+    if (args.jobs > 1 or args.scheduler) and not args.from_json:
         gens = [_parallel(args, effects)]
     if args.from_json:
         gens = [[{**r, "force_error": {float(k): v for k, v in (r.get("force_error") or {}).items()}}

@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/diagnose_independent.py [--only NAME ...] [--jobs 2] [--out rows.json]
+    python benchmarks/diagnose_independent.py [--only NAME ...] [--jobs 2 | --scheduler tcp://HOST:8786] [--out rows.json]
 
 The recordings come from ``tests/independent_plant.py`` (its own equations,
 integrator, friction smoothing, delay, encoder model and random slips; no
@@ -24,7 +24,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from independent_plant import CART_FORCE, THESIS, Generator, square_wave, voltage_steps  # noqa: E402
-from case_pool import each_result  # noqa: E402
+from ipb_sim.diagnose.cluster import map_results  # noqa: E402
 
 CART_FORCE_RIG = {"name": "cart_force", "gravity": 9.81, "cart": {"mass": 2.0, "viscous_friction": 4.0},
                   "actuator": {"type": "force", "gain": 5.0, "input_limit": 10.0},
@@ -165,7 +165,9 @@ def score(rows):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", nargs="+")
-    parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--jobs", type=int, default=1,
+                        help="cases on a Dask LocalCluster of this many workers (1: in this process)")
+    parser.add_argument("--scheduler", help="cases on the Dask scheduler at this address (tcp://HOST:8786)")
     parser.add_argument("--out")
     args = parser.parse_args(argv)
     # In the order of --only (the first named run first), each case once.
@@ -180,7 +182,7 @@ def main(argv=None):
         if args.out:
             Path(args.out).write_text(json.dumps(rows, indent=2, default=float))
 
-    for row in each_result(run_case, names, args.jobs):
+    for row in map_results(run_case, names, args.jobs, args.scheduler):
         keep(row)
     s = score(rows)
     for row in rows:

@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/diagnose_suite_score.py SUITE_DIR [--jobs 2] [--out results.json]
+    python benchmarks/diagnose_suite_score.py SUITE_DIR [--jobs 2 | --scheduler tcp://HOST:8786] [--out results.json]
 
 ``SUITE_DIR`` is written by ``ipb bench-suite SUITE_DIR`` (generated here if it
 has no manifest).  For every case it runs the diagnosis in-process, then
@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from case_pool import each_result
+from ipb_sim.diagnose.cluster import map_results
 
 
 def _closed_loop_concealment(entry, diag, residual_ratio):
@@ -271,7 +271,9 @@ def _print_coverage(rows):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("suite_dir")
-    parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--jobs", type=int, default=1,
+                        help="cases on a Dask LocalCluster of this many workers (1: in this process)")
+    parser.add_argument("--scheduler", help="cases on the Dask scheduler at this address (tcp://HOST:8786)")
     parser.add_argument("--out", help="write per-case results JSON here")
     parser.add_argument("--only", nargs="+", help="only cases whose name contains one of these")
     parser.add_argument("--from-json", help="print the tables from a previous --out file (no diagnosis)")
@@ -298,7 +300,7 @@ def main(argv=None):
         if args.out:
             Path(args.out).write_text(json.dumps(rows, indent=2))
 
-    for row in each_result(_run_case, jobs, args.jobs, ordered=False):
+    for row in map_results(_run_case, jobs, args.jobs, args.scheduler, ordered=False):
         keep(row)
     return _report(rows, manifest, args, t0)
 

@@ -214,3 +214,19 @@ def test_scheduler_with_two_workers_survives_a_killed_worker(tmp_path, runs, rig
     assert [r["status"] for r in done["rows"]] == ["done"] * 3
     for row in done["rows"]:
         assert (tmp_path / "out" / row["recording"] / batch.MARKER).is_file()
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_map_results_keeps_item_order(workers):
+    from ipb_sim.diagnose.cluster import map_results
+    assert list(map_results(_square, range(5), workers=workers)) == [0, 1, 4, 9, 16]
+
+
+def test_map_results_names_a_failed_job():
+    from ipb_sim.diagnose.cluster import map_results
+    with pytest.raises(RuntimeError, match="job 0"):
+        list(map_results(_always_fails, [7], workers=2))
+
+
+def _square(x):
+    return x * x
