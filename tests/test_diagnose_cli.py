@@ -56,7 +56,8 @@ def test_diagnose_writes_json_report_and_rig(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "WHERE" in text and "WHAT" in text and "held-out" in text
     res = json.loads(out.read_text())
-    assert set(res) == {"findings", "indistinguishable", "mismatch", "fit", "discovered"}
+    assert set(res) == {"findings", "indistinguishable", "mismatch", "fit", "discovered", "complete"}
+    assert res["complete"] is True
     assert res["findings"][0]["effect"] == "pendulum_coulomb_friction"
     html = (tmp_path / "rep" / "index.html").read_text()
     # 4 plots, and 2 residual-force plots when the term search ran.

@@ -15,7 +15,7 @@ from ipb_sim.diagnose.pipeline import diagnose
 from ipb_sim.plant import Plant
 from ipb_msgs.rig import load_rig
 
-TOP_KEYS = {"findings", "indistinguishable", "mismatch", "fit", "discovered"}
+TOP_KEYS = {"findings", "indistinguishable", "mismatch", "fit", "discovered", "complete"}
 
 
 @pytest.fixture(scope="module")

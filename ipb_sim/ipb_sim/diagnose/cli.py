@@ -54,7 +54,14 @@ def main(args):
         return run_batch(args, say)
     rig = load_rig(args.rig)
     from .batch import diagnose_file, settings_of
-    diag = diagnose_file(args.bag[0], rig, settings_of(args), say)
+    from .errors import DiagnosisInterrupted
+    try:
+        diag = diagnose_file(args.bag[0], rig, settings_of(args), say)
+    except DiagnosisInterrupted as stop:  # the partial result, marked "complete": false
+        if args.json_out:
+            Path(args.json_out).write_text(json.dumps(stop.diagnosis.result, indent=2))
+            say(f"partial result ({stop.stage}) in {args.json_out}")
+        raise
     rec = diag.rec
     rig_out = args.rig_out or (str(Path(args.report) / "improved.yaml") if args.report else None)
     if rig_out:
@@ -90,6 +97,8 @@ def summary_lines(diag, rig_out=None, html_path=None):
         lines.append(f"  {k}. {f['effect']}: {f['summary']}")
     for k, d in enumerate(res.get("discovered", []), 1):
         lines.append(f"  outside the catalogue {k}. term on the {d['on']}: {d['summary']}")
+    for failed in fit.get("failed_trials", []):
+        lines.append(f"  skipped {failed['trial']}: its fit failed ({failed['reason']})")
     disc = fit.get("discovery", {})
     if disc.get("ran") and not res.get("discovered"):
         lines.append(f"  term search: {disc['verdict']}")

@@ -12,6 +12,10 @@ Steps of :func:`diagnose`:
    verdict is "could not be fitted" and no finding is reported;
 6. term discovery from the residual (:mod:`.discover`), when the model fitted;
 7. the improved rig and the JSON contract (:mod:`.result`).
+
+A trial whose fit fails is skipped (:mod:`.trials`), the term search too.  Ctrl-C after
+the nominal refit raises :class:`~.errors.DiagnosisInterrupted` carrying the partial
+diagnosis (``"complete": false``): the findings accepted so far, no term search.
 """
 import dataclasses
 import time
@@ -24,11 +28,12 @@ from . import catalogue, discover as discovery, guards, localise
 from .candidates import Engine
 from .closed_loop import closed_loop_section
 from .data import MIN_SAMPLES
-from .errors import DiagnoseError
+from .errors import DiagnoseError, DiagnosisInterrupted
 from .model import MODES
 from .refit import quantisation_rms
 from .result import build_result, model_rig
-from .search import search
+from .search import SearchResult, search
+from .trials import attempt
 from .shooting import check_recording_fits_rig
 
 SIGNALS = ("x", "theta")
@@ -142,27 +147,56 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
     if alone:
         say(f"the nominal refit alone does not describe the recording ({alone}); searching the "
             f"catalogue before judging the fit")
-    found = search(engine, nominal, specs, say, max_findings)
-    for step in extra_steps:
-        found = step(inputs, found, say)
-    failure = guards.refit_failure(found.best(nominal), noise, engine.cut, rec.q) if alone else None
-    if failure:
-        with_what = ", ".join(c.name for c in found.findings)
-        failure = (f"{failure} (with the catalogue's best effects: {with_what})" if with_what else failure)
-        say(f"the nominal model could not be fitted: {failure}")
-        found = dataclasses.replace(found, findings=[], ties=[])
-        disc = discovery.Discovery(False, "not run: the nominal model could not be fitted", nominal)
-    else:
-        disc = discovery.run(engine, found.best(nominal), rec, noise, discover, say)
+    found = SearchResult()
+    stage = "during the catalogue search"
+    try:
+        search(engine, nominal, specs, say, max_findings, out=found)
+        stage = "after the catalogue search"
+        for step in extra_steps:
+            found = step(inputs, found, say)
+        failure = guards.refit_failure(found.best(nominal), noise, engine.cut, rec.q) if alone else None
+        if failure:
+            with_what = ", ".join(c.name for c in found.findings)
+            failure = (f"{failure} (with the catalogue's best effects: {with_what})" if with_what else failure)
+            say(f"the nominal model could not be fitted: {failure}")
+            found = dataclasses.replace(found, findings=[], ties=[])
+            disc = discovery.Discovery(False, "not run: the nominal model could not be fitted", nominal)
+        else:
+            stage = "during the term search"
+            best = found.best(nominal)
+            disc = attempt("the term search", lambda: discovery.run(engine, best, rec, noise, discover, say),
+                           found.failed, say)
+            if disc is None:
+                disc = discovery.Discovery(False, f"not run: it failed ({found.failed[-1]['reason']})", best)
+    except KeyboardInterrupt:
+        say(f"interrupted {stage}: keeping the findings accepted so far")
+        disc = discovery.Discovery(False, f"not run: the diagnosis was interrupted {stage}", found.best(nominal))
+        inputs.failure_without_findings = alone
+        result = _result(inputs, found, disc, everything, t_start)
+        result["complete"] = False
+        result["fit"]["interrupted"] = stage
+        result["fit"]["verdict"] = f"incomplete (interrupted {stage}): {result['fit']['verdict']}"
+        raise DiagnosisInterrupted(_diagnosis(result, inputs, disc, everything), stage) from None
     inputs.failure, inputs.failure_without_findings = failure, alone
-    improved = disc.score
-    improved_rig = discovery.improved_rig(improved, everything)
-    result = build_result(inputs, found, improved)
-    discovery.attach(result, disc)
-    result["fit"]["seconds"] = float(time.monotonic() - t_start)
+    result = _result(inputs, found, disc, everything, t_start)
+    result["complete"] = True
+    diag = _diagnosis(result, inputs, disc, everything)
     closed = closed_loop_section(rec, {"rig file": rig, "nominal (refit)": model_rig(nominal, everything),
-                                       "improved": improved_rig if improved.effects else None})
+                                       "improved": diag.improved_rig if diag.improved.effects else None})
     if closed is not None:
         result["closed_loop"] = closed["json"]
-    return Diagnosis(result, rec, engine.cut, nominal, improved, improved_rig, engine.weights, signals,
-                     closed_loop=closed, discovery=disc)
+    diag.closed_loop = closed
+    return diag
+
+
+def _result(inputs, found, disc, specs, t_start):
+    result = build_result(inputs, found, disc.score)
+    discovery.attach(result, disc)
+    result["fit"]["seconds"] = float(time.monotonic() - t_start)
+    return result
+
+
+def _diagnosis(result, inputs, disc, specs):
+    e = inputs.engine
+    return Diagnosis(result, inputs.rec, e.cut, inputs.nominal, disc.score, discovery.improved_rig(disc.score, specs),
+                     e.weights, inputs.signals, discovery=disc)

@@ -8,7 +8,9 @@
      "fit": {"verdict", "nominal": {..., "held": {name: reason}, "failure": text or null,
                          "failure_without_findings": text or null,
                          "pushes": [{"time" s, "rate_jump" rad/s}] (kicks.py)},
-             "improved": {...}, "holdout": {...}, "candidates": [...], ...}}
+             "improved": {...}, "holdout": {...}, "candidates": [...],
+             "failed_trials": [{"trial", "reason"}], "interrupted": stage (only when incomplete), ...},
+     "complete": false when Ctrl-C stopped it after the nominal refit (:mod:`.pipeline`)}
 """
 
 import numpy as np
@@ -167,6 +169,7 @@ def build_result(diag_in, found, improved):
             "pairs": found.pairs,
             "head_to_head": found.head_to_head,
             "backward": found.backward,
+            "failed_trials": list(found.failed),  # [{"trial", "reason"}]: fits that failed, skipped (.trials)
             "recording": {"name": rec.name, "duration": rec.duration, "rate_hz": 1 / rec.dt,
                           "rig": d.rig.name, "mode": MODES[nominal.model.mode]},
         },

@@ -5,7 +5,8 @@ finding is kept and the others are added greedily on top of it.  When no
 effect alone is a finding, pairs of the likeliest effects are fitted together
 (:func:`try_pairs`): one effect can hide another's signature until both are
 modelled.  Results travel as :class:`Candidate` objects; turning them into the
-JSON contract is :mod:`.result`'s job.
+JSON contract is :mod:`.result`'s job.  Every trial runs through
+:func:`.trials.attempt`: one whose fit fails is reported and skipped.
 """
 import time
 from dataclasses import dataclass, field
@@ -14,6 +15,7 @@ import numpy as np
 
 from . import catalogue, guards, verdict
 from . import stepwise, ties as ties_rule
+from .trials import attempt, finite
 
 #: Effects that need a minimum excitation beyond :func:`.catalogue.not_applicable`: a quadratic
 #: pivot drag differs from viscous friction only at pivot rates of order 1 rad/s (free swings run
@@ -68,6 +70,7 @@ class SearchResult:
     head_to_head: list = field(default_factory=list)  # tie-rule trials (dicts, see .ties)
     backward: list = field(default_factory=list)   # backward-step trials (dicts, see .stepwise)
     final: object = None                           # Score with every finding (None: the last's)
+    failed: list = field(default_factory=list)     # trials whose fit failed ({"trial", "reason"}, .trials)
 
     def best(self, nominal):
         """Score of the model with every finding (``nominal`` when none)."""
@@ -95,10 +98,13 @@ def candidate(engine, name, score, ref):
     return Candidate(name, score, ev)
 
 
-def search(engine, nominal, specs, say, max_findings=3):
-    """Run the whole search (module docstring) and return a :class:`SearchResult`."""
+def search(engine, nominal, specs, say, max_findings=3, out=None):
+    """Run the whole search (module docstring) and return a :class:`SearchResult`.
+
+    ``out``: the :class:`SearchResult` to fill in (its caller keeps what was found when interrupted).
+    """
     model = nominal.model
-    out = SearchResult()
+    out = SearchResult() if out is None else out
     applicable = []
     for name, spec in specs.items():
         why = catalogue.not_applicable(spec, model, engine.train) or _not_excited(name, engine.train)
@@ -108,7 +114,11 @@ def search(engine, nominal, specs, say, max_findings=3):
             applicable.append(name)
     for k, name in enumerate(applicable, 1):
         t0 = time.monotonic()
-        c = candidate(engine, name, engine.fit((name,), nominal, grid_effect=name), nominal)
+        c = attempt(f"{name} alone", lambda: candidate(
+            engine, name, finite(engine.fit((name,), nominal, grid_effect=name)), nominal), out.failed)
+        if c is None:
+            out.skipped[name] = f"its fit failed: {out.failed[-1]['reason']}"
+            continue
         out.scored.append(c)
         ev = c.evidence
         notes = "".join(f" ({text})" for flag, text in (
@@ -123,16 +133,18 @@ def search(engine, nominal, specs, say, max_findings=3):
         if len(out.scored) >= 2:
             # No effect alone is a finding: two effects may only show together (e.g. one
             # hides the other's signature), so pairs are tried before giving up.
-            out.findings, out.pairs = try_pairs(engine, nominal, out.scored, say)
+            out.findings, out.pairs = try_pairs(engine, nominal, out.scored, say, out.failed)
             if out.findings:
-                out.final = _converged(engine, out.findings[-1].score)
+                out.final = _converged(engine, out.findings[-1].score, failed=out.failed)
         return out
     # The tie rule (.ties): correlated runners-up are fitted on top of the best and back.
     def correlation(a, b):
         return signature_correlation(nominal, a, b, engine.weights)
 
-    best, dropped, tied, out.head_to_head = ties_rule.resolve(engine, nominal, ranked, correlation, say)
-    best = _polished(engine, best, nominal)
+    best, dropped, tied, out.head_to_head = attempt(
+        "the tie rule", lambda: ties_rule.resolve(engine, nominal, ranked, correlation, say), out.failed,
+        say) or (ranked[0], [], [], [])
+    best = _polished(engine, best, nominal, out.failed)
     out.findings.append(best)
     out.ties = [[best.name, r.name] for r in tied]
     # Step 2 tries the other effects with any support on the fit part on top of the first finding
@@ -144,48 +156,62 @@ def search(engine, nominal, specs, say, max_findings=3):
     while rest and len(out.findings) < max_findings:
         trials = []
         for r in rest:
-            c = candidate(engine, r.name, engine.fit(base.effects + (r.name,), base, grid_effect=r.name), base)
+            c = attempt(f"{r.name} on top of {', '.join(base.effects)}", lambda: candidate(
+                engine, r.name, finite(engine.fit(base.effects + (r.name,), base, grid_effect=r.name)), base),
+                out.failed, say)
+            if c is None:
+                continue
             trials.append(c)
             say(f"  + {r.name} on top of {', '.join(base.effects)}: held-out error "
                 f"{-100 * c.evidence['heldout_improvement']:+.1f} %")
         good = verdict.rank(trials)
         if not good:
             break
-        out.findings.append(_polished(engine, good[0], base))
+        out.findings.append(_polished(engine, good[0], base, out.failed))
         base = out.findings[-1].score
         rest = [r for r in rest if r.name != good[0].name and any(g.name == r.name for g in good[1:])]
     # Step 3 (.stepwise): decisions made before the later findings were modelled are revisited.
     beaten = [c for c in out.scored if c.name in dropped]
-    out.findings, base, more_ties, records = stepwise.recontest(engine, out.findings, base, beaten,
-                                                                correlation, candidate, say)
+    out.findings, base, more_ties, records = attempt(
+        "the re-contest of the first finding", lambda: stepwise.recontest(
+            engine, out.findings, base, beaten, correlation, candidate, say), out.failed, say) \
+        or (out.findings, base, [], [])
     out.ties += more_ties
     out.head_to_head += records
-    out.findings, out.final, out.backward = stepwise.backward(engine, out.findings, base, candidate, say)
-    out.final = _converged(engine, out.final)
+    out.findings, out.final, out.backward = attempt(
+        "the backward step", lambda: stepwise.backward(engine, out.findings, base, candidate, say), out.failed,
+        say) or (out.findings, base, [])
+    out.final = _converged(engine, out.final, failed=out.failed)
     return out
 
 
-def _converged(engine, score, max_iter=FINAL_MAX_ITER):
+def _converged(engine, score, max_iter=FINAL_MAX_ITER, failed=None):
     """``score`` refitted from itself until the fit converges (at most ``max_iter`` steps) when
-    that lowers its cost, else ``score``: the reported model.
+    that lowers its cost (and does not fail: ``failed`` gets the record), else ``score``: the
+    reported model.
 
     The decisions above compare fits of a fixed number of steps; the parameters a finding
     reports are the converged ones (a stiff belt stood at 15.5e3 N/m and 14 N s/m after 30
     steps and at 20.1e3 and 20.2 after 100; truth 20e3 and 20).
     """
-    again = engine.fit(score.effects, score, max_iter=max_iter)  # stops early when converged
-    return again if again.train_cost < score.train_cost else score
+    again = attempt(f"the refit of {', '.join(score.effects)} to convergence",  # stops early when converged
+                    lambda: finite(engine.fit(score.effects, score, max_iter=max_iter)),
+                    [] if failed is None else failed)
+    return again if again is not None and again.train_cost < score.train_cost else score
 
 
-def _polished(engine, c, ref):
+def _polished(engine, c, ref, failed=None):
     """``c`` refitted from its own fit (no grid) when that lowers its cost: the base of what follows.
 
     A candidate fit stops after a fixed number of steps; when the accepted one had not
     converged, every effect tried on top of it "improved" the held-out error by ~100 % (a
     belt on a balancing run) by finishing that fit, not by its physics.
     """
-    again = _converged(engine, c.score, max_iter=30)
-    return c if again is c.score else candidate(engine, c.name, again, ref)
+    again = _converged(engine, c.score, max_iter=30, failed=failed)
+    if again is c.score:
+        return c
+    return attempt(f"{c.name} refitted", lambda: candidate(engine, c.name, again, ref),
+                   [] if failed is None else failed) or c
 
 
 def _not_excited(name, rec):
@@ -200,7 +226,7 @@ def _not_excited(name, rec):
             f">= {need:g} rad/s RMS to differ from viscous friction: record large swings")
 
 
-def try_pairs(engine, nominal, scored, say):
+def try_pairs(engine, nominal, scored, say, failed=None):
     """Fit pairs of effects when none alone is a finding.
 
     Pairs are formed from the ``PAIR_POOL`` candidates whose single fits
@@ -224,12 +250,20 @@ def try_pairs(engine, nominal, scored, say):
     pool = sorted(scored, key=lambda c: -c.evidence["fit_improvement"])[:PAIR_POOL]
     alone = {c.name: c.score for c in pool}
     trials, best = [], None
+    failed = [] if failed is None else failed
+
+    def fit_pair(a, b):
+        pair = finite(engine.fit((a.name, b.name), a.score, grid_effect=b.name))
+        return pair, candidate(engine, b.name, pair, nominal), {
+            a.name: candidate(engine, a.name, pair, alone[b.name]),
+            b.name: candidate(engine, b.name, pair, alone[a.name])}
+
     for i, a in enumerate(pool):
         for b in pool[i + 1:]:
-            pair = engine.fit((a.name, b.name), a.score, grid_effect=b.name)
-            both = candidate(engine, b.name, pair, nominal)
-            members = {a.name: candidate(engine, a.name, pair, alone[b.name]),
-                       b.name: candidate(engine, b.name, pair, alone[a.name])}
+            fitted = attempt(f"pair {a.name} + {b.name}", lambda: fit_pair(a, b), failed, say)
+            if fitted is None:
+                continue
+            pair, both, members = fitted
             ok = both.is_finding and all(m.is_finding for m in members.values()) \
                 and not guards.params_at_lower_bound(pair, [a.name, b.name])
             ev = both.evidence
