@@ -26,6 +26,7 @@ from ipb_msgs.errors import UsageError
 
 from . import batch_table
 from .cluster import JobFailed, describe, each_result, open_client
+from .numbers import json_text
 
 MARKER = "complete.json"
 RESULT = "diagnosis.json"
@@ -142,7 +143,7 @@ def outputs(diag, folder):
     diag.improved_rig.save(str(rig_out), header=f"improved by ipb diagnose from {diag.rec.name}\n"
                            f"{diag.result['fit']['verdict']}")
     write_report(diag, folder, "improved.yaml")
-    (folder / RESULT).write_text(json.dumps(diag.result, indent=2))
+    (folder / RESULT).write_text(json_text(diag.result))
     (folder / "summary.txt").write_text("\n".join(summary_lines(diag, "improved.yaml", "index.html")) + "\n")
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
 

@@ -5,8 +5,7 @@ A row is a dict ``{"recording", "status", "verdict", "top_finding", "fit_gain", 
 (0.25: 25 % less than the nominal refit), ``None`` when not computed, and
 ``status`` is ``"done"``, ``"done before"`` (resumed) or ``"failed: REASON"``.
 """
-import math
-
+from .numbers import finite
 from .verdict import NULL_VERDICT
 
 HEAD = ("recording", "status", "verdict", "top finding", "held-out gain", "time")
@@ -39,7 +38,7 @@ def row_of(name, result):
     if top is None and result.get("discovered"):
         top = f"term on the {result['discovered'][0]['on']}"
     return {"recording": name, "status": "done", "verdict": short_verdict(result), "top_finding": top,
-            "fit_gain": float(gain) if math.isfinite(gain) else None,
+            "fit_gain": float(gain) if finite(gain) else None,
             "seconds": float(result["fit"]["seconds"])}
 
 

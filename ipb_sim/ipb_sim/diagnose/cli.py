@@ -55,11 +55,12 @@ def main(args):
     rig = load_rig(args.rig)
     from .batch import diagnose_file, settings_of
     from .errors import DiagnosisInterrupted
+    from .numbers import json_text
     try:
         diag = diagnose_file(args.bag[0], rig, settings_of(args), say)
     except DiagnosisInterrupted as stop:  # the partial result, marked "complete": false
         if args.json_out:
-            Path(args.json_out).write_text(json.dumps(stop.diagnosis.result, indent=2))
+            Path(args.json_out).write_text(json_text(stop.diagnosis.result))
             say(f"partial result ({stop.stage}) in {args.json_out}")
         raise
     rec = diag.rec
@@ -69,7 +70,7 @@ def main(args):
         diag.improved_rig.save(rig_out, header=f"improved by ipb diagnose from {rec.name}\n"
                                f"{diag.result['fit']['verdict']}")
     if args.json_out:
-        Path(args.json_out).write_text(json.dumps(diag.result, indent=2))
+        Path(args.json_out).write_text(json_text(diag.result))
     html_path = None
     if args.report:
         from .report import write_report
@@ -82,11 +83,13 @@ def main(args):
 def summary_lines(diag, rig_out=None, html_path=None):
     """The terminal summary: where, what, the improved model, the held-out gain."""
     from .localise import describe
+    from .numbers import NOT_FINITE_HELDOUT, finite
     from .refit import fmt_rms
     res = diag.result
     fit = res["fit"]
-    lines = ["WHERE the nominal model (after its refit) fails:"]
-    where = describe(res["mismatch"]["windows"], res["mismatch"]["regions"])
+    lines = ["WHERE the nominal model (after its refit) fails (seconds from the recording's start):"]
+    t0 = float(diag.rec.t[0])
+    where = describe(res["mismatch"]["windows"], res["mismatch"]["regions"], t0)
     lines += where or ["  nowhere in particular (residual spread evenly)"]
     lines.append(f"  nominal refit: {fmt_rms(fit['nominal']['rms'])} "
                  f"(encoder quantisation {fmt_rms(fit['nominal']['noise_rms'])})")
@@ -106,10 +109,10 @@ def summary_lines(diag, rig_out=None, html_path=None):
         lines.append(f"  {tie['effects'][0]} and {tie['effects'][1]} are indistinguishable on this "
                      f"recording; to separate them: {tie['experiment']}")
     hold = fit["holdout"]
-    t0 = float(diag.rec.t[0])
+    change = (f"{-100 * hold['improvement']:+.1f} % weighted squared error" if finite(hold["improvement"])
+              else f"weighted squared error change not computed: {NOT_FINITE_HELDOUT}")
     lines.append(f"FIT on held-out data ({hold['start'] - t0:.1f} .. {hold['end'] - t0:.1f} s from the start): nominal "
-                 f"{fmt_rms(hold['nominal_rms'])} -> improved {fmt_rms(hold['improved_rms'])} "
-                 f"({-100 * hold['improvement']:+.1f} % weighted squared error)")
+                 f"{fmt_rms(hold['nominal_rms'])} -> improved {fmt_rms(hold['improved_rms'])} ({change})")
     if rig_out:
         lines.append(f"improved rig: {rig_out}")
     if html_path:

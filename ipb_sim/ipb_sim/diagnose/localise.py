@@ -116,11 +116,14 @@ def regions(t, q, u, residual, signals, mode, min_ratio=1.5):
     return out
 
 
-def describe(window_list, region_list):
-    """Terminal lines for the findings of :func:`windows` and :func:`regions`."""
+def describe(window_list, region_list, t0=0.0):
+    """Terminal lines for the findings of :func:`windows` and :func:`regions`.
+
+    Window times are shown in seconds from ``t0`` (the recording's start, as in the HTML report).
+    """
     lines = []
     for w in window_list:
-        lines.append(f"  {w['start']:7.2f} .. {w['end']:7.2f} s  {w['signal']:5s} residual RMS "
+        lines.append(f"  {w['start'] - t0:7.2f} .. {w['end'] - t0:7.2f} s  {w['signal']:5s} residual RMS "
                      f"{_fmt(w['rms'], w['signal'])}")
     for r in region_list:
         lines.append(f"  {r['region']}: {r['signal']} residual RMS {_fmt(r['rms'], r['signal'])}, "
@@ -129,4 +132,5 @@ def describe(window_list, region_list):
 
 
 def _fmt(value, signal):
-    return f"{value * 1e3:.3g} mm" if signal == "x" else f"{value * 1e3:.3g} mrad"
+    from .numbers import rms_text
+    return rms_text({signal: value}).split(" ", 1)[1]

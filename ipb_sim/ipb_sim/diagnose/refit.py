@@ -193,9 +193,5 @@ def _rms(a):
 
 def fmt_rms(rms):
     """``{"x": .., "theta": ..}`` as a short text."""
-    parts = []
-    if "x" in rms:
-        parts.append(f"x {rms['x'] * 1e3:.3g} mm")
-    if "theta" in rms:
-        parts.append(f"theta {rms['theta'] * 1e3:.3g} mrad")
-    return ", ".join(parts) + " RMS"
+    from .numbers import rms_text
+    return rms_text(rms) + " RMS"

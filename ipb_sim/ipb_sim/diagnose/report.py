@@ -14,7 +14,6 @@ is shown as an em dash.
 """
 import base64
 import html
-import json
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +23,7 @@ from ipb_msgs.report_format import ABSENT, fmt_start, fmt_value
 from .candidates import autocorrelation
 from .plotting import png as _png, pyplot as _plt
 from .discover import report_section as discover_report
+from .numbers import NOT_FINITE_HELDOUT, finite, json_text, num, rms_text
 from .shooting import open_loop
 
 SIGNALS = ("x", "theta")
@@ -161,10 +161,6 @@ def _table(rows, head):
     return f"<table><tr>{cells}</tr>{body}</table>"
 
 
-def _fmt_rms(d):
-    return ", ".join(f"{k} {v * 1e3:.3g} {'mm' if k == 'x' else 'mrad'}" for k, v in d.items())
-
-
 def write_report(diag, folder, improved_rig_path=None):
     """Write ``index.html``, the PNGs and ``diagnosis.json`` into ``folder``; returns the HTML path."""
     folder = Path(folder)
@@ -174,7 +170,7 @@ def write_report(diag, folder, improved_rig_path=None):
     figs.update(discover_report.figures(diag))
     for name, data in figs.items():
         (folder / f"{name}.png").write_bytes(data)
-    (folder / "diagnosis.json").write_text(json.dumps(res, indent=2))
+    (folder / "diagnosis.json").write_text(json_text(res))
     fit = res["fit"]
     t0 = float(diag.rec.t[0])
     parts = [f"<h1>ipb diagnose: {html.escape(fit['recording']['name'])}</h1>",
@@ -206,16 +202,16 @@ def write_report(diag, folder, improved_rig_path=None):
         ev = c["evidence"]
         params = ", ".join(f"{k}={v:.3g}±{c['stderr'].get(k, 0):.2g}" for k, v in c["parameters"].items())
         rows.append((c["effect"], "FINDING" if c["finding"] else "-", params,
-                     f"{100 * ev['heldout_improvement']:.1f} %", f"{ev['heldout_t']:.1f}",
-                     f"{ev['delta_bic']:.0f}", f"{ev['residual_correlation']:.2f}"))
+                     num(100 * ev['heldout_improvement'], ".1f", "%"), num(ev['heldout_t'], ".1f"),
+                     num(ev['delta_bic'], ".0f"), num(ev['residual_correlation'], ".2f")))
     parts.append(_table(rows, ["effect", "verdict", "parameters (alone)", "held-out gain", "t",
                                "dBIC", "residual corr."]))
     if fit.get("pairs"):
         parts.append("<p>No effect alone was a finding, so pairs of the likeliest effects were "
                      "fitted together:</p>")
         parts.append(_table([(" + ".join(p["effects"]), "FINDING" if p["finding"] else "-",
-                              f"{100 * p['heldout_improvement']:.1f} %", f"{p['delta_bic']:.0f}",
-                              ", ".join(f"{k}: {100 * v:.1f} %"
+                              num(100 * p['heldout_improvement'], ".1f", "%"), num(p['delta_bic'], ".0f"),
+                              ", ".join(f"{k}: {num(100 * v, '.1f', '%')}"
                                         for k, v in p["member_heldout_improvement"].items()))
                              for p in fit["pairs"]],
                             ["pair", "verdict", "held-out gain", "dBIC", "held-out gain of each on top of the other"]))
@@ -232,10 +228,11 @@ def write_report(diag, folder, improved_rig_path=None):
                         ["parameter", "rig file", "fitted"]))
     parts.append("<h2>4. The fit improving (held-out data)</h2>")
     hold = fit["holdout"]
-    parts.append(f"<p>Held out {hold['start'] - t0:.1f} .. {hold['end'] - t0:.1f} s: nominal {_fmt_rms(hold['nominal_rms'])}; "
-                 f"improved {_fmt_rms(hold['improved_rms'])} (weighted squared error "
-                 f"{-100 * hold['improvement']:+.1f} %). Encoder quantisation noise "
-                 f"{_fmt_rms(fit['nominal']['noise_rms'])}.</p>")
+    parts.append(f"<p>Held out {hold['start'] - t0:.1f} .. {hold['end'] - t0:.1f} s: nominal {rms_text(hold['nominal_rms'])}; "
+                 f"improved {rms_text(hold['improved_rms'])} (weighted squared error "
+                 f"{num(-100 * hold['improvement'], '+.1f', '%')}"
+                 f"{'' if finite(hold['improvement']) else ': ' + NOT_FINITE_HELDOUT}). Encoder quantisation noise "
+                 f"{rms_text(fit['nominal']['noise_rms'])}.</p>")
     for name in ("open_loop", "overlay", "residuals", "autocorrelation"):
         parts.append(_img(name, figs[name]))
     loop_part = closed_loop_html(diag.closed_loop)

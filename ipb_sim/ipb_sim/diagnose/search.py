@@ -15,6 +15,7 @@ import numpy as np
 
 from . import catalogue, guards, verdict
 from . import stepwise, ties as ties_rule
+from .numbers import heldout_change, heldout_evidence, num
 from .trials import attempt, finite
 
 #: Effects that need a minimum excitation beyond :func:`.catalogue.not_applicable`: a quadratic
@@ -124,8 +125,7 @@ def search(engine, nominal, specs, say, max_findings=3, out=None):
         notes = "".join(f" ({text})" for flag, text in (
             ("at_lower_bound", "size at its lower bound"), ("at_upper_bound", "at the upper bound of its range"),
             ("implausible", f"outside its physical range: {ev['_implausible']}")) if ev[flag])
-        say(f"[{k}/{len(applicable)}] {name}: held-out error {-100 * ev['heldout_improvement']:+.1f} %, "
-            f"t {ev['heldout_t']:.1f}, dBIC {ev['delta_bic']:.0f}{notes} ({time.monotonic() - t0:.1f} s)")
+        say(f"[{k}/{len(applicable)}] {name}: {heldout_evidence(ev)}{notes} ({time.monotonic() - t0:.1f} s)")
     for name, why in out.skipped.items():
         say(f"skipped {name}: {why}")
     ranked = verdict.rank(out.scored)
@@ -162,8 +162,7 @@ def search(engine, nominal, specs, say, max_findings=3, out=None):
             if c is None:
                 continue
             trials.append(c)
-            say(f"  + {r.name} on top of {', '.join(base.effects)}: held-out error "
-                f"{-100 * c.evidence['heldout_improvement']:+.1f} %")
+            say(f"  + {r.name} on top of {', '.join(base.effects)}: {heldout_change(c.evidence['heldout_improvement'])}")
         good = verdict.rank(trials)
         if not good:
             break
@@ -272,8 +271,8 @@ def try_pairs(engine, nominal, scored, say, failed=None):
                            "delta_bic": float(ev["delta_bic"]),
                            "member_heldout_improvement": {k: float(m.evidence["heldout_improvement"])
                                                           for k, m in members.items()}})
-            say(f"  pair {a.name} + {b.name}: held-out error {-100 * ev['heldout_improvement']:+.1f} %, "
-                f"dBIC {ev['delta_bic']:.0f}{' (finding)' if ok else ''}")
+            say(f"  pair {a.name} + {b.name}: {heldout_change(ev['heldout_improvement'])}, "
+                f"dBIC {num(ev['delta_bic'], '.0f')}{' (finding)' if ok else ''}")
             if ok and (best is None or ev["heldout_improvement"] > best[1]["heldout_improvement"]):
                 order = sorted(members, key=lambda k: -members[k].evidence["heldout_improvement"])
                 best = ([members[k] for k in order], ev)

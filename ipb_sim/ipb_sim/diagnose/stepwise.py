@@ -21,6 +21,7 @@ Both only run with two or more findings; a single finding has already been
 judged against the nominal refit, the only base there is.
 """
 from . import ties as ties_rule
+from .numbers import heldout_change
 
 
 def recontest(engine, findings, final, alternatives, correlation, make, say):
@@ -99,8 +100,8 @@ def backward(engine, findings, final, make, say):
         if drop is None:
             break
         c, without, on_top = drop
-        say(f"  - {c.name} on top of {', '.join(without.effects)}: held-out error "
-            f"{-100 * on_top.evidence['heldout_improvement']:+.1f} %, no longer a finding: dropped")
+        say(f"  - {c.name} on top of {', '.join(without.effects)}: "
+            f"{heldout_change(on_top.evidence['heldout_improvement'])}, no longer a finding: dropped")
         findings = [f for f in findings if f is not c]
         final = without
     return findings, final, records

@@ -20,6 +20,7 @@ not / not                      neither adds to the other: indistinguishable when
 =============================  ==========================================================
 """
 from . import verdict
+from .numbers import heldout_change
 
 KEEP_FIRST, KEEP_SECOND, BOTH, TIE = "keep_first", "keep_second", "both", "indistinguishable"
 
@@ -50,8 +51,8 @@ def head_to_head(engine, first, second, correlation, say=None):
     else:
         outcome = TIE if verdict.tie(first, second, correlation) else KEEP_FIRST
     if say:
-        say(f"  tie rule {a} vs {b}: {a} on top of {b} {-100 * ev_a['heldout_improvement']:+.1f} %, "
-            f"{b} on top of {a} {-100 * ev_b['heldout_improvement']:+.1f} % -> {outcome}")
+        say(f"  tie rule {a} vs {b}: {a} on top of {b} {heldout_change(ev_a['heldout_improvement'], '')}, "
+            f"{b} on top of {a} {heldout_change(ev_b['heldout_improvement'], '')} -> {outcome}")
     record = {"effects": [a, b], "outcome": outcome, "signature_correlation": float(correlation),
               "on_top": {a: {"heldout_improvement": float(ev_a["heldout_improvement"]),
                              "delta_bic": float(ev_a["delta_bic"]), "finding": bool(a_adds)},

@@ -23,6 +23,7 @@ import numpy as np
 
 from .. import verdict
 from ..errors import DiagnoseError
+from ..numbers import heldout_evidence
 from . import constancy, force_estimate, score_test, sparse_fit, words
 from .trial import fit_term, rig_effect
 
@@ -172,9 +173,8 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
         drift = "" if const is None or const.constant else (
             f" (not a constant coefficient: the held-out part alone gives {const.heldout:.4g}, "
             f"{100 * const.drift:+.0f} %, z {const.z:.1f}: it stands in for another function)")
-        say(f"discover: term {value:.4g} * {lib_term.expression} on the {lib_term.on} ({stage}): held-out error "
-            f"{-100 * ev['heldout_improvement']:+.1f} %, t {ev['heldout_t']:.1f}, "
-            f"dBIC {ev['delta_bic']:.0f}{' (finding)' if ok else ''}"
+        say(f"discover: term {value:.4g} * {lib_term.expression} on the {lib_term.on} ({stage}): "
+            f"{heldout_evidence(ev)}{' (finding)' if ok else ''}"
             f"{' (a friction that would put energy in: not that friction)' if energy_in else ''}{drift}")
         return (lib_term, label, cand, ev, value, se) if ok else None
 

@@ -10,6 +10,8 @@ import html
 
 import numpy as np
 
+from ..numbers import num
+
 #: Variables the residual force is plotted against: (label, states column, scale, unit).
 AGAINST = (("x", 0, 1e3, "mm"), ("theta", 1, 1.0, "rad"), ("x_dot", 2, 1e3, "mm/s"),
            ("theta_dot", 3, 1.0, "rad/s"))
@@ -69,8 +71,8 @@ def section(diag, table, figs):
     if info["tried"]:
         parts.append(table([(t["on"], t["expression"], f"{t['coefficient']:.4g} ± {t['stderr']:.2g}",
                              "FINDING" if t["finding"] else "-",
-                             f"{100 * t['evidence']['heldout_improvement']:.1f} %",
-                             f"{t['evidence']['heldout_t']:.1f}", f"{t['evidence']['delta_bic']:.0f}",
+                             num(100 * t['evidence']['heldout_improvement'], ".1f", "%"),
+                             num(t['evidence']['heldout_t'], ".1f"), num(t['evidence']['delta_bic'], ".0f"),
                              _held(t.get("constancy")))
                             for t in info["tried"]],
                            ["on", "term", "coefficient", "verdict", "held-out gain", "t", "dBIC",
