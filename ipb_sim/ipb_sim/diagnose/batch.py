@@ -124,13 +124,25 @@ def diagnose_job(job):
     name, source, rig, settings = job
     with tempfile.TemporaryDirectory(prefix="ipb-diagnose-") as tmp:
         path = source if isinstance(source, str) else _unpack(source, Path(tmp) / "rec")
-        t0 = time.monotonic()
+        t0, cpu0 = time.monotonic(), time.process_time()
         try:
             diag = diagnose_file(path, rig, settings)
         except IpbError as exc:
             reason = str(exc).strip().splitlines()[0].replace(str(path), Path(path).name)
             return {"files": {}, "row": batch_table.failed_row(name, reason, time.monotonic() - t0)}
-        return {"files": outputs(diag, Path(tmp) / "out"), "row": batch_table.row_of(name, diag.result)}
+        files = outputs(diag, Path(tmp) / "out")
+        row = batch_table.row_of(name, diag.result)
+        # where and at what cost, for throughput measures (benchmarks/diagnose_folder_throughput.py)
+        row["cpu_seconds"], row["worker"] = time.process_time() - cpu0, _worker_address()
+        return {"files": files, "row": row}
+
+
+def _worker_address():
+    try:
+        from distributed import get_worker
+        return get_worker().address
+    except (ImportError, ValueError):  # not on a Dask worker
+        return None
 
 
 def outputs(diag, folder):
