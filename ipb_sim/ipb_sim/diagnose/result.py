@@ -13,8 +13,11 @@
      "complete": false when Ctrl-C stopped it after the nominal refit (:mod:`.pipeline`)}
 """
 
+import math
+
 import numpy as np
 
+from ..dynamics import CART_ONLY
 from . import guards, verdict
 from .model import MODES
 
@@ -73,8 +76,47 @@ def finding_json(c, final, specs, engine):
         extra = ""
     summary = (f"{spec.words[0].upper()}{spec.words[1:]} ({shown}{extra}) cuts the held-out prediction "
                f"error by {100 * ev['heldout_improvement']:.0f} %; its signature: {spec.signature}.")
-    return {"effect": name, "parameters": params, "stderr": stderr, "evidence": _evidence_json(ev),
-            "summary": summary, "units": units}
+    out = {"effect": name, "parameters": params, "stderr": stderr, "evidence": _evidence_json(ev),
+           "summary": summary, "units": units}
+    if name == "track_tilt" and final.model.mode == CART_ONLY:
+        out.update(constant_force(final, params["angle"], stderr.get("angle", 0.0), ev))
+    return out
+
+
+#: How to tell the causes of a constant force on the cart apart (a cart-only recording cannot).
+CONSTANT_FORCE_EXPERIMENT = (
+    "put a spirit level on the track and leave the cart unpowered at a few places (a tilt makes it "
+    "creep downhill); drive it with the amplifier input at 0 V (an offset moves it, friction does "
+    "not); run it at equal constant speeds in both directions (unequal friction needs unequal "
+    "forces)")
+
+
+def constant_force(final, angle, angle_se, ev):
+    """A cart-only track tilt in the words of what it is: a constant force on the cart.
+
+    On a cart without a pendulum a tilt, an amplifier offset and friction unequal in the two
+    directions all add one constant force (a pendulum's rest angle would show a tilt).  The
+    motion fixes the force over the mass (and the drive gain over the mass): the force in N is
+    for the rig's mass, the offset in V needs none.
+    Returns ``{"constant_force": {"force" N (on +x), "stderr", "tilt", "amplifier_offset" V or
+    None}, "summary", "experiment"}``.
+    """
+    core = final.model.plant.core
+    weight = (core[7] + core[1]) * core[4]  # the translating mass's weight [N] (effects/track_tilt.py)
+    force = -weight * math.sin(angle)
+    se = weight * abs(math.cos(angle)) * angle_se
+    act = final.model.rig.actuator or {}
+    gain = final.values.get("actuator.gain", act.get("gain")) if act.get("type") == "force" else None
+    offset = force / gain if gain else None
+    offset_words = f"an amplifier offset of {offset:+.3g} V" if offset is not None else "an amplifier offset"
+    summary = (f"A constant force of {force:+.3g} ± {se:.2g} N on the cart (along +x, for the rig's cart "
+               f"mass; the data fix force / mass): a track tilt of "
+               f"{math.degrees(angle):.2g} deg, {offset_words}, or friction unequal in the two directions; "
+               f"this recording cannot tell them apart. It cuts the held-out prediction error by "
+               f"{100 * ev['heldout_improvement']:.0f} %. To tell them apart: {CONSTANT_FORCE_EXPERIMENT}.")
+    return {"constant_force": {"force": float(force), "stderr": float(se), "tilt": float(angle),
+                               "amplifier_offset": None if offset is None else float(offset)},
+            "summary": summary, "experiment": CONSTANT_FORCE_EXPERIMENT}
 
 
 def _evidence_json(ev):
