@@ -3,6 +3,7 @@
 Usage::
 
     python benchmarks/diagnose_folder_throughput.py [--recordings 20] [--duration 4] [--folder DIR]
+        [--effects NAME ...] [--no-discover]
 
 Writes ``--recordings`` suite recordings (every catalogue effect in turn and
 nulls, ``--duration`` s each) into ``DIR/runs``, diagnoses the folder with 1
@@ -64,6 +65,8 @@ def main(argv=None):
     parser.add_argument("--duration", type=float, default=4.0)
     parser.add_argument("--folder", help="work folder (default: a temporary one)")
     parser.add_argument("--json", help="write the measures here")
+    parser.add_argument("--effects", nargs="+", help="only try these effects (as ipb diagnose --effects)")
+    parser.add_argument("--no-discover", action="store_true", help="no term search (as ipb diagnose)")
     args = parser.parse_args(argv)
     from ipb_msgs.rig import load_rig
     from ipb_sim.diagnose import batch, suite
@@ -75,7 +78,7 @@ def main(argv=None):
             suite.write_case(case, runs)
     paths = batch.expand([str(runs)])
     rig = load_rig("thesis")
-    settings = batch.Settings()
+    settings = batch.Settings(0.7, tuple(args.effects) if args.effects else None, False if args.no_discover else None)
     one = _run(paths, folder / "out_1", 1, rig, settings)
     two = _run(paths, folder / "out_2", 2, rig, settings)
     same = all(_without_timings(json.loads((folder / "out_1" / r["recording"] / batch.RESULT).read_text()))

@@ -57,9 +57,11 @@ def open_client(workers=None, scheduler=None):
         with Client(scheduler, timeout="20s") as client:
             yield client
         return
+    # The scheduler's HTTP server (and dashboard, when bokeh is installed) binds a free loopback
+    # port: dask's default 8787 may belong to another cluster on this machine.
     with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
         with LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1, processes=True,
-                          dashboard_address=None, host="127.0.0.1",
+                          dashboard_address="127.0.0.1:0", host="127.0.0.1",
                           silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
             yield client
 
