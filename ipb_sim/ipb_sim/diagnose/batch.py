@@ -88,14 +88,19 @@ def output_names(paths):
     return ["__".join(p.relative_to(common).with_suffix("").parts) for p in paths]
 
 
-def diagnose_file(path, rig, settings, say=None):
-    """The :class:`~.pipeline.Diagnosis` of the recording at ``path``: what ``ipb diagnose PATH`` runs."""
+def diagnose_file(path, rig, settings, say=None, replay=None):
+    """The :class:`~.pipeline.Diagnosis` of the recording at ``path``: what ``ipb diagnose PATH`` runs.
+
+    ``replay``: the closed-loop replay of :func:`.pipeline.diagnose` (``ipb diagnose`` passes
+    ``ipb_control``'s).
+    """
     from .data import load_bag_recording
     from .pipeline import diagnose
     needs_input = rig.actuator is not None and not rig.cart_fixed
     rec = load_bag_recording(path, needs_input=needs_input)
     return diagnose(rec, rig, progress=say, fit_fraction=settings.fit_fraction,
-                    effects=list(settings.effects) if settings.effects else None, discover=settings.discover)
+                    effects=list(settings.effects) if settings.effects else None, discover=settings.discover,
+                    replay=replay)
 
 
 def pack(path):
@@ -117,16 +122,16 @@ def _unpack(packed, folder):
 def diagnose_job(job):
     """Run on a worker: ``{"files": {name: bytes}, "row": summary row}`` of one recording.
 
-    ``job`` is ``(name, source, rig, settings)``; ``source`` is a path or :func:`pack`'s
-    dict.  Bad input (an unreadable bag) is a failed row, not an exception: it is not retried.
+    ``job`` is ``(name, source, rig, settings, replay)``; ``source`` is a path or :func:`pack`'s
+    dict, ``replay`` a module-level function (a worker imports it) or None.  Bad input (an unreadable bag) is a failed row, not an exception: it is not retried.
     """
     from ipb_msgs.errors import IpbError
-    name, source, rig, settings = job
+    name, source, rig, settings, replay = job
     with tempfile.TemporaryDirectory(prefix="ipb-diagnose-") as tmp:
         path = source if isinstance(source, str) else _unpack(source, Path(tmp) / "rec")
         t0, cpu0 = time.monotonic(), time.process_time()
         try:
-            diag = diagnose_file(path, rig, settings)
+            diag = diagnose_file(path, rig, settings, replay=replay)
         except IpbError as exc:
             reason = str(exc).strip().splitlines()[0].replace(str(path), Path(path).name)
             return {"files": {}, "row": batch_table.failed_row(name, reason, time.monotonic() - t0)}
@@ -190,7 +195,7 @@ def _save(folder, files, row, identity):
     os.replace(tmp, folder / MARKER)
 
 
-def run_folder(paths, out_dir, rig, settings, workers=None, scheduler=None, say=None):
+def run_folder(paths, out_dir, rig, settings, workers=None, scheduler=None, say=None, replay=None):
     """Diagnose every recording in ``paths`` into ``out_dir``; returns the summary rows in ``paths`` order.
 
     Writes ``out_dir/summary.md`` and ``out_dir/summary.json`` as rows finish.
@@ -211,7 +216,8 @@ def run_folder(paths, out_dir, rig, settings, workers=None, scheduler=None, say=
     if todo:
         with open_client(workers, scheduler) as client:
             say(f"running on {'the scheduler' if scheduler else 'a LocalCluster of'} {describe(client)}")
-            jobs = [(names[k], str(paths[k]) if not scheduler else pack(paths[k]), rig, settings) for k in todo]
+            jobs = [(names[k], str(paths[k]) if not scheduler else pack(paths[k]), rig, settings, replay)
+                    for k in todo]
             for finished, (j, out) in enumerate(each_result(client, diagnose_job, jobs), 1):
                 k = todo[j]
                 if isinstance(out, JobFailed):  # the worker died twice, or the job raised twice

@@ -40,8 +40,12 @@ def add_arguments(parser):
     add_batch_arguments(parser)
 
 
-def main(args):
-    """Run the diagnosis; see the module docstring."""
+def main(args, replay=None):
+    """Run the diagnosis; see the module docstring.
+
+    ``replay``: the closed-loop replay for the report (``ipb diagnose`` is
+    :mod:`ipb_control.cli_diagnose`, which passes ``ipb_control``'s).
+    """
     from ipb_msgs.errors import UsageError
 
     from ipb_msgs.rig import load_rig
@@ -51,13 +55,13 @@ def main(args):
     say = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
     from .cli_batch import is_batch, run_batch
     if is_batch(args):
-        return run_batch(args, say)
+        return run_batch(args, say, replay)
     rig = load_rig(args.rig)
     from .batch import diagnose_file, settings_of
     from .errors import DiagnosisInterrupted
     from .numbers import json_text
     try:
-        diag = diagnose_file(args.bag[0], rig, settings_of(args), say)
+        diag = diagnose_file(args.bag[0], rig, settings_of(args), say, replay)
     except DiagnosisInterrupted as stop:  # the partial result, marked "complete": false
         if args.json_out:
             Path(args.json_out).write_text(json_text(stop.diagnosis.result))

@@ -32,8 +32,11 @@ def is_batch(args):
     return len(expand(args.bag)) > 1 if set("*?[") & set(args.bag[0]) else False
 
 
-def run_batch(args, say):
-    """Run the folder form; exit status 0, or 2 (one line) when a recording could not be diagnosed."""
+def run_batch(args, say, replay=None):
+    """Run the folder form; exit status 0, or 2 (one line) when a recording could not be diagnosed.
+
+    ``replay``: the closed-loop replay each job passes to the diagnosis (:func:`.cli.main`).
+    """
     from ipb_msgs.rig import load_rig
 
     from . import batch, batch_table
@@ -49,7 +52,7 @@ def run_batch(args, say):
     rig = load_rig(args.rig)
     try:
         rows = batch.run_folder(paths, args.out, rig, batch.settings_of(args), args.workers, args.scheduler,
-                                say)
+                                say, replay)
     except KeyboardInterrupt:
         say(f"interrupted: the recordings finished so far are complete in {args.out}; the same command "
             f"resumes with the others")

@@ -99,7 +99,7 @@ def _specs_for(rig, only=None):
 
 
 def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=None, extra_steps=(),
-             discover=None):
+             discover=None, replay=None):
     """Diagnose recording ``rec`` against ``rig``; returns a :class:`Diagnosis`.
 
     Parameters
@@ -120,6 +120,9 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
     discover : bool or None
         Term discovery from the residual (:mod:`.discover`): True always, False never, None
         (default) when the catalogue leaves a significant residual.  Never after a failed refit.
+    replay : callable, optional
+        ``ipb_control.replay.closed_loop_replay``: with it, a closed-loop recording's report also
+        replays its law against each model (:mod:`.closed_loop`); without, that section is skipped.
     """
     say = progress or (lambda msg: None)
     if rec.t.size < MIN_SAMPLES:
@@ -182,7 +185,7 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
     result["complete"] = True
     diag = _diagnosis(result, inputs, disc, everything)
     closed = closed_loop_section(rec, {"rig file": rig, "nominal (refit)": model_rig(nominal, everything),
-                                       "improved": diag.improved_rig if diag.improved.effects else None})
+                                       "improved": diag.improved_rig if diag.improved.effects else None}, replay)
     if closed is not None:
         result["closed_loop"] = closed["json"]
     diag.closed_loop = closed
