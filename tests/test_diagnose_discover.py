@@ -179,3 +179,23 @@ def test_collinear_pruning_on_the_gram_matrix_matches_the_sample_rule(seed):
     support = (0, 1, 2, 3, 4)
     assert sparse_fit.prune_collinear(X, y, support) == _prune_by_lstsq(X, y, support)
     assert len(sparse_fit.prune_collinear(X, y, support)) < len(support)
+
+
+@pytest.mark.slow
+def test_the_search_goes_on_after_the_first_term(monkeypatch):
+    """Two hidden terms, one candidate fitted alone: the second is found stepwise, on top of the first."""
+    from ipb_sim.diagnose import discover, suite
+    from ipb_sim.diagnose.data import uniform_recording
+    from ipb_sim.diagnose.pipeline import diagnose
+    from ipb_msgs.rig import load_rig
+    monkeypatch.setattr(discover, "MAX_TRIALS", 1)
+    case = suite.Case("two_terms", [{"name": "term", "on": "pivot", "expression": "theta", "coefficient": -0.02},
+                                    {"name": "term", "on": "cart", "expression": "x", "coefficient": -8.0}],
+                      "steps_swing", 7, duration=12.0)
+    stamps, q, t_u, u, _ = suite.simulate_case(case)
+    res = diagnose(uniform_recording(stamps, q, t_u, u, name="two_terms"), load_rig("thesis"),
+                   effects=["pendulum_coulomb_friction"], discover=True).result
+    found = {d["family"]: d["coefficient"] for d in res["discovered"]}
+    assert found == {"cart_spring": pytest.approx(-8.0, rel=0.1), "pivot_spring": pytest.approx(-0.02, rel=0.1)}
+    stages = {(t["expression"], t["stage"]) for t in res["fit"]["discovery"]["tried"] if t["finding"]}
+    assert ("theta", "stepwise") in stages

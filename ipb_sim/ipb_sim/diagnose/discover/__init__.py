@@ -31,6 +31,8 @@ from .trial import fit_term, rig_effect
 #: held-out finding first, then the others again on top of it, as the catalogue search does).
 MAX_TRIALS = 3
 MAX_TERMS = 2
+#: Candidates fitted on top of the accepted terms per stepwise round (:func:`run`, stage 3).
+STEP_TRIALS = 2
 #: Near-collinear alternatives of a proposal tried with it (the best held-out one is kept).
 MAX_ALTERNATIVES = 1
 #: Accepted terms that leave the model above ``verdict.NOISE_FACTOR`` x the encoder noise must at
@@ -148,7 +150,7 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
         say("discover: score test (predicted dBIC): " + ", ".join(
             f"{r.term.expression} on the {r.term.on} {r.delta_bic:.0f}" for r in ranked[:4]))
     cands.sort(key=lambda c: -share.get(c[0].key, 0.0))
-    cands = cands[:MAX_TRIALS]
+    ranked_all, cands = cands, cands[:MAX_TRIALS]
     tried = []
 
     def trial(ref, lib_term, coef, stage):
@@ -189,7 +191,18 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
             if not significant_residual(r[2], noise_rms, engine.cut):
                 break
     alone.sort(key=lambda r: -r[3]["heldout_improvement"])
-    cur, found = base, []
+    cur, found, accepted = base, [], set()
+
+    def accept(r):
+        lib_term, label, cand, ev, value, se = r
+        accepted.add(lib_term.key)
+        found.append({"on": lib_term.on, "expression": lib_term.expression, "family": lib_term.family,
+                      "label": label, "coefficient": value, "stderr": se, "unit": lib_term.unit,
+                      "evidence": {k_: float(v) for k_, v in ev.items() if not k_.startswith("_")},
+                      "rig_effect": rig_effect(cand, label),
+                      "summary": words.describe(lib_term, value, se, ev["heldout_improvement"])})
+        return cand
+
     for k, r in enumerate(alone):
         if len(found) >= MAX_TERMS or (found and not significant_residual(cur, noise_rms, engine.cut)):
             break
@@ -197,13 +210,24 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
             r = trial(cur, r[0], r[4], "on top")
             if r is None:
                 continue
-        lib_term, label, cand, ev, value, se = r
-        found.append({"on": lib_term.on, "expression": lib_term.expression, "family": lib_term.family,
-                      "label": label, "coefficient": value, "stderr": se, "unit": lib_term.unit,
-                      "evidence": {k_: float(v) for k_, v in ev.items() if not k_.startswith("_")},
-                      "rig_effect": rig_effect(cand, label),
-                      "summary": words.describe(lib_term, value, se, ev["heldout_improvement"])})
-        cur = cand
+        cur = accept(r)
+    # Stage 3 (stepwise): a term can show only once another is modelled (its signature hidden
+    # under the first's), so while the accepted terms leave a significant residual, the next
+    # candidates (STLSQ on the new residual's force, then the ranking's untried ones) are fitted
+    # on top and the best held-out finding is added.
+    on_top_tried = {t["expression"] + "@" + t["on"] for t in tried if t["stage"] != "alone"}
+    while found and len(found) < MAX_TERMS and significant_residual(cur, noise_rms, engine.cut):
+        nxt = [(t, c) for t, c in next_candidates(cur, rec, noise_rms, rows, say) + ranked_all
+               if t.key not in accepted and f"{t.expression}@{t.on}" not in on_top_tried][:STEP_TRIALS]
+        passed = []
+        for t, c in nxt:
+            on_top_tried.add(f"{t.expression}@{t.on}")
+            r = trial(cur, t, c, "stepwise")
+            if r is not None:
+                passed.append(r)
+        if not passed:
+            break
+        cur = accept(max(passed, key=lambda r: r[3]["heldout_improvement"]))
     partial, left = [], residual_over_noise(cur, noise_rms, engine.cut)
     start = residual_over_noise(base, noise_rms, engine.cut)
     if found and left > verdict.NOISE_FACTOR and left - 1.0 > MAX_LEFT_SHARE * (start - 1.0):
@@ -224,6 +248,20 @@ def run(engine, base, rec, noise_rms, mode=None, progress=None):
         text = words.nothing_passed([t["expression"] for t in tried], hints, unstable)
     return Discovery(True, "requested" if mode else "the catalogue left a significant residual", cur,
                      found, tried, selections, est, text, base, partial)
+
+
+def next_candidates(score, rec, noise_rms, rows, say):
+    """``[(LibraryTerm, start)]``: STLSQ's proposals for the force ``score`` still misses (fit rows)."""
+    try:
+        est = force_estimate.estimate(score, rec, noise_rms)
+    except DiagnoseError as exc:
+        say(f"discover: no force estimate on top of the accepted terms ({exc})")
+        return []
+    out = []
+    for on in est.coordinates():
+        sel = sparse_fit.fit(est, on, rows)
+        out += [(lib_term, coef) for lib_term, coef, _ in sel.proposals()]
+    return out
 
 
 def improved_rig(score, specs):
