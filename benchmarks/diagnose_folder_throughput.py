@@ -3,7 +3,7 @@
 Usage::
 
     python benchmarks/diagnose_folder_throughput.py [--recordings 20] [--duration 4] [--folder DIR]
-        [--effects NAME ...] [--no-discover]
+        [--effects NAME ...] [--no-discover] [--runs 1 2]
 
 Writes ``--recordings`` suite recordings (every catalogue effect in turn and
 nulls, ``--duration`` s each) into ``DIR/runs``, diagnoses the folder with 1
@@ -67,6 +67,8 @@ def main(argv=None):
     parser.add_argument("--json", help="write the measures here")
     parser.add_argument("--effects", nargs="+", help="only try these effects (as ipb diagnose --effects)")
     parser.add_argument("--no-discover", action="store_true", help="no term search (as ipb diagnose)")
+    parser.add_argument("--runs", nargs="+", type=int, default=[1, 2],
+                        help="worker counts to measure, each into DIR/out_N (default: 1 2)")
     args = parser.parse_args(argv)
     from ipb_msgs.rig import load_rig
     from ipb_sim.diagnose import batch, suite
@@ -79,20 +81,22 @@ def main(argv=None):
     paths = batch.expand([str(runs)])
     rig = load_rig("thesis")
     settings = batch.Settings(0.7, tuple(args.effects) if args.effects else None, False if args.no_discover else None)
-    one = _run(paths, folder / "out_1", 1, rig, settings)
-    two = _run(paths, folder / "out_2", 2, rig, settings)
-    same = all(_without_timings(json.loads((folder / "out_1" / r["recording"] / batch.RESULT).read_text()))
-               == _without_timings(json.loads((folder / "out_2" / r["recording"] / batch.RESULT).read_text()))
-               for r in one["rows"])
-    for run in (one, two):
+    runs = {n: _run(paths, folder / f"out_{n}", n, rig, settings) for n in args.runs}
+    for run in runs.values():
         print(f"{run['workers']} worker(s): {len(paths)} recordings of {args.duration:g} s in {run['wall']:.1f} s wall, "
               f"jobs' CPU {run['cpu']:.1f} s (busiest worker {run['busiest_worker_cpu']:.1f} s), load average "
               f"{run['load_start']:.1f} -> {run['load_end']:.1f} on {os.cpu_count()} cores")
-    print(f"throughput ratio 2 workers / 1, measured (wall): {one['wall'] / two['wall']:.2f}x")
-    print(f"throughput ratio 2 workers / 1, CPU-time-based: {one['cpu'] / two['busiest_worker_cpu']:.2f}x")
-    print(f"same JSON as 1 worker (timings aside): {same}")
+    same = True
+    if 1 in runs and 2 in runs:
+        one, two = runs[1], runs[2]
+        same = all(_without_timings(json.loads((folder / "out_1" / r["recording"] / batch.RESULT).read_text()))
+                   == _without_timings(json.loads((folder / "out_2" / r["recording"] / batch.RESULT).read_text()))
+                   for r in one["rows"])
+        print(f"throughput ratio 2 workers / 1, measured (wall): {one['wall'] / two['wall']:.2f}x")
+        print(f"throughput ratio 2 workers / 1, CPU-time-based: {one['cpu'] / two['busiest_worker_cpu']:.2f}x")
+        print(f"same JSON as 1 worker (timings aside): {same}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"one": one, "two": two, "same_json": same}, indent=2))
+        Path(args.json).write_text(json.dumps({"runs": runs, "same_json": same}, indent=2))
     return 0 if same else 1
 
 

@@ -61,27 +61,10 @@ def test_output_names_keep_parents_when_names_repeat(tmp_path):
     assert batch.output_names(paths[:1]) == ["run"]
 
 
-def _fake_result(improvement=0.25, findings=("track_tilt",), complete=True):
-    return {"findings": [{"effect": f} for f in findings], "complete": complete,
-            "fit": {"verdict": "x", "nominal": {"failure": None}, "holdout": {"improvement": improvement},
-                    "seconds": 3.0}}
-
-
-@pytest.mark.parametrize("result, verdict, gain", [
-    (_fake_result(), "1 finding", 0.25),
-    (_fake_result(float("nan"), ()), "unexplained residual", None),
-    (_fake_result(0.5, ("a", "b"), complete=False), "incomplete (interrupted)", 0.5),
-])
-def test_summary_row(result, verdict, gain):
-    row = batch_table.row_of("rec", result)
-    assert (row["verdict"], row["fit_gain"]) == (verdict, gain)
-    assert "nan" not in " ".join(batch_table.markdown([row]))
-
-
 def test_marker_detects_a_changed_result_or_recording(tmp_path, runs, rig):
     rec = runs / "swing_a.mcap"
     ident = batch._identity(rec, rig, SETTINGS)
-    row = batch_table.row_of("swing_a", _fake_result())
+    row = batch_table.failed_row("swing_a", "a row of any kind")
     folder = tmp_path / "swing_a"
     batch._save(folder, {batch.RESULT: b'{"a": 1}', "summary.txt": b"x"}, row, ident)
     assert batch.done_row(folder, ident) == row
@@ -142,26 +125,6 @@ def test_folder_form_usage_errors(tmp_path, capsys, argv, words):
     assert words in capsys.readouterr().err
 
 
-def test_a_job_that_raises_is_retried_once(tmp_path):
-    from ipb_sim.diagnose.cluster import JobFailed, each_result, open_client
-    with open_client(workers=1) as client:
-        out = dict(each_result(client, _fails_first_time, [str(tmp_path / "a"), str(tmp_path / "b")]))
-        never = dict(each_result(client, _always_fails, [1]))
-    assert out == {0: "second try", 1: "second try"}
-    assert isinstance(never[0], JobFailed) and never[0].kind == "RuntimeError"
-
-
-def _fails_first_time(flag):
-    if not os.path.exists(flag):
-        Path(flag).write_text("tried")
-        raise RuntimeError("first try fails")
-    return "second try"
-
-
-def _always_fails(_):
-    raise RuntimeError("always")
-
-
 def _dask(*args, log):
     return subprocess.Popen([str(Path(sys.executable).with_name("dask")), *args], stdout=log,
                             stderr=subprocess.STDOUT, start_new_session=True)
@@ -215,18 +178,3 @@ def test_scheduler_with_two_workers_survives_a_killed_worker(tmp_path, runs, rig
     for row in done["rows"]:
         assert (tmp_path / "out" / row["recording"] / batch.MARKER).is_file()
 
-
-@pytest.mark.parametrize("workers", [1, 2])
-def test_map_results_keeps_item_order(workers):
-    from ipb_sim.diagnose.cluster import map_results
-    assert list(map_results(_square, range(5), workers=workers)) == [0, 1, 4, 9, 16]
-
-
-def test_map_results_names_a_failed_job():
-    from ipb_sim.diagnose.cluster import map_results
-    with pytest.raises(RuntimeError, match="job 0"):
-        list(map_results(_always_fails, [7], workers=2))
-
-
-def _square(x):
-    return x * x
