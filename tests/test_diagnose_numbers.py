@@ -55,7 +55,7 @@ def _thesis():
 
 
 def test_text_times_are_from_the_recording_start(epoch_diag):
-    from ipb_sim.diagnose.cli import summary_lines
+    from ipb_sim.diagnose.summary import summary_lines
     windows = epoch_diag.result["mismatch"]["windows"]
     assert windows and windows[0]["start"] > EPOCH  # the JSON keeps the stamps
     text = "\n".join(summary_lines(epoch_diag))
@@ -66,7 +66,7 @@ def test_text_times_are_from_the_recording_start(epoch_diag):
 
 def test_nothing_prints_nan(epoch_diag, tmp_path):
     """A diverged held-out prediction: every number that depends on it says "not computed"."""
-    from ipb_sim.diagnose.cli import summary_lines
+    from ipb_sim.diagnose.summary import summary_lines
     from ipb_sim.diagnose.report import write_report
     res = copy.deepcopy(epoch_diag.result)
     res["fit"]["holdout"]["improvement"] = NAN

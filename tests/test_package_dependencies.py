@@ -4,7 +4,7 @@ An import of a third-party or ROS module must appear in the package's ``package.
 (``exec_depend``/``depend``, by its rosdep key) and, unless it is a ROS package, in
 ``setup.py`` ``install_requires`` (by its PyPI name): ``rosdep install`` or ``pip install`` of a
 single package then gives something that imports.  Modules with no rosdep key (``mcap``,
-``mcap_ros2``, ``rosbags``, ``numba``, ``foxglove``, ``pysindy``) are pip-only: setup.py only, listed in docs/ros.md.
+``mcap_ros2``, ``rosbags``, ``numba``, ``foxglove``, ``pysindy``, ``dask``, ``distributed``) are pip-only: setup.py only, listed in docs/ros.md.
 """
 import ast
 import re
@@ -24,7 +24,7 @@ THIRD_PARTY = {"numpy": ("python3-numpy", "numpy"), "scipy": ("python3-scipy", "
                "matplotlib": ("python3-matplotlib", "matplotlib"), "control": ("python3-control", "control"),
                "mcap": (None, "mcap"), "mcap_ros2": (None, "mcap-ros2-support"),
                "rosbags": (None, "rosbags"), "numba": (None, "numba"), "foxglove": (None, "foxglove-sdk"),
-               "pysindy": (None, "pysindy")}
+               "pysindy": (None, "pysindy"), "dask": (None, "dask"), "distributed": (None, "distributed")}
 PIP_ONLY = sorted(pip for key, pip in THIRD_PARTY.values() if key is None)
 
 

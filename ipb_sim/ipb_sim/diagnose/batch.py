@@ -152,7 +152,7 @@ def _worker_address():
 
 def outputs(diag, folder):
     """``{file name: bytes}`` of one recording's results, made in the scratch ``folder``."""
-    from .cli import summary_lines
+    from .summary import summary_lines
     from .report import write_report
     folder = Path(folder)
     folder.mkdir(parents=True)
