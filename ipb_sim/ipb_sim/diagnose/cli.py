@@ -8,15 +8,21 @@ the held-out 30 %, searches the residual for a term outside the catalogue
 (:mod:`.discover`; by itself when the catalogue leaves more than 2x the
 encoder noise, always with ``--discover``), and prints where the model
 failed, what is missing and how much the improved model gains.  Exit 0 on success, 2 on bad input.
+
+``ipb diagnose runs/*.mcap --out DIR [--workers N | --scheduler tcp://HOST:8786]`` diagnoses many
+recordings (files, folders of them, or quoted globs) on Dask distributed, each into ``DIR/NAME/``,
+skips those already complete in ``DIR`` and prints a summary table (:mod:`.batch`).
 """
-import json
 import sys
 from pathlib import Path
+
+from .summary import summary_lines
 
 
 def add_arguments(parser):
     """Arguments of ``ipb diagnose``."""
-    parser.add_argument("bag", help="MCAP recording with /ipb/joint_states (and /ipb/motor/voltage)")
+    parser.add_argument("bag", nargs="+", help="MCAP recording with /ipb/joint_states (and /ipb/motor/voltage); "
+                        "several, a folder of them or a quoted glob with --out")
     parser.add_argument("--rig", default="thesis", help="rig preset name or YAML (default: thesis)")
     parser.add_argument("--json", dest="json_out", metavar="OUT.json", help="write the JSON result here")
     parser.add_argument("--report", metavar="DIR", help="write an HTML report with plots into DIR")
@@ -31,6 +37,8 @@ def add_arguments(parser):
                             "when the catalogue leaves a significant residual)")
     group.add_argument("--no-discover", dest="discover", action="store_false", help="never search for terms")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
+    from .cli_batch import add_batch_arguments
+    add_batch_arguments(parser)
 
 
 def main(args, replay=None):
@@ -42,24 +50,32 @@ def main(args, replay=None):
     from ipb_msgs.errors import UsageError
 
     from ipb_msgs.rig import load_rig
-    from .data import load_bag_recording
 
     if not 0.3 <= args.fit_fraction <= 0.9:
         raise UsageError("--fit-fraction must be between 0.3 and 0.9")
     say = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    from .cli_batch import is_batch, run_batch
+    if is_batch(args):
+        return run_batch(args, say, replay)
     rig = load_rig(args.rig)
-    needs_input = rig.actuator is not None and not rig.cart_fixed
-    rec = load_bag_recording(args.bag, needs_input=needs_input)
-    from .pipeline import diagnose
-    diag = diagnose(rec, rig, progress=say, fit_fraction=args.fit_fraction, effects=args.effects,
-                    discover=args.discover, replay=replay)
+    from .batch import diagnose_file, settings_of
+    from .errors import DiagnosisInterrupted
+    from .numbers import json_text
+    try:
+        diag = diagnose_file(args.bag[0], rig, settings_of(args), say, replay)
+    except DiagnosisInterrupted as stop:  # the partial result, marked "complete": false
+        if args.json_out:
+            Path(args.json_out).write_text(json_text(stop.diagnosis.result))
+            say(f"partial result ({stop.stage}) in {args.json_out}")
+        raise
+    rec = diag.rec
     rig_out = args.rig_out or (str(Path(args.report) / "improved.yaml") if args.report else None)
     if rig_out:
         Path(rig_out).parent.mkdir(parents=True, exist_ok=True)
         diag.improved_rig.save(rig_out, header=f"improved by ipb diagnose from {rec.name}\n"
                                f"{diag.result['fit']['verdict']}")
     if args.json_out:
-        Path(args.json_out).write_text(json.dumps(diag.result, indent=2))
+        Path(args.json_out).write_text(json_text(diag.result))
     html_path = None
     if args.report:
         from .report import write_report
@@ -67,40 +83,3 @@ def main(args, replay=None):
     for line in summary_lines(diag, rig_out, html_path):
         print(line)
     return 0
-
-
-def summary_lines(diag, rig_out=None, html_path=None):
-    """The terminal summary: where, what, the improved model, the held-out gain."""
-    from .localise import describe
-    from .refit import fmt_rms
-    res = diag.result
-    fit = res["fit"]
-    lines = ["WHERE the nominal model (after its refit) fails:"]
-    where = describe(res["mismatch"]["windows"], res["mismatch"]["regions"])
-    lines += where or ["  nowhere in particular (residual spread evenly)"]
-    lines.append(f"  nominal refit: {fmt_rms(fit['nominal']['rms'])} "
-                 f"(encoder quantisation {fmt_rms(fit['nominal']['noise_rms'])})")
-    lines.append("WHAT is missing:")
-    if not res["findings"] and not res.get("discovered"):
-        lines.append(f"  nothing found: {fit['verdict']}")
-    for k, f in enumerate(res["findings"], 1):
-        lines.append(f"  {k}. {f['effect']}: {f['summary']}")
-    for k, d in enumerate(res.get("discovered", []), 1):
-        lines.append(f"  outside the catalogue {k}. term on the {d['on']}: {d['summary']}")
-    disc = fit.get("discovery", {})
-    if disc.get("ran") and not res.get("discovered"):
-        lines.append(f"  term search: {disc['verdict']}")
-    for tie in fit["separating_experiments"]:
-        lines.append(f"  {tie['effects'][0]} and {tie['effects'][1]} are indistinguishable on this "
-                     f"recording; to separate them: {tie['experiment']}")
-    hold = fit["holdout"]
-    t0 = float(diag.rec.t[0])
-    lines.append(f"FIT on held-out data ({hold['start'] - t0:.1f} .. {hold['end'] - t0:.1f} s from the start): nominal "
-                 f"{fmt_rms(hold['nominal_rms'])} -> improved {fmt_rms(hold['improved_rms'])} "
-                 f"({-100 * hold['improvement']:+.1f} % weighted squared error)")
-    if rig_out:
-        lines.append(f"improved rig: {rig_out}")
-    if html_path:
-        lines.append(f"report: {html_path}")
-    lines.append(f"({fit['seconds']:.1f} s)")
-    return lines
