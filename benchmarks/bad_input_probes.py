@@ -76,6 +76,171 @@ PROBES = [
 ]
 
 
+# --- issue 21 part 6 (every tool but bringup): one block per failure class --------------------------
+# Each block has cases of its own; ``judge`` checks every probe the same way (exit 2, one line, no
+# file in the probe folder changed or created).  "ok" probes must exit 0 with an empty stderr.
+
+#: Bags that are MCAP but not what a reader expects, fed to every bag-reading tool.
+_BROKEN_BAGS = ("cdr", "noschema", "foreign", "jsonenc", "badmeta")
+#: Bags with well-formed messages whose values or types are wrong.
+_BAD_VALUE_BAGS = ("onejoint", "negstamp", "huge", "bigvolt", "equalstamps", "jump")
+
+PROBES_TRACEBACKS = [
+    *[(f"kpi bag {b}", ["kpi", f"{{{b}}}"], "error") for b in _BROKEN_BAGS],
+    *[(f"simulate --input bag {b}", ["simulate", "--input", f"{{{b}}}", "--out", "{out}"], "error")
+      for b in _BROKEN_BAGS],
+    *[(f"simulate --closed-loop bag {b}", ["simulate", "--closed-loop", f"{{{b}}}", "--controller", "lqr",
+                                           "--out", "{out}"], "error") for b in _BROKEN_BAGS],
+    *[(f"view bag {b}", ["view", f"{{{b}}}", "--stop-after", "0.1"], "error") for b in _BROKEN_BAGS],
+    *[(f"diagnose bag {b}", ["diagnose", f"{{{b}}}", "--quiet"], "error") for b in _BROKEN_BAGS],
+    *[(f"compare bag {b}", ["compare", f"{{{b}}}", "--vision-topic", "/ipb/joint_states"], "error")
+      for b in _BROKEN_BAGS],
+    *[(f"bag recover bag {b}", ["bag", "recover", f"{{{b}}}", "{out}"], "error")
+      for b in ("noschema", "foreign", "jsonenc", "badmeta")],
+    ("bag recover garbage CDR (copied, not decoded)", ["bag", "recover", "{cdr}", "{dir}/cdr_copy.mcap"], "ok"),
+    ("kpi --topic /ipb/motor/voltage (a Float64 topic)", ["kpi", "{rec}", "--topic", "/ipb/motor/voltage"], "error"),
+    ("compare --vision-topic /ipb/motor/voltage", ["compare", "{rec}", "--vision-topic", "/ipb/motor/voltage"],
+     "error"),
+    *[(f"{tool} bag {b}", [a.replace("@", f"{{{b}}}") for a in argv], "error")
+      for b in ("onejoint", "negstamp", "huge")
+      for tool, argv in (("kpi", ["kpi", "@"]),
+                         ("simulate", ["simulate", "--input", "@", "--out", "{out}"]),
+                         ("diagnose", ["diagnose", "@", "--quiet"]))],
+    *[(f"{tool} --rig {r}", [a.replace("@", f"{{{r}}}") for a in argv], "error")
+      for r in ("deeprig", "longint")
+      for tool, argv in (("rig check", ["rig", "check", "@"]),
+                         ("simulate", ["simulate", "--rig", "@", "--input", "{rec}", "--out", "{out}"]),
+                         ("diagnose", ["diagnose", "{rec}", "--rig", "@", "--quiet"]),
+                         ("feasibility", ["feasibility", "--rig", "@"]),
+                         ("view", ["view", "{rec}", "--rig", "@", "--stop-after", "0.1"]),
+                         ("daq-monitor", ["daq-monitor", "--rig", "@", "--port", "x"]),
+                         ("bench-suite", ["bench-suite", "{dir}/suite", "--rig", "@"]))],
+    ("track --config nested 5000 deep", ["track", "{video}", "--config", "{deeprig}", "--out", "{dir}/t.csv"],
+     "error"),
+    ("render --config 5000-digit integer", ["render", "{dir}/r.mkv", "--config", "{longint}"], "error"),
+    *[(f"bag import --time-scale {v}", ["bag", "import", "{csvt}", "{out}", "--theta", "angle", "--time", "t",
+                                        "--time-scale", v], "error") for v in ("-1", "1e300", "nan")],
+    *[(f"bag import --delimiter {v!r}", ["bag", "import", "{csvt}", "{out}", "--theta", "angle", "--time", "t",
+                                         "--delimiter", v], "error") for v in ("", ",;")],
+    *[(f"render {flag} {v}", ["render", "{dir}/r.mkv", flag, v], "error")
+      for flag, v in (("--fps", "inf"), ("--seconds", "1e12"), ("--swing-hz", "0"), ("--seed", "-1"))],
+    *[(f"feasibility {' '.join(a)}", ["feasibility", *a], "error")
+      for a in (("--duration", "inf"), ("--duration", "1e7"), ("--param", "Q=abc"),
+                ("--search", "--base-ratio", "0"))],
+    *[(f"bench-suite --closed-loop --duration {v}", ["bench-suite", "{dir}/suite", "--closed-loop",
+                                                     "--duration", v], "error") for v in ("0", "nan", "inf")],
+    ("view --port 70000", ["view", "{rec}", "--port", "70000", "--stop-after", "0.1"], "error"),
+    ("bag play --delay inf", ["bag", "play", "{rec}", "--delay", "inf"], "error"),
+    ("compare --max-lag inf", ["compare", "{rec}", "--vision-topic", "/ipb/joint_states", "--max-lag", "inf"],
+     "error"),
+    ("run '' ''", ["run", "", ""], "error"),
+]
+
+PROBES_HANGS = [
+    ("simulate a 1e6 s stamp jump", ["simulate", "--input", "{jump}", "--out", "{out}"], "error"),
+    ("diagnose a 1e6 s stamp jump", ["diagnose", "{jump}", "--quiet"], "error"),
+    ("kpi a 1e6 s stamp jump", ["kpi", "{jump}"], "error"),
+    ("simulate --closed-loop --command-delay 1e9", ["simulate", "--closed-loop", "{rec}", "--controller", "lqr",
+                                                    "--command-delay", "1000000000", "--out", "{out}"], "error"),
+    ("rig check a FIFO", ["rig", "check", "{fifo}"], "error"),
+    ("bag info a FIFO", ["bag", "info", "{fifo}"], "error"),
+    ("bag recover a FIFO", ["bag", "recover", "{fifo}", "{out}"], "error"),
+    ("kpi a FIFO", ["kpi", "{fifo}"], "error"),
+    ("simulate --rig a FIFO", ["simulate", "--rig", "{fifo}", "--input", "{rec}", "--out", "{out}"], "error"),
+    ("track --config a FIFO", ["track", "{video}", "--config", "{fifo}", "--out", "{dir}/t.csv"], "error"),
+]
+
+PROBES_OUTPUT_IS_INPUT = [
+    ("bag import X.csv X.csv", ["bag", "import", "{csvt}", "{csvt}", "--theta", "angle", "--time", "t"], "error"),
+    ("simulate --input B --out B", ["simulate", "--input", "{rec}", "--out", "{rec}"], "error"),
+    ("simulate --input B --out link-to-B", ["simulate", "--input", "{rec}", "--out", "{reclink}"], "error"),
+    ("simulate --closed-loop B --out B", ["simulate", "--closed-loop", "{rec}", "--controller", "lqr",
+                                          "--out", "{rec}"], "error"),
+    ("simulate --rig R --out R", ["simulate", "--rig", "{rigfile}", "--input", "{rec}", "--out", "{rigfile}"],
+     "error"),
+    ("kpi --json onto the bag", ["kpi", "{rec}", "--json", "{rec}"], "error"),
+    ("kpi --json onto a link to the bag", ["kpi", "{rec}", "--json", "{reclink}"], "error"),
+    ("compare --json onto the bag", ["compare", "{rec}", "--vision-topic", "/ipb/joint_states", "--json", "{rec}"],
+     "error"),
+    ("diagnose --json onto the bag", ["diagnose", "{rec}", "--quiet", "--json", "{rec}"], "error"),
+    ("diagnose --rig-out onto --rig", ["diagnose", "{rec}", "--quiet", "--rig", "{rigfile}", "--rig-out",
+                                       "{rigfile}"], "error"),
+    ("track V --out V", ["track", "{video}", "--out", "{video}"], "error"),
+    ("track --json onto the video", ["track", "{video}", "--out", "{dir}/t.csv", "--json", "{video}"], "error"),
+    ("vision-calibrate --out onto --points", ["vision-calibrate", "--points", "{points}", "--out", "{points}"],
+     "error"),
+    ("vision-calibrate --out onto --config", ["vision-calibrate", "--points", "{points}", "--config",
+                                              "{trackcfg}", "--out", "{trackcfg}"], "error"),
+    ("render --truth equal to --states", ["render", "{dir}/r.mkv", "--states", "{states}", "--truth",
+                                          "{states}", "--seconds", "0.1"], "error"),
+    ("render OUT equal to --states", ["render", "{states}", "--states", "{states}"], "error"),
+    ("feasibility --json onto --rig", ["feasibility", "--rig", "{rigfile}", "--json", "{rigfile}"], "error"),
+]
+
+PROBES_LEFT_BEHIND = [
+    ("bag import bad --every leaves no bag", ["bag", "import", "{csvt}", "{dir}/imp.mcap", "--theta", "angle",
+                                              "--time", "t", "--every", "0"], "error"),
+    ("bag import non-increasing times leaves no bag", ["bag", "import", "{csvback}", "{dir}/imp.mcap",
+                                                       "--theta", "angle", "--time", "t"], "error"),
+    ("bag recover garbage leaves no bag", ["bag", "recover", "{garbage}", "{dir}/rec_out.mcap"], "error"),
+    ("bench-suite --only zzz leaves no suite", ["bench-suite", "{dir}/suite", "--only", "zzz"], "error"),
+    ("render bad --states leaves no video", ["render", "{dir}/r.mkv", "--states", "{badtruth}"], "error"),
+    ("render --truth in a missing folder leaves no video", ["render", "{dir}/r.mkv", "--seconds", "0.1",
+                                                            "--truth", "{dir}/no/such/t.csv"], "error"),
+    ("track --json in a missing folder leaves no CSV", ["track", "{video}", "--out", "{dir}/t.csv",
+                                                        "--json", "{dir}/no/such/t.json"], "error"),
+    ("diagnose --json into a directory leaves no rig", ["diagnose", "{rec}", "--quiet", "--rig-out",
+                                                        "{dir}/imp.yaml", "--json", "{dir}"], "error"),
+    ("simulate all-NaN leaves no bag", ["simulate", "--input", "{allnan}", "--out", "{dir}/sim.mcap"], "error"),
+    ("vision-calibrate too few points leaves no config", ["vision-calibrate", "--points", "{badpoints}",
+                                                          "--out", "{dir}/cal.yaml"], "error"),
+]
+
+PROBES_EXIT0 = [
+    ("kpi all-equal stamps", ["kpi", "{equalstamps}"], "error"),
+    ("kpi 1e300 V", ["kpi", "{bigvolt}"], "error"),
+    ("simulate 1e300 V", ["simulate", "--input", "{bigvolt}", "--out", "{out}"], "error"),
+    ("diagnose 1e300 V", ["diagnose", "{bigvolt}", "--quiet"], "error"),
+    ("bag import --x-scale nan", ["bag", "import", "{csvt}", "{out}", "--theta", "angle", "--time", "t",
+                                  "--x", "angle", "--x-scale", "nan"], "error"),
+    ("bag import complex .mat", ["bag", "import", "{complexmat}", "{out}", "--theta", "th", "--rate", "100"],
+     "error"),
+    ("render --noise nan", ["render", "{dir}/r.mkv", "--noise", "nan", "--seconds", "0.1"], "error"),
+    ("render --lighting-drift nan", ["render", "{dir}/r.mkv", "--lighting-drift", "nan", "--seconds", "0.1"],
+     "error"),
+    ("track --fps -1", ["track", "{video}", "--fps", "-1", "--out", "{dir}/t.csv"], "error"),
+    ("track --fps nan", ["track", "{video}", "--fps", "nan", "--out", "{dir}/t.csv"], "error"),
+    ("bench-suite --only zzz", ["bench-suite", "{dir}/suite2", "--only", "zzz"], "error"),
+    ("simulate --command-delay -1", ["simulate", "--closed-loop", "{rec}", "--controller", "lqr",
+                                     "--command-delay", "-1", "--out", "{out}"], "error"),
+    ("bag play --domain-id -1", ["bag", "play", "{rec}", "--domain-id", "-1"], "error"),
+    ("bag play --domain-id 999", ["bag", "play", "{rec}", "--domain-id", "999"], "error"),
+]
+
+PROBES_MULTILINE = [
+    ("ipb bag (no action)", ["bag"], "error"),
+    ("ipb rig frobnicate", ["rig", "frobnicate"], "error"),
+    ("ipb kpi (no bag)", ["kpi"], "error"),
+    ("render --fps abc", ["render", "{dir}/r.mkv", "--fps", "abc"], "error"),
+    ("track a text file (OpenCV warnings)", ["track", "{text}", "--out", "{dir}/t.csv"], "error"),
+    ("vision-calibrate unreadable image (OpenCV warnings)", ["vision-calibrate", "--image", "{text}", "0",
+                                                             "--image", "{text}", "0.1", "--out",
+                                                             "{dir}/cal.yaml"], "error"),
+    ("diagnose 1e200 positions (no RuntimeWarnings)", ["diagnose", "{huge}", "--quiet"], "error"),
+]
+
+#: Probes run as a subprocess that gets SIGINT after ``delay`` s: (name, argv, delay).
+SIGINT_PROBES = [
+    ("SIGINT to diagnose", ["diagnose", "{rec}", "--quiet", "--json", "{dir}/int.json", "--report", "{dir}/int_report"], 3.0),
+    ("SIGINT to bench-suite", ["bench-suite", "{dir}/int_suite"], 3.0),
+]
+
+PROBES_21 = (PROBES_TRACEBACKS + PROBES_HANGS + PROBES_OUTPUT_IS_INPUT + PROBES_LEFT_BEHIND + PROBES_EXIT0
+             + PROBES_MULTILINE)
+PROBES = PROBES + PROBES_21
+# --- end of issue 21 part 6 block ----------------------------------------------------------------------
+
+
 def _write_recording(path, n=1500, rate=500.0, nan_rows=(), theta_nan_everywhere=False):
     """A pendulum swinging at 0.7 Hz plus its voltage, written with ipb_msgs.bag (no ipb_sim)."""
     from ipb_msgs import bag, contract
@@ -135,24 +300,161 @@ def make_inputs(folder):
     Path(p["badtruth"]).write_text("frame,x,theta\n0,0.0,0.1\n1,abc,0.1\n2,0.0,0.1\n")
     Path(p["badconfig"]).write_text("camera: {image_size: [1280, 720], fx: 1, fy: 1, cx: 1, cy: 1, "
                                     "distortion: [1, 2]}\nmarkers: {}\nplane: {}\n")
+    return make_inputs_21(d, p)
+
+
+# --- issue 21 part 6 inputs ----------------------------------------------------------------------------
+def _raw_bag(path, channels, n=200, rate=100.0, chunked=True):
+    """An MCAP written with the bare mcap writer: ``channels`` = [(topic, schema (name, encoding, text)
+    or None, message encoding, payload(k) -> bytes, metadata)]."""
+    from mcap.writer import Writer
+
+    with open(path, "wb") as fh:
+        writer = Writer(fh, use_chunking=chunked)
+        writer.start(profile="ros2", library="probe")
+        ids = []
+        for topic, schema, encoding, payload, meta in channels:
+            sid = writer.register_schema(*schema) if schema else 0
+            ids.append((writer.register_channel(topic, encoding, sid, meta), payload))
+        for k in range(n):
+            for cid, payload in ids:
+                writer.add_message(cid, log_time=int(1e18) + k * int(1e9 / rate), data=payload(k),
+                                   publish_time=int(1e18) + k * int(1e9 / rate))
+        writer.finish()
+
+
+def _value_bag(path, n=600, rate=200.0, names=("cart", "pendulum"), stamp=None, position=None, volts=None):
+    """A bag of contract topics whose values come from ``stamp(k)``, ``position(k)``, ``volts(k)``."""
+    from ipb_msgs import bag, contract
+
+    stamp = stamp or (lambda k: 1.0e9 + k / rate)
+    position = position or (lambda k: [0.0, 0.3 * math.cos(2 * math.pi * 0.7 * k / rate)][:len(names)])
+    volts = volts or (lambda k: 0.5 * math.sin(2 * math.pi * 0.2 * k / rate))
+    with bag.BagWriter(path) as out:
+        for k in range(n):
+            log_ns = int(1e18) + k * int(1e9 / rate)
+            sec, nsec = divmod(int(round(stamp(k) * 1e9)), 1_000_000_000)
+            out.write(contract.JOINT_STATES, "sensor_msgs/msg/JointState",
+                      {"header": {"stamp": {"sec": sec, "nanosec": nsec}, "frame_id": ""}, "name": list(names),
+                       "position": [float(v) for v in position(k)], "velocity": [], "effort": []}, log_ns)
+            out.write(contract.MOTOR_VOLTAGE, "std_msgs/msg/Float64", {"data": float(volts(k))}, log_ns)
+
+
+def make_inputs_21(d, p):
+    """The issue 21 part 6 inputs, added to ``p`` (``{placeholder: path}``) in folder ``d``."""
+    from ipb_msgs import contract
+    from ipb_msgs.msgdef import full_definition, serializer
+
+    for name in ("cdr", "noschema", "foreign", "jsonenc", "badmeta", "onejoint", "negstamp", "huge", "bigvolt",
+                 "equalstamps", "jump"):
+        p[name] = str(d / f"{name}.mcap")
+    js = ("sensor_msgs/msg/JointState", "ros2msg", full_definition("sensor_msgs/msg/JointState").encode())
+    f64 = ("std_msgs/msg/Float64", "ros2msg", full_definition("std_msgs/msg/Float64").encode())
+    volt = serializer("std_msgs/msg/Float64")
+    good_u = (contract.MOTOR_VOLTAGE, f64, "cdr", lambda k: volt({"data": 0.1}), {})
+    _raw_bag(p["cdr"], [(contract.JOINT_STATES, js, "cdr", lambda k: bytes((k * 31 + j * 7) % 256 for j in range(40)),
+                         {}), good_u])
+    _raw_bag(p["noschema"], [(contract.JOINT_STATES, None, "cdr", lambda k: b"\0\1\0\0" + bytes(36), {}), good_u])
+    _raw_bag(p["foreign"], [(contract.JOINT_STATES, ("sensor_msgs/msg/JointState", "protobuf", b"\x0a\x03abc"),
+                             "protobuf", lambda k: b"\x08\x01", {}), good_u])
+    _raw_bag(p["jsonenc"], [(contract.JOINT_STATES, ("sensor_msgs/msg/JointState", "jsonschema", b"{}"), "json",
+                             lambda k: b'{"position": [0.0, 0.1]}', {}), good_u])
+    _raw_bag(p["badmeta"], [(contract.JOINT_STATES, js, "cdr", lambda k: serializer("sensor_msgs/msg/JointState")(
+        {"header": {"stamp": {"sec": 1, "nanosec": k}, "frame_id": ""}, "name": ["cart", "pendulum"],
+         "position": [0.0, 0.1], "velocity": [], "effort": []}), {"offered_qos_profiles": "QQQQQQQQ"}), good_u],
+             chunked=False)
+    raw = Path(p["badmeta"]).read_bytes()
+    Path(p["badmeta"]).write_bytes(raw.replace(b"QQQQQQQQ", b"\xff\xfe\xff\xfe\xff\xfe\xff\xfe"))
+    _value_bag(p["onejoint"], names=("pendulum",))
+    _value_bag(p["negstamp"], stamp=lambda k: -100.0 + k / 200.0)
+    _value_bag(p["huge"], position=lambda k: [1e200 * (1 + k % 3), 1e200])
+    _value_bag(p["bigvolt"], volts=lambda k: 1e300)
+    _value_bag(p["equalstamps"], stamp=lambda k: 1.0e9)
+    _value_bag(p["jump"], stamp=lambda k: 1.0e9 + k / 200.0 + (1e6 if k >= 300 else 0.0))
+    deep = "gravity: " + "[" * 5000 + "]" * 5000 + "\n"
+    for name, text in (("deeprig", deep), ("longint", "gravity: 1" + "0" * 5000 + "\n")):
+        p[name] = str(d / f"{name}.yaml")
+        Path(p[name]).write_text(RIG.read_text().replace("gravity:", "gravity_unused:", 1) + text)
+    p["csvt"] = str(d / "timed.csv")
+    Path(p["csvt"]).write_text("t,angle\n" + "".join(f"{k * 0.01:.2f},{0.1 * math.sin(k / 10):.5f}\n"
+                                                    for k in range(100)))
+    p["csvback"] = str(d / "backwards.csv")
+    Path(p["csvback"]).write_text("t,angle\n0,0\n0.02,0.1\n0.01,0.2\n0.03,0.2\n")
+    p["fifo"] = str(d / "fifo.mcap")
+    os.mkfifo(p["fifo"])
+    p["reclink"] = str(d / "rec_link.mcap")
+    os.symlink(p["rec"], p["reclink"])
+    p["rigfile"] = str(d / "rig_copy.yaml")
+    Path(p["rigfile"]).write_text(RIG.read_text())
+    p["trackcfg"] = str(d / "tracker_copy.yaml")
+    Path(p["trackcfg"]).write_text((ROOT / "ipb_vision" / "ipb_vision" / "config" / "zed2_synthetic.yaml").read_text())
+    p["points"] = str(d / "points.csv")
+    Path(p["points"]).write_text("u,v,X,Y\n100,100,-0.2,0\n600,100,0.2,0\n100,400,-0.2,-0.3\n600,400,0.2,-0.3\n"
+                                 "350,250,0,-0.15\n")
+    p["badpoints"] = str(d / "badpoints.csv")
+    Path(p["badpoints"]).write_text("u,v,X,Y\n100,100,-0.2,0\n")
+    p["states"] = str(d / "states.csv")
+    Path(p["states"]).write_text("t,x,theta\n" + "".join(f"{k * 0.05:.2f},0.0,{0.1 * k:.2f}\n" for k in range(20)))
+    p["complexmat"] = str(d / "complex.mat")
+    import numpy as np
+    from scipy.io import savemat
+
+    savemat(p["complexmat"], {"th": np.exp(1j * np.linspace(0, 3, 50))})
     return p
 
 
-def judge(expect, code, err, out, before=None, after=None):
-    """``(kept, why)`` for one probe's exit status, stderr and stdout."""
+def snapshot(folder):
+    """``{relative path: fingerprint}`` of everything under ``folder`` (a FIFO is never opened)."""
+    import hashlib
+    import stat
+
+    out = {}
+    for path in sorted(Path(folder).rglob("*")):
+        st = path.lstat()
+        if stat.S_ISREG(st.st_mode):
+            digest = hashlib.sha1(path.read_bytes()).hexdigest() if st.st_size < (4 << 20) else st.st_mtime_ns
+            out[str(path.relative_to(folder))] = ("file", st.st_size, digest)
+        elif stat.S_ISLNK(st.st_mode):
+            out[str(path.relative_to(folder))] = ("link", os.readlink(path))
+        else:
+            out[str(path.relative_to(folder))] = (stat.S_IFMT(st.st_mode),)
+    return out
+
+
+def changed_files(before, after, inputs=None):
+    """What a probe changed: every difference for an error (``inputs`` None), else only input files."""
+    if inputs is not None:
+        names = {Path(v).name for k, v in inputs.items() if k not in ("dir", "out")}
+        before = {k: v for k, v in before.items() if k in names}
+        after = {k: v for k, v in after.items() if k in before}
+    return sorted(k for k in set(before) | set(after) if before.get(k) != after.get(k))
+
+
+def judge(expect, code, err, out, before=None, after=None, inputs=None):
+    """``(kept, why)`` for one probe's exit status, stderr and stdout.
+
+    ``before``/``after`` are :func:`snapshot` s of the probe folder: an error
+    must change nothing there (no input touched, no output left behind); a
+    repaired or accepted input must leave every input file as it was.
+    """
     lines = [line for line in err.splitlines() if line.strip()]
     if "Traceback" in err:
         return False, "traceback"
+    changed = changed_files(before, after, None if expect == "error" else inputs) if before is not None else []
     if expect == "error":
         if code != 2:
             return False, f"exit {code}"
         if len(lines) != 1 or not lines[0].startswith("ipb ") or ": error: " not in lines[0]:
             return False, f"{len(lines)} stderr lines"
-        if before is not None and before != after:
-            return False, "input changed"
+        if changed:
+            return False, "files changed: " + ", ".join(changed[:3])
         return True, ""
     if code != 0:
         return False, f"exit {code}"
+    if changed:
+        return False, "input changed: " + ", ".join(changed[:3])
+    if expect == "ok":
+        return (not lines), ("stderr: " + lines[0] if lines else "")
     if not any(": warning: " in line and "skipped" in line for line in lines):
         return False, "no warning"
     if re.search(r"\bnan\b", out.lower()):
@@ -160,22 +462,107 @@ def judge(expect, code, err, out, before=None, after=None):
     return True, ""
 
 
+class PristineInputs:
+    """A copy of the probe folder as :func:`make_inputs` left it; :meth:`restore` undoes a probe.
+
+    Without it one broken probe (``kpi --json`` onto the bag) would destroy an
+    input of every later probe, and those would then "keep" the promise by
+    refusing a file that is no longer a bag.
+    """
+
+    def __init__(self, folder, copy_to):
+        import shutil
+        import stat
+
+        self.folder, self.copy = Path(folder), Path(copy_to)
+        shutil.copytree(self.folder, self.copy, symlinks=True,
+                        ignore=lambda d, names: [n for n in names
+                                                 if stat.S_ISFIFO((Path(d) / n).lstat().st_mode)])
+        self.state = snapshot(self.folder)
+
+    def restore(self):
+        """Put every changed, removed or created entry back as it was; returns their names."""
+        import shutil
+
+        now = snapshot(self.folder)
+        changed = changed_files(self.state, now)
+        for name in sorted(changed, key=len, reverse=True):  # children before their folders
+            target = self.folder / name
+            if target.is_dir() and not target.is_symlink():
+                shutil.rmtree(target)
+            elif target.exists() or target.is_symlink():
+                target.unlink()
+        for name in sorted(changed, key=len):
+            if name in self.state and self.state[name][0] == "file":
+                shutil.copy2(self.copy / name, self.folder / name)
+            elif name in self.state and self.state[name][0] == "link":
+                os.symlink(self.state[name][1], self.folder / name)
+            elif name in self.state and not (self.folder / name).exists():
+                if (self.copy / name).is_dir():
+                    (self.folder / name).mkdir()
+                else:
+                    os.mkfifo(self.folder / name)
+        return changed
+
+
+#: Address-space limit of a probe subprocess [B]: a regression that allocates without bound fails
+#: fast instead of taking the machine's memory (a probe of 2026-12 reached 20 GB).
+PROBE_MEMORY_LIMIT = 6 << 30
+
+
+def _limit_memory():
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_AS, (PROBE_MEMORY_LIMIT, PROBE_MEMORY_LIMIT))
+
+
 def run_probe(argv, expect, inputs, timeout=60.0):
     """Run one probe in a subprocess; returns ``(kept, why, code, first stderr line, seconds)``."""
     args = [a.format(**inputs) for a in argv]
-    watched = Path(args[2]) if args[:2] == ["bag", "recover"] and args[2] == args[3] else None
-    before = watched.read_bytes() if watched else None
+    before = snapshot(inputs["dir"])
     start = time.monotonic()
     try:
         proc = subprocess.run([sys.executable, "-m", "ipb_bringup.cli", *args], capture_output=True,
-                              text=True, timeout=timeout, cwd=inputs["dir"])
+                              text=True, timeout=timeout, cwd=inputs["dir"], preexec_fn=_limit_memory)
     except subprocess.TimeoutExpired:
         return False, f"hung > {timeout:g} s", None, "", time.monotonic() - start
     seconds = time.monotonic() - start
-    after = watched.read_bytes() if watched else None
-    kept, why = judge(expect, proc.returncode, proc.stderr, proc.stdout, before, after)
+    kept, why = judge(expect, proc.returncode, proc.stderr, proc.stdout, before, snapshot(inputs["dir"]),
+                      inputs)
     first = next((line for line in proc.stderr.splitlines() if line.strip()), "")
     return kept, why, proc.returncode, first, seconds
+
+
+def run_sigint_probe(argv, delay, inputs, timeout=30.0):
+    """Start a probe, SIGINT it after ``delay`` s: it must say "interrupted" on one line, exit 130 and
+    leave nothing in the folder; returns ``(kept, why, code, first stderr line, seconds)``."""
+    args = [a.format(**inputs) for a in argv]
+    before = snapshot(inputs["dir"])
+    start = time.monotonic()
+    proc = subprocess.Popen([sys.executable, "-m", "ipb_bringup.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=inputs["dir"], preexec_fn=_limit_memory)
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        return False, f"still running {timeout:g} s after SIGINT", None, "", time.monotonic() - start
+    lines = [line for line in err.splitlines() if line.strip() and not line.startswith("[")]
+    first = lines[0] if lines else ""
+    changed = changed_files(before, snapshot(inputs["dir"]))
+    if "Traceback" in err:
+        why = "traceback"
+    elif proc.returncode != 130:
+        why = f"exit {proc.returncode}"
+    elif len(lines) != 1 or not lines[0].endswith(": interrupted"):
+        why = f"{len(lines)} stderr lines"
+    elif changed:
+        why = "partial outputs left: " + ", ".join(changed[:3])
+    else:
+        why = ""
+    return not why, why, proc.returncode, first, time.monotonic() - start
 
 
 def bringup_recorder_killed(folder, duration=6.0):
@@ -216,13 +603,22 @@ def main(argv=None):
     ap.add_argument("--only", help="only probes whose name contains this")
     args = ap.parse_args(argv)
     rows = []
-    with tempfile.TemporaryDirectory(prefix="ipb_probes_") as folder:
+    with tempfile.TemporaryDirectory(prefix="ipb_probes_") as top:
+        folder = os.path.join(top, "in")
+        os.makedirs(Path(folder) / "suite")
         inputs = make_inputs(folder)
-        os.makedirs(Path(folder) / "suite", exist_ok=True)
+        pristine = PristineInputs(folder, os.path.join(top, "pristine"))
         for name, probe, expect in PROBES:
             if args.only and args.only not in name:
                 continue
             rows.append((name, expect, *run_probe(probe, expect, inputs)))
+            pristine.restore()
+            print(("kept  " if rows[-1][2] else "BROKEN") + f" {name}", file=sys.stderr, flush=True)
+        for name, probe, delay in SIGINT_PROBES:
+            if args.only and args.only not in name:
+                continue
+            rows.append((name, "interrupted", *run_sigint_probe(probe, delay, inputs)))
+            pristine.restore()
             print(("kept  " if rows[-1][2] else "BROKEN") + f" {name}", file=sys.stderr, flush=True)
         if args.with_bringup:
             rows.append(("bringup sim, recorder killed", "one line", *bringup_recorder_killed(folder)))

@@ -95,7 +95,7 @@ def test_segment_selection_and_decimation(mat_table):
     (ColumnSpec(time="dt", theta="Y[0]"), "segments of"),
     (ColumnSpec(theta="Y[0]"), "rate"),
     (ColumnSpec(time="T", theta="Y[0]", segments=(5,)), "segment 5"),
-    (ColumnSpec(time="T", theta="info"), "no column or variable 'info'"),
+    (ColumnSpec(time="T", theta="info"), "info is a struct or nested cell"),
     (ColumnSpec(time="T", theta="Y[0]", theta_zero="down"), "hanging or upright"),
     (ColumnSpec(time="T", theta="1.5"), "not a constant"),
     (ColumnSpec(time="T", theta="Y[0]++Y[1]"), "bad column expression"),

@@ -8,10 +8,15 @@ optional dependency is missing does not break the others.
 Bad input has one path: a tool raises an :class:`ipb_msgs.errors.IpbError`
 subclass (or lets an ``OSError`` through) and :func:`main` prints
 ``ipb <tool>: error: <message>`` on one line and exits 2; no tool prints
-its own error line or catches its own tuple of exception types.
+its own error line or catches its own tuple of exception types.  Argument
+errors (argparse's) are the same single line, without the usage text; Ctrl-C
+is ``ipb <tool>: interrupted`` and exit status 130; other warnings (numpy's
+RuntimeWarnings) are shown after a tool that succeeded and dropped after one
+that failed, whose error line is then the whole story.
 """
 import argparse
 import importlib
+import os
 import sys
 import warnings
 
@@ -20,6 +25,25 @@ from ipb_msgs.finite import DataWarning
 
 #: what the one handler turns into ``ipb <tool>: error: ...`` and exit status 2.
 BAD_INPUT = (IpbError, OSError)
+
+#: OpenCV's and FFmpeg's own log lines ("[ WARN:0@0.1] ...") would precede ours: silenced before import.
+NATIVE_LOG_QUIET = {"OPENCV_LOG_LEVEL": "SILENT", "OPENCV_FFMPEG_LOGLEVEL": "-8"}
+
+
+class ArgumentError(IpbError):
+    """A command line argparse refused; ``prog`` is the (sub)command that refused it."""
+
+    def __init__(self, prog, message):
+        super().__init__(message)
+        self.prog = prog
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """``argparse.ArgumentParser`` whose errors raise :class:`ArgumentError` (no usage text, no exit)."""
+
+    def error(self, message):
+        raise ArgumentError(self.prog, message)
+
 
 #: subcommand -> module; the owning package documents each in the README.
 COMMANDS = {
@@ -81,23 +105,28 @@ def run_tool(prog, module, args):
     prog = getattr(args, "prog", None) or prog
 
     default_show = warnings.showwarning
+    held = []
 
     def show(message, category, *rest, **kwargs):
         if issubclass(category, DataWarning):
             print(f"{prog}: warning: {message}", file=sys.stderr)
         else:
-            default_show(message, category, *rest, **kwargs)
+            held.append((message, category, *rest))
 
     with warnings.catch_warnings():
         warnings.simplefilter("default", DataWarning)
         warnings.showwarning = show
         try:
-            return int(module.main(args) or 0)
+            code = int(module.main(args) or 0)
         except KeyboardInterrupt:
+            print(f"{prog}: interrupted", file=sys.stderr)
             return 130
         except BAD_INPUT as exc:
             print(error_line(prog, exc), file=sys.stderr)
             return 2
+    for warning in held:
+        default_show(*warning)
+    return code
 
 
 def main(argv=None):
@@ -109,16 +138,21 @@ def main(argv=None):
             return 2
         parser.print_help()
         return 0
+    for name, value in NATIVE_LOG_QUIET.items():
+        os.environ.setdefault(name, value)
     module = importlib.import_module(COMMANDS[argv[0]])
-    parser = argparse.ArgumentParser(prog=f"ipb {argv[0]}",
-                                     description=(module.__doc__ or "").strip())
+    parser = OneLineParser(prog=f"ipb {argv[0]}", description=(module.__doc__ or "").strip())
     module.add_arguments(parser)
-    if getattr(module, "PASS_THROUGH", False):  # ipb run: everything after the node is its own
-        split = 1 + getattr(module, "N_POSITIONAL", 2)
-        args = parser.parse_args(argv[1:split])
-        args.rest = argv[split:]
-    else:
-        args = parser.parse_args(argv[1:])
+    try:
+        if getattr(module, "PASS_THROUGH", False):  # ipb run: everything after the node is its own
+            split = 1 + getattr(module, "N_POSITIONAL", 2)
+            args = parser.parse_args(argv[1:split])
+            args.rest = argv[split:]
+        else:
+            args = parser.parse_args(argv[1:])
+    except ArgumentError as exc:
+        print(error_line(exc.prog, exc), file=sys.stderr)
+        return 2
     return run_tool(f"ipb {argv[0]}", module, args)
 
 

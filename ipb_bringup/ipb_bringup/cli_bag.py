@@ -2,6 +2,7 @@
 import importlib
 
 from ipb_msgs import bag
+from ipb_msgs.outputs import Outputs
 
 #: bag sub-commands implemented in other packages' modules.
 EXTERNAL = {"import": "ipb_sim.cli_import", "play": "ipb_bringup.cli_play"}
@@ -33,6 +34,7 @@ def main(args):
             print(f"{topic:40s} {n:8d}")
         print(f"{'total':40s} {sum(counts.values()):8d}")
     else:
-        n = bag.recover(args.broken, args.fixed)
+        with Outputs(inputs=[args.broken], labels={"fixed": "FIXED"}, fixed=args.fixed) as outs:
+            n = bag.recover(args.broken, outs.fixed)
         print(f"recovered {n} messages from {args.broken} into {args.fixed}")
     return 0

@@ -8,19 +8,21 @@ in memory.  Waits ``--delay`` seconds first so subscribers can match.
 import time
 
 from ipb_msgs import bag
+from ipb_msgs.arguments import domain_id, number
 from ipb_msgs.dds import apply_loopback_env
 from ipb_msgs.errors import UsageError
 
 
 def add_arguments(parser):
     parser.add_argument("bag", help="MCAP bag (file or rosbag2 directory) to play")
-    parser.add_argument("--rate", type=float, default=1.0, help="speed factor (default %(default)s)")
+    parser.add_argument("--rate", type=number(0, 1000, low_open=True), default=1.0,
+                        help="speed factor (default %(default)s)")
     parser.add_argument("--topics", nargs="*", default=None, help="only these topics (default all)")
-    parser.add_argument("--delay", type=float, default=1.0,
+    parser.add_argument("--delay", type=number(0, 3600), default=1.0,
                         help="seconds to wait before the first message, for discovery (default %(default)s)")
-    parser.add_argument("--wait-for-subscribers", type=int, default=0, metavar="N",
+    parser.add_argument("--wait-for-subscribers", type=number(0, 1000, integer=True), default=0, metavar="N",
                         help="before playing, wait (up to 30 s) until every topic has N subscribers")
-    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: inherited)")
+    parser.add_argument("--domain-id", type=domain_id, default=None, help="ROS_DOMAIN_ID (default: inherited)")
 
 
 def main(args):

@@ -28,6 +28,8 @@ def executables(package):
 
 
 def main(args):
+    if not args.package.strip():
+        raise UsageError("the package name is empty (e.g. ipb run ipb_sim plant)")
     found = executables(args.package)
     if found is None:
         raise UsageError(f"package {args.package!r} not found")

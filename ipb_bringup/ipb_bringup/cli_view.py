@@ -9,6 +9,7 @@ simply not shown.  Ctrl-C stops.
 import threading
 import time
 
+from ipb_msgs.arguments import number
 from ipb_msgs.bag import read_bag
 from ipb_msgs.errors import UsageError
 from ipb_msgs.rig import load_rig
@@ -25,13 +26,16 @@ TICK = 0.01
 
 def add_arguments(parser):
     parser.add_argument("bag", help="MCAP bag (ipb bringup --record, ipb simulate, ipb bag import)")
-    parser.add_argument("--rate", type=float, default=1.0, help="playback rate (default %(default)s)")
+    parser.add_argument("--rate", type=number(0, 1000, low_open=True), default=1.0,
+                        help="playback rate (default %(default)s)")
     parser.add_argument("--host", default="127.0.0.1", help="address to bind (default %(default)s)")
-    parser.add_argument("--port", type=int, default=8765, help="Foxglove WebSocket port (default %(default)s)")
-    parser.add_argument("--http-port", type=int, default=8766, help="page port (default %(default)s)")
+    parser.add_argument("--port", type=number(0, 65535, integer=True), default=8765,
+                        help="Foxglove WebSocket port (default %(default)s)")
+    parser.add_argument("--http-port", type=number(0, 65535, integer=True), default=8766,
+                        help="page port (default %(default)s)")
     parser.add_argument("--rig", default="thesis", help="rig preset or YAML for the drawn bench (default %(default)s)")
     parser.add_argument("--paused", action="store_true", help="start paused")
-    parser.add_argument("--stop-after", type=float, default=None, metavar="S",
+    parser.add_argument("--stop-after", type=number(0), default=None, metavar="S",
                         help="exit after S wall seconds (default: run until Ctrl-C)")
 
 

@@ -12,7 +12,12 @@ the most cases.
 """
 import json
 
+from ipb_msgs.arguments import number
 from ipb_msgs.errors import UsageError
+from ipb_msgs.outputs import Outputs
+
+#: Longest simulated run accepted [s] (the default is 6 s; every cycle's trace is kept in memory).
+MAX_DURATION_S = 600.0
 
 
 def add_arguments(parser):
@@ -20,13 +25,16 @@ def add_arguments(parser):
     parser.add_argument("--controller", default="lqr", help="control law (default lqr)")
     parser.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
                         help="controller parameter (YAML value), repeatable, e.g. R=0.01")
-    parser.add_argument("--theta0", type=float, default=5.0, help="initial deviation from upright [deg]")
-    parser.add_argument("--duration", type=float, default=6.0, help="simulated time [s] (default 6)")
-    parser.add_argument("--rate", type=float, default=500.0, help="control rate [Hz] (default 500)")
+    parser.add_argument("--theta0", type=number(-180, 180), default=5.0,
+                        help="initial deviation from upright [deg]")
+    parser.add_argument("--duration", type=number(0, MAX_DURATION_S, low_open=True), default=6.0,
+                        help="simulated time [s] (default 6)")
+    parser.add_argument("--rate", type=number(0, 20_000, low_open=True), default=500.0,
+                        help="control rate [Hz] (default 500)")
     parser.add_argument("--search", action="store_true",
                         help="search the motor catalogue for the first motor meeting the KPI targets")
     parser.add_argument("--write-rig", metavar="PATH", help="with --search: save the recommended rig YAML")
-    parser.add_argument("--base-ratio", type=float, default=70.0,
+    parser.add_argument("--base-ratio", type=number(0, 10_000, low_open=True), default=70.0,
                         help="with --search: gear ratio of the rig's own motor, scaled from (default 70)")
     parser.add_argument("--no-tune", action="store_true",
                         help="with --search: judge every motor with the given/default law parameters")
@@ -116,7 +124,7 @@ def _least_floors(candidates):
     return out
 
 
-def _search(rig, args, params):
+def _search(rig, args, params, write_rig=None):
     from . import feasibility_search as fs
     from .kpi import targets_for
 
@@ -140,8 +148,8 @@ def _search(rig, args, params):
         print(f"  {res['theta0_deg']:4g} deg: cart {k['peak_cart_excursion_m']:.3f} m, settling {settle}, "
               f"overshoot {k['overshoot_deg']:.2f} deg, peak speed {res['peaks']['speed_mps']:.3f} m/s, "
               f"{'met' if res['targets_met'] else 'not met: ' + '; '.join(res['reasons'])}")
-    if args.write_rig:
-        result.rig.save(args.write_rig, header=f"ipb feasibility --search: {result.ratio:g}:1 at {result.voltage:g} V"
+    if write_rig:
+        result.rig.save(write_rig, header=f"ipb feasibility --search: {result.ratio:g}:1 at {result.voltage:g} V"
                         f"\nlaw parameters: {_law_params_text(result.params) or 'defaults'}")
     rows = [{k: v for k, v in row.items() if k != "results"} for row in result.candidates]
     return {"ratio": result.ratio, "voltage": result.voltage, "all_targets_met": result.all_met,
@@ -151,15 +159,25 @@ def _search(rig, args, params):
 def main(args):
     from ipb_msgs.rig import load_rig
 
+    params = _params(args.param)
+    if args.write_rig and not args.search:
+        raise UsageError("--write-rig needs --search")
+    with Outputs(inputs=[args.rig], json=args.json, write_rig=args.write_rig) as outs:
+        report = _assess(args, params, load_rig(args.rig), outs)
+        if outs.json:
+            with open(outs.json, "w") as fh:
+                json.dump(report, fh, indent=2, default=float)
+    return 0
+
+
+def _assess(args, params, rig, outs):
+    """The assessment (and search) report; a searched rig goes to ``outs.write_rig``."""
     from . import feasibility as fz
     from .feasibility_bound import min_cart_travel
 
-    params = _params(args.param)
-    rig = load_rig(args.rig)
-    if args.duration <= 0 or args.rate <= 0:
-        raise UsageError("--duration and --rate must be positive")
-    if args.write_rig and not args.search:
-        raise UsageError("--write-rig needs --search")
+    if args.duration * args.rate > MAX_DURATION_S * 500:
+        raise UsageError(f"--duration {args.duration:g} s at --rate {args.rate:g} Hz is "
+                         f"{args.duration * args.rate:.3g} cycles; at most {MAX_DURATION_S * 500:.0f}")
     report = {"assessment": fz.assess(rig, args.controller, params, args.theta0,
                                       args.duration, args.rate)}
     print("\n".join(format_assessment(report["assessment"])))
@@ -171,8 +189,5 @@ def main(args):
                              f"any controller needs >= {floor.peak_cart_m:.4f} m of cart travel "
                              f"(linear model, |V| <= {floor.voltage_v:g} V)"))
     if args.search:
-        report["search"] = _search(rig, args, params)
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(report, fh, indent=2, default=float)
-    return 0
+        report["search"] = _search(rig, args, params, outs.write_rig)
+    return report

@@ -6,12 +6,15 @@ thesis section 5.2.1.1) and checks the thesis's section 2.6.2 targets.
 """
 import json
 
+from ipb_msgs.arguments import number
+from ipb_msgs.outputs import Outputs
+
 
 def add_arguments(parser):
     parser.add_argument("bag", help="MCAP recording (ipb bringup --record / ipb record)")
     parser.add_argument("--topic", help="JointState topic (default /ipb/joint_states; "
                                         "/ipb/sim/true_joint_states for the simulator's truth)")
-    parser.add_argument("--start", type=float,
+    parser.add_argument("--start", type=number(0),
                         help="start [s after the first sample] (default 0)")
     parser.add_argument("--json", metavar="OUT", help="also write the KPIs as JSON")
 
@@ -36,13 +39,14 @@ def format_kpis(k):
 def main(args):
     from .kpi import kpis_from_bag, meets_targets
 
-    k = kpis_from_bag(args.bag, args.topic, args.start)
-    ok, reasons = meets_targets(k)
-    k["targets_met"], k["target_failures"] = ok, reasons
+    with Outputs(inputs=[args.bag], json=args.json) as outs:
+        k = kpis_from_bag(args.bag, args.topic, args.start)
+        ok, reasons = meets_targets(k)
+        k["targets_met"], k["target_failures"] = ok, reasons
+        if outs.json:
+            with open(outs.json, "w") as fh:
+                json.dump(k, fh, indent=2)
     print(f"{args.bag}: {k['samples']} samples on {k['topic']}")
     print("\n".join(format_kpis(k)))
     print("thesis targets (section 2.6.2): " + ("met" if ok else "NOT met: " + "; ".join(reasons)))
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(k, fh, indent=2)
     return 0

@@ -135,9 +135,20 @@ def controller_class(name):
 
 
 def make_controller(name, rig, params=None):
-    """Instantiate, and reset, the controller called ``name`` for ``rig``."""
+    """Instantiate, and reset, the controller called ``name`` for ``rig``.
+
+    A parameter value the law cannot use (``Q=abc``: numpy's ValueError, a
+    list of the wrong length: TypeError) raises :class:`ControllerError`.
+    """
     ctrl = controller_class(name)()
-    ctrl.reset(rig, params or {})
+    try:
+        ctrl.reset(rig, params or {})
+    except IpbError:
+        raise
+    except (TypeError, ValueError, KeyError, IndexError, np.linalg.LinAlgError) as exc:
+        text = (str(exc).splitlines() or [""])[0]
+        raise ControllerError(f"{name}: parameters {dict(params or {})!r} rejected "
+                              f"({type(exc).__name__}: {text})") from None
     return ctrl
 
 

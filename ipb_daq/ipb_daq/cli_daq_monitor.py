@@ -10,6 +10,7 @@ import time
 
 import serial
 
+from ipb_msgs.arguments import number
 from ipb_msgs.errors import UsageError
 
 from . import protocol as P
@@ -20,10 +21,11 @@ from .serial_link import LinkError
 
 def add_arguments(parser):
     parser.add_argument("--port", default="/dev/ttyACM0", help="serial device (or emulator pty link)")
-    parser.add_argument("--baud", type=int, default=1_000_000, help="baud rate [bit/s]")
+    parser.add_argument("--baud", type=number(1, 100_000_000, integer=True), default=1_000_000,
+                        help="baud rate [bit/s]")
     parser.add_argument("--rig", default="thesis", help="rig preset or YAML path (counts -> m/rad)")
-    parser.add_argument("--duration", type=float, default=0.0, help="stop after this many s (0: Ctrl-C)")
-    parser.add_argument("--print-rate", type=float, default=5.0, help="lines per second")
+    parser.add_argument("--duration", type=number(0), default=0.0, help="stop after this many s (0: Ctrl-C)")
+    parser.add_argument("--print-rate", type=number(0, 1000, low_open=True), default=5.0, help="lines per second")
     parser.add_argument("--clear-latch", action="store_true", help="send CLEAR_LATCH once at start")
 
 

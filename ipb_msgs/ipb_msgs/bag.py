@@ -31,6 +31,7 @@ from .bag_qos import LATCHED_TOPICS, contract_qos, parse_qos_yaml, qos_yaml  # n
 from .msgdef import full_definition, serializer  # noqa: F401  (full_definition: public re-export)
 from .finite import DataWarning, finite_rows
 from .errors import IpbError
+from .paths import PathError, require_regular_file
 
 
 class BagError(IpbError, ValueError):
@@ -39,6 +40,15 @@ class BagError(IpbError, ValueError):
 
 #: Message types of the contract's topics.
 TOPIC_TYPES = {topic: mtype for topic, mtype, _ in contract.TOPICS}
+
+#: Largest magnitude read as a recorded position [m, rad] or contract Float64 value [V, s]: no bench
+#: quantity comes near it, while 1e200 (a corrupt or hand-made file) overflows every square taken of it.
+MAX_MAGNITUDE = 1e6
+
+#: Most uniform steps (at the median sample step) a JointState topic may span per sample it holds,
+#: beyond a constant: readers that resample onto a uniform grid (the simulator, the diagnoser) would
+#: otherwise turn one 1e6 s jump in the stamps into 5e8 steps (20 GB, minutes).
+MAX_STEPS_PER_SAMPLE = 20
 
 class _UnbufferedStream:
     """File wrapper that hands every write to the OS at once (crash safety)."""
@@ -166,7 +176,12 @@ def storage_files(path):
 
     path = Path(path)
     if not path.is_dir():
-        return [path]
+        try:  # a FIFO would block open() for ever: refused from its stat alone
+            return [require_regular_file(path, "bag")]
+        except PathError as exc:
+            raise BagError(str(exc)) from None
+        except OSError as exc:
+            raise BagError(f"{path}: cannot read ({exc.strerror})") from None
     meta_path = path / "metadata.yaml"
     try:
         meta = yaml.safe_load(meta_path.read_text())
@@ -188,7 +203,7 @@ def _file_messages(path, lenient, stopped=None):
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
 
-    schemas, channels = {}, {}
+    schemas, channels, checked = {}, {}, set()
     try:
         with open(path, "rb") as f:
             for record in StreamReader(f, skip_magic=False).records:
@@ -198,7 +213,12 @@ def _file_messages(path, lenient, stopped=None):
                     channels[record.id] = record
                 elif isinstance(record, Message) and record.channel_id in channels:
                     ch = channels[record.channel_id]
+                    if ch.id not in checked:
+                        _require_ros2(path, ch, schemas.get(ch.schema_id))
+                        checked.add(ch.id)
                     yield ch, schemas.get(ch.schema_id), record
+    except BagError:
+        raise
     except OSError as exc:
         raise BagError(f"{path}: cannot read ({exc.strerror})") from None
     except Exception as exc:  # mcap raises many types for corrupt input
@@ -207,6 +227,18 @@ def _file_messages(path, lenient, stopped=None):
             raise BagError(f"{path}: not a readable MCAP bag ({reason})") from None
         if stopped is not None:
             stopped.append(reason)
+
+
+def _require_ros2(path, ch, schema):
+    """Refuse a channel that is not rosbag2's (CDR messages, ``ros2msg`` schema, UTF-8 text)."""
+    if ch.message_encoding != "cdr" or schema is None or schema.encoding != "ros2msg":
+        what = "no schema" if schema is None else f"a {schema.encoding or 'nameless'} schema"
+        raise BagError(f"{path}: topic {ch.topic} holds {ch.message_encoding or 'unnamed'} messages with {what}; "
+                       "ipb reads ROS 2 bags (cdr messages, ros2msg schemas)")
+    try:
+        schema.data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise BagError(f"{path}: the schema of {ch.topic} is not UTF-8 text") from None
 
 
 def _messages(path, lenient=False, stopped=None):
@@ -223,14 +255,41 @@ def _messages(path, lenient=False, stopped=None):
 def _iter_decoded(path, topics=None):
     from mcap_ros2.decoder import DecoderFactory
 
-    factory, decoders = DecoderFactory(), {}
+    factory, decoders, counts = DecoderFactory(), {}, {}
     for ch, schema, record in _messages(path):
         if topics is not None and ch.topic not in topics:
             continue
-        key = (ch.topic, schema.name if schema else "", schema.data if schema else b"")
+        key = (ch.topic, schema.name, schema.data)
         if key not in decoders:
-            decoders[key] = factory.decoder_for(ch.message_encoding, schema)
-        yield ch.topic, record.log_time, decoders[key](record.data)
+            try:
+                decoders[key] = factory.decoder_for(ch.message_encoding, schema)
+            except Exception as exc:  # noqa: BLE001 - mcap_ros2 raises many types for a bad schema
+                raise BagError(f"{path}: the {schema.name} schema of {ch.topic} cannot be parsed "
+                               f"({_reason(exc)})") from None
+        k = counts[ch.topic] = counts.get(ch.topic, -1) + 1
+        try:
+            msg = decoders[key](record.data)
+        except Exception as exc:  # noqa: BLE001 - a CDR decoder fails in many ways on garbage
+            raise BagError(f"{path}: message {k} on {ch.topic} is not a valid {schema.name} "
+                           f"({_reason(exc)})") from None
+        _check_contract(path, ch.topic, schema.name, msg, k)
+        yield ch.topic, record.log_time, msg
+
+
+def _reason(exc):
+    return (f"{type(exc).__name__}: {exc}".splitlines() or [""])[0].rstrip(": ")
+
+
+def _check_contract(path, topic, msg_type, msg, k):
+    """Refuse a contract topic of another type, or a contract Float64 beyond :data:`MAX_MAGNITUDE`."""
+    expected = TOPIC_TYPES.get(topic)
+    if expected is None:
+        return
+    if msg_type != expected:
+        raise BagError(f"{path}: {topic} holds {msg_type} messages; the contract says {expected}")
+    if expected == "std_msgs/msg/Float64" and abs(msg.data) > MAX_MAGNITUDE and np.isfinite(msg.data):
+        raise BagError(f"{path}: message {k} on {topic} is {msg.data:.6g}, beyond the plausible "
+                       f"+-{MAX_MAGNITUDE:g} (a corrupt recording?)")
 
 
 def iter_raw(path):
@@ -315,21 +374,63 @@ def _require(data, topic, path):
     return data[topic]
 
 
-def joint_state_arrays(messages, names=contract.JOINT_NAMES):
+def joint_state_arrays(messages, names=contract.JOINT_NAMES, what="JointState"):
     """Arrays ``t (n,), position (n, 2), velocity (n, 2)`` from decoded JointStates.
 
     Stamps are ``header.stamp``; velocity is NaN where a message has none.
+    Messages of another type, a missing joint, and stamps or positions no
+    recording has (:func:`check_joint_samples`) raise :class:`BagError`;
+    ``what`` names the data in the message (e.g. ``"run.mcap /ipb/joint_states"``).
     """
     t, pos, vel = [], [], []
-    for _, msg in messages:
+    for k, (_, msg) in enumerate(messages):
+        if not all(hasattr(msg, field) for field in ("header", "name", "position", "velocity")):
+            raise BagError(f"{what}: message {k} is a {type(msg).__name__}, not a sensor_msgs/JointState")
         index = {n: i for i, n in enumerate(msg.name)}
         if not all(n in index for n in names):
-            raise BagError(f"JointState lacks joints {list(names)} (has {list(msg.name)})")
+            raise BagError(f"{what}: JointState lacks joints {list(names)} (has {list(msg.name)})")
+        if len(msg.position) != len(msg.name):
+            raise BagError(f"{what}: JointState {k} names {len(msg.name)} joints but has "
+                           f"{len(msg.position)} positions")
         t.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
         pos.append([msg.position[index[n]] for n in names])
         vel.append([msg.velocity[index[n]] for n in names] if len(msg.velocity) == len(msg.name)
                    else [np.nan] * len(names))
-    return np.array(t), np.array(pos, dtype=float), np.array(vel, dtype=float)
+    t, pos = np.array(t, dtype=float), np.array(pos, dtype=float).reshape(len(t), len(names))
+    check_joint_samples(t, pos, what)
+    return t, pos, np.array(vel, dtype=float).reshape(len(t), len(names))
+
+
+def check_joint_samples(t, pos, what="JointState"):
+    """Refuse stamps and positions no recording has; NaN/inf are left to :func:`finite_rows`.
+
+    Raises :class:`BagError` for a negative stamp, a position beyond
+    :data:`MAX_MAGNITUDE`, stamps that are all equal, and stamps spanning
+    more than :data:`MAX_STEPS_PER_SAMPLE` median steps per sample (a jump
+    of days in a recording of seconds).
+    """
+    t, pos = np.asarray(t, dtype=float), np.asarray(pos, dtype=float)
+    finite = np.isfinite(t)
+    if np.any(t[finite] < 0):
+        k = int(np.flatnonzero(finite & (t < 0))[0])
+        raise BagError(f"{what}: stamp {t[k]:.6g} s of sample {k} is negative")
+    huge = np.isfinite(pos) & (np.abs(pos) > MAX_MAGNITUDE)
+    if huge.any():
+        k, j = (int(v[0]) for v in np.nonzero(huge))
+        raise BagError(f"{what}: position {j} of sample {k} is {pos[k, j]:.6g}, beyond the plausible "
+                       f"+-{MAX_MAGNITUDE:g} m/rad (a corrupt recording?)")
+    stamps = np.sort(t[finite])
+    if stamps.size < 2:
+        return
+    if stamps[-1] == stamps[0]:
+        raise BagError(f"{what}: all {stamps.size} stamps are equal ({stamps[0]:.6f} s): no time axis")
+    steps = np.diff(stamps)
+    median = float(np.median(steps[steps > 0]))
+    span_steps = (stamps[-1] - stamps[0]) / median
+    if span_steps > MAX_STEPS_PER_SAMPLE * stamps.size + 1000:
+        k = int(np.argmax(steps))
+        raise BagError(f"{what}: the stamps jump by {steps[k]:.6g} s after sample {k} of {stamps.size} "
+                       f"(median step {median * 1e3:.3g} ms); split the recording at the gap")
 
 
 def read_joint_states(path, topic=contract.JOINT_STATES):
@@ -339,7 +440,7 @@ def read_joint_states(path, topic=contract.JOINT_STATES):
     :class:`~ipb_msgs.finite.DataWarning` (fewer than 2 finite ones:
     :class:`~ipb_msgs.finite.NonFiniteError`); velocity may be NaN (absent).
     """
-    t, pos, vel = joint_state_arrays(_require(read_bag(path, [topic]), topic, path))
+    t, pos, vel = joint_state_arrays(_require(read_bag(path, [topic]), topic, path), what=f"{path} {topic}")
     keep = finite_rows(t, pos, what=f"{path} {topic}")
     t, pos, vel = t[keep], pos[keep], vel[keep]
     order = np.argsort(t, kind="stable")
@@ -413,7 +514,7 @@ def read_commands(path, states=contract.JOINT_STATES, topic=contract.MOTOR_VOLTA
     keep = finite_rows(t, value, what=f"{path} {topic}", minimum=1)
     t, value = t[keep], value[keep]
     if data.get(states):
-        stamps, _, _ = joint_state_arrays(data[states])
+        stamps, _, _ = joint_state_arrays(data[states], what=f"{path} {states}")
         t = commands_on_stamp_clock(stamps, [m[0] for m in data[states]], t)
     return t, value
 

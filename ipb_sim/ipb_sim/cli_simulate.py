@@ -17,9 +17,15 @@ import time
 import numpy as np
 
 from ipb_msgs import contract
+from ipb_msgs.arguments import number
 from ipb_msgs.errors import UsageError
+from ipb_msgs.outputs import Outputs
 from .replay import replay
 from ipb_msgs.rig import load_rig
+
+
+#: Most samples from a state to its command accepted (a bench answers within 1-2; beyond, a typo).
+MAX_COMMAND_DELAY = 1000
 
 
 def add_arguments(parser):
@@ -32,20 +38,27 @@ def add_arguments(parser):
                         help="--closed-loop: the law to run (default: the one REC recorded)")
     parser.add_argument("--law-param", action="append", default=[], metavar="KEY=VALUE",
                         help="--closed-loop: a parameter of --controller, value as YAML (repeatable)")
-    parser.add_argument("--command-delay", type=int, default=None, metavar="N",
+    parser.add_argument("--command-delay", type=number(0, MAX_COMMAND_DELAY, integer=True), default=None,
+                        metavar="N",
                         help="--closed-loop: samples from a state to its command (default: measured)")
     parser.add_argument("--out", required=True, help="simulated bag to write")
 
 
 def main(args):
-    from ipb_msgs import bag
-
     if bool(args.input) == bool(args.closed_loop):
         raise UsageError("give exactly one of --input REC.mcap (open loop) and --closed-loop REC.mcap")
     if args.closed_loop:
         return closed_loop_main(args)
     if args.controller or args.law_param or args.command_delay is not None:
         raise UsageError("--controller, --law-param and --command-delay need --closed-loop")
+    with Outputs(inputs=[args.input, args.rig], out=args.out) as outs:
+        return open_loop_main(args, outs)
+
+
+def open_loop_main(args, outs):
+    """``--input``: see the module docstring; writes ``outs.out``."""
+    from ipb_msgs import bag
+
     rig = load_rig(args.rig)
     t, pos, vel = bag.read_joint_states(args.input)
     counts = bag.topics(args.input)
@@ -56,7 +69,7 @@ def main(args):
     start = time.perf_counter()
     t, pos, q, states = replay(rig, t, pos, vel, t_cmd, u_cmd)
     wall = time.perf_counter() - start
-    with bag.BagWriter(args.out) as out:
+    with bag.BagWriter(outs.out) as out:
         for k in range(len(t)):
             out.write_joint_state(contract.JOINT_STATES, t[k], q[k])
             out.write_joint_state(contract.SIM_TRUE_JOINT_STATES, t[k], states[k, :2], states[k, 2:])
@@ -87,6 +100,11 @@ def parse_law_params(items):
 
 def closed_loop_main(args):
     """``--closed-loop``: see the module docstring."""
+    with Outputs(inputs=[args.closed_loop, args.rig], out=args.out) as outs:
+        return _closed_loop(args, outs)
+
+
+def _closed_loop(args, outs):
     from ipb_msgs import bag
 
     from .loop_recording import closed_loop_replayer, load_loop_recording
@@ -98,13 +116,15 @@ def closed_loop_main(args):
         raise UsageError("--law-param needs --controller")
     rig = load_rig(args.rig)
     rec = load_loop_recording(args.closed_loop)
+    if args.command_delay is not None and args.command_delay >= rec.t.size:
+        raise UsageError(f"--command-delay {args.command_delay}: the recording has only {rec.t.size} samples")
     law = None
     if args.controller:
         law = {"controller": args.controller, "params": parse_law_params(args.law_param)}
     start = time.perf_counter()
     tr = replay_fn(rec, rig, law, command_delay=args.command_delay)  # raises IpbErrors on bad input
     wall = time.perf_counter() - start
-    with bag.BagWriter(args.out) as out:
+    with bag.BagWriter(outs.out) as out:
         for k in range(tr.t.size):
             out.write_joint_state(contract.JOINT_STATES, tr.t[k], tr.q_sim[k])
             out.write_joint_state(contract.SIM_TRUE_JOINT_STATES, tr.t[k], tr.state_sim[k, :2],

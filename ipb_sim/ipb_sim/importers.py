@@ -54,6 +54,7 @@ class Table:
 
     source: str
     variables: dict = field(default_factory=dict)
+    unusable: dict = field(default_factory=dict)  # name -> why it cannot be a signal
 
     def names(self):
         return sorted(self.variables)
@@ -105,6 +106,8 @@ def _as_segment(name, value):
                               "variables or cells of arrays")
     if not np.issubdtype(arr.dtype, np.number) and arr.dtype != bool:
         raise ImportSpecError(f"{name} is not numeric (dtype {arr.dtype})")
+    if np.iscomplexobj(arr):
+        raise ImportSpecError(f"{name} holds complex numbers; a signal must be real")
     arr = np.squeeze(arr.astype(float))
     if arr.ndim == 0:
         arr = arr.reshape(1)
@@ -136,13 +139,13 @@ def read_mat(path):
             try:
                 table.variables[name] = [_as_segment(f"{name}{{{i + 1}}}", cell)
                                          for i, cell in enumerate(value.ravel(order="F"))]
-            except ImportSpecError:
-                continue  # unusable variables only matter if a column names them
+            except ImportSpecError as exc:
+                table.unusable[name] = str(exc)  # only matters if a column names it
         else:
             try:
                 table.variables[name] = [_as_segment(name, value)]
-            except ImportSpecError:
-                continue
+            except ImportSpecError as exc:
+                table.unusable[name] = str(exc)
     return table
 
 
@@ -225,6 +228,8 @@ def evaluate(table, expr):
         if not match:
             raise ImportSpecError(f"bad column expression {term!r} (use NAME, NAME[i] or A+B)")
         name, index = match.group(1), match.group(2)
+        if name in table.unusable:
+            raise ImportSpecError(f"{table.source}: {table.unusable[name]}")
         if name not in table.variables:
             known = ", ".join(table.names()[:12])
             raise ImportSpecError(f"{table.source} has no column or variable {name!r} (has: {known})")

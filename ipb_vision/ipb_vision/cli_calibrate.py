@@ -10,6 +10,8 @@ Writes the input config with the new ``plane.homography`` to ``--out``.
 """
 import numpy as np
 
+from ipb_msgs.outputs import Outputs
+
 from .calibration import PlaneCalibrationError, calibrate_plane
 from .config import load_config, save_config
 
@@ -79,12 +81,14 @@ def collect_points(cfg, images, points_csv):
 
 
 def main(args):
+    outs = Outputs(inputs=[args.config, args.points, *(path for path, _ in args.image)], out=args.out)
     cfg = load_config(args.config)
     pixels, plane = collect_points(cfg, args.image, args.points)
     homography, rms = calibrate_plane(cfg, pixels, plane)
     sources = ", ".join(f"{p} at x={x}" for p, x in args.image) or args.points
-    save_config(cfg.with_homography(homography), args.out,
-                header=f"plane.homography fitted by ipb vision-calibrate from {len(plane)} points "
-                       f"({sources}); RMS residual {rms * 1e3:.3f} mm")
+    with outs:
+        save_config(cfg.with_homography(homography), outs.out,
+                    header=f"plane.homography fitted by ipb vision-calibrate from {len(plane)} points "
+                           f"({sources}); RMS residual {rms * 1e3:.3f} mm")
     print(f"ipb vision-calibrate: {len(plane)} points, RMS residual {rms * 1e3:.3f} mm -> {args.out}")
     return 0

@@ -8,9 +8,12 @@ region.  ``--json`` writes them; ``--report DIR`` writes PNG plots and an HTML
 page with the plots embedded.
 """
 import json
+from pathlib import Path
 
 from ipb_msgs import contract
+from ipb_msgs.arguments import number
 from ipb_msgs.errors import IpbError
+from ipb_msgs.outputs import Outputs
 
 from .compare import CompareError, compare
 from .strict_json import jsonable
@@ -26,8 +29,9 @@ def add_arguments(parser):
     parser.add_argument("--report", help="directory for PNG plots and index.html")
     parser.add_argument("--encoder-topic", default=contract.JOINT_STATES)
     parser.add_argument("--vision-topic", default=contract.VISION_JOINT_STATES)
-    parser.add_argument("--max-lag", type=float, default=1.0, help="largest lag searched [s]")
-    parser.add_argument("--region-half-width", type=float, default=0.2,
+    parser.add_argument("--max-lag", type=number(0, 60, low_open=True), default=1.0,
+                        help="largest lag searched [s]")
+    parser.add_argument("--region-half-width", type=number(0, 100, low_open=True), default=0.2,
                         help="half width of the centre cart region [m]")
 
 
@@ -69,17 +73,20 @@ def _print_summary(s):
 def main(args):
     if not args.max_lag > 0 or not args.region_half_width > 0:
         raise CompareError("--max-lag and --region-half-width must be positive")
-    t_e, pos_e = read_joint_states(args.bag, args.encoder_topic)
-    t_v, pos_v = read_joint_states(args.bag, args.vision_topic)
-    summary, series = compare(t_e, pos_e, t_v, pos_v, max_lag=args.max_lag,
-                              region_half_width=args.region_half_width)
-    _print_summary(summary)
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(jsonable(summary), fh, indent=2)
-    if args.report:
-        from .report import write_report
+    with Outputs(inputs=[args.bag], directories=("report",), json=args.json, report=args.report) as outs:
+        t_e, pos_e = read_joint_states(args.bag, args.encoder_topic)
+        t_v, pos_v = read_joint_states(args.bag, args.vision_topic)
+        summary, series = compare(t_e, pos_e, t_v, pos_v, max_lag=args.max_lag,
+                                  region_half_width=args.region_half_width)
+        if outs.json:
+            with open(outs.json, "w") as fh:
+                json.dump(jsonable(summary), fh, indent=2)
+        page = None
+        if outs.report:
+            from .report import write_report
 
-        page = write_report(summary, series, args.report, source=str(args.bag))
+            page = Path(args.report) / Path(write_report(summary, series, outs.report, source=str(args.bag))).name
+    _print_summary(summary)
+    if page:
         print(f"report: {page}")
     return 0

@@ -16,6 +16,9 @@ import sys
 
 import numpy as np
 
+from ipb_msgs.arguments import number
+from ipb_msgs.outputs import Outputs
+
 from .config import load_config
 from .tracker import BadFrameError, MarkerTracker
 
@@ -27,7 +30,7 @@ def add_arguments(parser):
     parser.add_argument("--config", help="tracker YAML (default: synthetic ZED 2 camera)")
     parser.add_argument("--out", help="per-frame CSV (default: VIDEO with .track.csv)")
     parser.add_argument("--truth", help="ground truth CSV with columns frame,x,theta")
-    parser.add_argument("--fps", type=float, help="frame rate [1/s] (default: from the file)")
+    parser.add_argument("--fps", type=number(0, 1000, low_open=True), help="frame rate [1/s] (default: from the file)")
     parser.add_argument("--json", help="write the error summary here")
 
 
@@ -71,7 +74,8 @@ def _summary(errors, frames, lost):
     return stats
 
 
-def track_video(args):
+def track_video(args, out=None):
+    """Track every frame of ``args.video`` into the CSV ``out`` (default: ``args.out`` or VIDEO.track.csv)."""
     import cv2
 
     cfg = load_config(args.config)
@@ -81,8 +85,10 @@ def track_video(args):
     if not cap.isOpened():
         raise BadFrameError(f"cannot open video {args.video}")
     fps = args.fps or cap.get(cv2.CAP_PROP_FPS) or 60.0
+    if not (math.isfinite(fps) and fps > 0):
+        fps = 60.0
     trk = MarkerTracker(cfg)
-    out = args.out or args.video.rsplit(".", 1)[0] + ".track.csv"
+    out = out or default_csv(args)
     errors, lost, k = [], 0, 0
     frame = None
     with open(out, "w", newline="") as fh:
@@ -111,15 +117,22 @@ def track_video(args):
     return summary, out
 
 
+def default_csv(args):
+    """The per-frame CSV path: ``--out`` or VIDEO with ``.track.csv``."""
+    return args.out or args.video.rsplit(".", 1)[0] + ".track.csv"
+
+
 def main(args):
-    summary, out = track_video(args)
+    with Outputs(inputs=[args.video, args.config, args.truth], out=default_csv(args), json=args.json) as outs:
+        summary, _ = track_video(args, outs.out)
+        if outs.json:
+            with open(outs.json, "w") as fh:
+                json.dump(summary, fh, indent=2)
+    out = outs.final("out")
     print(f"ipb track: {summary['frames']} frames, {summary['lost']} without estimate, "
           f"{summary['reacquisitions']} re-acquisitions (a swap or a wrong blob caught) -> {out}")
     if summary["angle_error_deg"]:
         a, c = summary["angle_error_deg"], summary["cart_error_mm"]
         print(f"angle error mean {a['mean']:.3f} p95 {a['p95']:.3f} max {a['max']:.3f} deg; "
               f"cart error mean {c['mean']:.2f} p95 {c['p95']:.2f} max {c['max']:.2f} mm")
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(summary, fh, indent=2)
     return 0

@@ -8,6 +8,8 @@ the held-out 30 %, searches the residual for a term outside the catalogue
 (:mod:`.discover`; by itself when the catalogue leaves more than 2x the
 encoder noise, always with ``--discover``), and prints where the model
 failed, what is missing and how much the improved model gains.  Exit 0 on success, 2 on bad input.
+The outputs (JSON, report folder, improved rig) appear together, only when the diagnosis succeeds
+(:class:`ipb_msgs.outputs.Outputs`): a failure or Ctrl-C leaves none of them.
 """
 import json
 import sys
@@ -36,30 +38,37 @@ def add_arguments(parser):
 def main(args):
     """Run the diagnosis; see the module docstring."""
     from ipb_msgs.errors import UsageError
+    from ipb_msgs.outputs import Outputs
 
     from ipb_msgs.rig import load_rig
     from .data import load_bag_recording
 
     if not 0.3 <= args.fit_fraction <= 0.9:
         raise UsageError("--fit-fraction must be between 0.3 and 0.9")
+    rig_in_report = args.rig_out is None and args.report is not None
+    outs = Outputs(inputs=[args.bag, args.rig], directories=("report",), make_parents=True,
+                   json=args.json_out, report=args.report, rig_out=None if rig_in_report else args.rig_out)
+    rig_out = str(Path(args.report) / "improved.yaml") if rig_in_report else args.rig_out
     say = (lambda msg: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
-    rig = load_rig(args.rig)
-    needs_input = rig.actuator is not None and not rig.cart_fixed
-    rec = load_bag_recording(args.bag, needs_input=needs_input)
-    from .pipeline import diagnose
-    diag = diagnose(rec, rig, progress=say, fit_fraction=args.fit_fraction, effects=args.effects,
-                    discover=args.discover)
-    rig_out = args.rig_out or (str(Path(args.report) / "improved.yaml") if args.report else None)
-    if rig_out:
-        Path(rig_out).parent.mkdir(parents=True, exist_ok=True)
-        diag.improved_rig.save(rig_out, header=f"improved by ipb diagnose from {rec.name}\n"
-                               f"{diag.result['fit']['verdict']}")
-    if args.json_out:
-        Path(args.json_out).write_text(json.dumps(diag.result, indent=2))
-    html_path = None
-    if args.report:
-        from .report import write_report
-        html_path = write_report(diag, args.report, rig_out)
+    with outs:
+        rig = load_rig(args.rig)
+        needs_input = rig.actuator is not None and not rig.cart_fixed
+        rec = load_bag_recording(args.bag, needs_input=needs_input)
+        from .pipeline import diagnose
+        diag = diagnose(rec, rig, progress=say, fit_fraction=args.fit_fraction, effects=args.effects,
+                        discover=args.discover)
+        if outs.report:
+            Path(outs.report).mkdir()
+        if rig_out:
+            diag.improved_rig.save(str(Path(outs.report) / "improved.yaml") if rig_in_report else outs.rig_out,
+                                   header=f"improved by ipb diagnose from {rec.name}\n"
+                                   f"{diag.result['fit']['verdict']}")
+        if outs.json:
+            Path(outs.json).write_text(json.dumps(diag.result, indent=2))
+        html_path = None
+        if outs.report:
+            from .report import write_report
+            html_path = str(Path(args.report) / Path(write_report(diag, outs.report, rig_out)).name)
     for line in summary_lines(diag, rig_out, html_path):
         print(line)
     return 0
