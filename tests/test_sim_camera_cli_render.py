@@ -39,7 +39,7 @@ def test_still_png_and_states_csv(tmp_path):
 
 @pytest.mark.parametrize("argv,message", [
     (["x.gif"], "unknown output type"),
-    (["x.mkv", "--fps", "0"], "must be positive"),
+    (["x.mkv", "--fps", "0"], "--fps: must be positive and <= 1000, got 0"),
     (["x.png", "--states", "missing.csv"], "cannot read states"),
     (["x.png", "--config", "missing.yaml"], "cannot read"),
 ])

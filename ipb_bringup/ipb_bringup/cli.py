@@ -30,6 +30,16 @@ BAD_INPUT = (IpbError, OSError)
 NATIVE_LOG_QUIET = {"OPENCV_LOG_LEVEL": "SILENT", "OPENCV_FFMPEG_LOGLEVEL": "-8"}
 
 
+def quiet_native_logs():
+    """Silence OpenCV's and FFmpeg's logging: by environment before cv2 is imported, by call after."""
+    for name, value in NATIVE_LOG_QUIET.items():
+        os.environ.setdefault(name, value)
+    cv2 = sys.modules.get("cv2")
+    logging = getattr(getattr(cv2, "utils", None), "logging", None)
+    if logging is not None and hasattr(logging, "setLogLevel"):
+        logging.setLogLevel(logging.LOG_LEVEL_SILENT)
+
+
 class ArgumentError(IpbError):
     """A command line argparse refused; ``prog`` is the (sub)command that refused it."""
 
@@ -138,8 +148,7 @@ def main(argv=None):
             return 2
         parser.print_help()
         return 0
-    for name, value in NATIVE_LOG_QUIET.items():
-        os.environ.setdefault(name, value)
+    quiet_native_logs()
     module = importlib.import_module(COMMANDS[argv[0]])
     parser = OneLineParser(prog=f"ipb {argv[0]}", description=(module.__doc__ or "").strip())
     module.add_arguments(parser)

@@ -203,7 +203,7 @@ def kpis_from_bag(path, topic=None, start=None):
     if not data.get(topic):
         raise KPIError(f"{path}: no messages on {topic} (topics: {', '.join(sorted(data)) or 'none'})")
     log_js = np.array([m[0] for m in data[topic]])
-    t, pos, _ = bag.joint_state_arrays(data[topic])
+    t, pos, _ = bag.joint_state_arrays(data[topic], what=f"{path} {topic}")
     keep = finite_rows(t, pos, what=f"{path} {topic}")
     log_js, t, pos = log_js[keep], t[keep], pos[keep]
     volts = data.get(contract.MOTOR_VOLTAGE, [])

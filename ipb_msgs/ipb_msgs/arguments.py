@@ -39,17 +39,24 @@ def number(low=None, high=None, *, low_open=False, high_open=False, integer=Fals
         too_low = low is not None and (value <= low if low_open else value < low)
         too_high = high is not None and (value >= high if high_open else value > high)
         if too_low or too_high:
-            raise argparse.ArgumentTypeError(f"{text} is outside {_interval(low, high, low_open, high_open)}")
+            raise argparse.ArgumentTypeError(f"must be {_allowed(low, high, low_open, high_open, integer)}, "
+                                             f"got {text}")
         return value
 
     parse.__name__ = "integer" if integer else "number"  # argparse names the type in its messages
     return parse
 
 
-def _interval(low, high, low_open, high_open):
-    left = "(-inf" if low is None else ("(" if low_open else "[") + f"{low:g}"
-    right = "inf)" if high is None else f"{high:g}" + (")" if high_open else "]")
-    return f"{left}, {right}"
+def _allowed(low, high, low_open, high_open, integer=False):
+    """``positive``, ``>= 0 and <= 1``, ``positive and <= 1000``: the range in words a user reads."""
+    def text(v):
+        return str(v) if integer else f"{v:g}"
+    parts = []
+    if low is not None:
+        parts.append("positive" if (low == 0 and low_open) else f"{'>' if low_open else '>='} {text(low)}")
+    if high is not None:
+        parts.append(f"{'<' if high_open else '<='} {text(high)}")
+    return " and ".join(parts)
 
 
 #: ``--domain-id``: a ROS domain id.

@@ -31,7 +31,7 @@ from .bag_qos import LATCHED_TOPICS, contract_qos, parse_qos_yaml, qos_yaml  # n
 from .msgdef import full_definition, serializer  # noqa: F401  (full_definition: public re-export)
 from .finite import DataWarning, finite_rows
 from .errors import IpbError
-from .paths import PathError, require_regular_file
+from .paths import PathError, require_regular_file, same_file
 
 
 class BagError(IpbError, ValueError):
@@ -534,11 +534,9 @@ def recover(broken, fixed):
     a file that holds no complete message (not an MCAP, or the MCAP magic
     followed by garbage) raises :class:`BagError` and leaves no ``fixed``.
     """
-    try:
-        if os.path.samefile(broken, fixed):
-            raise BagError(f"{fixed}: the output is the input bag; write the recovered bag elsewhere")
-    except FileNotFoundError:
-        pass  # fixed does not exist yet (or broken does not: opening it reports that below)
+    if same_file(broken, fixed):
+        raise BagError(f"{fixed}: the output is the input bag; write the recovered bag elsewhere")
+    storage_files(broken)  # a FIFO or device is refused before open() could block on it
     with open(broken, "rb") as f:
         if f.read(8) != b"\x89MCAP0\r\n":
             raise BagError(f"{broken}: nothing recoverable (no MCAP magic: not an MCAP bag)")

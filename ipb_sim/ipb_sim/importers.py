@@ -304,7 +304,7 @@ def build_recording(table, spec):
     if t.size < 2 or np.any(np.diff(t) <= 0):
         k = int(np.argmax(np.diff(t) <= 0)) if t.size >= 2 else 0
         raise ImportSpecError(f"times must be strictly increasing (sample {k + 1}: "
-                              f"{t[min(k + 1, t.size - 1)]!r} after {t[k]!r})")
+                              f"{float(t[min(k + 1, t.size - 1)])!r} after {float(t[k])!r})")
     unit = math.pi / 180.0 if spec.theta_unit == "deg" else 1.0
     sign = float(spec.theta_sign)
     theta = sign * unit * joined["theta"] + (0.0 if spec.theta_zero == "hanging" else math.pi)

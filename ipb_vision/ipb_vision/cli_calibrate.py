@@ -64,7 +64,10 @@ def collect_points(cfg, images, points_csv):
             x = float(x)
         except ValueError:
             raise PlaneCalibrationError(f"cart position {x!r} is not a number") from None
-        coupler, bob = hanging_markers(cfg, cv2.imread(path, cv2.IMREAD_COLOR))
+        try:
+            coupler, bob = hanging_markers(cfg, cv2.imread(path, cv2.IMREAD_COLOR))
+        except PlaneCalibrationError as exc:
+            raise PlaneCalibrationError(f"{path}: {exc}") from None
         pixels += [coupler, bob]
         plane += [(x, 0.0), (x, -cfg.pendulum_length)]
     if points_csv:
