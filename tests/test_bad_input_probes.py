@@ -20,7 +20,12 @@ _SPEC = importlib.util.spec_from_file_location(
 probes = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(probes)
 
-IN_PROCESS = [p for p in probes.PROBES if p not in probes.PROBES_HANGS]
+#: Of each issue 21 class block every 6th case runs in the default suite, the rest with the slow ones.
+_SAMPLED = {id(p) for block in (probes.PROBES_TRACEBACKS, probes.PROBES_OUTPUT_IS_INPUT, probes.PROBES_LEFT_BEHIND,
+                                probes.PROBES_EXIT0, probes.PROBES_MULTILINE) for p in block[::6]}
+IN_PROCESS = [pytest.param(*p, id=p[0], marks=() if p not in probes.PROBES_21 or id(p) in _SAMPLED
+                           else pytest.mark.slow)
+              for p in probes.PROBES if p not in probes.PROBES_HANGS]
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +35,7 @@ def inputs(tmp_path_factory):
     return probes.make_inputs(folder)
 
 
-@pytest.mark.parametrize("name, argv, expect", IN_PROCESS, ids=[p[0] for p in IN_PROCESS])
+@pytest.mark.parametrize("name, argv, expect", IN_PROCESS)
 def test_probe_is_kept(inputs, capfd, monkeypatch, name, argv, expect):
     monkeypatch.chdir(inputs["dir"])
     args = [a.format(**inputs) for a in argv]

@@ -138,3 +138,87 @@ def test_read_commands_puts_a_lockstep_bag_on_sim_time(tmp_path):
             out.write_float64(contract.MOTOR_VOLTAGE, (log + 1_000_000) * 1e-9, float(k))
     t, u = read_commands(str(path))
     assert np.allclose(t, [0.0, 0.002, 0.004, 0.006]) and list(u) == [0.0, 1.0, 2.0, 3.0]
+
+
+# --- the reading side refuses what is not a usable recording (issue 21 part 6) -------------------------
+def _raw(path, encoding="cdr", schema=("sensor_msgs/msg/JointState", "ros2msg", None), data=b"\0\1\0\0" + b"\xff" * 36,
+         topic="/ipb/joint_states"):
+    from mcap.writer import Writer
+
+    with open(path, "wb") as fh:
+        w = Writer(fh)
+        w.start(profile="ros2", library="test")
+        sid = 0
+        if schema:
+            text = schema[2] if schema[2] is not None else bag.full_definition(schema[0]).encode()
+            sid = w.register_schema(schema[0], schema[1], text)
+        cid = w.register_channel(topic, encoding, sid)
+        for k in range(3):
+            w.add_message(cid, log_time=k + 1, data=data, publish_time=k + 1)
+        w.finish()
+    return path
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({}, "message 0 on /ipb/joint_states is not a valid sensor_msgs/msg/JointState"),
+    ({"schema": None}, "holds cdr messages with no schema"),
+    ({"encoding": "protobuf", "schema": ("x.Pose", "protobuf", b"\x0a")}, "holds protobuf messages"),
+    ({"encoding": "json", "schema": ("x", "jsonschema", b"{}")}, "holds json messages"),
+    ({"topic": "/ipb/motor/voltage"}, "holds sensor_msgs/msg/JointState messages; the contract says"),
+])
+def test_undecodable_or_foreign_messages_are_one_bag_error(tmp_path, kwargs, message):
+    path = _raw(tmp_path / "x.mcap", **kwargs)
+    with pytest.raises(bag.BagError, match=message) as err:
+        bag.read_bag(path)
+    assert "\n" not in str(err.value)
+
+
+def _states(path, stamp=lambda k: 1.0 + k * 0.01, position=lambda k: [0.0, 0.1], volts=0.0, n=50,
+            names=("cart", "pendulum")):
+    with bag.BagWriter(path) as out:
+        for k in range(n):
+            sec, nsec = divmod(int(round(stamp(k) * 1e9)), 1_000_000_000)
+            out.write("/ipb/joint_states", "sensor_msgs/msg/JointState",
+                      {"header": {"stamp": {"sec": sec, "nanosec": nsec}, "frame_id": ""}, "name": list(names),
+                       "position": position(k), "velocity": [], "effort": []}, 10**9 + k * 10**7)
+            out.write_float64("/ipb/motor/voltage", 1.0 + k * 0.01, volts)
+    return path
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"stamp": lambda k: -1.0 + k * 0.01}, "stamp -1 s of sample 0 is negative"),
+    ({"stamp": lambda k: 5.0}, "all 50 stamps are equal"),
+    ({"stamp": lambda k: 1.0 + k * 0.01 + (1e6 if k >= 25 else 0)}, "the stamps jump by 1e\\+06 s after sample 24"),
+    ({"position": lambda k: [1e200, 0.0]}, "position 0 of sample 0 is 1e\\+200, beyond"),
+    ({"names": ("pendulum",), "position": lambda k: [0.1]}, "lacks joints"),
+])
+def test_impossible_joint_samples_are_refused(tmp_path, kwargs, message):
+    path = _states(tmp_path / "x.mcap", **kwargs)
+    with pytest.raises(bag.BagError, match=message):
+        bag.read_joint_states(path)
+
+
+def test_a_jump_within_the_step_budget_is_kept(tmp_path):
+    # 50 samples may span 20 * 50 + 1000 median steps: a 10 s pause at 10 ms steps is 1000 steps
+    path = _states(tmp_path / "x.mcap", stamp=lambda k: 1.0 + k * 0.01 + (10.0 if k >= 25 else 0))
+    assert bag.read_joint_states(path)[0].size == 50
+
+
+def test_a_huge_contract_voltage_is_refused_and_a_float64_topic_read_as_joint_states_too(tmp_path):
+    path = _states(tmp_path / "x.mcap", volts=1e300)
+    with pytest.raises(bag.BagError, match="message 0 on /ipb/motor/voltage is 1e\\+300"):
+        bag.read_float64(path)
+    path = _states(tmp_path / "y.mcap")
+    with pytest.raises(bag.BagError, match="message 0 is a Float64, not a sensor_msgs/JointState"):
+        bag.read_joint_states(path, "/ipb/motor/voltage")
+
+
+def test_a_fifo_is_refused_before_it_is_opened(tmp_path):
+    import os
+
+    os.mkfifo(tmp_path / "x.mcap")
+    with pytest.raises(bag.BagError, match="a FIFO"):
+        bag.topics(tmp_path / "x.mcap")
+    with pytest.raises(bag.BagError, match="a FIFO"):
+        bag.recover(tmp_path / "x.mcap", tmp_path / "y.mcap")
+    assert not (tmp_path / "y.mcap").exists()

@@ -52,3 +52,29 @@ def test_binary_or_broken_file_is_one_line(tmp_path, content, message):
 def test_missing_file(tmp_path):
     with pytest.raises(YamlFileError, match="cannot read"):
         read_yaml(tmp_path / "none.yaml")
+
+
+@pytest.mark.parametrize("text, message", [
+    ("a: " + "[" * 5000 + "]" * 5000, "nested deeper than 50 levels"),
+    ("a: " + "{b: " * 60 + "1" + "}" * 60, "nested deeper than 50 levels"),
+    ("a: 1" + "0" * 5000, "not usable YAML"),
+    ("a: 1" + "0" * 400, "too large"),
+])
+def test_deep_nesting_and_huge_integers_are_one_line(text, message):
+    with pytest.raises(YamlFileError, match=message) as err:
+        parse_yaml(text, "x.yaml")
+    assert "\n" not in str(err.value)
+
+
+def test_block_nesting_within_the_limit_parses():
+    text = "".join("  " * k + f"k{k}:\n" for k in range(20)) + "  " * 20 + "leaf: 1\n"
+    assert parse_yaml(text)["k0"]["k1"]["k2"] is not None
+
+
+def test_a_fifo_is_refused_without_opening_it(tmp_path):
+    import os
+
+    fifo = tmp_path / "rig.yaml"
+    os.mkfifo(fifo)
+    with pytest.raises(YamlFileError, match="a FIFO"):  # open() would block until a writer came
+        read_yaml(fifo)

@@ -261,6 +261,9 @@ def _iter_decoded(path, topics=None):
             continue
         key = (ch.topic, schema.name, schema.data)
         if key not in decoders:
+            expected = TOPIC_TYPES.get(ch.topic)
+            if expected is not None and schema.name != expected:
+                raise BagError(f"{path}: {ch.topic} holds {schema.name} messages; the contract says {expected}")
             try:
                 decoders[key] = factory.decoder_for(ch.message_encoding, schema)
             except Exception as exc:  # noqa: BLE001 - mcap_ros2 raises many types for a bad schema
@@ -281,13 +284,10 @@ def _reason(exc):
 
 
 def _check_contract(path, topic, msg_type, msg, k):
-    """Refuse a contract topic of another type, or a contract Float64 beyond :data:`MAX_MAGNITUDE`."""
-    expected = TOPIC_TYPES.get(topic)
-    if expected is None:
+    """Refuse a contract Float64 (voltage [V], latency [s]) beyond :data:`MAX_MAGNITUDE`."""
+    if TOPIC_TYPES.get(topic) != "std_msgs/msg/Float64" or msg_type != "std_msgs/msg/Float64":
         return
-    if msg_type != expected:
-        raise BagError(f"{path}: {topic} holds {msg_type} messages; the contract says {expected}")
-    if expected == "std_msgs/msg/Float64" and abs(msg.data) > MAX_MAGNITUDE and np.isfinite(msg.data):
+    if abs(msg.data) > MAX_MAGNITUDE and np.isfinite(msg.data):
         raise BagError(f"{path}: message {k} on {topic} is {msg.data:.6g}, beyond the plausible "
                        f"+-{MAX_MAGNITUDE:g} (a corrupt recording?)")
 
