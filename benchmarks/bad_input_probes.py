@@ -5,7 +5,15 @@ The promise (README): bad input gives exit status 2 and one line
 partly bad (a few NaN samples) is repaired with one ``ipb <tool>: warning:``
 line saying what was skipped, and the result holds no NaN.  Each probe runs
 ``python -m ipb_bringup.cli ...`` in a subprocess with a 60 s limit and is
-"kept" when it behaves so.
+"kept" when it behaves so.  An error must also change nothing in the probe
+folder (no input touched, no output left behind: a snapshot before and
+after); a repaired input must leave the inputs as they were.  After each
+probe the folder is restored from a pristine copy, so one broken probe
+cannot spoil the inputs of the next.  Each subprocess gets a
+:data:`PROBE_MEMORY_LIMIT` address-space limit; :data:`SIGINT_PROBES` are
+interrupted mid-run and must print ``ipb <tool>: interrupted``, exit 130
+and leave nothing.  The issue 21 block has one list of cases per failure
+class (``PROBES_TRACEBACKS``, ``PROBES_HANGS``, ...).
 
     python benchmarks/bad_input_probes.py [--markdown] [--with-bringup] [--only TEXT]
 
