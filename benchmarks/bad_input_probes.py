@@ -211,6 +211,8 @@ PROBES_EXIT0 = [
     ("diagnose 1e300 V", ["diagnose", "{bigvolt}", "--quiet"], "error"),
     ("bag import --x-scale nan", ["bag", "import", "{csvt}", "{out}", "--theta", "angle", "--time", "t",
                                   "--x", "angle", "--x-scale", "nan"], "error"),
+    ("bag import negative times", ["bag", "import", "{csvneg}", "{out}", "--theta", "angle", "--time", "t"],
+     "error"),
     ("bag import complex .mat", ["bag", "import", "{complexmat}", "{out}", "--theta", "th", "--rate", "100"],
      "error"),
     ("render --noise nan", ["render", "{dir}/r.mkv", "--noise", "nan", "--seconds", "0.1"], "error"),
@@ -390,6 +392,8 @@ def make_inputs_21(d, p):
     p["csvt"] = str(d / "timed.csv")
     Path(p["csvt"]).write_text("t,angle\n" + "".join(f"{k * 0.01:.2f},{0.1 * math.sin(k / 10):.5f}\n"
                                                     for k in range(100)))
+    p["csvneg"] = str(d / "negative.csv")
+    Path(p["csvneg"]).write_text("t,angle\n-1,0\n-0.99,0.1\n-0.98,0.2\n")
     p["csvback"] = str(d / "backwards.csv")
     Path(p["csvback"]).write_text("t,angle\n0,0\n0.02,0.1\n0.01,0.2\n0.03,0.2\n")
     p["fifo"] = str(d / "fifo.mcap")

@@ -56,3 +56,28 @@ def test_unwritable_output_is_exit_2(tmp_path, capsys):
     assert _run([str(src), str(tmp_path / "no_dir" / "o.mcap"), "--time", "t", "--theta", "angle"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("ipb bag import: error:") and "cannot write" in err
+
+
+@pytest.mark.parametrize("csv, extra, message", [
+    ("t,angle\n-1,0\n-0.99,0.1\n", [], "times must not be negative"),
+    ("t,angle\n0,0\n0.01,0.1\n", ["--delimiter", ",;"], "--delimiter must be one character"),
+    ("t,angle\n0,0\n0.01,0.1\n", ["--time-scale", "nan"], "argument --time-scale: 'nan' is not a finite number"),
+    ("t,angle\n0,0\n0.01,0.1\n", ["--x", "angle", "--x-scale", "inf"], "argument --x-scale"),
+])
+def test_bad_times_and_options_leave_no_bag(tmp_path, capsys, csv, extra, message):
+    src = tmp_path / "run.csv"
+    src.write_text(csv)
+    assert _run([str(src), str(tmp_path / "run.mcap"), "--time", "t", "--theta", "angle", *extra]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.csv"]
+
+
+@pytest.mark.parametrize("output", ["run.csv", "link.csv"])
+def test_the_output_may_not_be_the_source_even_through_a_link(tmp_path, capsys, output):
+    src = tmp_path / "run.csv"
+    src.write_text("t,angle\n0,0\n0.01,0.1\n")
+    (tmp_path / "link.csv").symlink_to(src)
+    assert _run([str(src), str(tmp_path / output), "--time", "t", "--theta", "angle"]) == 2
+    assert "is the input" in capsys.readouterr().err
+    assert src.read_text() == "t,angle\n0,0\n0.01,0.1\n"

@@ -305,6 +305,9 @@ def build_recording(table, spec):
         k = int(np.argmax(np.diff(t) <= 0)) if t.size >= 2 else 0
         raise ImportSpecError(f"times must be strictly increasing (sample {k + 1}: "
                               f"{float(t[min(k + 1, t.size - 1)])!r} after {float(t[k])!r})")
+    if t[0] < 0:  # a bag's stamps and log times count from 1970: none is negative
+        raise ImportSpecError(f"times must not be negative (the first is {float(t[0])!r} s); "
+                              "shift the time column")
     unit = math.pi / 180.0 if spec.theta_unit == "deg" else 1.0
     sign = float(spec.theta_sign)
     theta = sign * unit * joined["theta"] + (0.0 if spec.theta_zero == "hanging" else math.pi)
