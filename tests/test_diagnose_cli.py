@@ -63,3 +63,27 @@ def test_diagnose_writes_json_report_and_rig(tmp_path, capsys):
     assert html.count("data:image/png;base64,") == (6 if res["fit"]["discovery"]["ran"] else 4)
     improved = load_rig(str(tmp_path / "rep" / "improved.yaml"))
     assert improved.effects[0]["name"] == "pendulum_coulomb_friction"
+
+
+@pytest.mark.parametrize("stop", [KeyboardInterrupt, OSError(28, "No space left on device")])
+def test_a_failure_while_writing_the_report_leaves_no_output(tmp_path, capsys, monkeypatch, stop):
+    """JSON and rig are written before the report; a Ctrl-C or an error then must leave none of them."""
+    import types
+
+    from ipb_msgs.rig import load_rig
+    from ipb_sim.diagnose import pipeline, report, suite
+    case = suite.Case("cli_case", [], "swing", 3, duration=4.0)
+    suite.write_case(case, tmp_path)
+
+    def broken_report(*args, **kwargs):
+        raise stop
+    # the diagnosis itself is not under test here: a finished one, then the report fails
+    monkeypatch.setattr(pipeline, "diagnose", lambda rec, rig, **kw: types.SimpleNamespace(
+        improved_rig=load_rig("thesis"), result={"fit": {"verdict": "nothing found"}}, rec=rec))
+    monkeypatch.setattr(report, "write_report", broken_report)
+    code = ipb_main(["diagnose", str(tmp_path / "cli_case.mcap"), "--json", str(tmp_path / "out.json"),
+                     "--report", str(tmp_path / "rep"), "--rig-out", str(tmp_path / "rig.yaml"), "--quiet"])
+    err = capsys.readouterr().err
+    assert (code, err.strip()) == ((130, "ipb diagnose: interrupted") if stop is KeyboardInterrupt else
+                                   (2, "ipb diagnose: error: No space left on device"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cli_case.mcap"]
