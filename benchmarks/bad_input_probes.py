@@ -249,6 +249,13 @@ SIGINT_PROBES = [
     ("SIGINT to bench-suite", ["bench-suite", "{dir}/int_suite"], 3.0),
 ]
 
+#: Failure class of each issue 21 probe (for the summary), by probe name.
+PROBE_CLASS = {p[0]: label for label, block in (
+    ("tracebacks", PROBES_TRACEBACKS), ("hangs and memory", PROBES_HANGS),
+    ("output equal to input", PROBES_OUTPUT_IS_INPUT), ("outputs left behind", PROBES_LEFT_BEHIND),
+    ("exit 0 on bad input", PROBES_EXIT0), ("multi-line errors", PROBES_MULTILINE),
+    ("SIGINT", SIGINT_PROBES)) for p in block}
+
 PROBES_21 = (PROBES_TRACEBACKS + PROBES_HANGS + PROBES_OUTPUT_IS_INPUT + PROBES_LEFT_BEHIND + PROBES_EXIT0
              + PROBES_MULTILINE)
 PROBES = PROBES + PROBES_21
@@ -648,6 +655,11 @@ def main(argv=None):
         for name, expect, ok, why, code, first, sec in rows:
             print(f"{'kept  ' if ok else 'BROKEN'} {name:42s} exit {code}  {sec:5.1f} s  {why}  {first[:100]}")
     print(f"\n{kept} of {len(rows)} probes kept")
+    by_class = {}
+    for name, _, ok, *_ in rows:
+        by_class.setdefault(PROBE_CLASS.get(name, "earlier probes (issue 11.6 and others)"), []).append(ok)
+    for label, oks in by_class.items():
+        print(f"  {label}: {sum(oks)} of {len(oks)} kept")
     return 0 if kept == len(rows) else 1
 
 
