@@ -243,7 +243,8 @@ PROBES_MULTILINE = [
     ("diagnose 1e200 positions (no RuntimeWarnings)", ["diagnose", "{huge}", "--quiet"], "error"),
 ]
 
-#: Probes run as a subprocess that gets SIGINT after ``delay`` s: (name, argv, delay).
+#: Probes run as a subprocess that gets SIGINT once it has used ``delay`` s of CPU (past its
+#: imports, whatever the machine's load): (name, argv, delay).
 SIGINT_PROBES = [
     ("SIGINT to diagnose", ["diagnose", "{rec}", "--quiet", "--json", "{dir}/int.json", "--report", "{dir}/int_report"], 3.0),
     ("SIGINT to bench-suite", ["bench-suite", "{dir}/int_suite"], 3.0),
@@ -557,14 +558,21 @@ def run_probe(argv, expect, inputs, timeout=60.0):
 
 
 def run_sigint_probe(argv, delay, inputs, timeout=30.0):
-    """Start a probe, SIGINT it after ``delay`` s: it must say "interrupted" on one line, exit 130 and
-    leave nothing in the folder; returns ``(kept, why, code, first stderr line, seconds)``."""
+    """Start a probe, SIGINT it after ``delay`` s of its CPU time: it must say "interrupted" on one line,
+    exit 130 and leave nothing in the folder; returns ``(kept, why, code, first stderr line, seconds)``."""
+    import psutil
+
     args = [a.format(**inputs) for a in argv]
     before = snapshot(inputs["dir"])
     start = time.monotonic()
     proc = subprocess.Popen([sys.executable, "-m", "ipb_bringup.cli", *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, cwd=inputs["dir"], preexec_fn=_limit_memory)
-    time.sleep(delay)
+    watched, until = psutil.Process(proc.pid), time.monotonic() + 120.0
+    while proc.poll() is None and time.monotonic() < until:
+        cpu = watched.cpu_times()
+        if cpu.user + cpu.system >= delay:
+            break
+        time.sleep(0.05)
     proc.send_signal(signal.SIGINT)
     try:
         _, err = proc.communicate(timeout=timeout)

@@ -65,3 +65,11 @@ def test_native_logging_is_silenced(monkeypatch):
         assert cv2.utils.logging.getLogLevel() == cv2.utils.logging.LOG_LEVEL_SILENT
     finally:
         cv2.utils.logging.setLogLevel(before)
+
+
+def test_ctrl_c_while_the_tool_is_imported_is_the_same_line(capsys, monkeypatch):
+    def interrupted(name):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(cli.importlib, "import_module", interrupted)
+    assert cli.main(["kpi", "x.mcap"]) == 130
+    assert capsys.readouterr().err == "ipb kpi: interrupted\n"

@@ -141,6 +141,15 @@ def run_tool(prog, module, args):
 
 def main(argv=None):
     argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        return _dispatch(argv)
+    except KeyboardInterrupt:  # Ctrl-C while a tool's modules are still being imported
+        name = argv[0] if argv and argv[0] in COMMANDS else ""
+        print(f"ipb{' ' + name if name else ''}: interrupted", file=sys.stderr)
+        return 130
+
+
+def _dispatch(argv):
     if not argv or argv[0] in ("-h", "--help") or argv[0] not in COMMANDS:
         parser = build_parser()
         if argv and argv[0] not in ("-h", "--help"):
