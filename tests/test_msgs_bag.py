@@ -222,3 +222,25 @@ def test_a_fifo_is_refused_before_it_is_opened(tmp_path):
     with pytest.raises(bag.BagError, match="a FIFO"):
         bag.recover(tmp_path / "x.mcap", tmp_path / "y.mcap")
     assert not (tmp_path / "y.mcap").exists()
+
+
+def test_a_foreign_channel_beside_the_wanted_topics_is_skipped_unread(tmp_path):
+    from mcap.writer import Writer
+
+    path = tmp_path / "mixed.mcap"
+    _states(tmp_path / "ros.mcap")
+    with open(path, "wb") as fh:  # the ROS bag's messages plus a protobuf channel
+        w = Writer(fh)
+        w.start(profile="ros2", library="test")
+        ids = {}
+        for topic, mtype, log_ns, data in bag.iter_raw(tmp_path / "ros.mcap"):
+            if topic not in ids:
+                sid = w.register_schema(mtype, "ros2msg", bag.full_definition(mtype).encode())
+                ids[topic] = w.register_channel(topic, "cdr", sid)
+            w.add_message(ids[topic], log_time=log_ns, data=data, publish_time=log_ns)
+        foreign = w.register_channel("/camera/pose", "protobuf", w.register_schema("x.Pose", "protobuf", b"\x0a"))
+        w.add_message(foreign, log_time=10**9, data=b"\x08\x01", publish_time=10**9)
+        w.finish()
+    assert bag.read_joint_states(path)[0].size == 50
+    with pytest.raises(bag.BagError, match="/camera/pose holds protobuf messages"):
+        bag.read_bag(path)

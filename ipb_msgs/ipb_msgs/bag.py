@@ -203,7 +203,7 @@ def _file_messages(path, lenient, stopped=None):
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
 
-    schemas, channels, checked = {}, {}, set()
+    schemas, channels = {}, {}
     try:
         with open(path, "rb") as f:
             for record in StreamReader(f, skip_magic=False).records:
@@ -213,12 +213,7 @@ def _file_messages(path, lenient, stopped=None):
                     channels[record.id] = record
                 elif isinstance(record, Message) and record.channel_id in channels:
                     ch = channels[record.channel_id]
-                    if ch.id not in checked:
-                        _require_ros2(path, ch, schemas.get(ch.schema_id))
-                        checked.add(ch.id)
                     yield ch, schemas.get(ch.schema_id), record
-    except BagError:
-        raise
     except OSError as exc:
         raise BagError(f"{path}: cannot read ({exc.strerror})") from None
     except Exception as exc:  # mcap raises many types for corrupt input
@@ -241,24 +236,31 @@ def _require_ros2(path, ch, schema):
         raise BagError(f"{path}: the schema of {ch.topic} is not UTF-8 text") from None
 
 
-def _messages(path, lenient=False, stopped=None):
+def _messages(path, lenient=False, stopped=None, topics=None):
     """Yield ``(channel, schema, message)`` records of a bag (file or directory) in file order.
 
-    Unreadable input raises :class:`BagError`; with ``lenient`` a damaged tail
-    (a killed writer's last chunk) just ends that file's iteration, and the reason is
+    Only ``topics`` (default all); each of their channels must be rosbag2's
+    (:func:`_require_ros2`), other channels are skipped unread.  Unreadable
+    input raises :class:`BagError`; with ``lenient`` a damaged tail (a killed
+    writer's last chunk) just ends that file's iteration, and the reason is
     appended to the list ``stopped`` if one is given.
     """
     for file in storage_files(path):
-        yield from _file_messages(file, lenient, stopped)
+        checked = set()
+        for ch, schema, record in _file_messages(file, lenient, stopped):
+            if topics is not None and ch.topic not in topics:
+                continue
+            if ch.id not in checked:
+                _require_ros2(file, ch, schema)
+                checked.add(ch.id)
+            yield ch, schema, record
 
 
 def _iter_decoded(path, topics=None):
     from mcap_ros2.decoder import DecoderFactory
 
     factory, decoders, counts = DecoderFactory(), {}, {}
-    for ch, schema, record in _messages(path):
-        if topics is not None and ch.topic not in topics:
-            continue
+    for ch, schema, record in _messages(path, topics=topics):
         key = (ch.topic, schema.name, schema.data)
         if key not in decoders:
             expected = TOPIC_TYPES.get(ch.topic)
