@@ -73,3 +73,18 @@ def test_ctrl_c_while_the_tool_is_imported_is_the_same_line(capsys, monkeypatch)
     monkeypatch.setattr(cli.importlib, "import_module", interrupted)
     assert cli.main(["kpi", "x.mcap"]) == 130
     assert capsys.readouterr().err == "ipb kpi: interrupted\n"
+
+
+def test_an_error_raised_on_top_of_ctrl_c_is_an_interrupt_and_others_propagate(capsys):
+    def compiled(args):  # what numba does: the interrupt is set, SystemError raised over it
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise SystemError("returned a result with an exception set")  # noqa: B904
+    assert cli.run_tool("ipb demo", _tool(compiled), types.SimpleNamespace()) == 130
+    assert capsys.readouterr().err == "ipb demo: interrupted\n"
+
+    def bug(args):
+        raise SystemError("a real bug")
+    with pytest.raises(SystemError, match="a real bug"):
+        cli.run_tool("ipb demo", _tool(bug), types.SimpleNamespace())

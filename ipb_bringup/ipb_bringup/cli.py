@@ -106,6 +106,21 @@ def error_line(prog, exc):
     return f"{prog}: error: {text.splitlines()[0]}"
 
 
+def caused_by_interrupt(exc):
+    """Whether ``exc`` was raised while a ``KeyboardInterrupt`` propagated (its context chain has one).
+
+    Compiled code (a numba function) interrupted by Ctrl-C returns with the
+    KeyboardInterrupt set, and Python raises ``SystemError`` on top of it.
+    """
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 def run_tool(prog, module, args):
     """Run ``module.main(args)``; bad input becomes one line on stderr and exit status 2.
 
@@ -134,6 +149,11 @@ def run_tool(prog, module, args):
         except BAD_INPUT as exc:
             print(error_line(prog, exc), file=sys.stderr)
             return 2
+        except Exception as exc:
+            if not caused_by_interrupt(exc):
+                raise
+            print(f"{prog}: interrupted", file=sys.stderr)
+            return 130
     for warning in held:
         default_show(*warning)
     return code
