@@ -15,7 +15,7 @@ interrupted mid-run and must print ``ipb <tool>: interrupted``, exit 130
 and leave nothing.  The issue 21 cases (``bad_input_cases_21.py``) have one list per failure
 class (``PROBES_TRACEBACKS``, ``PROBES_HANGS``, ...).
 
-    python benchmarks/bad_input_probes.py [--markdown] [--with-bringup] [--only TEXT]
+    python benchmarks/bad_input_probes.py [--markdown] [--with-bringup] [--only TEXT] [--repeat-sigint N]
 
 ``--with-bringup`` adds the slow probe (a 6 s ``ipb bringup sim`` whose
 recorder is killed with SIGKILL half-way).  The inputs are generated into a
@@ -362,6 +362,8 @@ def main(argv=None):
     ap.add_argument("--markdown", action="store_true", help="print a Markdown table")
     ap.add_argument("--with-bringup", action="store_true", help="add the killed-recorder bringup probe")
     ap.add_argument("--only", help="only probes whose name contains this")
+    ap.add_argument("--repeat-sigint", type=int, default=1, metavar="N",
+                    help="run each SIGINT probe N times (where the interrupt lands varies)")
     args = ap.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory(prefix="ipb_probes_") as top:
@@ -375,7 +377,7 @@ def main(argv=None):
             rows.append((name, expect, *run_probe(probe, expect, inputs)))
             pristine.restore()
             print(("kept  " if rows[-1][2] else "BROKEN") + f" {name}", file=sys.stderr, flush=True)
-        for name, probe, delay in SIGINT_PROBES:
+        for name, probe, delay in [p for p in SIGINT_PROBES for _ in range(args.repeat_sigint)]:
             if args.only and args.only not in name:
                 continue
             rows.append((name, "interrupted", *run_sigint_probe(probe, delay, inputs)))
