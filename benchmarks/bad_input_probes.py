@@ -5,9 +5,17 @@ The promise (README): bad input gives exit status 2 and one line
 partly bad (a few NaN samples) is repaired with one ``ipb <tool>: warning:``
 line saying what was skipped, and the result holds no NaN.  Each probe runs
 ``python -m ipb_bringup.cli ...`` in a subprocess with a 60 s limit and is
-"kept" when it behaves so.
+"kept" when it behaves so.  An error must also change nothing in the probe
+folder (no input touched, no output left behind: a snapshot before and
+after); a repaired input must leave the inputs as they were.  After each
+probe the folder is restored from a pristine copy, so one broken probe
+cannot spoil the inputs of the next.  Each subprocess gets a
+:data:`PROBE_MEMORY_LIMIT` address-space limit; :data:`SIGINT_PROBES` are
+interrupted mid-run and must print ``ipb <tool>: interrupted``, exit 130
+and leave nothing.  The issue 21 cases (``bad_input_cases_21.py``) have one list per failure
+class (``PROBES_TRACEBACKS``, ``PROBES_HANGS``, ...).
 
-    python benchmarks/bad_input_probes.py [--markdown] [--with-bringup] [--only TEXT]
+    python benchmarks/bad_input_probes.py [--markdown] [--with-bringup] [--only TEXT] [--repeat-sigint N]
 
 ``--with-bringup`` adds the slow probe (a 6 s ``ipb bringup sim`` whose
 recorder is killed with SIGKILL half-way).  The inputs are generated into a
@@ -28,6 +36,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 RIG = ROOT / "ipb_msgs" / "ipb_msgs" / "rigs" / "thesis.yaml"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+# issue 21 part 6: one block of cases per failure class, with their inputs
+from bad_input_cases_21 import (PROBE_CLASS, PROBES_EXIT0, PROBES_HANGS, PROBES_LEFT_BEHIND,  # noqa: E402,F401
+                                PROBES_MULTILINE, PROBES_OUTPUT_IS_INPUT, PROBES_TRACEBACKS, SIGINT_PROBES,
+                                make_inputs_21)
 
 #: (name, argv with {placeholders} for make_inputs paths, expected "error" or "warning")
 PROBES = [
@@ -74,6 +87,12 @@ PROBES = [
     ("bringup bad --initial-state", ["bringup", "sim", "--initial-state", "1,2", "--record", "{dir}/b.mcap"],
      "error"),
 ]
+
+
+
+PROBES_21 = (PROBES_TRACEBACKS + PROBES_HANGS + PROBES_OUTPUT_IS_INPUT + PROBES_LEFT_BEHIND + PROBES_EXIT0
+             + PROBES_MULTILINE)
+PROBES = PROBES + PROBES_21
 
 
 def _write_recording(path, n=1500, rate=500.0, nan_rows=(), theta_nan_everywhere=False):
@@ -135,24 +154,61 @@ def make_inputs(folder):
     Path(p["badtruth"]).write_text("frame,x,theta\n0,0.0,0.1\n1,abc,0.1\n2,0.0,0.1\n")
     Path(p["badconfig"]).write_text("camera: {image_size: [1280, 720], fx: 1, fy: 1, cx: 1, cy: 1, "
                                     "distortion: [1, 2]}\nmarkers: {}\nplane: {}\n")
-    return p
+    return make_inputs_21(d, p)
 
 
-def judge(expect, code, err, out, before=None, after=None):
-    """``(kept, why)`` for one probe's exit status, stderr and stdout."""
+def snapshot(folder):
+    """``{relative path: fingerprint}`` of everything under ``folder`` (a FIFO is never opened)."""
+    import hashlib
+    import stat
+
+    out = {}
+    for path in sorted(Path(folder).rglob("*")):
+        st = path.lstat()
+        if stat.S_ISREG(st.st_mode):
+            digest = hashlib.sha1(path.read_bytes()).hexdigest() if st.st_size < (4 << 20) else st.st_mtime_ns
+            out[str(path.relative_to(folder))] = ("file", st.st_size, digest)
+        elif stat.S_ISLNK(st.st_mode):
+            out[str(path.relative_to(folder))] = ("link", os.readlink(path))
+        else:
+            out[str(path.relative_to(folder))] = (stat.S_IFMT(st.st_mode),)
+    return out
+
+
+def changed_files(before, after, inputs=None):
+    """What a probe changed: every difference for an error (``inputs`` None), else only input files."""
+    if inputs is not None:
+        names = {Path(v).name for k, v in inputs.items() if k not in ("dir", "out")}
+        before = {k: v for k, v in before.items() if k in names}
+        after = {k: v for k, v in after.items() if k in before}
+    return sorted(k for k in set(before) | set(after) if before.get(k) != after.get(k))
+
+
+def judge(expect, code, err, out, before=None, after=None, inputs=None):
+    """``(kept, why)`` for one probe's exit status, stderr and stdout.
+
+    ``before``/``after`` are :func:`snapshot` s of the probe folder: an error
+    must change nothing there (no input touched, no output left behind); a
+    repaired or accepted input must leave every input file as it was.
+    """
     lines = [line for line in err.splitlines() if line.strip()]
     if "Traceback" in err:
         return False, "traceback"
+    changed = changed_files(before, after, None if expect == "error" else inputs) if before is not None else []
     if expect == "error":
         if code != 2:
             return False, f"exit {code}"
         if len(lines) != 1 or not lines[0].startswith("ipb ") or ": error: " not in lines[0]:
             return False, f"{len(lines)} stderr lines"
-        if before is not None and before != after:
-            return False, "input changed"
+        if changed:
+            return False, "files changed: " + ", ".join(changed[:3])
         return True, ""
     if code != 0:
         return False, f"exit {code}"
+    if changed:
+        return False, "input changed: " + ", ".join(changed[:3])
+    if expect == "ok":
+        return (not lines), ("stderr: " + lines[0] if lines else "")
     if not any(": warning: " in line and "skipped" in line for line in lines):
         return False, "no warning"
     if re.search(r"\bnan\b", out.lower()):
@@ -160,22 +216,114 @@ def judge(expect, code, err, out, before=None, after=None):
     return True, ""
 
 
+class PristineInputs:
+    """A copy of the probe folder as :func:`make_inputs` left it; :meth:`restore` undoes a probe.
+
+    Without it one broken probe (``kpi --json`` onto the bag) would destroy an
+    input of every later probe, and those would then "keep" the promise by
+    refusing a file that is no longer a bag.
+    """
+
+    def __init__(self, folder, copy_to):
+        import shutil
+        import stat
+
+        self.folder, self.copy = Path(folder), Path(copy_to)
+        shutil.copytree(self.folder, self.copy, symlinks=True,
+                        ignore=lambda d, names: [n for n in names
+                                                 if stat.S_ISFIFO((Path(d) / n).lstat().st_mode)])
+        self.state = snapshot(self.folder)
+
+    def restore(self):
+        """Put every changed, removed or created entry back as it was; returns their names."""
+        import shutil
+
+        now = snapshot(self.folder)
+        changed = changed_files(self.state, now)
+        for name in sorted(changed, key=len, reverse=True):  # children before their folders
+            target = self.folder / name
+            if target.is_dir() and not target.is_symlink():
+                shutil.rmtree(target)
+            elif target.exists() or target.is_symlink():
+                target.unlink()
+        for name in sorted(changed, key=len):
+            if name in self.state and self.state[name][0] == "file":
+                shutil.copy2(self.copy / name, self.folder / name)
+            elif name in self.state and self.state[name][0] == "link":
+                os.symlink(self.state[name][1], self.folder / name)
+            elif name in self.state and not (self.folder / name).exists():
+                if (self.copy / name).is_dir():
+                    (self.folder / name).mkdir()
+                else:
+                    os.mkfifo(self.folder / name)
+        return changed
+
+
+#: Address-space limit of a probe subprocess [B]: a regression that allocates without bound fails
+#: fast instead of taking the machine's memory (a probe of 2026-12 reached 20 GB).
+PROBE_MEMORY_LIMIT = 6 << 30
+
+
+def _limit_memory():
+    import resource
+
+    resource.setrlimit(resource.RLIMIT_AS, (PROBE_MEMORY_LIMIT, PROBE_MEMORY_LIMIT))
+
+
 def run_probe(argv, expect, inputs, timeout=60.0):
     """Run one probe in a subprocess; returns ``(kept, why, code, first stderr line, seconds)``."""
     args = [a.format(**inputs) for a in argv]
-    watched = Path(args[2]) if args[:2] == ["bag", "recover"] and args[2] == args[3] else None
-    before = watched.read_bytes() if watched else None
+    before = snapshot(inputs["dir"])
     start = time.monotonic()
     try:
         proc = subprocess.run([sys.executable, "-m", "ipb_bringup.cli", *args], capture_output=True,
-                              text=True, timeout=timeout, cwd=inputs["dir"])
+                              text=True, timeout=timeout, cwd=inputs["dir"], preexec_fn=_limit_memory)
     except subprocess.TimeoutExpired:
         return False, f"hung > {timeout:g} s", None, "", time.monotonic() - start
     seconds = time.monotonic() - start
-    after = watched.read_bytes() if watched else None
-    kept, why = judge(expect, proc.returncode, proc.stderr, proc.stdout, before, after)
+    kept, why = judge(expect, proc.returncode, proc.stderr, proc.stdout, before, snapshot(inputs["dir"]),
+                      inputs)
     first = next((line for line in proc.stderr.splitlines() if line.strip()), "")
     return kept, why, proc.returncode, first, seconds
+
+
+def run_sigint_probe(argv, delay, inputs, timeout=30.0):
+    """Start a probe, SIGINT it after ``delay`` s of its CPU time: it must say "interrupted" on one line,
+    exit 130 and leave nothing in the folder; returns ``(kept, why, code, first stderr line, seconds)``."""
+    import psutil
+
+    args = [a.format(**inputs) for a in argv]
+    before = snapshot(inputs["dir"])
+    start = time.monotonic()
+    proc = subprocess.Popen([sys.executable, "-m", "ipb_bringup.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=inputs["dir"], preexec_fn=_limit_memory)
+    watched, until = psutil.Process(proc.pid), time.monotonic() + 120.0
+    while proc.poll() is None and time.monotonic() < until:
+        cpu = watched.cpu_times()
+        if cpu.user + cpu.system >= delay:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        return False, f"still running {timeout:g} s after SIGINT", None, "", time.monotonic() - start
+    lines = [line for line in err.splitlines() if line.strip() and not line.startswith("[")]
+    first = lines[0] if lines else ""
+    changed = changed_files(before, snapshot(inputs["dir"]))
+    if "Traceback" in err:
+        why = "traceback"
+    elif proc.returncode != 130:
+        why = f"exit {proc.returncode}"
+    elif len(lines) != 1 or not lines[0].endswith(": interrupted"):
+        why = f"{len(lines)} stderr lines"
+    elif changed:
+        why = "partial outputs left: " + ", ".join(changed[:3])
+    else:
+        why = ""
+    return not why, why, proc.returncode, first, time.monotonic() - start
 
 
 def bringup_recorder_killed(folder, duration=6.0):
@@ -214,15 +362,26 @@ def main(argv=None):
     ap.add_argument("--markdown", action="store_true", help="print a Markdown table")
     ap.add_argument("--with-bringup", action="store_true", help="add the killed-recorder bringup probe")
     ap.add_argument("--only", help="only probes whose name contains this")
+    ap.add_argument("--repeat-sigint", type=int, default=1, metavar="N",
+                    help="run each SIGINT probe N times (where the interrupt lands varies)")
     args = ap.parse_args(argv)
     rows = []
-    with tempfile.TemporaryDirectory(prefix="ipb_probes_") as folder:
+    with tempfile.TemporaryDirectory(prefix="ipb_probes_") as top:
+        folder = os.path.join(top, "in")
+        os.makedirs(Path(folder) / "suite")
         inputs = make_inputs(folder)
-        os.makedirs(Path(folder) / "suite", exist_ok=True)
+        pristine = PristineInputs(folder, os.path.join(top, "pristine"))
         for name, probe, expect in PROBES:
             if args.only and args.only not in name:
                 continue
             rows.append((name, expect, *run_probe(probe, expect, inputs)))
+            pristine.restore()
+            print(("kept  " if rows[-1][2] else "BROKEN") + f" {name}", file=sys.stderr, flush=True)
+        for name, probe, delay in [p for p in SIGINT_PROBES for _ in range(args.repeat_sigint)]:
+            if args.only and args.only not in name:
+                continue
+            rows.append((name, "interrupted", *run_sigint_probe(probe, delay, inputs)))
+            pristine.restore()
             print(("kept  " if rows[-1][2] else "BROKEN") + f" {name}", file=sys.stderr, flush=True)
         if args.with_bringup:
             rows.append(("bringup sim, recorder killed", "one line", *bringup_recorder_killed(folder)))
@@ -236,6 +395,11 @@ def main(argv=None):
         for name, expect, ok, why, code, first, sec in rows:
             print(f"{'kept  ' if ok else 'BROKEN'} {name:42s} exit {code}  {sec:5.1f} s  {why}  {first[:100]}")
     print(f"\n{kept} of {len(rows)} probes kept")
+    by_class = {}
+    for name, _, ok, *_ in rows:
+        by_class.setdefault(PROBE_CLASS.get(name, "earlier probes (issue 11.6 and others)"), []).append(ok)
+    for label, oks in by_class.items():
+        print(f"  {label}: {sum(oks)} of {len(oks)} kept")
     return 0 if kept == len(rows) else 1
 
 

@@ -7,7 +7,11 @@ closed-loop half instead (:mod:`ipb_control.suite_closed_loop`: the
 seconds per case; ``--rig`` is ignored).  It lives here, above both halves,
 because only ``ipb_control`` may import both.
 """
+from ipb_msgs.arguments import number
 from ipb_sim.diagnose import cli_bench_suite as open_loop
+
+#: Longest closed-loop case accepted [s] (the default is 20 s; a case is simulated at 500 Hz).
+MAX_DURATION_S = 600.0
 
 
 def add_arguments(parser):
@@ -15,7 +19,8 @@ def add_arguments(parser):
     open_loop.add_arguments(parser)
     parser.add_argument("--closed-loop", action="store_true",
                         help="the closed-loop half (controller in the loop, rig upgraded; --rig is ignored)")
-    parser.add_argument("--duration", type=float, default=20.0, help="closed-loop case length [s] (default 20)")
+    parser.add_argument("--duration", type=number(0, MAX_DURATION_S, low_open=True), default=20.0,
+                        help="closed-loop case length [s] (default 20)")
 
 
 def main(args):
@@ -24,6 +29,5 @@ def main(args):
         return open_loop.main(args)
     from .suite_closed_loop import write_suite
 
-    manifest = write_suite(args.out_dir, args.seed, args.only, progress=open_loop.progress,
-                           duration=args.duration)
-    return open_loop.report(manifest, args.out_dir)
+    return open_loop.write(args, lambda out_dir: write_suite(out_dir, args.seed, args.only, progress=open_loop.progress,
+                                                             duration=args.duration))

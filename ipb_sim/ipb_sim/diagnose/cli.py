@@ -12,6 +12,11 @@ failed, what is missing and how much the improved model gains.  Exit 0 on succes
 ``ipb diagnose runs/*.mcap --out DIR [--workers N | --scheduler tcp://HOST:8786]`` diagnoses many
 recordings (files, folders of them, or quoted globs) on Dask distributed, each into ``DIR/NAME/``,
 skips those already complete in ``DIR`` and prints a summary table (:mod:`.batch`).
+
+The outputs of one recording (JSON, report folder, improved rig) appear together, only when the
+diagnosis succeeds (:class:`ipb_msgs.outputs.Outputs`): a failure or Ctrl-C leaves none of them,
+except that Ctrl-C during the diagnosis writes the partial result, marked ``"complete": false``,
+to ``--json``.
 """
 import sys
 from pathlib import Path
@@ -48,6 +53,7 @@ def main(args, replay=None):
     :mod:`ipb_control.cli_diagnose`, which passes ``ipb_control``'s).
     """
     from ipb_msgs.errors import UsageError
+    from ipb_msgs.outputs import Outputs
 
     from ipb_msgs.rig import load_rig
 
@@ -57,29 +63,36 @@ def main(args, replay=None):
     from .cli_batch import is_batch, run_batch
     if is_batch(args):
         return run_batch(args, say, replay)
-    rig = load_rig(args.rig)
     from .batch import diagnose_file, settings_of
     from .errors import DiagnosisInterrupted
     from .numbers import json_text
+    bag_path = args.bag[0]
+    rig_in_report = args.rig_out is None and args.report is not None
+    outs = Outputs(inputs=[bag_path, args.rig], directories=("report",), make_parents=True,
+                   json=args.json_out, report=args.report, rig_out=None if rig_in_report else args.rig_out)
+    rig_out = str(Path(args.report) / "improved.yaml") if rig_in_report else args.rig_out
     try:
-        diag = diagnose_file(args.bag[0], rig, settings_of(args), say, replay)
+        with outs:
+            rig = load_rig(args.rig)
+            diag = diagnose_file(bag_path, rig, settings_of(args), say, replay)
+            rec = diag.rec
+            if outs.report:
+                Path(outs.report).mkdir()
+            if rig_out:
+                diag.improved_rig.save(str(Path(outs.report) / "improved.yaml") if rig_in_report else outs.rig_out,
+                                       header=f"improved by ipb diagnose from {rec.name}\n"
+                                       f"{diag.result['fit']['verdict']}")
+            if outs.json:
+                Path(outs.json).write_text(json_text(diag.result))
+            html_path = None
+            if outs.report:
+                from .report import write_report
+                html_path = str(Path(args.report) / Path(write_report(diag, outs.report, rig_out)).name)
     except DiagnosisInterrupted as stop:  # the partial result, marked "complete": false
         if args.json_out:
             Path(args.json_out).write_text(json_text(stop.diagnosis.result))
             say(f"partial result ({stop.stage}) in {args.json_out}")
         raise
-    rec = diag.rec
-    rig_out = args.rig_out or (str(Path(args.report) / "improved.yaml") if args.report else None)
-    if rig_out:
-        Path(rig_out).parent.mkdir(parents=True, exist_ok=True)
-        diag.improved_rig.save(rig_out, header=f"improved by ipb diagnose from {rec.name}\n"
-                               f"{diag.result['fit']['verdict']}")
-    if args.json_out:
-        Path(args.json_out).write_text(json_text(diag.result))
-    html_path = None
-    if args.report:
-        from .report import write_report
-        html_path = write_report(diag, args.report, rig_out)
     for line in summary_lines(diag, rig_out, html_path):
         print(line)
     return 0
