@@ -31,6 +31,8 @@ from .excitation import Excitation
 from .plugin import ControllerError, make_controller
 
 CONTROLLER_ERROR = "controller_error"
+#: The reason while the operator has disarmed the loop (:meth:`ControlLoop.set_armed`): 0 V.
+DISARMED = "disarmed"
 
 
 class ControlLoop:
@@ -85,6 +87,8 @@ class ControlLoop:
         self.version = 0
         #: Newest state stamp [s] when the current law took over (None: before any state).
         self.law_since = None
+        #: False: the operator disarmed the loop; it commands 0 V until armed again.
+        self.armed = True
         self.swap(controller, params, t=None)
 
     # --- inputs --------------------------------------------------------------
@@ -120,6 +124,11 @@ class ControlLoop:
     def reset_safety(self):
         """Clear a latched trip; the law restarts bumplessly from 0 V."""
         self.envelope.reset()
+        self._started = False
+
+    def set_armed(self, armed):
+        """Arm (True) or disarm (False); armed again, the law restarts bumplessly from 0 V."""
+        self.armed = bool(armed)
         self._started = False
 
     # --- law ------------------------------------------------------------------
@@ -163,7 +172,7 @@ class ControlLoop:
         fresh = self.fresh()
         u = 0.0
         self.u_law = math.nan
-        if fresh and self.envelope.check_trips(self.state, self.left, self.right) is None:
+        if self.armed and fresh and self.envelope.check_trips(self.state, self.left, self.right) is None:
             try:
                 if not self._started:
                     self._start(t)
@@ -184,5 +193,7 @@ class ControlLoop:
         volts, reason = self.envelope.apply(u, self.state, age,
                                             upright_only=getattr(self.controller, "upright_only", False),
                                             left=self.left, right=self.right)
+        if not self.armed and reason in (env.OK, env.SATURATED):
+            reason = DISARMED
         self.u_last, self.reason = volts, reason
         return volts

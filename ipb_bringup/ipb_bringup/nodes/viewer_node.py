@@ -9,8 +9,13 @@ on ``host``:``http_port`` (8766).  The scene is decimated to ``scene_rate``
 (60 Hz); camera frames (the tracker's overlay, or the raw image with
 ``raw_camera:=true``) to ``image_rate`` (10 Hz), JPEG only while a client
 subscribes.
+
+With ``lab`` (default true) the page is also the students' lab panel (``viewer/lab_*.py``,
+docs/viewer.md): acting needs the token this node prints at start (``IPB_LAB_TOKEN`` sets it),
+recordings and reports go to ``lab_dir``.
 """
 import importlib
+import os
 
 from rclpy.node import Node
 from sensor_msgs.msg import Image, JointState
@@ -21,6 +26,10 @@ from ipb_msgs.node_main import run
 from ipb_msgs.rig import load_rig
 
 from ..viewer import feed
+from ..viewer.lab_access import LabAccess, new_token
+from ..viewer.lab_http import LabRoutes
+from ..viewer.lab_jobs import LabJobs
+from ..viewer.lab_ros import LabBackend
 from ..viewer.scene import BenchGeometry
 from ..viewer.server import ViewerServer
 
@@ -65,9 +74,21 @@ class ViewerNode(Node):
         scene_rate = self.declare_parameter("scene_rate", 60.0).value
         image_rate = self.declare_parameter("image_rate", 10.0).value
         raw_camera = self.declare_parameter("raw_camera", False).value
-        geom = BenchGeometry.from_rig(load_rig(rig))
+        lab = self.declare_parameter("lab", True).value
+        lab_dir = self.declare_parameter("lab_dir", "ipb_lab").value
+        rig_model = load_rig(rig)
+        geom = BenchGeometry.from_rig(rig_model)
         self.feed = feed.Feed(geom, scene_rate, image_rate)
         self.server = ViewerServer(host, port, http_port, geometry=geom)
+        self.lab = self.jobs = None
+        if lab:
+            self.jobs = LabJobs(lab_dir, rig)
+            self.lab = LabBackend(self, self.jobs, (rig_model.actuator or {}).get("resistance", 1.0))
+            token = os.environ.get("IPB_LAB_TOKEN") or new_token()
+            origins = {f"http://{h}:{self.server.http_port}" for h in {host, "127.0.0.1", "localhost"}}
+            self.server.lab = LabRoutes(LabAccess(token, origins), self.lab, self.jobs)
+            self.create_timer(1.0, self.lab.refresh)
+            print(f"viewer: the lab panel acts with this token: {self.server.page_url}?token={token}", flush=True)
         streams = STREAMS + ([(contract.CAMERA_IMAGE, Image)] if raw_camera else [])
         for topics, profile in ((streams, qos.SENSOR), (FACTS, qos.LATCHED)):
             for topic, mtype in topics:
@@ -76,12 +97,18 @@ class ViewerNode(Node):
         self.get_logger().info(f"viewer: Foxglove ws://{host}:{self.server.port}, page {self.server.page_url}")
 
     def on_message(self, topic, msg):
+        if self.lab is not None and topic == contract.JOINT_STATES and len(msg.position) >= 2:
+            self.lab.on_state(feed.stamp_seconds(msg), msg.position[0], msg.position[1])
+        elif self.lab is not None and topic == contract.MOTOR_VOLTAGE:
+            self.lab.on_voltage(msg.data)
         now = self.get_clock().now().nanoseconds
         self.server.publish(self.feed.handle(topic, msg, now * 1e-9), log_time_ns=now)
 
     def close(self):
-        """Stop both servers (called by ipb_msgs.node_main before the node is destroyed)."""
+        """Stop both servers and the lab's children (called by ipb_msgs.node_main before the node goes)."""
         self.server.close()
+        if self.jobs is not None:
+            self.jobs.close()
 
 
 def main():

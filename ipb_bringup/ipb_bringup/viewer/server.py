@@ -20,6 +20,7 @@ from foxglove import messages as fxm
 from ipb_msgs import contract
 
 from . import feed
+from .lab_requests import MAX_BODY as MAX_LAB_BODY
 
 _TIME = {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}}
 _NUM = {"type": "number"}
@@ -119,10 +120,24 @@ class _PageHandler(BaseHTTPRequestHandler):
             return self._send(200, json.dumps(owner.page_config()), "application/json")
         if path == "/playback" and owner.control is not None:
             return self._send(200, json.dumps(owner.control.state()), "application/json")
+        answer = owner.lab.get(path) if owner.lab is not None and path.startswith("/lab/") else None
+        if answer is not None:
+            return self._send(*answer)
         return self._send(404, "not found", "text/plain")
 
     def do_POST(self):
         owner = self.server.owner
+        if self.path == "/lab/act" and owner.lab is not None:
+            try:
+                length = int(self.headers.get("Content-Length", 0))
+            except ValueError:
+                length = -1
+            if not 0 <= length <= MAX_LAB_BODY:
+                self.close_connection = True
+                return self._send(413, json.dumps({"ok": False, "error": f"request larger than {MAX_LAB_BODY} "
+                                                   "bytes or without a length"}), "application/json")
+            headers = {k.lower(): v for k, v in self.headers.items()}
+            return self._send(*owner.lab.post(self.path, headers, self.rfile.read(length)))
         if self.path != "/playback" or owner.control is None:
             return self._send(404, "not found", "text/plain")
         try:
@@ -159,9 +174,12 @@ class ViewerServer:
         Dimensions the page draws with.
     control : object, optional
         Playback controller with ``state()`` and ``command(cmd, value)`` (``ipb view``).
+    lab : ipb_bringup.viewer.lab_http.LabRoutes, optional
+        The lab panel's routes (``/lab/...``); None: the page only watches.
     """
 
-    def __init__(self, host="127.0.0.1", port=8765, http_port=8766, control=None, geometry=None, name="ipb bench"):
+    def __init__(self, host="127.0.0.1", port=8765, http_port=8766, control=None, geometry=None, name="ipb bench",
+                 lab=None):
         self.context = foxglove.Context()
         self.listener = _Listener()
         self.ws = foxglove.start_server(name=name, host=host, port=port, context=self.context,
@@ -173,6 +191,7 @@ class ViewerServer:
         self.tf_channel = fxc.FrameTransformsChannel(feed.TF, context=self.context)
         self.image_channel = fxc.CompressedImageChannel(feed.IMAGE, context=self.context)
         self.control = control
+        self.lab = lab
         self._latched = {}  # channel -> last payload of the topics that are facts, not streams
         self.geometry = geometry
         self.html = page_html()
@@ -188,7 +207,8 @@ class ViewerServer:
         return f"http://{self.host}:{self.http_port}/"
 
     def page_config(self):
-        out = {"ws_url": f"ws://{self.host}:{self.port}", "playback": self.control is not None}
+        out = {"ws_url": f"ws://{self.host}:{self.port}", "playback": self.control is not None,
+               "lab": self.lab is not None}
         if self.geometry is not None:
             out["geometry"] = {"track": self.geometry.track_length, "rod": self.geometry.pendulum_length}
         return out

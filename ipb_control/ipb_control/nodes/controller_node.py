@@ -90,6 +90,8 @@ PARAMETERS = (
     ("internals_every", 5, "publish law demand, envelope reason and state estimate every Nth cycle "
      "(0: never; each cycle costs about as much CPU again as the loop itself)", True, (0, 1000000)),
     ("realtime_priority", 0, realtime.PARAMETER_DESCRIPTION, True, (0, realtime.MAX_PRIORITY)),
+    ("armed", True, "false: the operator disarmed the loop, 0 V until set true again (the lab panel's "
+     "arm/disarm)", False, None),
 )
 
 
@@ -116,6 +118,7 @@ class ControllerNode(Node):
             options["voltage_limit"] = min(p["voltage_limit"], rig.voltage_limit)
         self.loop = ControlLoop(rig, p["controller"], self.law_values(p["controller"]), p["rate"], options,
                                 p["velocity_cutoff_hz"], Excitation.from_dict(self.excitation_params()))
+        self.loop.set_armed(p["armed"])
         self.law_declared, self._declaring, self._redeclare_timer = [], False, None
         self.declare_law()
         self.internals, self.cycle = int(p["internals_every"]), 0
@@ -275,7 +278,7 @@ class ControllerNode(Node):
                 {"controller": key[0], "reason": reason, "latched": key[2] or "", "error": loop.last_error}))
             self.status_pub.publish(String(data=json.dumps(
                 {"controller": key[0], "reason": reason, "latched": key[2], "error": loop.last_error,
-                 "law": loop_record(loop, "state" if self.on_arrival else "timer")})))
+                 "armed": loop.armed, "law": loop_record(loop, "state" if self.on_arrival else "timer")})))
 
     def on_diagnostics(self):
         # Building and publishing the DiagnosticArray takes a while in this (normal priority)
@@ -301,6 +304,13 @@ class ControllerNode(Node):
         try:
             if any(n.startswith("excitation.") for n in new):
                 return SetParametersResult(successful=False, reason="excitation.* is read at start only")
+            armed = new.pop("armed", None)
+            if armed is not None and not new:  # arm/disarm alone: no law restarted
+                self.loop.set_armed(armed)
+                self.get_logger().info("armed" if armed else "disarmed: 0 V")
+                return SetParametersResult(successful=True)
+            if armed is not None:
+                return SetParametersResult(successful=False, reason="set armed on its own, not with other parameters")
             if "controller" in new:
                 name = new["controller"]
                 self.loop.swap(name, self.law_values(name), t=self.now())

@@ -19,6 +19,10 @@ up, anything more slips; no physics is skipped.  At exit the node logs how
 fast it ran ("ran at 0.62x real time"), the samples that left late and the
 samples that got 0 V because the command was older than ``command_timeout``;
 ``stats_file`` (a path) gets the same as JSON.
+
+A tap on the rod (the lab panel's disturbance): an std_msgs/Float64 on ``sim/tap`` adds that
+many rad/s to the pendulum's angular velocity at the next sample (an angular impulse of
+``J_pivot`` times it); a non-finite value or one beyond :data:`MAX_TAP` rad/s is ignored and logged.
 """
 import json
 from array import array
@@ -42,6 +46,11 @@ from ipb_msgs.units import seconds_to_stamp
 from ipb_sim.bench import SimulatedBench
 from ipb_sim.pacing import Pacer
 from ipb_sim.health import plant_report
+
+#: Topic of a tap on the rod (relative to the node's namespace), std_msgs/Float64 [rad/s].
+TAP_TOPIC = "sim/tap"
+#: Largest tap accepted [rad/s]: about a 45 deg swing from hanging on the thesis rod.
+MAX_TAP = 20.0
 
 
 #: Every parameter of the node and what it is (``ros2 param describe``; read-only: read at start).
@@ -115,6 +124,7 @@ class PlantNode(Node):
         self.fast.timer(self.bench.dt / self.time_scale, self.on_tick)
         self.commanders = CommanderGuard()  # two controllers must not fight: brake and say who
         self.create_timer(0.2, self.check_commanders)
+        self.create_subscription(Float64, relative(TAP_TOPIC), self.fast.locked(self.on_tap), 10)
         self.fast.start()
         self.get_logger().info(f"plant: rig {self.bench.plant.rig.name}, {rate:g} Hz, "
                                f"initial state {list(initial)}")
@@ -124,6 +134,14 @@ class PlantNode(Node):
         if self.commanders.conflict:
             with self.fast.lock:
                 self.bench.command(0.0, self.bench.t)  # 0 V across the motor: it brakes
+
+    def on_tap(self, msg):
+        tap = float(msg.data)
+        if not abs(tap) <= MAX_TAP:  # also NaN
+            self.get_logger().warning(f"tap of {tap!r} rad/s ignored (at most {MAX_TAP:g})")
+            return
+        self.bench.state[3] += tap
+        self.get_logger().info(f"tap: {tap:+.3f} rad/s on the rod at t = {self.bench.t:.3f} s")
 
     def on_voltage(self, data):
         self.got_command = self.answered = True
