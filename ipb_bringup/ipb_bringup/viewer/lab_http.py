@@ -29,6 +29,7 @@ class LabRoutes:
     def __init__(self, access, backend, jobs, clock=time.monotonic):
         self.access, self.backend, self.jobs, self.clock = access, backend, jobs, clock
         self.lock = threading.Lock()  # one control request at a time: its effects are ordered
+        self.gate = threading.Lock()  # the admission checks (token bucket)
         self.last = None  # the last request's answer, for the panel's log
 
     def state(self):
@@ -57,9 +58,10 @@ class LabRoutes:
         if path != "/lab/act":
             return None
         try:
-            with self.lock:
+            with self.gate:  # quick: a flood is refused here, not queued behind the graph's answers
                 self.access.check_headers(headers, self.clock())
-                request = parse(data, self.backend.laws)
+            request = parse(data, self.backend.laws)
+            with self.lock:
                 self.access.claim(request.client, request.name, self.clock(), request.takeover,
                                   safe=request.action == "arm" and request.args["armed"] is False)
                 ok, message = self.backend.act(request)

@@ -149,6 +149,11 @@ class _PageHandler(BaseHTTPRequestHandler):
         return self._send(200, json.dumps(owner.control.state()), "application/json")
 
 
+class _HTTPServer(ThreadingHTTPServer):
+    request_queue_size = 128  # a burst of panel requests queues instead of being reset (listen backlog)
+    daemon_threads = True
+
+
 class _Listener(foxglove.ServerListener):
     """Notes new subscriptions, so latched facts (switches, status) are sent again to a late client."""
 
@@ -195,8 +200,7 @@ class ViewerServer:
         self._latched = {}  # channel -> last payload of the topics that are facts, not streams
         self.geometry = geometry
         self.html = page_html()
-        self.http = ThreadingHTTPServer((host, http_port), _PageHandler)
-        self.http.daemon_threads = True
+        self.http = _HTTPServer((host, http_port), _PageHandler)
         self.http.owner = self
         self.http_port = self.http.server_address[1]
         self._http_thread = threading.Thread(target=self.http.serve_forever, name="viewer-http", daemon=True)
