@@ -1,7 +1,8 @@
 """A real graph for the lab panel's tests: plant, controller and viewer as child processes.
 
-Lockstep (the plant waits for each answer, the controller runs on each state in sim time), so
-the balance holds on a loaded machine.  The viewer's lab token is fixed through
+Lockstep by default (the plant waits for each answer, the controller runs on each state in sim
+time), so the balance holds on a loaded machine; ``lockstep=False`` paces the plant by the wall
+clock (more samples per wall second for a recording).  The viewer's lab token is fixed through
 ``IPB_LAB_TOKEN``; its HTTP port and WebSocket port are free ones.
 """
 import json
@@ -26,17 +27,19 @@ class LabGraph:
     """Plant + controller + viewer; :meth:`act` and :meth:`state` talk to the panel's HTTP routes."""
 
     def __init__(self, env, tmp_path, plant_rig="upgraded", controller="lqr", initial="[0.0, 3.19, 0.0, 0.0]",
-                 viewer_rig="upgraded", extra_controller=()):
+                 viewer_rig="upgraded", extra_controller=(), lockstep=True):
         self.env = dict(env, IPB_LAB_TOKEN=TOKEN)
         self.tmp = tmp_path
         self.port, self.http_port = free_port(), free_port()
         self.logs, self.procs = [], []
         for name, args in (
-                ("plant", ["ipb_sim", "plant", "--ros-args", "-p", f"rig:={plant_rig}", "-p", "lockstep:=true",
+                ("plant", ["ipb_sim", "plant", "--ros-args", "-p", f"rig:={plant_rig}",
+                           "-p", f"lockstep:={str(lockstep).lower()}",
                            "-p", f"initial_state:={initial}", "-p", "wait_for_command:=true"]),
                 ("controller", ["ipb_control", "controller", "--ros-args", "-p", f"rig:={plant_rig}",
-                                "-p", f"controller:={controller}", "-p", "trigger:=state",
-                                "-p", "use_sim_time:=true", *extra_controller]),
+                                "-p", f"controller:={controller}",
+                                *(["-p", "trigger:=state", "-p", "use_sim_time:=true"] if lockstep else []),
+                                *extra_controller]),
                 ("viewer", ["ipb_bringup", "viewer", "--ros-args", "-p", f"port:={self.port}",
                             "-p", f"http_port:={self.http_port}", "-p", f"rig:={viewer_rig}",
                             "-p", f"lab_dir:={tmp_path / 'lab'}"])):

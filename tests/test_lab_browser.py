@@ -122,3 +122,48 @@ def test_a_student_tunes_swaps_disarms_and_taps(ros2, ros_env, ros_node, statuse
         if browser is not None:
             browser.close()
         graph.close()
+
+
+def test_a_student_records_diagnoses_and_opens_the_report(ros_env, tmp_path):
+    """The plant swings with a pendulum Coulomb friction the viewer's rig does not have: found."""
+    from ipb_msgs.rig import load_rig
+
+    rig = tmp_path / "rubbing_pivot.yaml"
+    load_rig("thesis").with_overrides({"effects": [{"name": "pendulum_coulomb_friction", "torque": 5e-4}]}).save(rig)
+    graph = LabGraph(ros_env, tmp_path, plant_rig=str(rig), controller="zero", initial="[0.0, 0.6, 0.0, 0.0]",
+                     viewer_rig="thesis", lockstep=False)
+    browser = None
+    try:
+        graph.wait(lambda s: s["reachable"] and s["law"] == "zero", 90)
+        browser = Browser(graph.url + f"?token={TOKEN}", free_port())
+        assert browser.wait_for("ipb.connected && ipb.lab.reachable && ipb.lab.state && ipb.lab.state.reachable", 60)
+        browser.evaluate("document.getElementById('rec_name').value = 'swing1'")
+        _click(browser, "rec_start")
+        assert _answered(browser, "record_start")["ok"]
+        assert browser.wait_for("ipb.lab.state.recording && ipb.lab.state.recording.duration_s > 15"
+                                " && ipb.lab.state.recording.size_bytes > 0", 60)
+        assert "MB" in browser.evaluate("document.getElementById('rec_state').textContent")
+        _click(browser, "rec_stop")
+        assert _answered(browser, "record_stop")["ok"]
+        counts = browser.evaluate("ipb.lab.state.recording.messages")
+        assert counts["/ipb/joint_states"] > 1000 and counts["/ipb/motor/voltage"] > 1000, counts
+        assert "/ipb/joint_states: " in browser.evaluate("document.getElementById('rec_counts').textContent")
+        browser.evaluate("document.getElementById('effects').value = 'pendulum_coulomb_friction'")
+        _click(browser, "diagnose")
+        assert _answered(browser, "diagnose")["ok"]
+        assert browser.wait_for("ipb.lab.state.diagnosis && ipb.lab.state.diagnosis.running"
+                                " && document.getElementById('diag_state').textContent.startsWith('diagnosing')", 30)
+        assert browser.wait_for("!!document.getElementById('report_link')", 600), \
+            browser.evaluate("JSON.stringify(ipb.lab.state.diagnosis)")
+        verdict = browser.evaluate("document.getElementById('verdict').textContent")
+        assert "found: pendulum_coulomb_friction" in verdict, verdict
+        # the report opens from the page and carries the verdict in words
+        href = browser.evaluate("document.getElementById('report_link').href")
+        browser.call("Page.navigate", url=href)
+        assert browser.wait_for("document.title.startsWith('ipb diagnose') || document.body.innerText.includes('Verdict')", 30)
+        text = browser.evaluate("document.body.innerText")
+        assert "Verdict" in text and "pendulum_coulomb_friction" in text
+    finally:
+        if browser is not None:
+            browser.close()
+        graph.close()
