@@ -87,7 +87,6 @@ class ViewerNode(Node):
             token = os.environ.get("IPB_LAB_TOKEN") or new_token()
             origins = {f"http://{h}:{self.server.http_port}" for h in {host, "127.0.0.1", "localhost"}}
             self.server.lab = LabRoutes(LabAccess(token, origins), self.lab, self.jobs)
-            self.create_timer(1.0, self.lab.refresh)
             print(f"viewer: the lab panel acts with this token: {self.server.page_url}?token={token}", flush=True)
         streams = STREAMS + ([(contract.CAMERA_IMAGE, Image)] if raw_camera else [])
         for topics, profile in ((streams, qos.SENSOR), (FACTS, qos.LATCHED)):
@@ -109,6 +108,7 @@ class ViewerNode(Node):
         self.server.close()
         if self.jobs is not None:
             self.jobs.close()
+            self.lab.close()
 
 
 def main():

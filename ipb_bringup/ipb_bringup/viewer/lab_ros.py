@@ -10,8 +10,10 @@
   nothing);
 * a tap on the rod is an std_msgs/Float64 on the plant's ``/ipb/sim/tap``.
 
-Requests arrive on the HTTP server's threads and wait for the service answer there; the answers
-are delivered by the node's executor (another thread).
+Requests arrive on the HTTP server's threads and wait for the service answer there.  The
+clients live on a node of their own (``viewer_lab``) with its own executor thread: on the viewer
+node, an answer waited in the executor's queue behind the 500 Hz joint states and scenes (a
+click took 0.5 s median to reach the controller at load 22; see docs/viewer.md).
 """
 import threading
 import time
@@ -93,15 +95,37 @@ def _wait(future, timeout=SERVICE_TIMEOUT):
 class LabBackend:
     """The panel's actions on the graph (``node``: the viewer node; ``jobs``: its LabJobs)."""
 
-    def __init__(self, node, jobs, resistance_ohm):
-        self.node, self.jobs, self.resistance = node, jobs, float(resistance_ohm)
+    def __init__(self, viewer, jobs, resistance_ohm):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.jobs, self.resistance = jobs, float(resistance_ohm)
+        self.node = node = rclpy.create_node("viewer_lab", context=viewer.context)
         self.client = AsyncParameterClient(node, CONTROLLER)
         self.tap_pub = node.create_publisher(Float64, TAP_TOPIC, 10)
         node.create_subscription(ParameterEvent, "/parameter_events", self._on_event, 50)
+        node.create_timer(1.0, self.refresh)
         self.table, self.dirty, self.refreshing = {}, True, None
         self.lock = threading.Lock()
         self.step, self.kpis, self.t_state = None, None, None
         self.laws = sorted(registered_names())
+        self.executor = SingleThreadedExecutor(context=viewer.context)
+        self.executor.add_node(node)
+        self._thread = threading.Thread(target=self._spin, name="viewer-lab-ros", daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            self.executor.spin()
+        except (ExternalShutdownException, RuntimeError):  # the context went down with the viewer
+            pass
+
+    def close(self):
+        self.executor.shutdown(timeout_sec=2.0)
+        self._thread.join(timeout=5.0)
+        self.node.destroy_node()
 
     # --- the parameter table (executor thread) ----------------------------------
     def _on_event(self, msg):

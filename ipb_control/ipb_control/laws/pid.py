@@ -10,6 +10,9 @@ import math
 
 from ..plugin import Controller, ControllerError, deviation_from_upright
 
+#: PID's default bumpless-transfer fade [s] (``benchmarks/viewer_swap_kick.py`` chose it).
+TRANSFER_TIME = 0.05
+
 
 def _check_numbers(name, params, keys, positive=()):
     for key in keys:
@@ -92,34 +95,42 @@ class PIDController(Controller):
     is back-calculated with time constant ``tracking_time`` [s] whenever the
     output saturates at ``voltage_limit`` (0 = the rig's).  ``kx``, ``kxd``
     (V/m, V s/m, usually negative) add optional cart centring; 0 gives the
-    pure angle PID.  On start the integrator is set so the output equals the
-    previous law's voltage (bumpless transfer); with ``ki = 0`` there is no
-    integrator to absorb the difference and the law starts from its own
-    output.
+    pure angle PID.  On start the output equals the previous law's voltage
+    (bumpless transfer): the difference to the PID's own output is a transfer
+    term that fades with ``transfer_time`` [s].  Holding it in the integrator
+    instead (``transfer_time = 0``) kicks the pendulum: after an LQR the
+    difference is mostly the LQR's cart feedback, which an angle integrator
+    can only unwind through an angle error (a 1.3 deg median kick on the
+    upgraded rig, ``benchmarks/viewer_swap_kick.py``); with ``ki = 0`` and
+    ``transfer_time = 0`` the law starts from its own output.
     """
 
     name = "pid"
     upright_only = True
     defaults = {"kp": 120.0, "ki": 600.0, "kd": 8.0, "derivative_cutoff_hz": 40.0,
-                "tracking_time": 0.05, "voltage_limit": 0.0, "kx": 0.0, "kxd": 0.0, "x_ref": 0.0}
+                "tracking_time": 0.05, "voltage_limit": 0.0, "kx": 0.0, "kxd": 0.0, "x_ref": 0.0,
+                "transfer_time": TRANSFER_TIME}
     descriptions = {"kp": "proportional gain on phi = theta - pi [V/rad]",
                     "ki": "integral gain [V/(rad s)]", "kd": "derivative gain on the filtered rate [V s/rad]",
                     "derivative_cutoff_hz": "low-pass cut-off of the measured rate [Hz]",
                     "tracking_time": "anti-windup back-calculation time constant [s]",
                     "voltage_limit": "output limit [V] (0 = the rig's)",
                     "kx": "cart position feedback [V/m]", "kxd": "cart velocity feedback [V s/m]",
-                    "x_ref": "cart set point [m]"}
+                    "x_ref": "cart set point [m]",
+                    "transfer_time": "bumpless start: the previous law's voltage fades out over this [s] "
+                                     "(0: held in the integrator)"}
     ranges = {"derivative_cutoff_hz": (0.0, 1e4), "tracking_time": (0.0, 1e3), "voltage_limit": (0.0, 1e3),
-              "x_ref": (-1.0, 1.0)}
+              "x_ref": (-1.0, 1.0), "transfer_time": (0.0, 100.0)}
 
     def reset(self, rig, params):
         super().reset(rig, params)
         p = self.params
         _check_numbers(self.name, p, tuple(self.defaults), positive=("derivative_cutoff_hz", "tracking_time"))
-        if p["voltage_limit"] < 0:
-            raise ControllerError(f"{self.name}: voltage_limit must not be negative")
+        for key in ("voltage_limit", "transfer_time"):
+            if p[key] < 0:
+                raise ControllerError(f"{self.name}: {key} must not be negative")
         self.limit = p["voltage_limit"] or rig.voltage_limit
-        self.integral = 0.0
+        self.integral = self.transfer = 0.0
         self.rate_f = None
         self.t_last = None
 
@@ -132,11 +143,15 @@ class PIDController(Controller):
     def start(self, t, state, u_previous):
         self.rate_f = float(state[3])
         self.t_last = t
-        self.integral = 0.0
-        if u_previous is not None and self.params["ki"] != 0:
+        self.integral = self.transfer = 0.0
+        if u_previous is not None and (self.params["ki"] != 0 or self.params["transfer_time"] > 0):
             _, rest = self._terms(state)
             u_prev = max(-self.limit, min(self.limit, float(u_previous)))
-            self.integral = -u_prev - rest  # so that -(rest + integral) == u_previous
+            offset = -u_prev - rest  # so that -(rest + offset) == u_previous
+            if self.params["transfer_time"] > 0:
+                self.transfer, self.transfer_started = offset, False
+            else:
+                self.integral = offset
 
     def update(self, t, state):
         p = self.params
@@ -146,8 +161,11 @@ class PIDController(Controller):
         self.t_last = t
         alpha = 1.0 - math.exp(-2 * math.pi * p["derivative_cutoff_hz"] * dt)
         self.rate_f += alpha * (float(state[3]) - self.rate_f)
+        if self.transfer and self.transfer_started:  # the first output is the previous law's voltage
+            self.transfer *= math.exp(-dt / p["transfer_time"])
+        self.transfer_started = True
         phi, rest = self._terms(state)
-        u = -(rest + self.integral)
+        u = -(rest + self.integral + self.transfer)
         u_sat = max(-self.limit, min(self.limit, u))
         # Back-calculation: bleed the integrator by the saturation excess.
         self.integral += dt * (p["ki"] * phi - (u_sat - u) / p["tracking_time"])
