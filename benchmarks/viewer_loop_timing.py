@@ -51,6 +51,15 @@ def row(name, r):
             f"{r['unanswered']:10d} {r['controller_cpu_percent']:7.1f}")
 
 
+def floor_and_phase_a(args):
+    """Print the load, the machine floor, the table's header and phase A (no viewer)."""
+    print(f"load average {os.getloadavg()[0]:.2f}; controller at {args.rate:g} Hz, {args.duration:g} s per phase")
+    missed, longest, _ = control_latency.machine_floor(args.rate, args.duration)
+    print(f"machine floor: a do-nothing sleep loop missed {missed} periods, longest gap {longest:.1f} ms")
+    print(f"{'phase':<28} {'p50 ms':>7} {'p99 ms':>7} {'max ms':>8} {'missed':>7} {'unanswered':>10} {'CPU %':>7}")
+    print(row("A  no viewer", control_latency.measure(args.rate, args.duration, args.domain_id)), flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=10.0, help="seconds per phase (default 10)")
@@ -59,11 +68,7 @@ def main():
     args = ap.parse_args()
     from ipb_msgs.dds import loopback_env
 
-    print(f"load average {os.getloadavg()[0]:.2f}; controller at {args.rate:g} Hz, {args.duration:g} s per phase")
-    missed, longest, _ = control_latency.machine_floor(args.rate, args.duration)
-    print(f"machine floor: a do-nothing sleep loop missed {missed} periods, longest gap {longest:.1f} ms")
-    print(f"{'phase':<28} {'p50 ms':>7} {'p99 ms':>7} {'max ms':>8} {'missed':>7} {'unanswered':>10} {'CPU %':>7}")
-    print(row("A  no viewer", control_latency.measure(args.rate, args.duration, args.domain_id)), flush=True)
+    floor_and_phase_a(args)
     env = loopback_env(domain_id=args.domain_id)
     port = free_port()
     viewer = subprocess.Popen([sys.executable, "-m", "ipb_bringup.cli", "run", "ipb_bringup", "viewer", "--ros-args",

@@ -1,0 +1,101 @@
+"""Benchmark: does the lab panel, open and in use, slow the control loop?  Three phases, one run.
+
+As ``benchmarks/viewer_loop_timing.py`` (each phase is ``benchmarks/control_latency.py``'s
+measurement of the real controller node at ``--rate``: latency p50/p99/max, missed cycles, the
+node's CPU; the floor is a do-nothing sleep loop), with phase B being the panel in use: the
+viewer node with its lab on, Debian's headless chromium showing the page with the token (it
+draws every animation frame and polls ``/lab/state`` twice a second), and a student's pace of
+actions: every ``--every`` s an ``arm`` request (``armed:=true``, through the page's HTTP route,
+the token check and the controller's SetParameters: the parameter callback runs under the
+loop's lock, and the viewer then re-reads the parameter table).  A and A' run without a viewer.
+
+    python benchmarks/viewer_lab_loop_timing.py [--duration 10] [--rate 500] [--every 0.5]
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+import urllib.request
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent / "tests"))
+import control_latency  # noqa: E402
+from chromium_cdp import Browser, free_port  # noqa: E402
+from viewer_loop_timing import floor_and_phase_a, row  # noqa: E402
+
+TOKEN = "benchmark-token-0123456789"
+
+
+def drive(url, every, stop, answers):
+    """POST an arm request every ``every`` s until ``stop``; appends ``(code, seconds)``."""
+    body = json.dumps({"action": "arm", "armed": True, "client": "bench", "name": "bench"}).encode()
+    while not stop.wait(every):
+        req = urllib.request.Request(url + "lab/act", data=body, method="POST",
+                                     headers={"Content-Type": "application/json", "X-IPB-Token": TOKEN})
+        t0 = time.monotonic()
+        try:
+            with urllib.request.urlopen(req, timeout=10) as r:
+                answers.append((r.status, time.monotonic() - t0))
+        except OSError as exc:
+            answers.append((getattr(exc, "code", 0), time.monotonic() - t0))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=10.0, help="seconds per phase (default 10)")
+    ap.add_argument("--rate", type=float, default=500.0)
+    ap.add_argument("--every", type=float, default=0.5, help="seconds between panel actions in B")
+    ap.add_argument("--domain-id", type=int, default=150 + os.getpid() % 50)
+    args = ap.parse_args()
+    from ipb_msgs.dds import loopback_env
+
+    floor_and_phase_a(args)
+    env = dict(loopback_env(domain_id=args.domain_id), IPB_LAB_TOKEN=TOKEN)
+    http_port = free_port()
+    viewer = subprocess.Popen([sys.executable, "-m", "ipb_bringup.cli", "run", "ipb_bringup", "viewer", "--ros-args",
+                               "-p", f"port:={free_port()}", "-p", f"http_port:={http_port}",
+                               "-p", f"lab_dir:={Path(os.environ.get('TMPDIR', '/tmp')) / 'ipb_lab_bench'}"],
+                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    url = f"http://127.0.0.1:{http_port}/"
+    browser, stop, answers = None, threading.Event(), []
+    try:
+        for _ in range(300):
+            try:
+                urllib.request.urlopen(url + "lab/state", timeout=2).read()
+                break
+            except OSError:
+                time.sleep(0.2)
+        browser = Browser(url + f"?token={TOKEN}", free_port())
+        browser.wait_for("ipb.connected && ipb.lab.reachable", 60)
+        import psutil
+
+        procs = [psutil.Process(viewer.pid), psutil.Process(browser.proc.pid)]
+        procs += procs[1].children(recursive=True)
+        driver = threading.Thread(target=drive, args=(url, args.every, stop, answers), daemon=True)
+        driver.start()
+        cpu0, t0 = [sum(p.cpu_times()[:2]) for p in procs], time.monotonic()
+        b = control_latency.measure(args.rate, args.duration, args.domain_id)
+        elapsed = time.monotonic() - t0
+        cpu = [100 * (sum(p.cpu_times()[:2]) - c) / elapsed for p, c in zip(procs, cpu0)]
+        stop.set()
+        driver.join(timeout=15)
+        print(row("B  panel open and in use", b), flush=True)
+        ok = sorted(s for code, s in answers if code == 200)
+        print(f"   viewer {cpu[0]:.1f} %, chromium {sum(cpu[1:]):.1f} % of a core during B; {len(ok)} of "
+              f"{len(answers)} panel actions answered 200, median {1e3 * ok[len(ok) // 2] if ok else float('nan'):.0f} ms")
+    finally:
+        stop.set()
+        if browser is not None:
+            browser.close()
+        viewer.terminate()
+        viewer.wait(timeout=20)
+    print(row("A' no viewer", control_latency.measure(args.rate, args.duration, args.domain_id)), flush=True)
+
+
+if __name__ == "__main__":
+    main()
