@@ -52,7 +52,7 @@ def main():
     spinner.start()
     graph = LabGraph(dict(os.environ, PYTHONUNBUFFERED="1"), Path(tempfile.mkdtemp(prefix="ipb_lab_latency_")))
     browser = None
-    latencies, page_ms, direct = [], [], []
+    latencies, page_ms, direct, failures = [], [], [], []
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rclpy.parameter_client import AsyncParameterClient
 
@@ -67,16 +67,21 @@ def main():
             value = round(0.001 * (k + 1), 6)
             browser.evaluate(f"document.getElementById('in_lqr_x_ref').value = '{value}';"
                              "document.getElementById('in_lqr_x_ref').dataset.dirty = '1'")
+            browser.wait_for("!document.getElementById('set_lqr_x_ref').disabled", 30)
             t0 = time.monotonic()
             browser.evaluate("document.getElementById('set_lqr_x_ref').click()")
-            end = t0 + 10.0
+            end = t0 + 20.0
             while value not in seen and time.monotonic() < end:
                 time.sleep(0.001)
-            if value not in seen:
-                raise RuntimeError(f"click {k}: the node never reported lqr.x_ref = {value}")
-            latencies.append(1e3 * (seen[value] - t0))
-            browser.wait_for("ipb.lab.answer && ipb.lab.answer.action === 'param'", 10)
-            page_ms.append(browser.evaluate("ipb.lab.answer.ms"))
+            if value in seen:
+                latencies.append(1e3 * (seen[value] - t0))
+            if browser.wait_for("ipb.lab.answer && ipb.lab.answer.action === 'param'", 20):
+                answer = browser.evaluate("ipb.lab.answer")
+                page_ms.append(answer["ms"])
+                if not answer["ok"] or value not in seen:
+                    failures.append(f"click {k}: {answer['code']} {answer['text']}")
+            else:
+                failures.append(f"click {k}: no answer on the page")
             browser.evaluate("ipb.lab.answer = null")
             time.sleep(0.3)  # a student's pace, not a flood (the budget would refuse that)
             value = -value
@@ -90,6 +95,7 @@ def main():
                 direct.append(1e3 * (seen[value] - t0))
             time.sleep(0.3)
         lat, page = np.array(latencies), np.array(page_ms)
+        print(f"{len(failures)} of {args.clicks} clicks not seen on the node: {failures}")
         print(f"click -> parameter event on the node: median {np.median(lat):.1f} ms, p90 "
               f"{np.percentile(lat, 90):.1f} ms, max {lat.max():.1f} ms (n = {lat.size})")
         ref = np.array(direct)

@@ -279,10 +279,19 @@ def main(args):
         if os.path.exists(stats_path(log_dir, node)):
             os.unlink(stats_path(log_dir, node))
     apply_loopback_env(args.domain_id)
+    viewers = [spec for spec in nodes if spec.executable == "viewer"]
+    if viewers:  # the node's log goes to a file: the lab panel's token is printed here instead
+        from .viewer.lab_access import new_token
+
+        os.environ.setdefault("IPB_LAB_TOKEN", new_token())
     graph = Graph(nodes, domain_id=args.domain_id, log_dir=log_dir).start()
     mode = "lockstep" if in_lockstep else ("free-running" if args.mode == "sim" else "serial link")
     print(f"ipb bringup {args.mode} ({mode}): rig {args.rig}, controller {args.controller}, "
           f"{args.duration:g} s, recording {record} (node logs in {log_dir})", flush=True)
+    for spec in viewers:
+        p = spec.parameters
+        print(f"ipb bringup: the lab panel acts with http://{p.get('host', '127.0.0.1')}:{p.get('http_port', 8766)}/"
+              f"?token={os.environ['IPB_LAB_TOKEN']}", flush=True)
     monitor = _Monitor()
     t_first = None
     failure = None

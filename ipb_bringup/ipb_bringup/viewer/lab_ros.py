@@ -5,9 +5,9 @@
   ``ros2 param set`` calls) through rclpy's ``AsyncParameterClient``; the node's own refusal
   (a range, a read-only parameter, the law's reason) comes back unchanged;
 * the parameter table (names, values, descriptors: description with unit, ranges, read-only)
-  comes from ``ListParameters``/``DescribeParameters``/``GetParameters``, cached and refreshed
-  when the node's ``/parameter_events`` say it changed (the page's polling costs the controller
-  nothing);
+  comes from ``ListParameters``/``DescribeParameters``/``GetParameters``, cached; a changed value
+  is taken from the node's ``/parameter_events`` message itself, and only a change of the set of
+  parameters (a law swap) reads the table again (the page's polling costs the controller nothing);
 * a tap on the rod is an std_msgs/Float64 on the plant's ``/ipb/sim/tap``.
 
 Requests arrive on the HTTP server's threads and wait for the service answer there.  The
@@ -129,9 +129,19 @@ class LabBackend:
 
     # --- the parameter table (executor thread) ----------------------------------
     def _on_event(self, msg):
-        if msg.node == CONTROLLER:
-            self.dirty = True
-            self.refresh()
+        """A changed value updates the table from the event itself (no service call on the
+        controller); parameters declared or undeclared (a law swap) re-read the table."""
+        if msg.node != CONTROLLER:
+            return
+        with self.lock:
+            known = all(p.name in self.table for p in msg.changed_parameters)
+            if known and not (msg.new_parameters or msg.deleted_parameters):
+                for p in msg.changed_parameters:
+                    self.table[p.name] = dict(self.table[p.name], value=parameter_value_to_python(p.value),
+                                              type=_TYPE_NAMES.get(p.value.type, "unset"))
+                return
+        self.dirty = True
+        self.refresh()
 
     def refresh(self):
         """Fetch the controller's parameters again if they changed (non-blocking; the node's timer)."""
@@ -207,8 +217,6 @@ class LabBackend:
             raise LabRequestError(f"{CONTROLLER} has no parameter {name!r}")
         msg = ParameterMsg(name=name, value=to_parameter_value(value, known["type"]))
         result = _wait(self.client.set_parameters([msg])).results[0]
-        if result.successful:
-            self.dirty = True
         return result.successful, result.reason
 
     def act(self, request):
