@@ -9,7 +9,10 @@ actions: every ``--every`` s an ``arm`` request (``armed:=true``, through the pa
 the token check and the controller's SetParameters: the parameter callback runs under the
 loop's lock, and the viewer then re-reads the parameter table).  A and A' run without a viewer.
 
-    python benchmarks/viewer_lab_loop_timing.py [--duration 10] [--rate 500] [--every 0.5]
+    python benchmarks/viewer_lab_loop_timing.py [--duration 10] [--rate 500] [--every 0.5] [--no-browser]
+
+``--every 0`` (the page open, no actions) and ``--no-browser`` (the actions without a page)
+split phase B's cost between the two.
 """
 import argparse
 import json
@@ -49,7 +52,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=10.0, help="seconds per phase (default 10)")
     ap.add_argument("--rate", type=float, default=500.0)
-    ap.add_argument("--every", type=float, default=0.5, help="seconds between panel actions in B")
+    ap.add_argument("--every", type=float, default=0.5, help="seconds between panel actions in B (0: none)")
+    ap.add_argument("--no-browser", action="store_true", help="B without chromium (the actions alone)")
     ap.add_argument("--domain-id", type=int, default=150 + os.getpid() % 50)
     args = ap.parse_args()
     from ipb_msgs.dds import loopback_env
@@ -70,21 +74,25 @@ def main():
                 break
             except OSError:
                 time.sleep(0.2)
-        browser = Browser(url + f"?token={TOKEN}", free_port())
-        browser.wait_for("ipb.connected && ipb.lab.reachable", 60)
         import psutil
 
-        procs = [psutil.Process(viewer.pid), psutil.Process(browser.proc.pid)]
-        procs += procs[1].children(recursive=True)
+        procs = [psutil.Process(viewer.pid)]
+        if not args.no_browser:
+            browser = Browser(url + f"?token={TOKEN}", free_port())
+            browser.wait_for("ipb.connected && ipb.lab.reachable", 60)
+            procs += [psutil.Process(browser.proc.pid), *psutil.Process(browser.proc.pid).children(recursive=True)]
         driver = threading.Thread(target=drive, args=(url, args.every, stop, answers), daemon=True)
-        driver.start()
+        if args.every > 0:
+            driver.start()
         cpu0, t0 = [sum(p.cpu_times()[:2]) for p in procs], time.monotonic()
         b = control_latency.measure(args.rate, args.duration, args.domain_id)
         elapsed = time.monotonic() - t0
         cpu = [100 * (sum(p.cpu_times()[:2]) - c) / elapsed for p, c in zip(procs, cpu0)]
         stop.set()
-        driver.join(timeout=15)
-        print(row("B  panel open and in use", b), flush=True)
+        if args.every > 0:
+            driver.join(timeout=15)
+        what = "actions, no page" if args.no_browser else ("page open, in use" if args.every > 0 else "page open, idle")
+        print(row(f"B  {what}", b), flush=True)
         ok = sorted(s for code, s in answers if code == 200)
         print(f"   viewer {cpu[0]:.1f} %, chromium {sum(cpu[1:]):.1f} % of a core during B; {len(ok)} of "
               f"{len(answers)} panel actions answered 200, median {1e3 * ok[len(ok) // 2] if ok else float('nan'):.0f} ms")

@@ -13,7 +13,7 @@ from websockets.sync.client import connect
 from conftest import non_loopback_sockets, spin_until
 from lab_graph import LabGraph
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = pytest.mark.ros
 NODE = "/ipb/ipb_controller"
 
 
