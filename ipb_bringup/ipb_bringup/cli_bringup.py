@@ -250,6 +250,11 @@ def main(args):
         if os.path.exists(stats_path(log_dir, node)):
             os.unlink(stats_path(log_dir, node))
     apply_loopback_env(args.domain_id)
+    if any(spec.executable == "viewer" for spec in nodes):
+        # the node's log goes to a file: the lab panel's token is printed here instead
+        from .viewer.lab_access import new_token
+
+        os.environ.setdefault("IPB_LAB_TOKEN", new_token())
     # SIGTERM and a closed terminal (SIGHUP) stop the graph as Ctrl-C does
     previous = signal.signal(signal.SIGINT, _interrupt)
     for sig in (signal.SIGTERM, signal.SIGHUP):
@@ -275,6 +280,10 @@ def _run(args, record, partial, log_dir, nodes, in_lockstep):
         mode = "lockstep" if in_lockstep else ("free-running" if args.mode == "sim" else "serial link")
         print(f"ipb bringup {args.mode} ({mode}): rig {args.rig}, controller {args.controller}, "
               f"{args.duration:g} s, recording {record} (node logs in {log_dir})", flush=True)
+        for spec in (s for s in nodes if s.executable == "viewer"):
+            p = spec.parameters
+            print(f"ipb bringup: the lab panel acts with http://{p.get('host', '127.0.0.1')}:"
+                  f"{p.get('http_port', 8766)}/?token={os.environ['IPB_LAB_TOKEN']}", flush=True)
         monitor = Monitor()
         # The run's clock starts with the first command answering a sample: node start-up
         # takes seconds on a loaded machine, and a run that never commanded is no run.

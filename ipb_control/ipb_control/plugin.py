@@ -17,6 +17,8 @@ Optional ``descriptions = {"gain": "cart feedback [V/m]"}`` and ``ranges =
 {"gain": (0.0, 100.0)}`` describe the parameters: the controller node declares
 each as ``<name>.<key>`` with that description and range (``ros2 param
 describe``), and ``ros2 param set`` outside the range is refused.
+A law with counters of its own (the ``mpc`` law's solver fallbacks) returns them
+from ``diagnostics()``; the controller node adds them to its ``/diagnostics`` status.
 
 ``state`` follows the plant's order and :mod:`ipb_msgs.contract`: ``x`` [m]
 (0 at the track centre), ``theta`` [rad] (0 hanging, pi upright, CCW
@@ -29,7 +31,8 @@ A law is named by
 * a built-in name (``zero``, ``profile``, ``lqr``, ``pid``, ``pid_thesis``,
   ``swingup``),
 * a name registered by an installed package in the entry-point group
-  ``ipb.controllers`` (``mine = my_pkg.my_module:MyController``), or
+  ``ipb.controllers`` (``mine = my_pkg.my_module:MyController``; ipb_control's own
+  ``setup.py`` registers ``mpc`` this way), or
 * ``my_pkg.my_module:MyController`` directly.
 """
 import numpy as np
@@ -102,6 +105,14 @@ class Controller:
         """Armature voltage [V] for ``state`` = [x, theta, x_dot, theta_dot] at ``t`` [s]."""
         raise NotImplementedError
 
+    def diagnostics(self):
+        """Law-specific values for the controller's ``/diagnostics`` status (none by default).
+
+        Called about once a second; a law with counters (an MPC's solver fallbacks)
+        returns them here, and a non-empty ``"warning"`` value raises the status to WARN.
+        """
+        return {}
+
     def describe(self):
         """One line for logs: the law's name and parameters (laws add what they derived)."""
         params = getattr(self, "params", {})
@@ -135,9 +146,20 @@ def controller_class(name):
 
 
 def make_controller(name, rig, params=None):
-    """Instantiate, and reset, the controller called ``name`` for ``rig``."""
+    """Instantiate, and reset, the controller called ``name`` for ``rig``.
+
+    A parameter value the law cannot use (``Q=abc``: numpy's ValueError, a
+    list of the wrong length: TypeError) raises :class:`ControllerError`.
+    """
     ctrl = controller_class(name)()
-    ctrl.reset(rig, params or {})
+    try:
+        ctrl.reset(rig, params or {})
+    except IpbError:
+        raise
+    except (TypeError, ValueError, KeyError, IndexError, np.linalg.LinAlgError) as exc:
+        text = (str(exc).splitlines() or [""])[0]
+        raise ControllerError(f"{name}: parameters {dict(params or {})!r} rejected "
+                              f"({type(exc).__name__}: {text})") from None
     return ctrl
 
 

@@ -17,9 +17,15 @@ import time
 import numpy as np
 
 from ipb_msgs import contract
+from ipb_msgs.arguments import number
 from ipb_msgs.errors import UsageError
+from ipb_msgs.outputs import Outputs
 from .replay import replay
 from ipb_msgs.rig import load_rig
+
+
+#: Most samples from a state to its command accepted (a bench answers within 1-2; beyond, a typo).
+MAX_COMMAND_DELAY = 1000
 
 
 def add_arguments(parser):
@@ -32,20 +38,27 @@ def add_arguments(parser):
                         help="--closed-loop: the law to run (default: the one REC recorded)")
     parser.add_argument("--law-param", action="append", default=[], metavar="KEY=VALUE",
                         help="--closed-loop: a parameter of --controller, value as YAML (repeatable)")
-    parser.add_argument("--command-delay", type=int, default=None, metavar="N",
+    parser.add_argument("--command-delay", type=number(0, MAX_COMMAND_DELAY, integer=True), default=None,
+                        metavar="N",
                         help="--closed-loop: samples from a state to its command (default: measured)")
     parser.add_argument("--out", required=True, help="simulated bag to write")
 
 
-def main(args):
-    from ipb_msgs import bag
-
+def main(args, replay_law=None):
     if bool(args.input) == bool(args.closed_loop):
         raise UsageError("give exactly one of --input REC.mcap (open loop) and --closed-loop REC.mcap")
     if args.closed_loop:
-        return closed_loop_main(args)
+        return closed_loop_main(args, replay_law)
     if args.controller or args.law_param or args.command_delay is not None:
         raise UsageError("--controller, --law-param and --command-delay need --closed-loop")
+    with Outputs(inputs=[args.input, args.rig], out=args.out) as outs:
+        return open_loop_main(args, outs)
+
+
+def open_loop_main(args, outs):
+    """``--input``: see the module docstring; writes ``outs.out``."""
+    from ipb_msgs import bag
+
     rig = load_rig(args.rig)
     t, pos, vel = bag.read_joint_states(args.input)
     counts = bag.topics(args.input)
@@ -56,7 +69,7 @@ def main(args):
     start = time.perf_counter()
     t, pos, q, states = replay(rig, t, pos, vel, t_cmd, u_cmd)
     wall = time.perf_counter() - start
-    with bag.BagWriter(args.out) as out:
+    with bag.BagWriter(outs.out) as out:
         for k in range(len(t)):
             out.write_joint_state(contract.JOINT_STATES, t[k], q[k])
             out.write_joint_state(contract.SIM_TRUE_JOINT_STATES, t[k], states[k, :2], states[k, 2:])
@@ -85,26 +98,36 @@ def parse_law_params(items):
     return out
 
 
-def closed_loop_main(args):
-    """``--closed-loop``: see the module docstring."""
+def closed_loop_main(args, replay_fn):
+    """``--closed-loop``: see the module docstring.
+
+    ``replay_fn`` is :func:`ipb_control.replay.closed_loop_replay` (``ipb simulate`` is
+    :mod:`ipb_control.cli_simulate`, which passes it: ``ipb_sim`` never imports ``ipb_control``).
+    """
+    with Outputs(inputs=[args.closed_loop, args.rig], out=args.out) as outs:
+        return _closed_loop(args, outs, replay_fn)
+
+
+def _closed_loop(args, outs, replay_fn):
     from ipb_msgs import bag
 
-    from .loop_recording import closed_loop_replayer, load_loop_recording
+    from .loop_recording import load_loop_recording
 
-    replay_fn = closed_loop_replayer()
     if replay_fn is None:
-        raise UsageError("--closed-loop needs ipb_control installed (it provides the control laws)")
+        raise UsageError("--closed-loop needs the closed-loop replay of ipb_control (run it as `ipb simulate`)")
     if args.law_param and not args.controller:
         raise UsageError("--law-param needs --controller")
     rig = load_rig(args.rig)
     rec = load_loop_recording(args.closed_loop)
+    if args.command_delay is not None and args.command_delay >= rec.t.size:
+        raise UsageError(f"--command-delay {args.command_delay}: the recording has only {rec.t.size} samples")
     law = None
     if args.controller:
         law = {"controller": args.controller, "params": parse_law_params(args.law_param)}
     start = time.perf_counter()
     tr = replay_fn(rec, rig, law, command_delay=args.command_delay)  # raises IpbErrors on bad input
     wall = time.perf_counter() - start
-    with bag.BagWriter(args.out) as out:
+    with bag.BagWriter(outs.out) as out:
         for k in range(tr.t.size):
             out.write_joint_state(contract.JOINT_STATES, tr.t[k], tr.q_sim[k])
             out.write_joint_state(contract.SIM_TRUE_JOINT_STATES, tr.t[k], tr.state_sim[k, :2],

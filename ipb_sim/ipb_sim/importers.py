@@ -54,6 +54,7 @@ class Table:
 
     source: str
     variables: dict = field(default_factory=dict)
+    unusable: dict = field(default_factory=dict)  # name -> why it cannot be a signal
 
     def names(self):
         return sorted(self.variables)
@@ -105,6 +106,8 @@ def _as_segment(name, value):
                               "variables or cells of arrays")
     if not np.issubdtype(arr.dtype, np.number) and arr.dtype != bool:
         raise ImportSpecError(f"{name} is not numeric (dtype {arr.dtype})")
+    if np.iscomplexobj(arr):
+        raise ImportSpecError(f"{name} holds complex numbers; a signal must be real")
     arr = np.squeeze(arr.astype(float))
     if arr.ndim == 0:
         arr = arr.reshape(1)
@@ -136,13 +139,13 @@ def read_mat(path):
             try:
                 table.variables[name] = [_as_segment(f"{name}{{{i + 1}}}", cell)
                                          for i, cell in enumerate(value.ravel(order="F"))]
-            except ImportSpecError:
-                continue  # unusable variables only matter if a column names them
+            except ImportSpecError as exc:
+                table.unusable[name] = str(exc)  # only matters if a column names it
         else:
             try:
                 table.variables[name] = [_as_segment(name, value)]
-            except ImportSpecError:
-                continue
+            except ImportSpecError as exc:
+                table.unusable[name] = str(exc)
     return table
 
 
@@ -225,6 +228,8 @@ def evaluate(table, expr):
         if not match:
             raise ImportSpecError(f"bad column expression {term!r} (use NAME, NAME[i] or A+B)")
         name, index = match.group(1), match.group(2)
+        if name in table.unusable:
+            raise ImportSpecError(f"{table.source}: {table.unusable[name]}")
         if name not in table.variables:
             known = ", ".join(table.names()[:12])
             raise ImportSpecError(f"{table.source} has no column or variable {name!r} (has: {known})")
@@ -299,7 +304,10 @@ def build_recording(table, spec):
     if t.size < 2 or np.any(np.diff(t) <= 0):
         k = int(np.argmax(np.diff(t) <= 0)) if t.size >= 2 else 0
         raise ImportSpecError(f"times must be strictly increasing (sample {k + 1}: "
-                              f"{t[min(k + 1, t.size - 1)]!r} after {t[k]!r})")
+                              f"{float(t[min(k + 1, t.size - 1)])!r} after {float(t[k])!r})")
+    if t[0] < 0:  # a bag's stamps and log times count from 1970: none is negative
+        raise ImportSpecError(f"times must not be negative (the first is {float(t[0])!r} s); "
+                              "shift the time column")
     unit = math.pi / 180.0 if spec.theta_unit == "deg" else 1.0
     sign = float(spec.theta_sign)
     theta = sign * unit * joined["theta"] + (0.0 if spec.theta_zero == "hanging" else math.pi)
