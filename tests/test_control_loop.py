@@ -162,3 +162,28 @@ def test_error_clears_once_the_law_recovers(rig):
     feed(loop, DT)
     assert loop.tick(DT) == 1.0
     assert loop.reason == env.OK and loop.last_error == ""
+
+
+def test_kalman_estimator_gets_the_voltage_that_went_out(rig):
+    """The filter's prediction uses the last post-envelope command: 12 V out moves the estimate."""
+    loops = {u: ControlLoop(rig, f"{__name__}:Constant", {"volts": u}, RATE, estimator="kalman")
+             for u in (0.0, 12.0)}
+    for u, loop in loops.items():
+        for k in range(3):
+            feed(loop, k * DT, dev_deg=0.0, vel=(math.nan, math.nan))
+            loop.tick(k * DT)
+    assert loops[0.0].estimator.name == "kalman"
+    assert loops[0.0].state[2] == pytest.approx(0.0, abs=1e-12)
+    assert loops[12.0].state[2] > 1e-3  # the model's cart speeds up under +12 V
+
+
+def test_bad_estimator_keeps_the_running_one(rig):
+    from ipb_control.estimators import EstimatorError
+
+    loop = ControlLoop(rig, "lqr", {}, RATE, estimator="kalman")
+    old = loop.estimator
+    with pytest.raises(EstimatorError, match="process_noise_v"):
+        loop.set_estimator("kalman", {"process_noise_v": -1.0})
+    assert loop.estimator is old and loop.estimator_name == "kalman"
+    loop.set_estimator("filtered_difference")
+    assert isinstance(loop.estimator, VelocityEstimator) and loop.estimator_name == "filtered_difference"

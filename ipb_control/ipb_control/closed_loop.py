@@ -40,7 +40,8 @@ def initial_state(theta0_deg, x0=0.0):
 
 def run_closed_loop(rig, controller="lqr", params=None, theta0_deg=5.0, duration=5.0, rate=500.0,
                     x0=0.0, state0=None, envelope_options=None, compiled=True, stop_on_trip=True,
-                    command_delay=0, excitation=None):
+                    command_delay=0, excitation=None, estimator="filtered_difference", estimator_options=None,
+                    actuator=None):
     """Simulate ``duration`` [s] of the loop from rest at ``theta0_deg``.
 
     Parameters
@@ -59,10 +60,18 @@ def run_closed_loop(rig, controller="lqr", params=None, theta0_deg=5.0, duration
         it (transport and scheduling latency of the multi-process graph).
     excitation : Excitation, optional
         Set-point steps and dither (:mod:`ipb_control.excitation`).
+    estimator, estimator_options
+        The loop's state estimator (:mod:`ipb_control.estimators`).
+    actuator : callable, optional
+        ``actuator(volts) -> volts`` called once per sample on the command
+        the bench is about to receive (a drive's delay or dead band the
+        plant stepped sample by sample does not apply itself, e.g.
+        :class:`ipb_control.robustness.Actuator`).
     """
     s0 = initial_state(theta0_deg, x0) if state0 is None else np.asarray(state0, dtype=float)
     bench = SimulatedBench(rig, rate=rate, initial_state=s0, compiled=compiled)
-    loop = ControlLoop(rig, controller, params or {}, rate, envelope_options, excitation=excitation)
+    loop = ControlLoop(rig, controller, params or {}, rate, envelope_options, excitation=excitation,
+                       estimator=estimator, estimator_options=estimator_options)
     n = int(round(duration * rate)) + 1
     t = np.empty(n)
     state = np.empty((n, 4))
@@ -85,7 +94,8 @@ def run_closed_loop(rig, controller="lqr", params=None, theta0_deg=5.0, duration
             k_end = k + 1
             break
         pending.append(u[k])
-        bench.command(pending.pop(0), sample.t)
+        volts = pending.pop(0)
+        bench.command(volts if actuator is None else actuator(volts), sample.t)
         sample = bench.advance()
     return ClosedLoopRun(t[:k_end], state[:k_end], measured[:k_end], velocity[:k_end], u_law[:k_end],
                          u[:k_end], reasons, loop.controller.describe(), loop_record(loop))

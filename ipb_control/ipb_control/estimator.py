@@ -15,13 +15,15 @@ from ipb_msgs.velocity import FilteredDifference
 
 
 class VelocityEstimator:
-    """Turns (stamp, position, velocity-or-NaN) samples into full states.
+    """Turns (stamp, position, velocity-or-NaN) samples into full states (``filtered_difference``).
 
     Parameters
     ----------
     cutoff_hz : float
         Low-pass cut-off [Hz] of the differentiated velocity; ``inf`` = raw difference.
     """
+
+    name = "filtered_difference"
 
     def __init__(self, cutoff_hz=80.0):
         if not cutoff_hz > 0:
@@ -34,8 +36,11 @@ class VelocityEstimator:
         self._diff = FilteredDifference(self.cutoff_hz, n=2)
         self._t = None
 
-    def update(self, t, position, velocity):
+    def update(self, t, position, velocity, u_previous=0.0):
         """State ``[x, theta, x_dot, theta_dot]`` for the sample at stamp ``t`` [s].
+
+        ``u_previous`` (the last command) is accepted for the estimators'
+        common interface and not used: this estimator knows no model.
 
         Plain float arithmetic (numpy on 2-element arrays cost three times as much per sample).
         """
@@ -46,3 +51,7 @@ class VelocityEstimator:
         diff = self._diff.step(t, (x, theta))
         v = [float(m) if math.isfinite(m) else d for m, d in zip(velocity, diff)]
         return np.array([x, theta, v[0], v[1]])
+
+    def describe(self):
+        """One line: the estimator and its cut-off."""
+        return f"filtered_difference (cut-off {self.cutoff_hz:g} Hz)"

@@ -26,7 +26,7 @@ records.
 import math
 
 from . import envelope as env
-from .estimator import VelocityEstimator
+from .estimators import make_estimator
 from .excitation import Excitation
 from .plugin import ControllerError, make_controller
 
@@ -50,12 +50,17 @@ class ControlLoop:
         Extra :class:`~ipb_control.envelope.SafetyEnvelope` keyword arguments.
     velocity_cutoff_hz : float
         Cut-off of the velocity estimate when JointStates carry no velocity.
+    estimator : str
+        ``filtered_difference`` or ``kalman`` (:mod:`ipb_control.estimators`).
+    estimator_options : dict, optional
+        The Kalman filter's noises and band (:data:`~ipb_control.estimators.KALMAN_OPTIONS`).
     excitation : Excitation, optional
         Set-point steps and dither (none by default).
     """
 
     def __init__(self, rig, controller="zero", params=None, rate=500.0, envelope_options=None,
-                 velocity_cutoff_hz=80.0, excitation=None):
+                 velocity_cutoff_hz=80.0, excitation=None, estimator="filtered_difference",
+                 estimator_options=None):
         if not (rate > 0 and math.isfinite(rate)):
             raise ControllerError(f"rate must be a positive number of Hz, got {rate!r}")
         self.rig = rig
@@ -64,7 +69,8 @@ class ControlLoop:
         options.update(envelope_options or {})
         options.setdefault("voltage_limit", rig.voltage_limit)
         self.envelope = env.SafetyEnvelope(period=1.0 / self.rate, **options)
-        self.estimator = VelocityEstimator(velocity_cutoff_hz)
+        self.velocity_cutoff_hz = float(velocity_cutoff_hz)
+        self.set_estimator(estimator, estimator_options)
         self.x_offset = 0.0
         self.state = None
         self._ticks_since_state = math.inf
@@ -90,7 +96,7 @@ class ControlLoop:
     # --- inputs --------------------------------------------------------------
     def on_state(self, stamp, position, velocity):
         """A JointState sampled at ``stamp`` [s] arrived."""
-        s = self.estimator.update(stamp, position, velocity)
+        s = self.estimator.update(stamp, position, velocity, self.u_last)
         s[0] += self.x_offset
         self.state = s
         self._ticks_since_state = 0
@@ -105,6 +111,15 @@ class ControlLoop:
             self.left = bool(left)
         if right is not None:
             self.right = bool(right)
+
+    def set_estimator(self, name, options=None):
+        """Select the state estimator (raises :class:`EstimatorError`, keeping the old one, on failure).
+
+        The new estimator starts from the next JointState (the Kalman filter from
+        its filtered difference, see :mod:`ipb_control.estimators.kalman`).
+        """
+        self.estimator = make_estimator(name, self.rig, self.rate, self.velocity_cutoff_hz, options)
+        self.estimator_name, self.estimator_options = str(name), dict(options or {})
 
     def set_calibration(self, x_offset, soft_limits):
         """Apply a calibration: ``x_offset`` [m] added to raw x, ``soft_limits`` (min, max) [m]."""
