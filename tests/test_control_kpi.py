@@ -146,3 +146,76 @@ def test_cli_bad_input_is_one_line_and_code_2(recording, capsys, argv):
     assert _cli(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith("ipb kpi: error: ") and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("amplitude, freq", [(2.0, 5.0), (0.5, 12.5)])
+def test_effort_of_a_sine_over_whole_periods(amplitude, freq):
+    """RMS A/sqrt2, total variation 4 A per period, two sign changes per period, loss A^2 / 2 R."""
+    t = np.arange(0, 20000 + 1) * 1e-4  # 2 s, sampled well above the sine
+    v = amplitude * np.sin(2 * math.pi * freq * t + 0.1)  # phase: no sample exactly at zero
+    k = kpi.effort_kpis(t, v, resistance=4.0)
+    assert k["rms_voltage_v"] == pytest.approx(amplitude / math.sqrt(2), rel=1e-3)
+    assert k["voltage_tv_per_s"] == pytest.approx(4 * amplitude * freq, rel=1e-3)
+    assert k["sign_changes_per_s"] == pytest.approx(2 * freq, abs=0.5)
+    assert k["copper_loss_w"] == pytest.approx(amplitude ** 2 / 2 / 4.0, rel=1e-3)
+    assert k["window_s"] == pytest.approx(2.0)
+
+
+def test_effort_sign_changes_skip_zero_samples_and_loss_needs_a_resistance():
+    k = kpi.effort_kpis([0.0, 1.0, 2.0, 3.0, 4.0], [1.0, 0.0, 0.0, -1.0, -1.0])
+    assert k["sign_changes_per_s"] == pytest.approx(0.25)
+    assert k["voltage_tv_per_s"] == pytest.approx(0.5)
+    assert k["copper_loss_w"] is None
+    with pytest.raises(kpi.KPIError, match="resistance"):
+        kpi.effort_kpis([0.0, 1.0], [1.0, 1.0], resistance=-1.0)
+
+
+def test_settled_effort_uses_the_window_after_settling():
+    """Exponential recovery from 5 deg; a +-0.1 V square wave after settling only is what is measured."""
+    t, dev = decay()
+    ts = kpi.settling_time(t, dev)
+    v = np.where(t < ts, 6.0, np.where(np.arange(t.size) % 2, 0.1, -0.1))
+    k = kpi.settled_effort_kpis(t, v, np.zeros_like(t), math.pi + np.radians(dev), resistance=2.0)
+    assert k["effort_window_start_s"] == pytest.approx(ts)
+    assert k["rms_voltage_v"] == pytest.approx(0.1)
+    assert k["copper_loss_w"] == pytest.approx(0.005)
+    assert k["voltage_tv_per_s"] == pytest.approx(0.2 / (t[1] - t[0]), rel=1e-2)
+
+
+def test_settled_effort_of_a_fall_is_none():
+    t = np.linspace(0, 1, 101)
+    k = kpi.settled_effort_kpis(t, np.ones_like(t), np.zeros_like(t), math.pi + np.radians(40 * t))
+    assert set(k) == set(kpi.EFFORT_KEYS) and all(v is None for v in k.values())
+
+
+def test_kpis_from_bag_effort_uses_the_recorded_rigs_resistance(recording, tmp_path):
+    no_rig = kpi.kpis_from_bag(str(recording), start=1.0)
+    assert no_rig["copper_loss_w"] is None and no_rig["resistance_ohm"] is None
+    path = tmp_path / "with_status.mcap"
+    with bag.BagWriter(str(path)) as w:
+        w.write(contract.CONTROL_STATUS, "std_msgs/msg/String", {"data": json.dumps(
+            {"controller": "lqr", "law": {"rig": {"actuator": {"resistance": 4.5}}}})}, int(99e9))
+        for k in range(3001):
+            t = 100.0 + k * 0.002
+            since = max(0.0, t - 101.0)
+            w.write_joint_state(contract.JOINT_STATES, t,
+                                [0.01 * since, math.pi + math.radians(5.0 * math.exp(-since / TAU))])
+            w.write_float64(contract.MOTOR_VOLTAGE, t, 0.0 if t < 101.0 else -3.0 * math.exp(-since))
+    k = kpi.kpis_from_bag(str(path), start=1.0)
+    s = np.arange(0, 2501) * 0.002
+    window = s >= k["effort_window_start_s"] - 1e-9
+    direct = kpi.effort_kpis(s[window], -3.0 * np.exp(-s[window]), 4.5)
+    assert k["resistance_ohm"] == 4.5
+    assert k["effort_window_start_s"] == pytest.approx(TAU * math.log(20), abs=0.01)
+    for key in ("rms_voltage_v", "voltage_tv_per_s", "copper_loss_w"):
+        assert k[key] == pytest.approx(direct[key], rel=0.02)
+
+
+def test_cli_reports_chatter_with_the_rigs_resistance(recording, tmp_path, capsys):
+    out = tmp_path / "k.json"
+    assert _cli([str(recording), "--start", "1", "--rig", "upgraded", "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "RMS voltage" in text and "copper loss" in text
+    data = json.loads(out.read_text())
+    assert data["resistance_ohm"] == pytest.approx(4.5562)  # upgraded.yaml, thesis table 3.2
+    assert data["copper_loss_w"] == pytest.approx(data["rms_voltage_v"] ** 2 / 4.5562)

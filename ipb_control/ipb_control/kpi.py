@@ -16,11 +16,26 @@ For a recovery from an initial deviation ``d0`` of the pendulum from upright
 
 A record in which the pendulum leaves ``fall_deg`` (30 deg, the thesis's
 give-up angle) is reported as fallen, with no settling time.
+
+Chatter and effort (issue 22), over the window from the settling time to
+the end of the record (the pendulum "at rest"), :func:`settled_effort_kpis`:
+
+* **RMS voltage** ``sqrt(mean V^2)`` [V];
+* **total variation per second** ``sum |V_k - V_{k-1}| / T`` [V/s] (a
+  smooth command has little, a command jumping between sign extremes a lot);
+* **sign changes per second** of the command (zero samples skipped) [1/s];
+* **copper loss** ``mean V^2 / R_a`` [W], the armature's resistive loss if
+  the current were ``V / R_a`` (no back-EMF: at rest an upper bound).
 """
 import math
 
 import numpy as np
 from ipb_msgs.errors import IpbError
+
+
+#: Keys of :func:`settled_effort_kpis`.
+EFFORT_KEYS = ("rms_voltage_v", "voltage_tv_per_s", "sign_changes_per_s", "copper_loss_w", "window_s",
+               "effort_window_start_s")
 
 
 class KPIError(IpbError, ValueError):
@@ -131,6 +146,83 @@ def recovery_kpis(t, theta, x, t_u=None, u=None, fall_deg=30.0, band=0.05):
     return out
 
 
+def effort_kpis(t, volts, resistance=None):
+    """RMS, total variation per second, sign changes per second and copper loss of ``volts``.
+
+    Parameters
+    ----------
+    t : array
+        Command times [s] (non-decreasing).
+    volts : array
+        Commanded voltage [V].
+    resistance : float, optional
+        Armature resistance ``R_a`` [ohm] (the rig's ``actuator.resistance``);
+        None leaves the copper loss out.
+
+    Returns
+    -------
+    dict
+        ``rms_voltage_v``, ``voltage_tv_per_s``, ``sign_changes_per_s``,
+        ``copper_loss_w``, ``window_s``.  Rates are None for a window of zero length.
+    """
+    t, v = _clean(t, volts, "effort_kpis")
+    span = float(t[-1] - t[0])
+    nonzero = np.sign(v[v != 0])
+    mean_sq = float(np.mean(v * v))
+    out = {"rms_voltage_v": math.sqrt(mean_sq),
+           "voltage_tv_per_s": float(np.sum(np.abs(np.diff(v)))) / span if span > 0 else None,
+           "sign_changes_per_s": float(np.count_nonzero(nonzero[1:] != nonzero[:-1])) / span if span > 0 else None,
+           "copper_loss_w": None, "window_s": span}
+    if resistance is not None:
+        if not (resistance > 0 and math.isfinite(resistance)):
+            raise KPIError(f"resistance must be a positive number of ohms, got {resistance!r}")
+        out["copper_loss_w"] = mean_sq / float(resistance)
+    return out
+
+
+def settled_effort_kpis(t, volts, x, theta, resistance=None, band=0.05, t_volts=None):
+    """:func:`effort_kpis` over the window after settling (see the module docstring).
+
+    Parameters
+    ----------
+    t : array
+        Sample times [s] of ``x`` and ``theta`` (and of ``volts`` unless ``t_volts``).
+    volts : array
+        Commanded voltage [V].
+    x, theta : array
+        Cart position [m], pendulum angle [rad] (pi upright).
+    resistance : float, optional
+        Armature resistance [ohm] for the copper loss.
+    band : float
+        Settling band as a fraction of the initial deviation.
+    t_volts : array, optional
+        Times [s] of ``volts`` when they differ from ``t``.
+
+    Returns
+    -------
+    dict
+        :func:`effort_kpis` keys plus ``effort_window_start_s`` (settling
+        time after ``t[0]``); all None when the pendulum fell, never settled,
+        or fewer than two commands fall in the window.
+    """
+    k = recovery_kpis(t, theta, x, band=band)
+    none = dict.fromkeys(EFFORT_KEYS)
+    ts = k["settling_time_s"]
+    if ts is None:
+        return none
+    t = np.asarray(t, dtype=float).reshape(-1)
+    tv = t if t_volts is None else np.asarray(t_volts, dtype=float).reshape(-1)
+    v = np.asarray(volts, dtype=float).reshape(-1)
+    if tv.shape != v.shape:
+        raise KPIError("settled_effort_kpis: volts and their times differ in length")
+    keep = (tv >= t[0] + ts) & np.isfinite(v)
+    if np.count_nonzero(keep) < 2:
+        return none
+    out = effort_kpis(tv[keep], v[keep], resistance)
+    out["effort_window_start_s"] = float(ts)
+    return out
+
+
 def targets_for(theta0_deg, small_max_deg=3.0):
     """``(settle_max_s, cart_max_m)`` of the thesis section 2.6.2 targets for a lean of ``theta0_deg``.
 
@@ -178,8 +270,22 @@ def target_ratio(kpis, small_max_deg=3.0):
     return max(ts / settle_max, kpis["peak_cart_excursion_m"] / cart_max, over)
 
 
-def kpis_from_bag(path, topic=None, start=None):
-    """:func:`recovery_kpis` of a recorded run (MCAP, see :mod:`ipb_msgs.bag`).
+def recorded_resistance(status_messages):
+    """Armature resistance [ohm] of the rig in the newest law record on ``/ipb/control/status``, or None."""
+    import json
+
+    for _, msg in reversed(status_messages or []):
+        try:
+            act = (json.loads(msg.data).get("law") or {}).get("rig", {}).get("actuator") or {}
+        except (ValueError, AttributeError):
+            continue
+        if act.get("resistance"):
+            return float(act["resistance"])
+    return None
+
+
+def kpis_from_bag(path, topic=None, start=None, resistance=None):
+    """:func:`recovery_kpis` and :func:`settled_effort_kpis` of a recorded run (MCAP, :mod:`ipb_msgs.bag`).
 
     Parameters
     ----------
@@ -191,6 +297,9 @@ def kpis_from_bag(path, topic=None, start=None):
         Evaluation start [s after the first JointState]; default 0, the
         first sample (``ipb bringup`` holds the plant at its initial state
         until the graph listens, so that is the start of the experiment).
+    resistance : float, optional
+        Armature resistance [ohm] for the copper loss; default: the rig in
+        the controller's law record (``/ipb/control/status``), if recorded.
 
     Windows are chosen on the bag's log times (common to every topic); the
     KPI times use the JointState stamps.
@@ -199,7 +308,7 @@ def kpis_from_bag(path, topic=None, start=None):
     from ipb_msgs.finite import finite_rows
 
     topic = topic or contract.JOINT_STATES
-    data = bag.read_bag(path, [topic, contract.MOTOR_VOLTAGE])
+    data = bag.read_bag(path, [topic, contract.MOTOR_VOLTAGE, contract.CONTROL_STATUS])
     if not data.get(topic):
         raise KPIError(f"{path}: no messages on {topic} (topics: {', '.join(sorted(data)) or 'none'})")
     log_js = np.array([m[0] for m in data[topic]])
@@ -220,6 +329,16 @@ def kpis_from_bag(path, topic=None, start=None):
     t, pos = t[keep][order], pos[keep][order]
     u_window = u[log_u >= t_start] if u.size else None
     out = recovery_kpis(t, pos[:, 1], pos[:, 0], None, u_window)
+    if resistance is None:
+        resistance = recorded_resistance(data.get(contract.CONTROL_STATUS))
+    out["resistance_ohm"] = resistance
+    if u_window is not None and u_window.size >= 2:
+        # the commands' log times on the JointState stamps' clock (they differ under sim time)
+        log_sorted = np.sort(log_js[keep])
+        t_u = np.interp(log_u[log_u >= t_start], log_sorted, np.sort(t))
+        out.update(settled_effort_kpis(t, u_window, pos[:, 0], pos[:, 1], resistance, t_volts=t_u))
+    else:
+        out.update(dict.fromkeys(EFFORT_KEYS))
     out["topic"] = topic
     out["samples"] = int(t.size)
     return out
