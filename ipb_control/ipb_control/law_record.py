@@ -8,7 +8,7 @@ status on ``/ipb/control/status``, republished whenever
     {"controller": "lqr", "reason": "ok", "latched": null, "error": "",
      "law": {"controller": "lqr", "params": {...}, "describe": "lqr (...): ... K = [...]",
              "rig": {...rig as a dict...}, "rate": 500.0, "trigger": "state",
-             "velocity_cutoff_hz": 80.0,
+             "velocity_cutoff_hz": 80.0, "estimator": "kalman", "estimator_options": {...},
              "envelope": {"voltage_limit": 12.0, "stale_periods": 3.0, "deviation_cutoff": 0.52},
              "x_offset": 0.0, "soft_limits": null, "since": 12.346,
              "excitation": {"levels": [0.08, -0.08], "hold": 3.0, "dither": 1.5,
@@ -36,7 +36,8 @@ def loop_record(loop, trigger="timer"):
     e = loop.envelope
     return {"controller": loop.controller_name, "params": dict(loop.params),
             "describe": loop.controller.describe(), "rig": loop.rig.to_dict(), "rate": loop.rate,
-            "trigger": str(trigger), "velocity_cutoff_hz": loop.estimator.cutoff_hz,
+            "trigger": str(trigger), "velocity_cutoff_hz": loop.velocity_cutoff_hz,
+            "estimator": loop.estimator_name, "estimator_options": dict(loop.estimator_options),
             "envelope": {"voltage_limit": e.voltage_limit, "stale_periods": e.stale_periods,
                          "deviation_cutoff": e.deviation_cutoff},
             "x_offset": loop.x_offset, "soft_limits": list(e.soft_limits) if e.soft_limits else None,
@@ -61,6 +62,9 @@ class LawSpec:
         :class:`~ipb_control.envelope.SafetyEnvelope` options.
     velocity_cutoff_hz : float
         Velocity estimate cut-off for JointStates without velocity [Hz].
+    estimator, estimator_options
+        The state estimator (:mod:`ipb_control.estimators`); records without
+        one ran with ``filtered_difference``.
     excitation : dict
         :meth:`Excitation.to_dict` form.
     x_offset : float
@@ -79,6 +83,8 @@ class LawSpec:
     rate: float = None
     envelope: dict = field(default_factory=dict)
     velocity_cutoff_hz: float = 80.0
+    estimator: str = "filtered_difference"
+    estimator_options: dict = field(default_factory=dict)
     excitation: dict = field(default_factory=dict)
     x_offset: float = 0.0
     soft_limits: list = None
@@ -100,6 +106,8 @@ class LawSpec:
         return cls(controller=str(law["controller"]), params=dict(law.get("params") or {}), rig=rig,
                    rate=law.get("rate"), envelope=dict(law.get("envelope") or {}),
                    velocity_cutoff_hz=float(law.get("velocity_cutoff_hz", 80.0)),
+                   estimator=str(law.get("estimator", "filtered_difference")),
+                   estimator_options=dict(law.get("estimator_options") or {}),
                    excitation=dict(law.get("excitation") or {}), x_offset=float(law.get("x_offset", 0.0)),
                    soft_limits=law.get("soft_limits"), since=law.get("since"),
                    describe=str(law.get("describe", "")))
@@ -115,7 +123,7 @@ class LawSpec:
 
         loop = ControlLoop(self.rig or rig, self.controller, self.params, self.rate or rate,
                            dict(self.envelope), self.velocity_cutoff_hz,
-                           Excitation.from_dict(self.excitation))
+                           Excitation.from_dict(self.excitation), self.estimator, dict(self.estimator_options))
         if self.x_offset or self.soft_limits:
             loop.set_calibration(self.x_offset, self.soft_limits)
         return loop

@@ -69,6 +69,8 @@ class ControlLoop:
         options.update(envelope_options or {})
         options.setdefault("voltage_limit", rig.voltage_limit)
         self.envelope = env.SafetyEnvelope(period=1.0 / self.rate, **options)
+        #: Counts changes of the recorded law information (see the module docstring).
+        self.version = 0
         self.velocity_cutoff_hz = float(velocity_cutoff_hz)
         self.set_estimator(estimator, estimator_options)
         self.x_offset = 0.0
@@ -87,8 +89,6 @@ class ControlLoop:
         self.excitation = excitation or Excitation()
         #: Set point [m] and dither [V] of the last tick.
         self.x_ref = self.dither = 0.0
-        #: Counts changes of the recorded law information (see the module docstring).
-        self.version = 0
         #: Newest state stamp [s] when the current law took over (None: before any state).
         self.law_since = None
         self.swap(controller, params, t=None)
@@ -120,6 +120,7 @@ class ControlLoop:
         """
         self.estimator = make_estimator(name, self.rig, self.rate, self.velocity_cutoff_hz, options)
         self.estimator_name, self.estimator_options = str(name), dict(options or {})
+        self.version += 1
 
     def set_calibration(self, x_offset, soft_limits):
         """Apply a calibration: ``x_offset`` [m] added to raw x, ``soft_limits`` (min, max) [m]."""

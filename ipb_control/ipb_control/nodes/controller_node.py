@@ -37,6 +37,9 @@ subscription: one thread wake-up per sample) and the watchdog is a kernel timer;
 priority both run in the loop's thread (see the comment in ``__init__``).  The executor serves
 the rest under the loop's lock.  No DDS entity may be created after the loop started (see
 ``FastLoop.start``).
+``estimator`` selects the state estimator (``filtered_difference`` or ``kalman``,
+:mod:`ipb_control.estimators`); it and its ``estimator_*`` noises may be set at run time: a
+setting whose design fails is refused with the reason and the running estimator kept.
 ``excitation.levels`` / ``.hold`` / ``.dither`` / ``.dither_hold`` / ``.seed``
 (given at start) add set-point steps and a dither (:mod:`ipb_control.excitation`).
 """
@@ -65,6 +68,7 @@ from ..health import LoopHealth
 from ..excitation import Excitation
 from ..law_record import loop_record
 from ..loop import ControlLoop
+from ..estimators import EstimatorError, KALMAN_OPTIONS
 from ..plugin import ControllerError, law_namespace, parameter_specs
 
 STATUS_TOPIC = contract.CONTROL_STATUS
@@ -85,6 +89,17 @@ PARAMETERS = (
     ("stale_periods", 3.0, "input stale after this many control periods without a JointState", True, (0.0, 1e6)),
     ("velocity_cutoff_hz", 80.0, "cut-off of the velocity estimate when JointStates carry none [Hz]", True,
      (0.0, 1e5)),
+    ("estimator", "filtered_difference", "state estimator: filtered_difference or kalman (steady-state Kalman "
+     "filter on the upright model, docs/control.md); set at run time to switch", False, None),
+    ("estimator_process_noise_v", 0.5, "kalman: input disturbance standard deviation [V]", False, None),
+    ("estimator_pivot_noise", 0.1, "kalman: pivot acceleration disturbance standard deviation [rad/s^2]", False,
+     None),
+    ("estimator_cart_noise_m", 0.0, "kalman: cart encoder noise standard deviation [m] (0: one count / sqrt 12)",
+     False, None),
+    ("estimator_angle_noise_rad", 0.0, "kalman: pivot encoder noise standard deviation [rad] "
+     "(0: one count / sqrt 12)", False, None),
+    ("estimator_band_deg", 20.0, "kalman: runs within this angle from upright, the filtered difference "
+     "beyond [deg]", False, None),
     ("wait_for_calibration", False, "command nothing until a calibration result arrives", True, None),
     ("trigger", "timer", "timer: law on the timer; state: law on each JointState arrival", True, None),
     ("internals_every", 5, "publish law demand, envelope reason and state estimate every Nth cycle "
@@ -115,7 +130,8 @@ class ControllerNode(Node):
         if p["voltage_limit"] > 0:
             options["voltage_limit"] = min(p["voltage_limit"], rig.voltage_limit)
         self.loop = ControlLoop(rig, p["controller"], self.law_values(p["controller"]), p["rate"], options,
-                                p["velocity_cutoff_hz"], Excitation.from_dict(self.excitation_params()))
+                                p["velocity_cutoff_hz"], Excitation.from_dict(self.excitation_params()),
+                                p["estimator"], {k: p["estimator_" + k] for k in KALMAN_OPTIONS})
         self.law_declared, self._declaring, self._redeclare_timer = [], False, None
         self.declare_law()
         self.internals, self.cycle = int(p["internals_every"]), 0
@@ -301,6 +317,13 @@ class ControllerNode(Node):
         try:
             if any(n.startswith("excitation.") for n in new):
                 return SetParametersResult(successful=False, reason="excitation.* is read at start only")
+            if any(n == "estimator" or n.startswith("estimator_") for n in new):
+                values = {n: new.get(n, self.get_parameter(n).value)
+                          for n in ["estimator"] + ["estimator_" + k for k in KALMAN_OPTIONS]}
+                self.loop.set_estimator(values["estimator"], {k: values["estimator_" + k] for k in KALMAN_OPTIONS})
+                self.get_logger().info(f"estimator: {self.loop.estimator.describe()}")
+                if set(new) <= set(values):
+                    return SetParametersResult(successful=True)
             if "controller" in new:
                 name = new["controller"]
                 self.loop.swap(name, self.law_values(name), t=self.now())
@@ -317,7 +340,7 @@ class ControllerNode(Node):
                 values = {n[len(prefix):]: self.get_parameter(n).value for n in self.law_declared}
                 self.loop.swap(name, {**values, **tuned}, t=self.now())
             self.get_logger().info(f"controller {name} (re)started: {self.loop.controller.describe()}")
-        except ControllerError as exc:
+        except (ControllerError, EstimatorError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
