@@ -41,7 +41,7 @@ def initial_state(theta0_deg, x0=0.0):
 def run_closed_loop(rig, controller="lqr", params=None, theta0_deg=5.0, duration=5.0, rate=500.0,
                     x0=0.0, state0=None, envelope_options=None, compiled=True, stop_on_trip=True,
                     command_delay=0, excitation=None, estimator="filtered_difference", estimator_options=None,
-                    actuator=None):
+                    actuator=None, plant_rig=None):
     """Simulate ``duration`` [s] of the loop from rest at ``theta0_deg``.
 
     Parameters
@@ -67,9 +67,12 @@ def run_closed_loop(rig, controller="lqr", params=None, theta0_deg=5.0, duration
         the bench is about to receive (a drive's delay or dead band the
         plant stepped sample by sample does not apply itself, e.g.
         :class:`ipb_control.robustness.Actuator`).
+    plant_rig : Rig, optional
+        The rig simulated, when it differs from the one the law and the
+        estimator are designed on (``rig``): a perturbed plant.
     """
     s0 = initial_state(theta0_deg, x0) if state0 is None else np.asarray(state0, dtype=float)
-    bench = SimulatedBench(rig, rate=rate, initial_state=s0, compiled=compiled)
+    bench = SimulatedBench(plant_rig or rig, rate=rate, initial_state=s0, compiled=compiled)
     loop = ControlLoop(rig, controller, params or {}, rate, envelope_options, excitation=excitation,
                        estimator=estimator, estimator_options=estimator_options)
     n = int(round(duration * rate)) + 1
