@@ -110,7 +110,7 @@ def test_missed_samples_are_predicted_with_the_held_command(kf):
     a.update(0.0, y, (math.nan,) * 2, 0.0)
     b.update(0.0, y, (math.nan,) * 2, 0.0)
     out = a.update(3 * DT, y, (math.nan,) * 2, 2.0)
-    s = b._s
+    s = np.array(b._s)
     for _ in range(2):
         s = b.Ad_ @ s + b.Bd_ * 2.0
     prior = b.Ad_ @ s + b.Bd_ * 2.0
@@ -172,3 +172,25 @@ def test_make_estimator_builds_both():
     est = make_estimator("kalman", RIG, 250.0, options={"process_noise_v": 0.2})
     assert est.dt_ == pytest.approx(0.004) and est.process_noise_v == 0.2
     assert "kalman" in est.describe()
+
+
+def test_a_primed_filtered_difference_continues_as_a_warm_one():
+    warm, primed = VelocityEstimator(80.0), VelocityEstimator(80.0)
+    for k in range(10):
+        s = warm.update(k * DT, (0.001 * k, math.pi + 0.002 * k * k), (math.nan,) * 2)
+    primed.prime(9 * DT, (0.001 * 9, math.pi + 0.002 * 81), s[2:])
+    np.testing.assert_array_equal(primed.update(10 * DT, (0.010, math.pi + 0.2), (math.nan,) * 2),
+                                  warm.update(10 * DT, (0.010, math.pi + 0.2), (math.nan,) * 2))
+
+
+def test_leaving_the_band_the_fallback_starts_from_the_filters_rate():
+    """Falling through the band's edge at 2 rad/s: the first fallback rate is near 2, not 0."""
+    est = KalmanEstimator(band_deg=10.0).fit(RIG, DT)
+    omega = 2.0
+    for k in range(200):
+        phi = omega * k * DT
+        s = est.update(k * DT, (0.0, math.pi + phi), (math.nan, math.nan), 0.0)
+        if not est.active:
+            break
+    assert math.degrees(phi) > 10.0
+    assert s[3] == pytest.approx(omega, rel=0.05)

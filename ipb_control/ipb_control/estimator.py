@@ -36,6 +36,19 @@ class VelocityEstimator:
         self._diff = FilteredDifference(self.cutoff_hz, n=2)
         self._t = None
 
+    def prime(self, t, position, rates):
+        """Continue as if the sample at ``t`` [s] had been ``position`` with ``rates`` estimated.
+
+        A hand-over from another estimator: the next :meth:`update` filters
+        from these rates instead of starting at zero.
+        """
+        self.reset()
+        diff = self._diff
+        # FilteredDifference (ipb_msgs.velocity, this project) keeps its last sample and rate here;
+        # tests/test_control_estimators_kalman.py checks a primed filter continues as a warm one.
+        diff._t, diff._q, diff._v = float(t), tuple(float(q) for q in position), tuple(float(v) for v in rates)
+        self._t = float(t)
+
     def update(self, t, position, velocity, u_previous=0.0):
         """State ``[x, theta, x_dot, theta_dot]`` for the sample at stamp ``t`` [s].
 

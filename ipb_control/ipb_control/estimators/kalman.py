@@ -40,10 +40,12 @@ Away from upright
 -----------------
 The linear model is wrong far from upright (swing-up).  Outside
 ``band_deg`` of upright the estimate is the filtered difference
-(:class:`~ipb_control.estimator.VelocityEstimator`, which always runs, so it
-is warm); on entering the band the Kalman state is re-initialised from it
-(positions measured, velocities the filtered difference) and the filter takes
-over from that sample on.
+(:class:`~ipb_control.estimator.VelocityEstimator`).  On entering the band the
+Kalman state is re-initialised from it (positions as measured, rates the
+filtered difference's, warm from the samples outside) and the filter takes
+over from that sample on.  On leaving it, the filtered difference is primed
+with the filter's last rates (it does not run inside the band, which would
+cost as much again), so neither hand-over starts from a zero rate.
 """
 import math
 
@@ -171,9 +173,13 @@ class KalmanEstimator:
         self.Ad_, self.Bd_, self.L_, self.M_, self.P_, self.poles_ = Ad, Bd.reshape(4), L, M, P, E
         self.measurement_variances_ = var
         self.dt_ = float(dt)
-        # one sample as s <- Phi s + Gamma u_prev + M y (the current-estimate update, precomputed)
+        # One sample as s <- Phi s + Gamma u_prev + M y (the current-estimate update, precomputed),
+        # rows of plain floats: numpy's per-call overhead on 4-vectors was most of the cost.
         ImC = np.eye(4) - M @ C
-        self._phi, self._gamma = ImC @ Ad, ImC @ Bd.reshape(4)
+        phi, gamma = ImC @ Ad, ImC @ Bd.reshape(4)
+        self._rows = tuple((*map(float, phi[i]), float(gamma[i]), float(M[i, 0]), float(M[i, 1]))
+                           for i in range(4))
+        self._predict_rows = tuple((*map(float, Ad[i]), float(Bd[i, 0])) for i in range(4))
         self._band = math.radians(band)
         self.fallback_ = VelocityEstimator(self.cutoff_hz)
         self.reset()
@@ -183,7 +189,7 @@ class KalmanEstimator:
         """Forget the state (next sample inside the band re-initialises it)."""
         self.fallback_.reset()
         self._s = None  # posterior [x, phi, x_dot, theta_dot]
-        self._t = None
+        self._t = self._y = None  # stamp [s] and measured [x, theta] of the last sample
         #: True while the last estimate came from the Kalman filter (inside the band).
         self.active = False
 
@@ -193,34 +199,43 @@ class KalmanEstimator:
         ``u_previous`` [V] is the voltage commanded after the previous sample
         (what the motor got since then).
         """
-        fd = self.fallback_.update(t, position, velocity)
-        theta = float(position[1])
+        x, theta = float(position[0]), float(position[1])
         phi = wrap_upright_error(theta)
         if abs(phi) > self._band:
-            self._s, self._t, self.active = None, t, False
-            return fd
-        y0, y1 = float(position[0]), phi
-        if self._s is None or self._t is None or t < self._t:
-            self._s = np.array([y0, y1, fd[2], fd[3]])  # hand-over: positions, filtered-difference rates
-        else:
+            self._leave()
+            self._t = t
+            return self.fallback_.update(t, position, velocity)
+        if self.active and t >= self._t:
             steps = int(round((t - self._t) / self.dt_))
             if steps == 0:  # the same stamp again: nothing new
                 return self._output(theta, phi)
-            if steps > MAX_PREDICT_STEPS:
-                self._s = np.array([y0, y1, fd[2], fd[3]])
-            else:
-                s, u = self._s, float(u_previous) if math.isfinite(u_previous) else 0.0
+            if steps <= MAX_PREDICT_STEPS:
+                s0, s1, s2, s3 = self._s
+                u = float(u_previous) if math.isfinite(u_previous) else 0.0
                 for _ in range(steps - 1):  # samples missed: predict with the held command
-                    s = self.Ad_ @ s + self.Bd_ * u
-                M = self.M_
-                self._s = self._phi @ s + self._gamma * u + M[:, 0] * y0 + M[:, 1] * y1
-        self._t, self.active = t, True
+                    s0, s1, s2, s3 = [a0 * s0 + a1 * s1 + a2 * s2 + a3 * s3 + b * u
+                                      for a0, a1, a2, a3, b in self._predict_rows]
+                self._s = [p0 * s0 + p1 * s1 + p2 * s2 + p3 * s3 + g * u + m0 * x + m1 * phi
+                           for p0, p1, p2, p3, g, m0, m1 in self._rows]
+                self._t, self._y = t, (x, theta)
+                return self._output(theta, phi)
+        # Entering the band, a restart or a long gap: positions as measured, rates from the fallback.
+        self._leave()
+        fd = self.fallback_.update(t, position, velocity)
+        self._s = [x, phi, float(fd[2]), float(fd[3])]
+        self._t, self._y, self.active = t, (x, theta), True
         return self._output(theta, phi)
 
+    def _leave(self):
+        """Hand the rates over to the fallback (it did not run inside the band)."""
+        if self.active:
+            self.fallback_.prime(self._t, self._y, self._s[2:])
+        self._s, self.active = None, False
+
     def _output(self, theta, phi):
-        s = self._s
+        s0, s1, s2, s3 = self._s
         # theta keeps the measurement's turn count: measured angle + (estimated - measured deviation)
-        return np.array([s[0], theta + (s[1] - phi), s[2], s[3]])
+        return np.array([s0, theta + (s1 - phi), s2, s3])
 
     def describe(self):
         """One line: noises and the slowest estimator pole."""
