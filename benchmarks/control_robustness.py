@@ -92,10 +92,47 @@ def fmt(p, spec):
     return "—" if p is None else " / ".join(format(x, spec) for x in p)
 
 
+def summary_row(law, estimator, rows):
+    """The Markdown row of one law and estimator over every plant."""
+    k = sum(r["stable"] for r in rows)
+    lo, hi = wilson(k, len(rows))
+    stable = [r for r in rows if r["stable"]]
+    return (f"| {law} | {estimator} | {k}/{len(rows)} ({100 * k / len(rows):.1f} %) | {100 * lo:.1f}–{100 * hi:.1f} % "
+            f"| {fmt(percentiles(stable, 'settling_time_s'), '.2f')} "
+            f"| {fmt(percentiles(stable, 'peak_cart_excursion_m'), '.3f')} "
+            f"| {fmt(percentiles(stable, 'rms_voltage_v'), '.2f')} | {fmt(percentiles(stable, 'voltage_tv_per_s'), '.0f')} "
+            f"| {fmt(percentiles(stable, 'sign_changes_per_s'), '.0f')} "
+            f"| {fmt(percentiles(stable, 'copper_loss_w'), '.3f')} |")
+
+
+def summarise(paths):
+    """The table of the runs in ``--jsonl`` files (e.g. of runs stopped before the end)."""
+    groups = {}
+    for path in paths:
+        with open(path) as fh:
+            for line in fh:
+                r = json.loads(line)
+                groups.setdefault((r["law"], r["estimator"]), {})[r["plant"]] = r  # one result per plant
+    groups = {key: [runs[i] for i in sorted(runs)] for key, runs in groups.items()}
+    print("| law | estimator | stable | 95 % interval | settling [s] | cart peak [m] | RMS V | TV [V/s] "
+          "| sign changes [1/s] | copper loss [W] |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for (law, estimator), rows in groups.items():
+        print(summary_row(law, estimator, rows))
+    for (law, estimator), rows in groups.items():
+        for r in rows:
+            if not r["stable"]:
+                print(f"{law}/{estimator} unstable: plant #{r['plant']} {r['reason']} (" + ", ".join(
+                    f"{n} {r[n]:.3g}" for n in RANGES) + ")")
+    return 0
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=200, help="plants drawn (default 200)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--first", type=int, default=0,
+                    help="start at this plant (several processes can share one sample; --summarise merges)")
     ap.add_argument("--laws", nargs="+", default=None,
                     help="laws (default lqr pid swingup, and mpc when registered)")
     ap.add_argument("--estimators", nargs="+", default=["kalman"],
@@ -103,7 +140,12 @@ def main(argv=None):
     ap.add_argument("--theta0", type=float, default=5.0, help="upright laws' initial lean [deg] (default 5)")
     ap.add_argument("--duration", type=float, default=8.0, help="seconds per run (swing-up: at least 15)")
     ap.add_argument("--json", metavar="OUT", help="write every run's result as JSON")
+    ap.add_argument("--jsonl", metavar="OUT", help="append each run's result as one JSON line as it finishes")
+    ap.add_argument("--summarise", metavar="JSONL", nargs="+",
+                    help="only print the table of runs already written with --jsonl")
     args = ap.parse_args(argv)
+    if args.summarise:
+        return summarise(args.summarise)
     laws = args.laws or ["lqr", "pid", "swingup"] + [n for n in OPTIONAL_LAWS if n in registered_names()]
     nominal = load_rig("upgraded")
     draws = draw_plants(nominal, args.n, args.seed)
@@ -112,38 +154,32 @@ def main(argv=None):
         print(f"- {name}: {lo:g} .. {hi:g} {how}, {what}; source: {source}")
     results = {}
     t_start = time.monotonic()
+    print()
+    print("| law | estimator | stable | 95 % interval | settling [s] | cart peak [m] | RMS V | TV [V/s] "
+          "| sign changes [1/s] | copper loss [W] |")
+    print("|---|---|---|---|---|---|---|---|---|---|", flush=True)
     for law in laws:
         for estimator in args.estimators:
             rows = []
-            for i, draw in enumerate(draws):
+            for i, draw in enumerate(draws[args.first:], start=args.first):
                 rows.append(run_one(nominal, law, estimator, draw, args.theta0, args.duration))
+                if args.jsonl:
+                    with open(args.jsonl, "a") as fh:
+                        fh.write(json.dumps({"law": law, "estimator": estimator, **draw.factors, **rows[-1]}) + "\n")
                 if (i + 1) % 25 == 0:
                     print(f"  {law}/{estimator}: {i + 1}/{len(draws)} plants, "
                           f"{sum(r['stable'] for r in rows)} stable, {time.monotonic() - t_start:.0f} s",
                           file=sys.stderr, flush=True)
             results[f"{law}/{estimator}"] = rows
-    print()
-    print("| law | estimator | stable | 95 % interval | settling [s] | cart peak [m] | RMS V | TV [V/s] "
-          "| sign changes [1/s] | copper loss [W] |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    for key, rows in results.items():
-        law, estimator = key.split("/", 1)
-        k = sum(r["stable"] for r in rows)
-        lo, hi = wilson(k, len(rows))
-        stable = [r for r in rows if r["stable"]]
-        print(f"| {law} | {estimator} | {k}/{len(rows)} ({100 * k / len(rows):.1f} %) | {100 * lo:.1f}–{100 * hi:.1f} % "
-              f"| {fmt(percentiles(stable, 'settling_time_s'), '.2f')} "
-              f"| {fmt(percentiles(stable, 'peak_cart_excursion_m'), '.3f')} "
-              f"| {fmt(percentiles(stable, 'rms_voltage_v'), '.2f')} | {fmt(percentiles(stable, 'voltage_tv_per_s'), '.0f')} "
-              f"| {fmt(percentiles(stable, 'sign_changes_per_s'), '.0f')} | {fmt(percentiles(stable, 'copper_loss_w'), '.3f')} |")
+            print(summary_row(law, estimator, rows), flush=True)
     print("(KPI cells: 5 % / 50 % / 95 % over the stable runs)")
+    factors = {d.index: d.factors for d in draws}
     for key, rows in results.items():
         failed = [r for r in rows if not r["stable"]]
         if failed:
-            worst = {d.index: d.factors for d in draws}
             print(f"{key} unstable plants: " + "; ".join(
-                f"#{r['plant']} {r['reason']} (" + ", ".join(f"{n} {v:.3g}" for n, v in worst[r['plant']].items()) + ")"
-                for r in failed[:8]) + (" ..." if len(failed) > 8 else ""))
+                f"#{r['plant']} {r['reason']} (" + ", ".join(f"{n} {v:.3g}" for n, v in factors[r['plant']].items())
+                + ")" for r in failed[:8]) + (" ..." if len(failed) > 8 else ""))
     print(f"({time.monotonic() - t_start:.0f} s)")
     if args.json:
         with open(args.json, "w") as fh:

@@ -6,9 +6,9 @@ Usage::
     python benchmarks/controller_internals_cost.py --every 5 --estimators filtered_difference kalman --repeat 3
 
 For each (``internals_every``, ``estimator``) pair: the plant and an LQR controller (upgraded rig,
-500 Hz) run as separate processes on loopback DDS (own domain); after 12 s of start-up the CPU
-time of each process over ``--seconds`` is reported as a percentage of one core and, for the
-controller, as CPU per control cycle.  ``--repeat`` alternates the settings that many times, so
+500 Hz) run as separate processes on loopback DDS (own domain); ``--warmup`` s after the start,
+the CPU time of each process over ``--seconds`` is reported as a percentage of one core and, for
+the controller, as CPU per control cycle at the nominal rate.  ``--repeat`` alternates the settings that many times, so
 a change of the machine's load hits both alike; the end line gives each setting's median and
 the ratio to the first.  The machine's load is printed too: the numbers only compare the
 settings within one run.
@@ -31,13 +31,13 @@ def cpu(p):
     return t.user + t.system + sum(c.cpu_times().user + c.cpu_times().system for c in p.children(recursive=True))
 
 
-def measure(every, estimator, seconds, domain):
+def measure(every, estimator, seconds, domain, warmup=12.0):
     """``{executable: share of a core}`` of the plant and the controller over ``seconds``."""
     nodes = [NodeSpec("ipb_sim", "plant", {"rig": "upgraded", "initial_state": [0.0, 3.19, 0.0, 0.0]}),
              NodeSpec("ipb_control", "controller", {"rig": "upgraded", "controller": "lqr", "rate": RATE,
                                                     "internals_every": every, "estimator": estimator})]
     with Graph(nodes, domain_id=domain, log_dir=None) as graph:
-        time.sleep(12.0)
+        time.sleep(warmup)
         procs = {s.executable: psutil.Process(p.pid) for s, p, _ in graph.procs}
         c0, t0 = {k: cpu(p) for k, p in procs.items()}, time.monotonic()
         time.sleep(seconds)
@@ -51,6 +51,9 @@ def main():
     ap.add_argument("--estimators", nargs="+", default=["filtered_difference"])
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--warmup", type=float, default=12.0,
+                    help="seconds from start before measuring (more on a loaded machine: the controller's "
+                         "start-up took 16 s at load 35)")
     args = ap.parse_args()
     domain = 150 + os.getpid() % 50
     print(f"load average {os.getloadavg()[0]:.1f}, {os.cpu_count()} cores")
@@ -58,7 +61,7 @@ def main():
     shares = {s: [] for s in settings}
     for r in range(args.repeat):
         for every, estimator in settings:
-            share = measure(every, estimator, args.seconds, domain)
+            share = measure(every, estimator, args.seconds, domain, args.warmup)
             ctrl = next(v for k, v in share.items() if "control" in k)
             shares[(every, estimator)].append(ctrl)
             print(f"[{r + 1}] internals_every={every} estimator={estimator}: " + ", ".join(

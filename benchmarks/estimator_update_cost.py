@@ -1,9 +1,16 @@
-"""CPU per estimator update in one process: filtered difference against Kalman, and the machine's floor.
+"""CPU per control cycle in one process: filtered difference against Kalman, and the machine's floor.
 
-Each estimator's ``update`` runs on the same recorded-like samples (quantised positions of a
-2 Hz, 1 deg oscillation about upright, 500 Hz) ``--n`` times, alternating the estimators
-``--repeat`` times; reported: the median time per call and its ratio to the filtered
-difference, and to the machine's floor (a Python function call returning its argument).
+Two measures, each run ``--repeat`` times alternating the estimators so a change of the machine's
+load hits both alike, as process CPU time (``time.process_time``: what the cycle costs, not how
+long it waited for a core):
+
+* the estimator's ``update`` alone, on quantised positions of a 2 Hz, 1 deg oscillation about
+  upright at 500 Hz;
+* a whole cycle of the controller node's logic without ROS, ``ControlLoop.on_state`` + ``tick``
+  with the ``lqr`` law on the upgraded rig (what the node runs per JointState besides DDS).
+
+Reported: the median CPU per call, its ratio to the filtered difference, and to the machine's
+floor (a Python call returning its argument).
 
 Usage: ``python benchmarks/estimator_update_cost.py [--n 20000] [--repeat 5]``.
 """
@@ -13,14 +20,26 @@ import statistics
 import time
 
 from ipb_control.estimators import make_estimator
+from ipb_control.loop import ControlLoop
 from ipb_msgs.rig import load_rig
+
+ESTIMATORS = ("filtered_difference", "kalman")
 
 
 def per_call(fn, samples):
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for t, pos in samples:
         fn(t, pos)
-    return (time.perf_counter() - t0) / len(samples)
+    return (time.process_time() - t0) / len(samples)
+
+
+def loop_cycle(loop):
+    nan2 = [math.nan, math.nan]
+
+    def cycle(t, pos):
+        loop.on_state(t, pos, nan2)
+        loop.tick(t)
+    return cycle
 
 
 def main():
@@ -33,16 +52,21 @@ def main():
     samples = [(k / 500.0, (0.0, math.pi + step * round(math.radians(1.0) * math.sin(4 * math.pi * k / 500.0) / step)))
                for k in range(args.n)]
     nan2 = (math.nan, math.nan)
-    times = {"floor": [], "filtered_difference": [], "kalman": []}
+    times = {"floor": []}
+    times.update({f"update {n}": [] for n in ESTIMATORS})
+    times.update({f"cycle {n}": [] for n in ESTIMATORS})
     for _ in range(args.repeat):
         times["floor"].append(per_call(lambda t, pos: pos, samples))
-        for name in ("filtered_difference", "kalman"):
+        for name in ESTIMATORS:
             est = make_estimator(name, rig, 500.0)
-            times[name].append(per_call(lambda t, pos, e=est: e.update(t, pos, nan2, 0.5), samples))
+            times[f"update {name}"].append(per_call(lambda t, pos, e=est: e.update(t, pos, nan2, 0.5), samples))
+            times[f"cycle {name}"].append(per_call(loop_cycle(ControlLoop(rig, "lqr", {}, 500.0, estimator=name)),
+                                                   samples))
     med = {k: statistics.median(v) for k, v in times.items()}
     for k, v in med.items():
-        print(f"{k}: {1e6 * v:.2f} us per call ({v / med['floor']:.0f}x the floor, "
-              f"{v / med['filtered_difference']:.2f}x the filtered difference)")
+        base = med[f"{k.split()[0]} filtered_difference"] if k != "floor" else v
+        print(f"{k}: {1e6 * v:.2f} us CPU per call ({v / med['floor']:.0f}x the floor, {v / base:.2f}x the "
+              f"filtered difference's)")
 
 
 if __name__ == "__main__":

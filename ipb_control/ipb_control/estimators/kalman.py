@@ -119,7 +119,7 @@ class KalmanEstimator:
 
     name = "kalman"
 
-    def __init__(self, process_noise_v=0.5, pivot_noise=1.0, cart_noise_m=0.0, angle_noise_rad=0.0,
+    def __init__(self, process_noise_v=0.5, pivot_noise=0.1, cart_noise_m=0.0, angle_noise_rad=0.0,
                  band_deg=20.0, cutoff_hz=80.0):
         self.process_noise_v = process_noise_v
         self.pivot_noise = pivot_noise

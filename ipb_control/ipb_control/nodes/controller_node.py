@@ -89,8 +89,8 @@ PARAMETERS = (
     ("stale_periods", 3.0, "input stale after this many control periods without a JointState", True, (0.0, 1e6)),
     ("velocity_cutoff_hz", 80.0, "cut-off of the velocity estimate when JointStates carry none [Hz]", True,
      (0.0, 1e5)),
-    ("estimator", "filtered_difference", "state estimator: filtered_difference or kalman (steady-state Kalman "
-     "filter on the upright model, docs/control.md); set at run time to switch", False, None),
+    ("estimator", "kalman", "state estimator: kalman (steady-state Kalman filter on the upright model, "
+     "docs/control.md) or filtered_difference; set at run time to switch", False, None),
     ("estimator_process_noise_v", 0.5, "kalman: input disturbance standard deviation [V]", False, None),
     ("estimator_pivot_noise", 0.1, "kalman: pivot acceleration disturbance standard deviation [rad/s^2]", False,
      None),
