@@ -8,15 +8,22 @@ time (5 %), peak cart excursion; chatter after settling from 2 deg
 (:func:`ipb_control.kpi.settled_effort_kpis`, R_a of the rig).  ``--delay N`` adds N samples of
 command delay (the graph's transport).  Prints a Markdown table.
 
-Usage: ``python benchmarks/control_estimator_tuning.py [--delay 0] [--quick]``.
+``--swingup`` instead runs the swing-up law from hanging (3 deg off, 15 s) with each estimator:
+the time it first comes within 5 deg of upright, and the command's RMS and total variation over
+its last 3 s (the hand-over between the estimators is on that path).
+
+Usage: ``python benchmarks/control_estimator_tuning.py [--delay 0] [--quick] [--swingup]``.
 """
 import argparse
 import itertools
+import math
 import sys
 import time
 
+import numpy as np
+
 from ipb_control.closed_loop import run_closed_loop
-from ipb_control.kpi import recovery_kpis, settled_effort_kpis
+from ipb_control.kpi import effort_kpis, recovery_kpis, settled_effort_kpis
 from ipb_msgs.rig import load_rig
 
 #: LQR weights tried: the rig's preset (Bryson 0.2 m / 0.05 rad / 12 V), the law's generic default
@@ -37,6 +44,23 @@ def case(rig, params, estimator, options, theta0, delay):
     return k, e
 
 
+def swingup(rig):
+    print("| estimator | first within 5° of upright [s] | max deviation, last 2 s [°] | RMS V, last 3 s "
+          "| TV [V/s], last 3 s |")
+    print("|---|---|---|---|---|")
+    for estimator in ("filtered_difference", "kalman"):
+        run = run_closed_loop(rig, "swingup", {}, state0=[0.0, math.radians(3.0), 0.0, 0.0], duration=15.0,
+                              estimator=estimator)
+        dev = np.degrees(np.remainder(run.state[:, 1], 2 * math.pi) - math.pi)
+        up = np.flatnonzero(np.abs(dev) < 5.0)
+        tail = run.t >= run.t[-1] - 3.0
+        e = effort_kpis(run.t[tail], run.u[tail])
+        print(f"| {estimator} | {fmt(run.t[up[0]] if up.size else None, '.2f')} "
+              f"| {np.max(np.abs(dev[run.t >= run.t[-1] - 2.0])):.3f} | {e['rms_voltage_v']:.3f} "
+              f"| {e['voltage_tv_per_s']:.1f} |", flush=True)
+    return 0
+
+
 def fmt(v, spec):
     return "—" if v is None else format(v, spec)
 
@@ -45,8 +69,11 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--delay", type=int, default=0, help="extra samples of command delay (default 0)")
     ap.add_argument("--quick", action="store_true", help="the preset weights only")
+    ap.add_argument("--swingup", action="store_true", help="the swing-up from hanging with each estimator")
     args = ap.parse_args(argv)
     rig = load_rig("upgraded")
+    if args.swingup:
+        return swingup(rig)
     rows = [(w, p, "filtered_difference", {}) for w, p in WEIGHTS]
     rows += [(w, p, "kalman", {"process_noise_v": sv, "pivot_noise": sp})
              for (w, p), sv, sp in itertools.product(WEIGHTS, PROCESS_V, PIVOT)]

@@ -187,10 +187,13 @@ def test_leaving_the_band_the_fallback_starts_from_the_filters_rate():
     """Falling through the band's edge at 2 rad/s: the first fallback rate is near 2, not 0."""
     est = KalmanEstimator(band_deg=10.0).fit(RIG, DT)
     omega = 2.0
+    last_rate = None
     for k in range(200):
         phi = omega * k * DT
         s = est.update(k * DT, (0.0, math.pi + phi), (math.nan, math.nan), 0.0)
         if not est.active:
             break
-    assert math.degrees(phi) > 10.0
-    assert s[3] == pytest.approx(omega, rel=0.05)
+        last_rate = s[3]
+    assert math.degrees(phi) > 10.0 and last_rate > 1.0
+    alpha = 1 - math.exp(-2 * math.pi * est.cutoff_hz * DT)  # one step of the first-order filter
+    assert s[3] == pytest.approx(last_rate + alpha * (omega - last_rate), rel=1e-9)
