@@ -17,8 +17,10 @@ import math
 
 import numpy as np
 
+from .daq_emulator_faults import FaultedHardware, FaultSpec
 from .plant import Plant
 from .sensors import Encoders, LimitSwitches
+from ipb_msgs.rig import load_rig
 
 from ipb_daq import firmware_model as fm
 from ipb_daq import protocol as P
@@ -111,12 +113,24 @@ class FirmwareEmulator:
         Keep the plant frozen at ``initial_state`` until the first valid
         SET_VOLTAGE, like a hand holding the pendulum until the controller
         runs (the graph's processes start seconds apart).
+    faults : FaultSpec, optional
+        Wiring and hardware faults (:mod:`ipb_sim.daq_emulator_faults`);
+        ``rig`` stays what the host believes, the plant runs the faulted
+        hardware (hidden motor constants).
+    compiled : bool
+        Integrate with the numba plant (fast in-process benches; the pty
+        emulator uses the pure-Python plant, which starts at once).
     """
 
     def __init__(self, rig="thesis", initial_state=(0.0, 0.0, 0.0, 0.0), supply_voltage=None,
-                 cart_zero_counts=0, edge_capacity=None, now_us=0, hold_until_command=False):
-        self.plant = Plant(rig, compiled=False)
-        self.rig = self.plant.rig
+                 cart_zero_counts=0, edge_capacity=None, now_us=0, hold_until_command=False,
+                 faults=None, compiled=False):
+        self.faults = faults or FaultSpec()
+        host_rig = load_rig(rig)
+        self.plant = Plant(self.faults.true_rig(host_rig), compiled=compiled)
+        self.rig = host_rig
+        self.hardware = FaultedHardware(self.faults, host_rig)
+        self.hand = None          # pendulum angle a hand holds [rad], None: free
         self.state = np.asarray(initial_state, dtype=float).copy()
         self.plant._state(self.state)
         self.supply = float(supply_voltage or self.rig.voltage_limit)
@@ -144,12 +158,26 @@ class FirmwareEmulator:
     def _counts(self):
         q = self.plant.measure(np.array([self.t]),
                                self.state[None, :])[0]
-        c = self.encoders.counts(q)
-        return int(c[0]) + self.cart_zero, int(c[1])
+        c, p = self.hardware.counts(q[0] / self.encoders.x_step, q[1] / self.encoders.theta_step)
+        return c + self.cart_zero, p
 
     def _pressed(self):
-        left, right = self.switches.pressed(self.state[0])
+        left, right = self.hardware.pressed(*self.switches.pressed(self.state[0]))
         return (fm.LIMIT_LEFT if left else 0) | (fm.LIMIT_RIGHT if right else 0)
+
+    def hold_pendulum(self, theta):
+        """A hand holds the pendulum still at ``theta`` [rad] (None: let go)."""
+        self.hand = None if theta is None else float(theta)
+        if self.hand is not None:
+            self.state[1], self.state[3] = self.hand, 0.0
+
+    def _belt_force(self):
+        act = self.plant.rig.actuator or {}
+        if act.get("type") != "dc_motor":
+            return 0.0
+        kt, kb, res, dm, r = (act[k] for k in ("torque_constant", "back_emf_constant", "resistance",
+                                               "damping", "pulley_radius"))
+        return kt / (res * r) * self.voltage - (kt * kb / res + dm) / r ** 2 * self.state[2]
 
     def receive(self, data, now_us):
         """Bytes from the host arriving at firmware time ``now_us``."""
@@ -167,8 +195,8 @@ class FirmwareEmulator:
     def terminal_voltage(self, out):
         """Average armature voltage [V] for driver output ``out``."""
         if out.brake == 0 and out.duty != 0:
-            return out.duty / fm.DUTY_MAX * self.supply
-        act = self.rig.actuator or {}
+            return self.hardware.drive_voltage(out.duty / fm.DUTY_MAX * self.supply)
+        act = self.plant.rig.actuator or {}
         if act.get("type") != "dc_motor":
             return 0.0
         emf = act["back_emf_constant"] * self.state[2] / act["pulley_radius"]
@@ -192,6 +220,9 @@ class FirmwareEmulator:
             u = self.terminal_voltage(self.safety.output())
             self.voltage = max(-self.plant.u_limit, min(self.plant.u_limit, u))
             self.state = self.plant.step(self.state, self.voltage, dt)
+            if self.hand is not None:
+                self.state[1], self.state[3] = self.hand, 0.0
+            self.hardware.belt_force(self._belt_force())
             self.t += dt
         cart, pend = self._counts()
         self.edges.refill(dt)

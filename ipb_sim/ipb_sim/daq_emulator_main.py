@@ -26,6 +26,7 @@ import tty
 from dataclasses import asdict, dataclass
 
 from .daq_emulator import EmulatorError, FirmwareEmulator
+from .daq_emulator_faults import parse_faults
 
 
 class PtyEndpoint:
@@ -72,6 +73,43 @@ class PtyEndpoint:
                 os.close(fd)
             except OSError:
                 pass
+
+
+class HandFifo:
+    """A named pipe through which a test or ``ipb bench check --hand-fifo`` moves the emulated hand.
+
+    Each line is ``hold RAD`` (hold the pendulum still at RAD) or ``release``.
+    """
+
+    def __init__(self, path, emulator):
+        self.path, self.emulator = path, emulator
+        if os.path.exists(path):
+            os.unlink(path)
+        os.mkfifo(path)
+        self.fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+        self._buf = b""
+
+    def poll(self):
+        try:
+            data = os.read(self.fd, 4096)
+        except (BlockingIOError, OSError):
+            return
+        self._buf += data
+        while b"\n" in self._buf:
+            line, self._buf = self._buf.split(b"\n", 1)
+            words = line.decode("ascii", "replace").split()
+            if words[:1] == ["hold"] and len(words) == 2:
+                try:
+                    self.emulator.hold_pendulum(float(words[1]))
+                except ValueError:
+                    pass
+            elif words[:1] == ["release"]:
+                self.emulator.hold_pendulum(None)
+
+    def close(self):
+        os.close(self.fd)
+        if os.path.exists(self.path):
+            os.unlink(self.path)
 
 
 def wall_us():
@@ -126,7 +164,7 @@ class RunStats:
 
 
 def run(emulator, endpoint, rate=1000.0, duration=0.0, stop=lambda: False, max_burst_s=0.02,
-        lateness=None):
+        lateness=None, time_scale=1.0, poll=None):
     """Serve ``emulator`` on ``endpoint`` until ``duration`` [s] (0: forever) or ``stop()``.
 
     Sample ``i`` is stamped ``t0 + i / rate`` on the emulator's firmware clock,
@@ -137,16 +175,19 @@ def run(emulator, endpoint, rate=1000.0, duration=0.0, stop=lambda: False, max_b
     together, the samples are late but none is skipped and no sequence gap
     appears).  A burst used to be 200 ms of physics with only the commands
     queued before it: the firmware watchdog (50 ms) tripped inside the burst
-    while the bridge was commanding (issue 11).  Returns a :class:`RunStats`.
+    while the bridge was commanding (issue 11).  ``time_scale`` emulated
+    seconds pass per wall second (``duration`` is wall time); ``poll()``, if
+    given, runs before each burst (the hand FIFO).  Returns a :class:`RunStats`.
     """
-    period = 1.0 / rate
+    period = 1.0 / rate / time_scale  # wall seconds per sample
+    stamp_period = 1.0 / rate         # firmware seconds per sample
     stats = RunStats(rate=float(rate))
     start = wall_start = time.monotonic()
     t0_us = wall_us()
     emulator.rebase(t0_us)
     index = 0
     max_burst = max(1, int(max_burst_s * rate))
-    end_index = math.ceil(duration * rate - 1e-9) if duration > 0 else None
+    end_index = math.ceil(duration / period - 1e-9) if duration > 0 else None
     try:
         while not stop() and (end_index is None or index < end_index):
             wake = start + index * period
@@ -163,8 +204,10 @@ def run(emulator, endpoint, rate=1000.0, duration=0.0, stop=lambda: False, max_b
                 due = max_burst
             if end_index is not None:  # a burst after a stall must not run past the end
                 due = min(due, end_index - index)
+            if poll is not None:
+                poll()
             for _ in range(due):
-                t_us = (t0_us + round(index * period * 1e6)) & 0xFFFFFFFF
+                t_us = (t0_us + round(index * stamp_period * 1e6)) & 0xFFFFFFFF
                 data = endpoint.read()
                 if data:
                     emulator.receive(data, t_us)
@@ -208,6 +251,12 @@ def parse_args(argv):
     ap.add_argument("--hold-until-command", action="store_true",
                     help="freeze the plant until the first SET_VOLTAGE (pendulum held by hand)")
     ap.add_argument("--stats-file", default="", help="write the run's counts here as JSON at exit")
+    ap.add_argument("--fault", default="", help="wiring/hardware faults to inject, e.g. "
+                    "swap_pendulum_encoder,belt_slip=8N, or a YAML file (ipb_sim.daq_emulator_faults)")
+    ap.add_argument("--time-scale", type=float, default=1.0,
+                    help="emulated seconds per wall second (>1: faster than real time)")
+    ap.add_argument("--hand-fifo", default="",
+                    help="create a FIFO here; lines 'hold RAD' / 'release' move the emulated hand")
     ap.add_argument("--ros-args", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     for name, value in ros_parameters(args.ros_args).items():
@@ -232,10 +281,15 @@ def main(argv=None):
     if not 0 < args.rate <= 5000:
         print("ipb_sim emulator: error: --rate must be in (0, 5000] Hz", file=sys.stderr)
         return 2
+    if not 0 < args.time_scale <= 20:
+        print("ipb_sim emulator: error: --time-scale must be in (0, 20]", file=sys.stderr)
+        return 2
     try:
         emu = FirmwareEmulator(args.rig, args.initial_state, args.supply_voltage or None,
                                edge_capacity=args.edge_capacity or None, now_us=wall_us(),
-                               hold_until_command=args.hold_until_command)
+                               hold_until_command=args.hold_until_command,
+                               faults=parse_faults(args.fault))
+        hand = HandFifo(args.hand_fifo, emu) if args.hand_fifo else None
     except (EmulatorError, ValueError, OSError) as exc:
         print(f"ipb_sim emulator: error: {exc}", file=sys.stderr)
         return 2
@@ -247,9 +301,12 @@ def main(argv=None):
           + (f" (link {args.link})" if args.link else ""), flush=True)
     late = Lateness()
     try:
-        stats = run(emu, endpoint, args.rate, args.duration, stop=lambda: bool(stopping), lateness=late)
+        stats = run(emu, endpoint, args.rate, args.duration, stop=lambda: bool(stopping), lateness=late,
+                    time_scale=args.time_scale, poll=hand.poll if hand else None)
     finally:
         endpoint.close()
+        if hand:
+            hand.close()
     print(f"ipb_sim emulator: {stats.describe()}, {endpoint.dropped_bytes} bytes dropped, "
           f"{emu.rx.stats.frames_ok} commands, rx_bad {emu.rx_bad}, write lateness "
           f"p50 {late.percentile(50) * 1e6:.0f} us p99 {late.percentile(99) * 1e6:.0f} us", flush=True)
