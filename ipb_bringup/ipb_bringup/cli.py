@@ -37,6 +37,7 @@ COMMANDS = {
     "compare": "ipb_vision.cli_compare",
     "vision-calibrate": "ipb_vision.cli_calibrate",
     "daq-monitor": "ipb_daq.cli_daq_monitor",
+    "bench": "ipb_daq.bench_check.cli",
     "view": "ipb_bringup.cli_view",
 }
 

@@ -74,6 +74,12 @@ class EdgeDecoder:
         """The encoder shaft is now at ``count`` [x4 counts]."""
         count = int(count)
         steps = count - self.true_count
+        if self.budget.capacity is None:
+            # every edge is served: each transition is a legal +-1, so the decoder lands exactly here
+            self.decoder.count += steps
+            self.decoder.state = fm.quadrature_state(count)
+            self.true_count = count
+            return
         direction = 1 if steps > 0 else -1
         n = abs(steps)
         served = self.budget.take(n)
@@ -128,6 +134,8 @@ class FirmwareEmulator:
         self.faults = faults or FaultSpec()
         host_rig = load_rig(rig)
         self.plant = Plant(self.faults.true_rig(host_rig), compiled=compiled)
+        if compiled:
+            self.plant.compile()
         self.rig = host_rig
         self.hardware = FaultedHardware(self.faults, host_rig)
         self.hand = None          # pendulum angle a hand holds [rad], None: free
@@ -167,9 +175,36 @@ class FirmwareEmulator:
 
     def hold_pendulum(self, theta):
         """A hand holds the pendulum still at ``theta`` [rad] (None: let go)."""
+        self._hand_plan = []
         self.hand = None if theta is None else float(theta)
         if self.hand is not None:
             self.state[1], self.state[3] = self.hand, 0.0
+
+    #: What the emulated student's hand does for each bench-check prompt:
+    #: (seconds, from, to) moves relative to the hanging rest angle, then let go.
+    HAND_ACTIONS = {"turn": ((2.0, 0.0, 2 * math.pi), (0.5, 2 * math.pi, 2 * math.pi)),
+                    "lift": ((1.0, 0.0, math.pi / 2), (0.3, math.pi / 2, math.pi / 2)),
+                    "stop": ((0.3, 0.0, 0.0),)}
+
+    def hand_do(self, action):
+        """Play a hand action of :attr:`HAND_ACTIONS` over the next emulated seconds."""
+        if action not in self.HAND_ACTIONS:
+            raise EmulatorError(f"unknown hand action {action!r} (known: {', '.join(self.HAND_ACTIONS)})")
+        rest = 2 * math.pi * round(self.state[1] / (2 * math.pi))
+        self._hand_plan = [(d, rest + a, rest + b) for d, a, b in self.HAND_ACTIONS[action]]
+        self._hand_elapsed = 0.0
+
+    def _hand_step(self, dt):
+        if not getattr(self, "_hand_plan", None):
+            return
+        self._hand_elapsed += dt
+        while self._hand_plan and self._hand_elapsed >= self._hand_plan[0][0]:
+            self._hand_elapsed -= self._hand_plan.pop(0)[0]
+        if not self._hand_plan:
+            self.hand = None
+            return
+        d, a, b = self._hand_plan[0]
+        self.hand = a + (b - a) * self._hand_elapsed / d
 
     def _belt_force(self):
         act = self.plant.rig.actuator or {}
@@ -220,6 +255,7 @@ class FirmwareEmulator:
             u = self.terminal_voltage(self.safety.output())
             self.voltage = max(-self.plant.u_limit, min(self.plant.u_limit, u))
             self.state = self.plant.step(self.state, self.voltage, dt)
+            self._hand_step(dt)
             if self.hand is not None:
                 self.state[1], self.state[3] = self.hand, 0.0
             self.hardware.belt_force(self._belt_force())

@@ -78,7 +78,8 @@ class PtyEndpoint:
 class HandFifo:
     """A named pipe through which a test or ``ipb bench check --hand-fifo`` moves the emulated hand.
 
-    Each line is ``hold RAD`` (hold the pendulum still at RAD) or ``release``.
+    Each line is ``hold RAD`` (hold the pendulum still at RAD), ``release``, or
+    ``do ACTION`` (a scripted hand move, :attr:`FirmwareEmulator.HAND_ACTIONS`).
     """
 
     def __init__(self, path, emulator):
@@ -105,6 +106,8 @@ class HandFifo:
                     pass
             elif words[:1] == ["release"]:
                 self.emulator.hold_pendulum(None)
+            elif words[:1] == ["do"] and len(words) == 2 and words[1] in self.emulator.HAND_ACTIONS:
+                self.emulator.hand_do(words[1])
 
     def close(self):
         os.close(self.fd)
