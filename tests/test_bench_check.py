@@ -51,11 +51,20 @@ def test_check_names_the_fault(healthy, reversed_motor):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("fault", ["belt_slip=8N", "swap_cart_encoder", "swap_pendulum_encoder,pendulum_cpr=8192", "cart_cpr=8192",
-                                   "deadband=1.5V", "stuck_limit=right", "dead_limit=left",
-                                   "swap_limits,dead_limit=left"])
+                                   "deadband=1.5V", "stuck_limit=right", "dead_limit=left"])
 def test_check_names_the_fault_slow(fault):
     bench, _ = check(fault)
     assert bench.faults() == parse_faults(fault).names()
+
+
+@pytest.mark.slow
+def test_a_fault_that_masks_another_says_so():
+    # swapped inputs: the firmware will not let the cart off the +x switch, so the dead -x one is never reached
+    bench, _ = check("swap_limits,dead_limit=left")
+    assert bench.faults() == ["swap_limits"]
+    limits = next(r for r in bench.results if r.name == "limit_switches")
+    assert limits.measured["at_minus_x"] == "not reached" and "push the cart off" in limits.measured["note"]
+    assert next(r for r in bench.results if r.name == "track_length").status == "SKIP"
 
 
 def test_healthy_bench_facts(healthy):
@@ -147,7 +156,7 @@ def test_cli_on_the_pty_emulator_with_its_hand(tmp_path, capsys):
     hand = HandFifo(fifo, emu)
     stop = threading.Event()
     feeder = threading.Thread(target=run, args=(emu, ep), kwargs=dict(duration=300.0, stop=stop.is_set,
-                                                                      poll=hand.poll, time_scale=2.0))
+                                                                      poll=hand.poll))
     feeder.start()
     try:
         code = ipb_main(["bench", "check", "--port", link, "--rig", "upgraded", "--out", str(tmp_path / "out"),

@@ -38,6 +38,7 @@ COMMANDS = {
     "vision-calibrate": "ipb_vision.cli_calibrate",
     "daq-monitor": "ipb_daq.cli_daq_monitor",
     "bench": "ipb_daq.bench_check.cli",
+    "identify": "ipb_sim.identify.cli",
     "view": "ipb_bringup.cli_view",
 }
 

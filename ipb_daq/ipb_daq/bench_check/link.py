@@ -43,7 +43,7 @@ class SerialBenchLink(BenchLink):
     def __init__(self, port, baud=1_000_000):
         self.name = port
         try:
-            self._serial = serial.Serial(port, baud, timeout=0.005, write_timeout=0.05)
+            self._serial = serial.Serial(port, baud, timeout=0.005, write_timeout=0.5)
             self._serial.reset_input_buffer()
         except (serial.SerialException, OSError, ValueError) as exc:
             raise BenchLinkError(f"cannot open {port}: {exc}") from None

@@ -50,7 +50,7 @@ class BenchSession:
         self._t0_us = None
         self._last_us = None
         self._wrap = 0
-        self._cols = {k: [] for k in ("t", "cart", "pend", "flags", "limit_count", "u")}
+        self._cols = {k: [] for k in ("t", "cart", "pend", "flags", "limit_count", "u", "duty")}
         self.last = None      # last Telemetry
         self.wall_start = time.monotonic()
         self.bench_time_by_phase = {}
@@ -83,7 +83,8 @@ class BenchSession:
         self.t = (us - self._t0_us) * 1e-6
         self.last = tel
         for key, value in (("t", self.t), ("cart", tel.count_cart), ("pend", tel.count_pend),
-                           ("flags", tel.flags), ("limit_count", tel.limit_count), ("u", self.volts)):
+                           ("flags", tel.flags), ("limit_count", tel.limit_count), ("u", self.volts),
+                           ("duty", tel.duty)):
             self._cols[key].append(value)
 
     # --- public ------------------------------------------------------------------
@@ -152,7 +153,8 @@ class BenchSession:
                     reason = "limit"
                     break
                 v = max(-self.supply, min(self.supply, float(func(rel))))
-                if v != self.volts or self.t - sent >= self.keepalive_s:
+                # a changing profile is sent at most every 4 ms, a constant one as the keep-alive
+                if (v != self.volts and self.t - sent >= 0.004) or self.t - sent >= self.keepalive_s:
                     self.volts = v
                     self._send(P.set_voltage(v, self.supply))
                     sent = self.t
@@ -186,7 +188,10 @@ class BenchSession:
                 break
 
     def columns(self, part=slice(None)):
-        """``{t, cart, pend, flags, limit_count, u}`` arrays of the samples in ``part``."""
+        """``{t, cart, pend, flags, limit_count, u, duty}`` arrays of the samples in ``part``.
+
+        ``u`` is the voltage commanded when the sample arrived, ``duty`` what the firmware applied.
+        """
         return {k: np.asarray(v[part], dtype=float if k in ("t", "u") else np.int64)
                 for k, v in self._cols.items()}
 
@@ -195,6 +200,12 @@ class BenchSession:
         c = self.columns(part)
         x, th = self.scale.positions(c["cart"], c["pend"])
         return c["t"], np.asarray(x, dtype=float), np.asarray(th, dtype=float), c["u"]
+
+    def applied_volts(self, part=slice(None)):
+        """Armature voltage the driver applied [V]: duty x supply, 0 while braking (shorted)."""
+        c = self.columns(part)
+        braking = (c["flags"] & P.FLAG_BRAKING) != 0
+        return np.where(braking, 0.0, c["duty"] / P.DUTY_MAX * self.supply)
 
     def link_stats(self):
         """Frames, losses, rejects and decode errors so far."""
@@ -206,9 +217,10 @@ class BenchSession:
                 "wall_time_s": time.monotonic() - self.wall_start}
 
     def save_bag(self, path):
-        """Write the samples as a contract bag (joint states, voltage), stamped on bench time."""
+        """Write the samples as a contract bag (joint states, the applied voltage), stamped on bench time."""
         from ipb_msgs import bag, contract
-        t, x, th, u = self.positions()
+        t, x, th, _ = self.positions()
+        u = self.applied_volts()
         with bag.BagWriter(path) as out:
             for k in range(t.size):
                 out.write_joint_state(contract.JOINT_STATES, t[k] + 1.0, (x[k], th[k]))
