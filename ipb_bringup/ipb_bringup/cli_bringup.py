@@ -127,8 +127,9 @@ def graph_nodes(args, record, log_dir=None):
     if getattr(args, "view", False) and args.vision:
         tracker["overlay_every"] = 6  # 10 Hz of annotated frames for the viewer's camera panel
     bridge_extra = {}
+    emulator_extra = {}  # hil: e.g. emulator:fault=motor_seed=3 (ipb_sim.daq_emulator_faults)
     extra = {"plant": plant, "controller": control, "recorder": recorder, "camera": camera,
-             "tracker": tracker, "viewer": viewer, "bridge": bridge_extra}
+             "tracker": tracker, "viewer": viewer, "bridge": bridge_extra, "emulator": emulator_extra}
     for item in args.param:
         node, _, kv = item.partition(":")
         key, _, value = kv.partition("=")
@@ -136,10 +137,10 @@ def graph_nodes(args, record, log_dir=None):
             raise UsageError(f"--param {item!r}: use NODE:KEY=VALUE with NODE one of {', '.join(extra)}")
         extra[node][key] = _literal(value)
     views = [NodeSpec("ipb_bringup", "viewer", viewer)] if getattr(args, "view", False) else []
-    if bridge_extra and args.mode != "hil":
-        raise UsageError("--param bridge:...: the DAQ bridge runs only in hil mode")
+    if (bridge_extra or emulator_extra) and args.mode != "hil":
+        raise UsageError("--param bridge:/emulator:...: the DAQ bridge and the emulator run only in hil mode")
     if args.mode == "hil":
-        return hil_nodes(args, plant, control, recorder, log_dir, bridge_extra) + views
+        return hil_nodes(args, plant, control, recorder, log_dir, bridge_extra, emulator_extra) + views
     nodes = views + [NodeSpec("ipb_sim", "plant", plant), NodeSpec("ipb_control", "controller", control),
              NodeSpec("ipb_bringup", "recorder", recorder)]
     if args.vision:
@@ -147,7 +148,7 @@ def graph_nodes(args, record, log_dir=None):
     return nodes
 
 
-def hil_nodes(args, plant, control, recorder, log_dir=None, bridge_extra=None):
+def hil_nodes(args, plant, control, recorder, log_dir=None, bridge_extra=None, emulator_extra=None):
     """Emulator (unless --port) + DAQ bridge + controller + recorder."""
     nodes = []
     port = args.port
@@ -159,6 +160,7 @@ def hil_nodes(args, plant, control, recorder, log_dir=None, bridge_extra=None):
             "hold_until_command": True}))
         if log_dir:
             nodes[-1].parameters["stats_file"] = stats_path(log_dir, "emulator")
+        nodes[-1].parameters.update(emulator_extra or {})
     bridge = {"port": port, "rig": args.rig, "reconnect_period": 0.2}
     if log_dir:
         bridge["stats_file"] = stats_path(log_dir, "bridge")
