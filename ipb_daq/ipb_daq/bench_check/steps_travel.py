@@ -154,11 +154,15 @@ def _trip(session, facts, d, target):
             return sign * 0.8 * session.supply
         return sign * (fast if remaining() > APPROACH else slow)
 
+    start = session.last.count_cart
     part, reason = session.drive(profile, 30.0, until=lambda s: remaining() < -0.01, phase="repeatability")
     session.idle(0.3)
     flags = session.last.flags
     session.clear_latch()
-    return reason, int(session.last.limit_count) if flags & (P.FLAG_LATCH_LEFT | P.FLAG_LATCH_RIGHT) else None
+    travelled = abs(session.last.count_cart - start) * facts.cart_m_per_count
+    if travelled < APPROACH or not flags & (P.FLAG_LATCH_LEFT | P.FLAG_LATCH_RIGHT):
+        return reason, None  # refused on the spot (a pressed input that way): not an arrival
+    return reason, int(session.last.limit_count)
 
 
 def repeatability(session, prompter, rig, facts):
