@@ -108,13 +108,15 @@ def main():
     ap.add_argument("--healthy", type=int, default=20)
     ap.add_argument("--draws", type=int, default=20)
     ap.add_argument("--no-pairs", action="store_true", help="faults alone and healthy benches only")
+    ap.add_argument("--only-pairs", action="store_true", help="the fault pairs only")
     args = ap.parse_args()
     jobs = []
     if args.part in ("identify", "all"):
         jobs += [("identify", s) for s in range(args.draws)]
     if args.part in ("faults", "all"):
-        jobs += [("check", f, 100 + i) for i, f in enumerate(FAULTS)]
-        jobs += [("check", "", s) for s in range(args.healthy)]
+        if not args.only_pairs:
+            jobs += [("check", f, 100 + i) for i, f in enumerate(FAULTS)]
+            jobs += [("check", "", s) for s in range(args.healthy)]
         if not args.no_pairs:
             jobs += [("check", f"{a},{b}", 200 + i) for i, (a, b) in enumerate(itertools.combinations(FAULTS, 2))
                      if compatible(a, b)]
