@@ -30,10 +30,12 @@ def test_offline_writes_a_rig_that_loads(tmp_path, capsys):
     path = str(tmp_path / "rec.mcap")
     write_bag(path, np.arange(keep.sum()) * steps[0].dt, x[keep], th[keep], u[keep])
     out = tmp_path / "out"
-    assert ipb_main(["identify", "motor", path, "--rig", "upgraded", "--out", str(out), "--resistance", "4.5562"]) == 0
+    assert ipb_main(["identify", "motor", path, "--rig", "upgraded", "--out", str(out), "--resistance", "4.5562",
+                     "--datasheet", "upgraded"]) == 0
     rig = load_rig(str(out / "identified.yaml"))
     doc = json.loads((out / "identification.json").read_text())
     assert rig.actuator["resistance"] == 4.5562 and "multimeter" in " ".join(doc["notes"])
+    assert set(doc["held_out"]) == {"fitted", "rig file", "datasheet"}
     assert "table 3.7" in (out / "index.html").read_text() and "data:image/png" in (out / "index.html").read_text()
     assert ipb_main(["rig", "check", str(out / "identified.yaml")]) == 0
 

@@ -9,7 +9,6 @@ whose travel would leave the soft limits is cut short (the step is then
 marked so; it still counts for the transient).  Steps are the identification
 data; the re-centring moves are recorded too but not used by the fit.
 """
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -125,11 +124,6 @@ def play(session, plan, centre, rig, log=print):
         log(f"... level {k + 1}/{len(plan.levels)}: +-{level:.2f} V")
     recentre(session, centre, rig)
     return plan
-
-
-def hold_time_ok(plan_hold, tau):
-    """True if a hold of ``plan_hold`` [s] reaches steady speed (>= 3 time constants)."""
-    return plan_hold >= 3.0 * tau and math.isfinite(tau)
 
 
 def run(session, rig, check=None, log=print):

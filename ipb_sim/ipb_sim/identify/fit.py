@@ -27,7 +27,6 @@ from ..diagnose.model import FitModel
 from ..diagnose.shooting import ShootingProblem
 from .errors import IdentifyError
 from .model_quantities import combinations, derived
-from .steps import Step
 
 #: Fitted names -> combination names.
 NAMES = {"actuator.gain": "b", "cart.viscous_friction": "c_total", "cart.moving_mass": "M",
