@@ -17,8 +17,10 @@ import math
 
 import numpy as np
 
+from .daq_emulator_faults import FaultedHardware, FaultSpec
 from .plant import Plant
 from .sensors import Encoders, LimitSwitches
+from ipb_msgs.rig import load_rig
 
 from ipb_daq import firmware_model as fm
 from ipb_daq import protocol as P
@@ -72,6 +74,12 @@ class EdgeDecoder:
         """The encoder shaft is now at ``count`` [x4 counts]."""
         count = int(count)
         steps = count - self.true_count
+        if self.budget.capacity is None:
+            # every edge is served: each transition is a legal +-1, so the decoder lands exactly here
+            self.decoder.count += steps
+            self.decoder.state = fm.quadrature_state(count)
+            self.true_count = count
+            return
         direction = 1 if steps > 0 else -1
         n = abs(steps)
         served = self.budget.take(n)
@@ -111,12 +119,26 @@ class FirmwareEmulator:
         Keep the plant frozen at ``initial_state`` until the first valid
         SET_VOLTAGE, like a hand holding the pendulum until the controller
         runs (the graph's processes start seconds apart).
+    faults : FaultSpec, optional
+        Wiring and hardware faults (:mod:`ipb_sim.daq_emulator_faults`);
+        ``rig`` stays what the host believes, the plant runs the faulted
+        hardware (hidden motor constants).
+    compiled : bool
+        Integrate with the numba plant (fast in-process benches; the pty
+        emulator uses the pure-Python plant, which starts at once).
     """
 
     def __init__(self, rig="thesis", initial_state=(0.0, 0.0, 0.0, 0.0), supply_voltage=None,
-                 cart_zero_counts=0, edge_capacity=None, now_us=0, hold_until_command=False):
-        self.plant = Plant(rig, compiled=False)
-        self.rig = self.plant.rig
+                 cart_zero_counts=0, edge_capacity=None, now_us=0, hold_until_command=False,
+                 faults=None, compiled=False):
+        self.faults = faults or FaultSpec()
+        host_rig = load_rig(rig)
+        self.plant = Plant(self.faults.true_rig(host_rig), compiled=compiled)
+        if compiled:
+            self.plant.compile()
+        self.rig = host_rig
+        self.hardware = FaultedHardware(self.faults, host_rig)
+        self.hand = None          # pendulum angle a hand holds [rad], None: free
         self.state = np.asarray(initial_state, dtype=float).copy()
         self.plant._state(self.state)
         self.supply = float(supply_voltage or self.rig.voltage_limit)
@@ -146,12 +168,53 @@ class FirmwareEmulator:
     def _counts(self):
         q = self.plant.measure(np.array([self.t]),
                                self.state[None, :])[0]
-        c = self.encoders.counts(q)
-        return int(c[0]) + self.cart_zero, int(c[1])
+        c, p = self.hardware.counts(q[0] / self.encoders.x_step, q[1] / self.encoders.theta_step)
+        return c + self.cart_zero, p
 
     def _pressed(self):
-        left, right = self.switches.pressed(self.state[0])
+        left, right = self.hardware.pressed(*self.switches.pressed(self.state[0]))
         return (fm.LIMIT_LEFT if left else 0) | (fm.LIMIT_RIGHT if right else 0)
+
+    def hold_pendulum(self, theta):
+        """A hand holds the pendulum still at ``theta`` [rad] (None: let go)."""
+        self._hand_plan = []
+        self.hand = None if theta is None else float(theta)
+        if self.hand is not None:
+            self.state[1], self.state[3] = self.hand, 0.0
+
+    #: What the emulated student's hand does for each bench-check prompt:
+    #: (seconds, from, to) moves relative to the hanging rest angle, then let go.
+    HAND_ACTIONS = {"turn": ((2.0, 0.0, 2 * math.pi), (0.5, 2 * math.pi, 2 * math.pi)),
+                    "lift": ((1.0, 0.0, math.pi / 2), (0.3, math.pi / 2, math.pi / 2)),
+                    "stop": ((0.3, 0.0, 0.0),)}
+
+    def hand_do(self, action):
+        """Play a hand action of :attr:`HAND_ACTIONS` over the next emulated seconds."""
+        if action not in self.HAND_ACTIONS:
+            raise EmulatorError(f"unknown hand action {action!r} (known: {', '.join(self.HAND_ACTIONS)})")
+        rest = 2 * math.pi * round(self.state[1] / (2 * math.pi))
+        self._hand_plan = [(d, rest + a, rest + b) for d, a, b in self.HAND_ACTIONS[action]]
+        self._hand_elapsed = 0.0
+
+    def _hand_step(self, dt):
+        if not getattr(self, "_hand_plan", None):
+            return
+        self._hand_elapsed += dt
+        while self._hand_plan and self._hand_elapsed >= self._hand_plan[0][0]:
+            self._hand_elapsed -= self._hand_plan.pop(0)[0]
+        if not self._hand_plan:
+            self.hand = None
+            return
+        d, a, b = self._hand_plan[0]
+        self.hand = a + (b - a) * self._hand_elapsed / d
+
+    def _belt_force(self):
+        act = self.plant.rig.actuator or {}
+        if act.get("type") != "dc_motor":
+            return 0.0
+        kt, kb, res, dm, r = (act[k] for k in ("torque_constant", "back_emf_constant", "resistance",
+                                               "damping", "pulley_radius"))
+        return kt / (res * r) * self.voltage - (kt * kb / res + dm) / r ** 2 * self.state[2]
 
     def receive(self, data, now_us):
         """Bytes from the host arriving at firmware time ``now_us``."""
@@ -173,8 +236,8 @@ class FirmwareEmulator:
     def terminal_voltage(self, out):
         """Average armature voltage [V] for driver output ``out``."""
         if out.brake == 0 and out.duty != 0:
-            return out.duty / fm.DUTY_MAX * self.supply
-        act = self.rig.actuator or {}
+            return self.hardware.drive_voltage(out.duty / fm.DUTY_MAX * self.supply)
+        act = self.plant.rig.actuator or {}
         if act.get("type") != "dc_motor":
             return 0.0
         emf = act["back_emf_constant"] * self.state[2] / act["pulley_radius"]
@@ -198,6 +261,10 @@ class FirmwareEmulator:
             u = self.terminal_voltage(self.safety.output())
             self.voltage = max(-self.plant.u_limit, min(self.plant.u_limit, u))
             self.state = self.plant.step(self.state, self.voltage, dt)
+            self._hand_step(dt)
+            if self.hand is not None:
+                self.state[1], self.state[3] = self.hand, 0.0
+            self.hardware.belt_force(self._belt_force())
             self.t += dt
         cart, pend = self._counts()
         self.edges.refill(dt)
