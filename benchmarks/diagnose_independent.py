@@ -42,6 +42,8 @@ CASES = {
     "delay_20ms+pivot_coulomb": ("thesis", {"delay": 0.020, "pivot_coulomb": 2.5e-4}, "steps_swing",
                                  500.0, 40.0, 6),
     "cart_coulomb_15N": ("thesis", {"cart_coulomb": 15.0}, "steps", 500.0, 40.0, 7),
+    # Issue 24: a delay between samples (1.5 samples) with cart dry friction.
+    "delay_3ms+cart_coulomb": ("thesis", {"delay": 0.003, "cart_coulomb": 5.0}, "steps", 500.0, 40.0, 14),
     "pivot_coulomb": ("thesis", {"pivot_coulomb": 2.5e-4}, "swing", 500.0, 40.0, 8),
     "cart_only_coulomb": ("cart_force", {"cart_coulomb": 0.5}, "square", 150.0, 20.0, 9),
     "cart_only_tilt": ("cart_force", {"tilt": 0.01}, "square", 150.0, 20.0, 10),

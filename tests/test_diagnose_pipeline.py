@@ -155,9 +155,11 @@ class _ScriptedEngine:
     def __init__(self, evidence):
         self.table = evidence
         self.fits = []
+        self.warm = {}
 
-    def fit(self, effects, start, grid_effect=None):
+    def fit(self, effects, start, grid_effect=None, warm=None):
         self.fits.append(tuple(effects))
+        self.warm[tuple(effects)] = warm
         return tuple(sorted(effects))
 
     def evidence(self, cand, ref):
@@ -193,3 +195,13 @@ def test_no_pair_passing_gives_no_findings():
     scored = [Candidate(n, (n,), _BAD) for n in ("a", "b")]
     findings, trials = try_pairs(_ScriptedEngine({}), "nominal", scored, lambda msg: None)
     assert findings == [] and len(trials) == 1 and not trials[0]["finding"]
+
+
+def test_a_pair_starts_from_its_second_members_own_fit_unless_that_fit_found_nothing():
+    from ipb_sim.diagnose.search import Candidate, try_pairs
+    scored = [Candidate("a", ("a",), {**_BAD, "fit_improvement": 0.05}),
+              Candidate("b", ("b",), {**_BAD, "fit_improvement": 0.04}),
+              Candidate("c", ("c",), {**_BAD, "fit_improvement": 0.03, "at_lower_bound": 1.0})]
+    engine = _ScriptedEngine({})
+    try_pairs(engine, "nominal", scored, lambda msg: None)
+    assert engine.warm == {("a", "b"): ("b",), ("a", "c"): None, ("b", "c"): None}

@@ -45,7 +45,7 @@ def test_jacobian_matches_finite_differences(rig):
     z = prob.pack(values, states, names)
     captured = {}
 
-    def fake_lm(fun, jac, z0, lo, hi, max_iter, ftol):
+    def fake_lm(fun, jac, z0, lo, hi, max_iter, ftol, final_jac=True):
         captured["J"] = jac(z0)
         captured["fun"] = fun
         from ipb_sim.diagnose.lm import LMResult

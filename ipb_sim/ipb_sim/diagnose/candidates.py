@@ -35,6 +35,10 @@ from .refit import segment_length, stride_for
 from .shooting import ShootingProblem, estimate_states
 
 
+#: The held-out part is simulated from this long [s] before the split (at least one segment).
+HOLDOUT_MARGIN_S = 1.0
+#: LM steps every start of a multi-start fit gets before only the cheapest goes on (:meth:`Engine.fit`).
+SCREEN_ITER = 3
 #: Relative fall of the fit-part cost a neighbouring discrete value must bring to be taken.
 PROFILE_RTOL = 1e-6
 
@@ -218,7 +222,7 @@ class Engine:
         finally:
             model.free = saved
         values = {**model.nominal_values(), **fit.values}
-        return self._finish((), model, values, fit)
+        return self._finish((), model, values, fit, whole=True)
 
     def nominal_names(self, model):
         return [k for k in model.free if "." in k and k.split(".")[0] in ("actuator", "cart", "pendulum")
@@ -239,10 +243,14 @@ class Engine:
         start = dataclasses.replace(score, values=values)
         return self.fit(tuple(e for e in score.effects if e not in names), start, max_iter=max_iter)
 
-    def fit(self, effects, start, grid_effect=None, max_iter=12):
+    def fit(self, effects, start, grid_effect=None, max_iter=12, warm=None):
         """Fit the nominal parameters plus ``effects``, starting from Score ``start``.
 
-        ``grid_effect`` (one of ``effects``) gets its starting point from its grid.
+        ``grid_effect`` (one of ``effects``) gets its starting point from its grid, or from
+        its fitted values in Score ``warm`` (a fit of it alone, whose grid already chose).
+        With several start groups every start is fitted for :data:`SCREEN_ITER` steps
+        and only the cheapest is fitted on (an effect with discrete parameters: every
+        start to the end, each then profiled).
         """
         model = self.model_for(effects)
         values = self.translate(start.values, start.model, model)
@@ -260,6 +268,9 @@ class Engine:
         grid = spec.grid(ctx)
         # Start cost of every grid point; the best one (or the best of each start group).
         best = {}
+        if warm is not None:
+            term = warm.model.terms[warm.model.term_index(grid_effect)]
+            grid = [{k: warm.values[f"{grid_effect}.{k}"] for k in term.param_names}]
         for point in grid:
             trial = dict(values)
             trial.update({f"{grid_effect}.{k}": v for k, v in point.items()})
@@ -270,14 +281,33 @@ class Engine:
                 best[label] = (point, cost)
         starts = [p for p, _ in best.values()] or [grid[0]]
         result = None
-        for point in starts:
-            trial = dict(values)
-            trial.update({f"{grid_effect}.{k}": v for k, v in point.items()})
+
+        def scaled(point):
             for key, (scale, lo, hi) in spec.scale(ctx, point).items():
                 p = model.free[f"{grid_effect}.{key}"]
                 p.scale, p.lower, p.upper = scale, lo, hi
-            pnames = names + self.fitted_names(grid_effect, model, trial)
-            fit = prob.fit(trial, pnames, states=states, max_nfev=max_iter)
+            trial = dict(values)
+            trial.update({f"{grid_effect}.{k}": v for k, v in point.items()})
+            return trial, names + self.fitted_names(grid_effect, model, trial)
+
+        screened = {}
+        if len(starts) > 1 and not spec.fixed and max_iter > SCREEN_ITER:
+            # Successive halving: the start groups are basins of the cost (a delay of a few
+            # samples or of many); a few steps tell which one the data are in.
+            for j, point in enumerate(starts):
+                trial, pnames = scaled(point)
+                screened[j] = prob.fit(trial, pnames, states=states, max_nfev=SCREEN_ITER, screen=True)
+            keep = min(screened, key=lambda j: screened[j].cost)
+            starts = [starts[keep]]
+            screened = {0: screened[keep]}
+        for j, point in enumerate(starts):
+            trial, pnames = scaled(point)
+            if j in screened:
+                first = screened[j]
+                fit = prob.fit({**trial, **first.values}, pnames, states=first.states,
+                               max_nfev=max_iter - SCREEN_ITER)
+            else:
+                fit = prob.fit(trial, pnames, states=states, max_nfev=max_iter)
             trial = {**trial, **fit.values}
             if spec.fixed:
                 trial, fit = self._profile_fixed(prob, grid_effect, trial, fit, pnames, grid, max_iter)
@@ -334,8 +364,8 @@ class Engine:
                     values, fit = {**trial, **other.values}, other
         return values, fit
 
-    def _finish(self, effects, model, values, fit):
-        hold = self.holdout(model, values, fit.states, effects=effects)
+    def _finish(self, effects, model, values, fit, whole=False):
+        hold = self.holdout(model, values, fit, effects=effects, whole=whole)
         w = self.weights
         r = hold[self.cut:]
         ss = (r[:, 0] * w[0]) ** 2 * (0 in model.signals()) + (r[:, 1] * w[1]) ** 2 * (1 in model.signals())
@@ -345,27 +375,41 @@ class Engine:
         return Score(effects, values, stderr, fit.cost, fit.n_res, fit.residual, hold, float(ss.sum()),
                      blocks, fit.states, model, cov=fit.cov, cov_names=fit.cov_names)
 
-    def holdout(self, model, values, train_states, max_iter=8, effects=()):
+    def holdout(self, model, values, fit, max_iter=8, effects=(), whole=False):
         """Residual on the whole recording with parameters fixed and segment states estimated.
 
-        Segments before the split start from the fit's states; the held-out
-        segments start from the smoothed data; all states are then refined.
+        The held-out part is simulated on its own, from :data:`HOLDOUT_MARGIN_S` before
+        the split (so a delayed input and the first held-out state have settled), its
+        segment states estimated from the smoothed data and refined; the fit part's rows are
+        the fit's own residual (its states are already optimal for these parameters).  A
+        states-only refit of the whole recording cost 3x as much for the same held-out
+        error; ``whole`` still does it for the fit part's rows (the nominal refit: the
+        windows and pushes are looked for there).  An effect that counts cart reversals from
+        the recording's start (encoder slips) is scored on the whole recording.
         An effect made of events (``spec.holdout_events``, e.g. encoder slips)
         cannot predict the held-out part's events from the fit part's: like the
         segment states, their sizes are estimated there (found by the same rule
         as in the fit part), everything else stays fixed.
         """
-        prob = self.problem(model, self.rec, cut=self.cut)
+        n = self.rec.t.size
+        margin = max(1, int(round(max(self.segment_s(), HOLDOUT_MARGIN_S) / self.rec.dt)))
+        # An effect counted from the recording's start (the uniform slip form: the first
+        # ``events`` cart reversals) needs the whole recording simulated.
+        counted = any(e in self.specs and "cart_reversals" in self.specs[e].needs for e in effects)
+        start = 0 if counted else max(0, self.cut - margin)
+        sub = self.rec.slice(start, n)
+        stride = stride_for(self.rec)
+        prob = ShootingProblem(model, sub, self.weights, self.segment_s(), stride, cut=self.cut - start)
         states = prob.initial_states(values)
-        nfit = int(np.searchsorted(prob.bounds, self.cut))
-        k = min(nfit, train_states.shape[0])
-        states[:k] = train_states[:k] if train_states.shape[1] == states.shape[1] else states[:k]
-        fit = prob.fit(values, [], states=states, max_nfev=max_iter)
+        if start == 0:  # the fit part's segments start from the fit's states
+            k = min(int(np.searchsorted(prob.bounds, self.cut)), fit.states.shape[0])
+            states[:k] = fit.states[:k] if fit.states.shape[1] == states.shape[1] else states[:k]
+        held = prob.fit(values, [], states=states, max_nfev=max_iter)
         for e in effects:
             hook = self.specs[e].holdout_events
             if hook is None:
                 continue
-            extra = hook(Context(model, self.rec, fit.residual, self.weights), values, e,
+            extra = hook(Context(model, sub, held.residual, self.weights), values, e,
                          float(self.rec.t[self.cut]))
             if not extra:
                 continue
@@ -376,8 +420,20 @@ class Engine:
                     p.scale, p.lower, p.upper = scale, -math.inf, math.inf
                     names.append(key)
             trial = {**values, **{k: v for k, (v, _) in extra.items()}}
-            fit = prob.fit(trial, names, states=fit.states, max_nfev=max_iter)
-        return fit.residual
+            held = prob.fit(trial, names, states=held.states, max_nfev=max_iter)
+        out = np.empty_like(self.rec.q)
+        out[self.cut:] = held.residual[self.cut - start:]
+        if whole and start == 0:
+            out[:self.cut] = held.residual[:self.cut]
+        elif whole:
+            full = ShootingProblem(model, self.rec, self.weights, self.segment_s(), stride, cut=self.cut)
+            states = full.initial_states(values)
+            k = min(int(np.searchsorted(full.bounds, self.cut)), fit.states.shape[0])
+            states[:k] = fit.states[:k] if fit.states.shape[1] == states.shape[1] else states[:k]
+            out[:self.cut] = full.fit(values, [], states=states, max_nfev=max_iter).residual[:self.cut]
+        else:
+            out[:self.cut] = fit.residual[:self.cut]
+        return out
 
     # --- evidence ----------------------------------------------------------------------------
     def stderr_inflation(self, score):

@@ -35,7 +35,7 @@ class LMResult:
     njev: int
 
 
-def levenberg_marquardt(fun, jac, x0, lower, upper, max_iter=20, ftol=1e-6, lam0=1e-3):
+def levenberg_marquardt(fun, jac, x0, lower, upper, max_iter=20, ftol=1e-6, lam0=1e-3, final_jac=True):
     """Minimise ``0.5 * |fun(x)|^2`` for ``lower <= x <= upper``.
 
     Parameters
@@ -48,6 +48,9 @@ def levenberg_marquardt(fun, jac, x0, lower, upper, max_iter=20, ftol=1e-6, lam0
         Jacobian evaluations at most.
     ftol : float
         Stop when an accepted step lowers the cost by less than this fraction.
+    final_jac : bool
+        Evaluate the Jacobian at the returned ``x`` if the last one was not (else ``jac``
+        of the result may belong to an earlier point).
     """
     x = np.clip(np.asarray(x0, dtype=float), lower, upper)
     r = fun(x)
@@ -103,7 +106,7 @@ def levenberg_marquardt(fun, jac, x0, lower, upper, max_iter=20, ftol=1e-6, lam0
             lam *= 4.0
         if not improved or rel < ftol:
             break
-    if not J_at_x:
+    if not J_at_x and final_jac:
         J = jac(x)
         njev += 1
     return LMResult(x, r, J, cost, nfev, njev)

@@ -226,7 +226,7 @@ def try_pairs(engine, nominal, scored, say):
     trials, best = [], None
     for i, a in enumerate(pool):
         for b in pool[i + 1:]:
-            pair = engine.fit((a.name, b.name), a.score, grid_effect=b.name)
+            pair = engine.fit((a.name, b.name), a.score, grid_effect=b.name, warm=_warm_start(engine, b))
             both = candidate(engine, b.name, pair, nominal)
             members = {a.name: candidate(engine, a.name, pair, alone[b.name]),
                        b.name: candidate(engine, b.name, pair, alone[a.name])}
@@ -244,6 +244,20 @@ def try_pairs(engine, nominal, scored, say):
                 order = sorted(members, key=lambda k: -members[k].evidence["heldout_improvement"])
                 best = ([members[k] for k in order], ev)
     return (best[0] if best else []), trials
+
+
+def _warm_start(engine, c):
+    """``c``'s own fit as the start of a fit with ``c`` in it, or ``None`` (its grid).
+
+    Its grid chose among its starts already, so one start from its fitted size replaces
+    them.  Not when that fit left it at its lower bound (it has nothing to start from:
+    the MultiArm swing's pivot friction fits to 0 alone and is half of its pair), nor
+    for events or counts, which the grid finds in the partner's residual.
+    """
+    spec = engine.specs.get(c.name)
+    if (spec is not None and (spec.fixed or spec.sparse)) or c.evidence.get("at_lower_bound"):
+        return None
+    return c.score
 
 
 def signature_correlation(ref, a, b, weights):

@@ -119,6 +119,10 @@ class ShootingProblem:
         self.sample_idx = [np.arange(a, b, self.stride) for a, b in zip(self.bounds[:-1], self.bounds[1:])]
         self.sample_idx[-1] = np.append(self.sample_idx[-1], n - 1) if self.sample_idx[-1][-1] != n - 1 \
             else self.sample_idx[-1]
+        self._all_idx = np.concatenate(self.sample_idx)
+        dims = list(self.dims)
+        self._gap_row_weight = (np.array([self._gap_weight(d) for d in dims])[None, :]
+                                * self._gap_scale[:, dims])
 
     @property
     def n_segments(self):
@@ -150,13 +154,12 @@ class ShootingProblem:
     def _residual_vector(self, values, states):
         traj, ends, offset, transforms = self.simulate(values, states)
         y = self.model.measure(self.rec.t, traj, offset, transforms)
-        idx = np.concatenate(self.sample_idx)
+        idx = self._all_idx
         parts = [(self.rec.q[idx, s] - y[idx, s]) * self.weights[s] for s in self.signals]
-        gaps = []
-        for j in range(self.n_segments - 1):
-            for d in self.dims:
-                gaps.append((ends[j, d] - states[j + 1, d]) * self._gap_weight(d) * self._gap_scale[j, d])
-        return np.concatenate(parts + [np.asarray(gaps)])
+        dims = list(self.dims)
+        # Rows (segment j, dim d) in that order: segment j's end minus segment j+1's start.
+        gaps = (ends[:-1, dims] - states[1:, dims]) * self._gap_row_weight
+        return np.concatenate(parts + [gaps.ravel()])
 
     # --- packing ------------------------------------------------------------------
     def _state_scale(self):
@@ -187,10 +190,11 @@ class ShootingProblem:
         return s[self.bounds[:-1]].copy()
 
     # --- fitting ----------------------------------------------------------------------
-    def fit(self, values, names, states=None, fit_states=True, max_nfev=15, ftol=1e-7):
+    def fit(self, values, names, states=None, fit_states=True, max_nfev=15, ftol=1e-7, screen=False):
         """Least-squares fit of the free parameters ``names`` (and the segment states).
 
-        Returns a :class:`ShootingFit`.
+        Returns a :class:`ShootingFit`.  ``screen``: a trial fit that is only compared
+        by cost (or continued): no Jacobian at the end point, no standard errors.
         """
         names = list(names)
         states = self.initial_states(values) if states is None else np.asarray(states, dtype=float).copy()
@@ -272,14 +276,17 @@ class ShootingProblem:
             J.eliminate_zeros()
             return J
 
-        res = levenberg_marquardt(fun, jac, z0, lo, hi, max_iter=max_nfev, ftol=ftol)
+        res = levenberg_marquardt(fun, jac, z0, lo, hi, max_iter=max_nfev, ftol=ftol, final_jac=not screen)
         v, s = self.unpack(full(res.x), names, base_values, states)
-        pred = self.predict(v, s)
-        resid = self.rec.q - pred
-        r = self._residual_vector(v, s)
+        traj, _, offset, transforms = self.simulate(v, s)
+        resid = self.rec.q - self.model.measure(self.rec.t, traj, offset, transforms)
+        r = res.fun  # the residual vector at res.x
         nsamp = sum(len(i) for i in self.sample_idx) * len(self.signals)
         cost = float(np.sum(r[:nsamp] ** 2))
-        stderr, cov = self._stderr(res, names, cost, nsamp)
+        if screen:
+            stderr, cov = {k: math.nan for k in names}, None
+        else:
+            stderr, cov = self._stderr(res, names, cost, nsamp)
         return ShootingFit(v, s, resid, cost, nsamp, stderr, res.nfev, res.jac, cov, tuple(names))
 
     def _gap_weight(self, d):

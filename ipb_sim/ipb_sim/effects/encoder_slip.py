@@ -29,6 +29,7 @@ A rig file names only the parameters it needs, e.g.
 """
 import numpy as np
 
+from ..integrator import jit_decorator
 from ..terms import Term, TermError
 from ._checks import require_whole
 
@@ -42,15 +43,10 @@ MAX_EVENTS = 24
 EVENT_PARAMS = tuple(p for k in range(1, MAX_EVENTS + 1) for p in (f"time_{k}", f"size_{k}"))
 
 
-def cart_reversal_times(t, x, hysteresis=REVERSAL_HYSTERESIS):
-    """Times [s] at which the cart position ``x`` [m] turns around.
-
-    A reversal is an extremum of ``x`` followed by travel of at least
-    ``hysteresis`` [m] the other way; its time is the extremum's sample time.
-    """
-    t = np.asarray(t, dtype=float)
-    x = np.asarray(x, dtype=float)
-    times = []
+def _reversal_indices(x, hysteresis):
+    """Sample indices of the extrema that are reversals (see :func:`cart_reversal_times`)."""
+    out = np.empty(x.size, dtype=np.int64)
+    count = 0
     direction = 0  # +1 moving to +x, -1 to -x, 0 not yet moved by the hysteresis
     ext = 0        # index of the running extremum in the current direction
     for k in range(1, x.size):
@@ -61,10 +57,26 @@ def cart_reversal_times(t, x, hysteresis=REVERSAL_HYSTERESIS):
         elif direction * (x[k] - x[ext]) > 0:
             ext = k
         elif direction * (x[ext] - x[k]) >= hysteresis:
-            times.append(t[ext])
+            out[count] = ext
+            count += 1
             direction = -direction
             ext = k
-    return np.array(times)
+    return out[:count]
+
+
+# Compiled: the uniform slip form runs it on every simulated trajectory of a fit.
+_reversal_indices = jit_decorator(cache=True)(_reversal_indices)
+
+
+def cart_reversal_times(t, x, hysteresis=REVERSAL_HYSTERESIS):
+    """Times [s] at which the cart position ``x`` [m] turns around.
+
+    A reversal is an extremum of ``x`` followed by travel of at least
+    ``hysteresis`` [m] the other way; its time is the extremum's sample time.
+    """
+    t = np.asarray(t, dtype=float)
+    x = np.ascontiguousarray(x, dtype=float)
+    return t[_reversal_indices(x, float(hysteresis))]
 
 
 def event_params(times, sizes):
