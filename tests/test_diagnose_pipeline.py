@@ -206,15 +206,3 @@ def test_a_pair_starts_from_its_second_members_own_fit_unless_that_fit_found_not
     try_pairs(engine, "nominal", scored, lambda msg: None)
     assert engine.warm == {("a", "b"): ("b",), ("a", "c"): None, ("b", "c"): None}
 
-
-def test_effects_fitted_to_zero_alone_are_tried_on_top_of_the_first_finding():
-    """A 3 ms delay beside 5 N of cart dry friction fits to zero alone (independent generator)."""
-    from ipb_sim.diagnose.search import Candidate, second_round
-    best = Candidate("cart_coulomb_friction", None, {**_GOOD})
-    scored = [best,
-              Candidate("input_delay", None, {**_BAD, "fit_improvement": 0.0, "at_lower_bound": 1.0}),
-              Candidate("track_tilt", None, {**_BAD, "fit_improvement": 0.004}),
-              Candidate("belt_compliance", None, {**_BAD, "fit_improvement": -5.1}),  # went nowhere
-              Candidate("voltage_deadzone", None, {**_GOOD, "at_lower_bound": 0.0})]
-    tied = [scored[-1]]
-    assert [c.name for c in second_round(scored, best, tied, dropped=set())] == ["input_delay", "track_tilt"]

@@ -138,7 +138,8 @@ def search(engine, nominal, specs, say, max_findings=3):
     # Step 2 tries the other effects with any support on the fit part on top of the first finding
     # (one effect can hide another until it is modelled); later rounds keep those that helped in
     # the round before (greedy forward selection on the findings so far).
-    rest = second_round(out.scored, best, tied, dropped)
+    rest = [r for r in out.scored if r.name != best.name and r not in tied and r.name not in dropped
+            and r.evidence["fit_improvement"] >= verdict.MIN_FIT_FOR_SECOND_ROUND]
     base = best.score
     while rest and len(out.findings) < max_findings:
         trials = []
@@ -162,18 +163,6 @@ def search(engine, nominal, specs, say, max_findings=3):
     out.findings, out.final, out.backward = stepwise.backward(engine, out.findings, base, candidate, say)
     out.final = _converged(engine, out.final)
     return out
-
-
-def second_round(scored, best, tied, dropped):
-    """The single-effect candidates tried on top of the first finding ``best``.
-
-    Those with any support alone (:data:`.verdict.MIN_FIT_FOR_SECOND_ROUND`) and those fitted
-    to zero size alone (hidden until another effect is modelled); not ``best``, the ones
-    ``tied`` with it or ``dropped`` by the tie rule.
-    """
-    return [r for r in scored if r.name != best.name and r not in tied and r.name not in dropped
-            and (r.evidence["fit_improvement"] >= verdict.MIN_FIT_FOR_SECOND_ROUND
-                 or r.evidence.get("at_lower_bound"))]
 
 
 def _converged(engine, score, max_iter=FINAL_MAX_ITER):

@@ -44,11 +44,10 @@ TIE_SHARE = 0.7
 TIE_CORRELATION = 0.7
 
 #: Step 2 of the search (effects added on top of the first finding) tries the effects that alone
-#: lowered the fit-part error by at least this fraction, and those fitted to zero size alone.
-#: Small: an effect can hide another until it is modelled (a 6 ms delay hid a 4 mrad track tilt,
-#: which alone lowered it by 0.45 %); a 3 ms delay beside 5 N of cart dry friction fits to zero
-#: alone (independent generator, issue 24) and is only seen on top of the friction.  It leaves
-#: out fits that went nowhere (a belt fitted to a run with no belt: +510 % held-out error).
+#: lowered the fit-part error by at least this fraction.  Small: an effect can hide another until
+#: it is modelled (a 6 ms delay hid a 4 mrad track tilt, which alone lowered it by 0.45 %); it
+#: leaves out the effects fitted to zero size and fits that went nowhere (a belt fitted to a run
+#: with no belt: +510 % held-out error).
 MIN_FIT_FOR_SECOND_ROUND = 0.001
 
 NULL_VERDICT = "the nominal model explains the recording to the noise level"
