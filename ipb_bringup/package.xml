@@ -11,6 +11,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ipb_msgs</exec_depend>
   <exec_depend>ipb_sim</exec_depend>
   <exec_depend>ipb_control</exec_depend>

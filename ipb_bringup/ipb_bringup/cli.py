@@ -40,7 +40,7 @@ def quiet_native_logs():
         logging.setLogLevel(logging.LOG_LEVEL_SILENT)
 
 
-class ArgumentError(IpbError):
+class ArgumentError(IpbError, ValueError):
     """A command line argparse refused; ``prog`` is the (sub)command that refused it."""
 
     def __init__(self, prog, message):

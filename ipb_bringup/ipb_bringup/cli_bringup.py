@@ -132,6 +132,8 @@ def graph_nodes(args, record, log_dir=None):
         recorder["exclude"] = [IMAGE_TOPIC]
     camera = {"lag": args.camera_lag}
     tracker = {"source": "topic", "image_topic": IMAGE_TOPIC}
+    if lockstep(args):  # frames carry the plant's sim stamps: its latency on the same clock
+        tracker["use_sim_time"] = True
     viewer = {"rig": args.rig}
     if getattr(args, "view", False) and args.vision:
         tracker["overlay_every"] = 6  # 10 Hz of annotated frames for the viewer's camera panel

@@ -20,11 +20,13 @@ whether it may go on, and with which HTTP code and sentence it is refused.
 import hmac
 import secrets
 
+from ipb_msgs.errors import IpbError
+
 #: A holder silent this long [s] loses control (the page polls every second while open).
 LEASE_S = 10.0
 
 
-class LabRefusal(Exception):
+class LabRefusal(IpbError, ValueError):
     """A control request refused: :attr:`code` is the HTTP status, ``str(self)`` the reason."""
 
     def __init__(self, code, reason):

@@ -17,8 +17,10 @@ import threading
 import time
 from pathlib import Path
 
+from ipb_msgs.errors import IpbError
 
-class LabJobError(Exception):
+
+class LabJobError(IpbError, ValueError):
     """A recording or diagnosis cannot be started or stopped now (HTTP 409)."""
 
 

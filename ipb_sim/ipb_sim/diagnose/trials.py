@@ -20,7 +20,7 @@ from ipb_msgs.errors import IpbError
 FIT_FAILURES = (IpbError, ValueError, ArithmeticError, np.linalg.LinAlgError)
 
 
-class FitDiverged(ArithmeticError):
+class FitDiverged(IpbError, ValueError):
     """A fit returned a non-finite cost (its simulation blew up)."""
 
 
