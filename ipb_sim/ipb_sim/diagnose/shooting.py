@@ -119,6 +119,10 @@ class ShootingProblem:
         self.sample_idx = [np.arange(a, b, self.stride) for a, b in zip(self.bounds[:-1], self.bounds[1:])]
         self.sample_idx[-1] = np.append(self.sample_idx[-1], n - 1) if self.sample_idx[-1][-1] != n - 1 \
             else self.sample_idx[-1]
+        self._derive_rows()
+
+    def _derive_rows(self):
+        """The fitted sample rows and the continuity rows' weights, from the segments (after any change)."""
         self._all_idx = np.concatenate(self.sample_idx)
         dims = list(self.dims)
         self._gap_row_weight = (np.array([self._gap_weight(d) for d in dims])[None, :]

@@ -55,6 +55,7 @@ class _StepShooting(ShootingProblem):
         self._gap_scale = np.zeros((self.bounds.size - 2, 6))
         self.sample_idx = [np.arange(a, b, self.stride) for a, b in zip(self.bounds[:-1], self.bounds[1:])]
         self.sample_idx[-1] = np.append(self.sample_idx[-1], rec.t.size - 1)
+        self._derive_rows()
 
 
 def stacked(steps, dt):
