@@ -162,15 +162,16 @@ def test_a_user_session_with_the_ros2_command(ros2, ros_node, tmp_path):
                                              and seen["images"] and seen["cal_status"] and seen["est"]),
                           timeout=90.0), (seen, diag_names, len(volts))
         node = "/ipb/ipb_controller"
-        listed = ros2_cmd(ros2, "param", "list", node, "--no-daemon").stdout
-        assert {"lqr.Q", "lqr.R", "lqr.K", "rate", "controller"} <= set(listed.split())
+        # --no-daemon discovers anew each call: a node seen before its parameter services lists nothing
+        listed = lambda: set(ros2_cmd(ros2, "param", "list", node, "--no-daemon").stdout.split())  # noqa: E731
+        assert spin_until(ros_node, lambda: {"lqr.Q", "lqr.R", "lqr.K", "rate", "controller"} <= listed(),
+                          timeout=90.0)
         described = ros2_cmd(ros2, "param", "describe", node, "lqr.Q", "--no-daemon")
         assert "state weights" in described.stdout, described.stdout + described.stderr
         res = ros2_cmd(ros2, "param", "set", node, "controller", "profile", "--no-daemon")
         assert "successful" in res.stdout, res.stdout + res.stderr
-        listed = lambda: ros2_cmd(ros2, "param", "list", node, "--no-daemon").stdout.split()  # noqa: E731
-        assert spin_until(ros_node, lambda: "profile.amplitude" in listed() and "lqr.Q" not in listed(),
-                          timeout=20.0)
+        assert spin_until(ros_node, lambda: (names := listed()) and "profile.amplitude" in names
+                          and "lqr.Q" not in names, timeout=90.0)
         assert spin_until(ros_node, lambda: volts[-1] == 0.2, timeout=10.0), volts[-5:]  # a 0.2 V step
         assert ros2_cmd(ros2, "param", "get", node, "profile.amplitude", "--no-daemon").stdout.split()[-1] == "0.2"
         res = ros2_cmd(ros2, "param", "set", node, "profile.amplitude", "0.1", "--no-daemon")
