@@ -375,6 +375,9 @@ def _report(record, partial, log_dir, codes, commands, failure, interrupted, cod
         os.unlink(partial)  # an empty stub says nothing: no file rather than a misleading one
     elif path == partial:
         print(f"(the run failed: the bag stays at {partial}, not {record})")
+        if not failure:  # e.g. a recorder that had to be stopped by force: not a success either
+            failure = f"the recorder exited with {codes.get('recorder')}, so the bag was not named {record}"
+            print(f"ipb bringup: error: {failure}", file=sys.stderr)
     return code or (1 if failure else 0)
 
 
