@@ -36,14 +36,6 @@ def _cases(n, duration):
             for k in range(n)]
 
 
-def _without_timings(value):
-    if isinstance(value, dict):
-        return {k: _without_timings(v) for k, v in value.items() if k != "seconds"}
-    if isinstance(value, list):
-        return [_without_timings(v) for v in value]
-    return value
-
-
 def _run(paths, out, workers, rig, settings):
     from ipb_sim.diagnose import batch
     load0 = os.getloadavg()[0]
@@ -89,8 +81,8 @@ def main(argv=None):
     same = True
     if 1 in runs and 2 in runs:
         one, two = runs[1], runs[2]
-        same = all(_without_timings(json.loads((folder / "out_1" / r["recording"] / batch.RESULT).read_text()))
-                   == _without_timings(json.loads((folder / "out_2" / r["recording"] / batch.RESULT).read_text()))
+        same = all(batch.without_timings(json.loads((folder / "out_1" / r["recording"] / batch.RESULT).read_text()))
+                   == batch.without_timings(json.loads((folder / "out_2" / r["recording"] / batch.RESULT).read_text()))
                    for r in one["rows"])
         print(f"throughput ratio 2 workers / 1, measured (wall): {one['wall'] / two['wall']:.2f}x")
         print(f"throughput ratio 2 workers / 1, CPU-time-based: {one['cpu'] / two['busiest_worker_cpu']:.2f}x")

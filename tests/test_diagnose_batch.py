@@ -34,14 +34,6 @@ def rig():
     return load_rig("thesis")
 
 
-def _without_timings(value):
-    if isinstance(value, dict):
-        return {k: _without_timings(v) for k, v in value.items() if k != "seconds"}
-    if isinstance(value, list):
-        return [_without_timings(v) for v in value]
-    return value
-
-
 def test_expand_folder_glob_and_file(runs):
     names = [p.name for p in batch.expand([str(runs)])]
     assert names == ["swing_a.mcap", "swing_b.mcap", "swing_c.mcap"]
@@ -83,7 +75,7 @@ def test_local_cluster_equals_one_by_one_and_resumes(tmp_path, runs, rig):
     for path, row in zip(paths, rows):
         alone = batch.diagnose_file(path, rig, SETTINGS).result
         saved = json.loads((tmp_path / "out" / row["recording"] / batch.RESULT).read_text())
-        assert _without_timings(saved) == _without_timings(json.loads(json.dumps(alone)))
+        assert batch.without_timings(saved) == batch.without_timings(json.loads(json.dumps(alone)))
     assert rows[0]["top_finding"] == "pendulum_coulomb_friction"
     assert any(line.startswith("[3/3]") for line in lines)
     table = (tmp_path / "out" / "summary.md").read_text()
@@ -178,3 +170,8 @@ def test_scheduler_with_two_workers_survives_a_killed_worker(tmp_path, runs, rig
     for row in done["rows"]:
         assert (tmp_path / "out" / row["recording"] / batch.MARKER).is_file()
 
+
+
+def test_without_timings_drops_every_seconds_entry():
+    value = {"seconds": 1.0, "fit": {"seconds": 2.0, "gain": 0.5, "rows": [{"seconds": 3, "x": 1}]}}
+    assert batch.without_timings(value) == {"fit": {"gain": 0.5, "rows": [{"x": 1}]}}

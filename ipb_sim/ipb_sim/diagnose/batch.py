@@ -47,6 +47,15 @@ def settings_of(args):
     return Settings(args.fit_fraction, tuple(args.effects) if args.effects else None, args.discover)
 
 
+def without_timings(value):
+    """A result (dict/list tree) without its ``seconds`` entries: what must be equal run to run."""
+    if isinstance(value, dict):
+        return {k: without_timings(v) for k, v in value.items() if k != "seconds"}
+    if isinstance(value, list):
+        return [without_timings(v) for v in value]
+    return value
+
+
 def _is_rosbag2_dir(path):
     return path.is_dir() and (path / "metadata.yaml").is_file()
 
