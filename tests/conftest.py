@@ -44,9 +44,12 @@ def spin_until(node, predicate, timeout):
     import rclpy
 
     end = time.monotonic() + timeout
-    while time.monotonic() < end and not predicate():
+    while True:
+        # one evaluation decides: a second call could differ (a ``ros2`` listing that flickers)
+        result = predicate()
+        if result or time.monotonic() >= end:
+            return result
         rclpy.spin_once(node, timeout_sec=0.05)
-    return predicate()
 
 
 def ipb_command(*args, env=None, timeout=120, check=False):

@@ -111,6 +111,9 @@ class Running:
         for p, log in self.procs:
             p.wait(timeout=5)
             log.close()
+            # shown by pytest only when the test fails: what each node said last
+            print(f"== {Path(log.name).name} (exit {p.returncode})", *Path(log.name).read_text().splitlines()[-8:],
+                  sep="\n")
 
 
 def test_pkg_executables_lists_every_node(ros2):
@@ -172,11 +175,11 @@ def test_a_user_session_with_the_ros2_command(ros2, ros_node, tmp_path):
         assert "successful" in res.stdout, res.stdout + res.stderr
         assert spin_until(ros_node, lambda: (names := listed()) and "profile.amplitude" in names
                           and "lqr.Q" not in names, timeout=90.0)
-        assert spin_until(ros_node, lambda: volts[-1] == 0.2, timeout=10.0), volts[-5:]  # a 0.2 V step
+        assert spin_until(ros_node, lambda: abs(volts[-1]) == 0.2, timeout=10.0), volts[-5:]  # a ±0.2 V square
         assert ros2_cmd(ros2, "param", "get", node, "profile.amplitude", "--no-daemon").stdout.split()[-1] == "0.2"
         res = ros2_cmd(ros2, "param", "set", node, "profile.amplitude", "0.1", "--no-daemon")
         assert "successful" in res.stdout, res.stdout + res.stderr
-        assert spin_until(ros_node, lambda: volts[-1] == 0.1, timeout=10.0), volts[-5:]
+        assert spin_until(ros_node, lambda: abs(volts[-1]) == 0.1, timeout=10.0), volts[-5:]
         res = ros2_cmd(ros2, "param", "set", node, "profile.kind", "bogus", "--no-daemon")
         assert "kind must be one of" in res.stdout + res.stderr
         res = ros2_cmd(ros2, "param", "set", node, "rate", "10.0", "--no-daemon")
@@ -187,7 +190,7 @@ def test_a_user_session_with_the_ros2_command(ros2, ros_node, tmp_path):
         right.publish(Bool(data=False))
         res = ros2_cmd(ros2, "service", "call", "/ipb/control/reset", "std_srvs/srv/Trigger")
         assert "cleared limit_right" in res.stdout, res.stdout + res.stderr
-        assert spin_until(ros_node, lambda: volts[-1] == 0.1, timeout=10.0), volts[-5:]
+        assert spin_until(ros_node, lambda: abs(volts[-1]) == 0.1, timeout=10.0), volts[-5:]
         hz_log = tmp_path / "hz.log"
         with open(hz_log, "w") as out:
             hz = subprocess.Popen(["ros2", "topic", "hz", "/ipb/joint_states", "--window", "20"], env=ros2,
