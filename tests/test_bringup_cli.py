@@ -131,3 +131,32 @@ def test_a_killed_recorders_partial_bag_is_recovered_beside_the_bag_asked_for(tm
     text = summarize_incomplete(str(tmp_path / "run.mcap"), -9, "truncated", written=str(written))
     assert text.startswith(f"The recorder (exit -9) did not close {written}; recovered ")
     assert (tmp_path / "run_recovered.mcap").exists() and not (tmp_path / "run.mcap").exists()
+
+
+@pytest.mark.parametrize("code, stats, closed", [(0, False, True), (-14, True, True), (-9, True, True),
+                                                 (-14, False, False), (1, True, False), (None, True, False)])
+def test_a_recorder_ended_by_signal_after_closing_its_bag_closed_it(tmp_path, code, stats, closed):
+    """Its stats file is written right after the bag is closed: a kill in DDS teardown is no lost bag."""
+    from ipb_bringup.cli_bringup import recorder_closed
+    from ipb_bringup.delivery import stats_path
+
+    if stats:
+        (tmp_path / "recorder.stats.json").write_text("{}")
+    assert stats_path(str(tmp_path), "recorder") == str(tmp_path / "recorder.stats.json")
+    assert recorder_closed(str(tmp_path), code) is closed
+
+
+def test_a_finished_bag_gets_its_name_though_the_recorder_died_in_teardown(tmp_path, capsys):
+    from ipb_bringup.cli_bringup import _report
+    from ipb_msgs import bag, contract
+
+    partial, record = tmp_path / "run.partial.mcap", tmp_path / "run.mcap"
+    writer = bag.BagWriter(partial)
+    for k in range(50):
+        writer.write_joint_state(contract.JOINT_STATES, 0.01 * k, [0.0, 3.1])
+    writer.close()
+    (tmp_path / "recorder.stats.json").write_text('{"topics": {}, "reliable": []}')
+    code = _report(str(record), str(partial), str(tmp_path), {"recorder": -14, "plant": 0}, 50,
+                   None, None, 0, 1.0, 0.5)
+    assert code == 0 and record.exists() and not partial.exists()
+    assert "ended by SIGALRM in its teardown" in capsys.readouterr().out

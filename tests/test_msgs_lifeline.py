@@ -199,3 +199,36 @@ def test_start_time_tells_processes_apart():
     finally:
         other.kill()
         other.wait()
+
+
+HURRIED = """
+import sys, threading, time
+from ipb_msgs import lifeline
+lifeline.DEATH_BUDGET_S = 60.0  # the kernel timer stays out of it: the exit code is finished()'s
+done = threading.Event()
+def on_stop(reason):
+    print("stop:", reason, flush=True)
+    while not s.hurried:  # a slow stop (a bag being closed) that a second request overtakes
+        time.sleep(0.01)
+    done.set()
+s = lifeline.Stopper(on_stop).install()
+print("ready", flush=True)
+done.wait(60)
+s.finished(3)
+sys.exit(0)
+"""
+
+
+def test_a_node_that_finished_while_hurried_exits_with_its_own_code(tmp_path):
+    """Its files are closed: it ends at once with its code, not later by the forced exit's SIGALRM."""
+    out = tmp_path / "child.txt"
+    child = subprocess.Popen([sys.executable, "-c", HURRIED], stdout=open(out, "w"))
+    try:
+        assert _poll(lambda: "ready" in out.read_text())
+        child.send_signal(signal.SIGINT)
+        assert _poll(lambda: "stop: SIGINT" in out.read_text())
+        child.send_signal(signal.SIGTERM)
+        assert child.wait(60) == 3
+    finally:
+        child.kill()
+        child.wait(10)

@@ -350,9 +350,13 @@ def _report(record, partial, log_dir, codes, commands, failure, interrupted, cod
     if not os.path.exists(partial):
         print(f"ipb bringup: error: no bag written ({record})", file=sys.stderr)
         return code or 1
-    if not failure and codes.get("recorder") == 0 and (commands or interrupted):
+    closed = recorder_closed(log_dir, codes.get("recorder"))
+    if not failure and closed and (commands or interrupted):
         os.replace(partial, record)
         path = record
+        if codes.get("recorder") != 0:
+            print(f"(the recorder had closed the bag when it was ended by "
+                  f"{signal.Signals(-codes['recorder']).name} in its teardown)")
     else:
         path = partial
     try:
@@ -379,6 +383,20 @@ def _report(record, partial, log_dir, codes, commands, failure, interrupted, cod
             failure = f"the recorder exited with {codes.get('recorder')}, so the bag was not named {record}"
             print(f"ipb bringup: error: {failure}", file=sys.stderr)
     return code or (1 if failure else 0)
+
+
+def recorder_closed(log_dir, code):
+    """Whether the recorder finished its bag: exit 0, or killed by a signal after it had.
+
+    Its ``close()`` writes the stats file right after the bag's summary and
+    index, so a recorder ended by the stop's escalation (SIGALRM of a second
+    request, SIGKILL at the budget's end) while tearing DDS down has still
+    written a whole bag; stale stats files are removed before the run.
+    """
+    if code == 0:
+        return True
+    return code is not None and code < 0 and log_dir is not None \
+        and os.path.exists(stats_path(log_dir, "recorder"))
 
 
 def summarize_incomplete(record, recorder_code, exc, written=None):

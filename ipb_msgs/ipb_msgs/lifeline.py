@@ -135,8 +135,11 @@ class Stopper:
 
     ``install()`` must run in the main thread (signal handlers).  ``reason``
     is ``"SIGINT"``, ``"SIGTERM"`` or :data:`LAUNCHER_DIED`; ``launcher_died``
-    says whether the launcher is gone.  :meth:`finished` ends the process at
-    once when the launcher is gone (nothing left to report to).
+    says whether the launcher is gone; ``hurried`` whether a second request
+    came.  :meth:`finished` ends the process at once in either case: the
+    launcher is gone (nothing left to report to), or it is escalating and the
+    kernel timer would otherwise end a node whose files are already closed
+    by signal, a failure to the launcher.
     """
 
     def __init__(self, on_stop, environ=None):
@@ -144,6 +147,7 @@ class Stopper:
         self.environ = os.environ if environ is None else environ
         self.reason = None
         self.launcher_died = False
+        self.hurried = False
         self.parent = None
         self._wake_r = self._wake_w = self._lifeline = None
         self._thread = None
@@ -187,6 +191,7 @@ class Stopper:
         if self.reason is not None:  # already stopping: a second request or the launcher's death
             if not self.launcher_died and (died or reason != self.reason):
                 self.launcher_died = self.launcher_died or died
+                self.hurried = True
                 self._force_exit_later()
             return
         self.reason, self.launcher_died = reason, died
@@ -208,8 +213,12 @@ class Stopper:
         signal.setitimer(signal.ITIMER_REAL, DEATH_BUDGET_S)
 
     def finished(self, code=0):
-        """The node is done (files closed): with the launcher gone, exit now, skipping teardown."""
-        if self.launcher_died:
+        """The node is done (files closed): with the launcher gone or hurrying, exit now with ``code``.
+
+        Skipping DDS teardown then is what the forced exit would do anyway,
+        but with the node's own exit code rather than death by SIGALRM.
+        """
+        if self.launcher_died or self.hurried:
             _exit_now(code)
 
 
