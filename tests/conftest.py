@@ -16,6 +16,10 @@ import pytest
 from ipb_msgs.dds import apply_loopback_env
 
 SESSION_DOMAIN_ID = 101 + os.getpid() % 115
+#: ``ipb bringup hil`` as on a bench PC (docs/control.md, real-time priority): the emulated firmware,
+#: the DAQ bridge and the controller under SCHED_FIFO, so a balancing run holds beside other work
+HIL_REALTIME = ("--param", "emulator:realtime_priority=30", "--param", "bridge:realtime_priority=20",
+                "--param", "controller:realtime_priority=20")
 apply_loopback_env(SESSION_DOMAIN_ID)
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import ipb_command, non_loopback_sockets, spin_until
+from conftest import HIL_REALTIME, ipb_command, non_loopback_sockets, spin_until
 from ipb_msgs import bag
 from ipb_bringup.delivery import compare_stamps, read_stats
 from ipb_bringup.graph import Graph, NodeSpec
@@ -129,7 +129,7 @@ def test_bringup_vision_then_compare_finds_the_injected_lag(tmp_path, ros_env):
 def test_bringup_hil_stabilises_the_upgraded_rig_through_the_serial_link(tmp_path, ros_env):
     """Emulated firmware on a pty -> DAQ bridge -> LQR -> bridge -> firmware, from 5°."""
     out = tmp_path / "hil.mcap"
-    proc = ipb_command("bringup", "hil", "--duration", "5", "--record", str(out), "--quiet",
+    proc = ipb_command("bringup", "hil", "--duration", "5", "--record", str(out), "--quiet", *HIL_REALTIME,
                        env=ros_env, timeout=180)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "emulator exit 0, bridge exit 0" in proc.stdout

@@ -2,7 +2,8 @@
 
 The whole graph with the serial link in the loop and no hardware; the
 emulated pendulum is held at 0.05 rad from upright until the first voltage
-arrives (processes start seconds apart), then it must stay up.
+arrives (processes start seconds apart), then it must stay up.  The three run
+real-time, as on a bench PC (docs/control.md), so the loop holds beside other work.
 """
 import math
 import os
@@ -35,17 +36,17 @@ def test_lqr_keeps_the_upgraded_rig_upright_through_the_serial_link(tmp_path, ro
                                  lambda m: volts.append(time.monotonic()), qos.COMMAND)
     procs = [subprocess.Popen([sys.executable, "-m", "ipb_sim.daq_emulator_main", "--link", link,
                                "--rig", "upgraded", "--initial-state", "0", str(math.pi - 0.05), "0", "0",
-                               "--hold-until-command", "--duration", "120"],
+                               "--hold-until-command", "--duration", "120", "--realtime-priority", "30"],
                               env=ros_env, stdout=logs["emulator"], stderr=subprocess.STDOUT)]
     try:
         end = time.monotonic() + 20
         while not os.path.islink(link) and time.monotonic() < end:
             time.sleep(0.05)
         procs.append(subprocess.Popen([sys.executable, "-m", "ipb_daq.nodes.bridge_node", "--ros-args",
-                                       "-p", f"port:={link}", "-p", "rig:=upgraded"],
+                                       "-p", f"port:={link}", "-p", "rig:=upgraded", "-p", "realtime_priority:=20"],
                                       env=ros_env, stdout=logs["bridge"], stderr=subprocess.STDOUT))
         procs.append(subprocess.Popen([sys.executable, "-c", CONTROLLER, "--ros-args",
-                                       "-p", "rig:=upgraded", "-p", "controller:=lqr"],
+                                       "-p", "rig:=upgraded", "-p", "controller:=lqr", "-p", "realtime_priority:=20"],
                                       env=ros_env, stdout=logs["controller"], stderr=subprocess.STDOUT))
         assert spin_until(ros_node, lambda: len(volts) > 100, timeout=60.0), "no voltages"
         t_on = volts[0]

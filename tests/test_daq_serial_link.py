@@ -66,3 +66,31 @@ def test_missing_port_is_retried_and_logged_once(tmp_path):
 def test_bad_parameters():
     with pytest.raises(LinkError):
         SerialLink("", 9600, None, None, None)
+
+
+def test_the_reader_runs_real_time_when_asked_or_says_why_not(tmp_path):
+    """A firmware that keeps its rate fills the port's buffer when its reader is starved."""
+    from ipb_msgs import realtime
+
+    link_path = str(tmp_path / "daq")
+    ep = PtyEndpoint(link_path)
+    seen, logs = [], []
+    link = SerialLink(link_path, 1_000_000, lambda d, t: seen.append(realtime.is_realtime()), time.monotonic,
+                      logs.append, realtime_priority=1)
+    link.start()
+    try:
+        assert link.connected.wait(5.0)
+        ep.write(b"x\x00")
+        assert wait_for(lambda: seen)
+    finally:
+        link.stop()
+        ep.close()
+    refused = [m for m in logs if "SCHED_FIFO" in m]
+    assert seen[0] is not bool(refused)  # real-time, or one line saying why it is not
+
+
+def test_a_bad_realtime_priority_is_refused_at_construction():
+    from ipb_msgs.realtime import RealtimeError
+
+    with pytest.raises(RealtimeError):
+        SerialLink("/dev/null", 9600, None, None, None, realtime_priority=100)

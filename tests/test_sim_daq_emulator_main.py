@@ -16,7 +16,8 @@ def test_ros_parameters_override_options():
 
 
 @pytest.mark.parametrize("argv", [["--ros-args", "-p", "bogus:=1"], ["--rate", "0"],
-                                  ["--ros-args", "-p", "initial_state:=[1, 2]"], ["--rig", "nope"]])
+                                  ["--ros-args", "-p", "initial_state:=[1, 2]"], ["--rig", "nope"],
+                                  ["--realtime-priority", "100"], ["--ros-args", "-p", "realtime_priority:=-1"]])
 def test_bad_input_is_one_line_and_exit_code_2(argv, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()

@@ -9,6 +9,7 @@ import threading
 import time
 
 import serial
+from ipb_msgs import realtime
 from ipb_msgs.errors import IpbError
 
 
@@ -35,9 +36,14 @@ class SerialLink:
         Called after each (re)connection, before the first chunk.
     reconnect_period : float
         Seconds between open attempts while disconnected.
+    realtime_priority : int
+        ``SCHED_FIFO`` priority of the reader thread (0: normal).  A firmware
+        that keeps its rate fills the port's buffer when its reader is starved:
+        what does not fit is lost (see :mod:`ipb_msgs.realtime`).
     """
 
-    def __init__(self, port, baud, on_data, clock, log, on_connect=None, reconnect_period=1.0):
+    def __init__(self, port, baud, on_data, clock, log, on_connect=None, reconnect_period=1.0,
+                 realtime_priority=0):
         if not port:
             raise LinkError("port must be a device path")
         if int(baud) <= 0:
@@ -46,6 +52,7 @@ class SerialLink:
         self.on_data, self.clock, self.log = on_data, clock, log
         self.on_connect = on_connect
         self.reconnect_period = float(reconnect_period)
+        self.realtime_priority = realtime.check_priority(realtime_priority)
         self._serial = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -101,6 +108,9 @@ class SerialLink:
         return ser
 
     def _run(self):
+        refused = realtime.make_realtime(self.realtime_priority)
+        if refused:
+            self.log(f"{threading.current_thread().name}: {refused}")
         waiting_logged = False
         while not self._stop.is_set():
             try:

@@ -3,14 +3,17 @@
 Options come as ``--name value`` or, so that ``ipb run``/launch graphs can start
 it like a node, as ROS parameters ``--ros-args -p name:=value`` (names with
 underscores: ``link``, ``rig``, ``initial_state``, ``rate``, ``duration``,
-``supply_voltage``, ``edge_capacity``, ``hold_until_command``).
+``supply_voltage``, ``edge_capacity``, ``hold_until_command``, ``realtime_priority``).
 
 Opens a pseudo-terminal, prints its path, optionally links it at ``--link``
 (a stable path for the bridge's ``port`` parameter) and runs a
 :class:`~ipb_sim.daq_emulator.FirmwareEmulator` against the wall clock at
 ``--rate`` Hz, reading commands and writing telemetry like the Mega 2560
 does.  No ROS needed.  Stops after ``--duration`` seconds (0 = until
-SIGINT/SIGTERM).
+SIGINT/SIGTERM).  The firmware it stands for runs on its own microcontroller:
+``--realtime-priority N`` puts its loop under ``SCHED_FIFO`` so that, like
+the board, it keeps its rate on a busy PC (refused cleanly without the
+privilege, see :mod:`ipb_msgs.realtime`).
 
     python -m ipb_sim.daq_emulator_main --link /tmp/ipb_daq --rig thesis --initial-state 0 0.2 0 0
     ros2 run ipb_daq bridge --ros-args -p port:=/tmp/ipb_daq
@@ -25,6 +28,7 @@ import tty
 from dataclasses import asdict, dataclass
 
 from ipb_daq import protocol as P
+from ipb_msgs import realtime
 from ipb_msgs.lifeline import Stopper
 
 from .daq_emulator import EmulatorError, FirmwareEmulator
@@ -293,6 +297,8 @@ def parse_args(argv):
                     help="emulated seconds per wall second (>1: faster than real time)")
     ap.add_argument("--hand-fifo", default="",
                     help="create a FIFO here; lines 'hold RAD' / 'release' move the emulated hand")
+    ap.add_argument("--realtime-priority", type=int, default=0,
+                    help=f"SCHED_FIFO priority of the loop, 1..{realtime.MAX_PRIORITY} (0: normal)")
     ap.add_argument("--ros-args", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     for name, value in ros_parameters(args.ros_args).items():
@@ -320,6 +326,13 @@ def main(argv=None):
     if not 0 < args.time_scale <= 20:
         print("ipb_sim emulator: error: --time-scale must be in (0, 20]", file=sys.stderr)
         return 2
+    try:
+        refused = realtime.make_realtime(args.realtime_priority)
+    except realtime.RealtimeError as exc:
+        print(f"ipb_sim emulator: error: {exc}", file=sys.stderr)
+        return 2
+    if refused:
+        print(f"ipb_sim emulator: {refused}", file=sys.stderr, flush=True)
     try:
         emu = FirmwareEmulator(args.rig, args.initial_state, args.supply_voltage or None,
                                edge_capacity=args.edge_capacity or None, now_us=wall_us(),

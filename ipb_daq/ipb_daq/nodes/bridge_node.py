@@ -49,7 +49,7 @@ PARAMETERS = {
     "pendulum_sign": "+1 or -1: pivot encoder direction",
     "reconnect_period": "retry a lost port this often [s]",
     "stats_file": "write publish/command counts and stamps here at exit ('' = none)",
-    "realtime_priority": realtime.PARAMETER_DESCRIPTION + " (here: the command thread)",
+    "realtime_priority": realtime.PARAMETER_DESCRIPTION + " (here: the command thread and the serial reader)",
 }
 
 
@@ -84,7 +84,8 @@ class BridgeNode(Node):
         self.limits = None
         self.on_publish = None  # hook(sample, arrival, publish_time) for benchmarks
         self.link = SerialLink(p["port"], p["baud"], self.on_data, self.now_s, self.get_logger().info,
-                               on_connect=self.on_connect, reconnect_period=p["reconnect_period"])
+                               on_connect=self.on_connect, reconnect_period=p["reconnect_period"],
+                               realtime_priority=p["realtime_priority"])
         self.fast.timer(self.policy.keepalive / 2, self.on_tick)
         self.create_timer(1.0, self.on_diagnostics)
         self.commanders = CommanderGuard()  # two controllers must not fight: brake and say who
