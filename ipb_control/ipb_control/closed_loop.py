@@ -61,7 +61,8 @@ def run_closed_loop(rig, controller="lqr", params=None, theta0_deg=5.0, duration
     excitation : Excitation, optional
         Set-point steps and dither (:mod:`ipb_control.excitation`).
     estimator, estimator_options
-        The loop's state estimator (:mod:`ipb_control.estimators`).
+        The loop's state estimator (:mod:`ipb_control.estimators`); ``filtered_difference``
+        by default, as :class:`~ipb_control.loop.ControlLoop` (the node defaults to ``kalman``).
     actuator : callable, optional
         ``actuator(volts) -> volts`` called once per sample on the command
         the bench is about to receive (a drive's delay or dead band the

@@ -54,6 +54,9 @@ class ControlLoop:
         Cut-off of the velocity estimate when JointStates carry no velocity.
     estimator : str
         ``filtered_difference`` or ``kalman`` (:mod:`ipb_control.estimators`).
+        The node's default is ``kalman``; this class keeps ``filtered_difference``,
+        what a law record without an ``estimator`` field means, so that the
+        closed-loop suites and replays of older recordings stay what they were.
     estimator_options : dict, optional
         The Kalman filter's noises and band (:data:`~ipb_control.estimators.KALMAN_OPTIONS`).
     excitation : Excitation, optional
