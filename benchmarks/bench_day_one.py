@@ -5,9 +5,10 @@
 Faults: every injected fault alone and every compatible pair, each on a bench
 with hidden motor constants (motor_seed), and 20 healthy benches (hidden
 motor constants only): the check's named faults against the injected ones.
-A run is ``exact`` (named exactly the injected faults), ``masked`` (named a
-subset and said a step could not run because of what it named), or
-``wrong``.  Identification: 20 hidden motors (+-30 %, seeded) with a dead
+A run is ``exact`` (named exactly the injected faults), ``masked`` (named
+no fault that was not injected, and every injected fault it did not name is
+one that a SKIPped step would have looked for, the SKIP saying which of the
+named faults hid it: ``BenchCheck.hidden``), or ``wrong``.  Identification: 20 hidden motors (+-30 %, seeded) with a dead
 band drawn in [0.3, 1.0] V; the relative error and the 95 % interval
 coverage of each identifiable combination.  Everything runs on the
 in-process emulator (EmulatedBenchLink), whose clock advances as fast as
@@ -18,6 +19,8 @@ import argparse
 import itertools
 import json
 import multiprocessing
+import os
+import pickle
 import time
 
 import numpy as np
@@ -47,6 +50,16 @@ def compatible(a, b):
     return a.split("=")[0] != b.split("=")[0] or a == b
 
 
+def outcome(injected, named, hidden):
+    """``exact``, ``masked`` or ``wrong`` (the rule in the module docstring)."""
+    if named == injected:
+        return "exact"
+    missed = set(injected) - set(named)
+    if named and set(named) < set(injected) and all(hidden.get(f) and set(hidden[f]) <= set(named) for f in missed):
+        return "masked"
+    return "wrong"
+
+
 def run_check(job):
     fault, seed = job
     rig = load_rig(RIG)
@@ -61,32 +74,43 @@ def run_check(job):
         bench_s = session.t
     want = sorted(set(spec.names()) - {"motor_constants"})
     got = check.faults()
-    skipped = any(r.status == "SKIP" for r in check.results)
-    outcome = "exact" if got == want else ("masked" if got and set(got) < set(want) and skipped else "wrong")
-    return {"fault": fault, "seed": seed, "injected": want, "named": got, "outcome": outcome,
+    hidden = check.hidden()
+    return {"fault": fault, "seed": seed, "injected": want, "named": got, "outcome": outcome(want, got, hidden),
+            "hidden": {f: hidden[f] for f in set(want) - set(got) if f in hidden},
             "bench_s": bench_s, "wall_s": time.monotonic() - wall,
             "phases": dict(session.bench_time_by_phase)}
 
 
-def run_identify(seed):
-    rig = load_rig(RIG)
-    rng = np.random.default_rng(1000 + seed)
-    deadband = float(rng.uniform(0.3, 1.0))
-    spec = parse_faults(f"motor_seed={seed},deadband={deadband}V")
-    emu = FirmwareEmulator(rig, faults=spec)
-    truth = combinations(spec.true_rig(rig), deadband=deadband)
+def emulate_identify(seed, rig, spec):
+    """The played experiment's steps, bench seconds, phases, wall seconds (one hidden motor)."""
     wall = time.monotonic()
-    with BenchSession(EmulatedBenchLink(emu), rig) as session:
+    with BenchSession(EmulatedBenchLink(FirmwareEmulator(rig, faults=spec)), rig) as session:
         session.connect()
         plan = experiment.design(rig)
         experiment.play(session, plan, 0, rig, log=lambda _l: None)
         steps = from_session(session, plan)
-        bench_s = session.t
-        phases = dict(session.bench_time_by_phase)
-    emulate_s = time.monotonic() - wall
+        return steps, session.t, dict(session.bench_time_by_phase), time.monotonic() - wall
+
+
+def run_identify(seed, cache=""):
+    rig = load_rig(RIG)
+    rng = np.random.default_rng(1000 + seed)
+    deadband = float(rng.uniform(0.3, 1.0))
+    spec = parse_faults(f"motor_seed={seed},deadband={deadband}V")
+    truth = combinations(spec.true_rig(rig), deadband=deadband)
+    path = os.path.join(cache, f"identify_{seed}.pkl") if cache else ""
+    if path and os.path.exists(path):  # the fit alone, on the steps an earlier run played
+        with open(path, "rb") as f:
+            steps, bench_s, phases, emulate_s = pickle.load(f)
+    else:
+        steps, bench_s, phases, emulate_s = emulate_identify(seed, rig, spec)
+        if path:
+            with open(path, "wb") as f:
+                pickle.dump((steps, bench_s, phases, emulate_s), f)
+    wall = time.monotonic()
     doc, _, _, _ = identify(steps, rig, log=lambda _l: None)
     out = {"seed": seed, "bench_s": bench_s, "phases": phases, "emulate_wall_s": emulate_s,
-           "fit_wall_s": time.monotonic() - wall - emulate_s, "held_out": doc["held_out"],
+           "fit_wall_s": time.monotonic() - wall, "held_out": doc["held_out"],
            "discarded": len(doc["discarded"])}
     for key in ("b", "c", "t_mech", "u0", "M_r", "g"):
         c = doc["combinations"][key]
@@ -97,7 +121,7 @@ def run_identify(seed):
 
 
 def run_job(job):
-    return (job[0], run_check(job[1:]) if job[0] == "check" else run_identify(job[1]))
+    return (job[0], run_check(job[1:]) if job[0] == "check" else run_identify(*job[1:]))
 
 
 def main():
@@ -109,10 +133,14 @@ def main():
     ap.add_argument("--draws", type=int, default=20)
     ap.add_argument("--no-pairs", action="store_true", help="faults alone and healthy benches only")
     ap.add_argument("--only-pairs", action="store_true", help="the fault pairs only")
+    ap.add_argument("--steps-cache", default="", metavar="DIR",
+                    help="keep each draw's played steps here; a later run fits them again without emulating")
     args = ap.parse_args()
     jobs = []
     if args.part in ("identify", "all"):
-        jobs += [("identify", s) for s in range(args.draws)]
+        if args.steps_cache:
+            os.makedirs(args.steps_cache, exist_ok=True)
+        jobs += [("identify", s, args.steps_cache) for s in range(args.draws)]
     if args.part in ("faults", "all"):
         if not args.only_pairs:
             jobs += [("check", f, 100 + i) for i, f in enumerate(FAULTS)]

@@ -139,6 +139,7 @@ class FirmwareEmulator:
         self.rig = host_rig
         self.hardware = FaultedHardware(self.faults, host_rig)
         self.hand = None          # pendulum angle a hand holds [rad], None: free
+        self._switch_held = None  # (physical switch a hand holds pressed, seconds left)
         self.state = np.asarray(initial_state, dtype=float).copy()
         self.plant._state(self.state)
         self.supply = float(supply_voltage or self.rig.voltage_limit)
@@ -172,7 +173,9 @@ class FirmwareEmulator:
         return c + self.cart_zero, p
 
     def _pressed(self):
-        left, right = self.hardware.pressed(*self.switches.pressed(self.state[0]))
+        left, right = self.switches.pressed(self.state[0])
+        held = self._switch_held[0] if self._switch_held else None
+        left, right = self.hardware.pressed(left or held == "left", right or held == "right")
         return (fm.LIMIT_LEFT if left else 0) | (fm.LIMIT_RIGHT if right else 0)
 
     def hold_pendulum(self, theta):
@@ -188,10 +191,21 @@ class FirmwareEmulator:
                     "lift": ((1.0, 0.0, math.pi / 2), (0.3, math.pi / 2, math.pi / 2)),
                     "stop": ((0.3, 0.0, 0.0),)}
 
+    #: Hand actions on a limit switch: the physical switch (by its place, not its input) held
+    #: pressed for that many emulated seconds.
+    SWITCH_PRESSES = {"press_left": ("left", 1.0), "press_right": ("right", 1.0)}
+
+    def hand_actions(self):
+        """Names of every hand action :meth:`hand_do` plays."""
+        return (*self.HAND_ACTIONS, *self.SWITCH_PRESSES)
+
     def hand_do(self, action):
-        """Play a hand action of :attr:`HAND_ACTIONS` over the next emulated seconds."""
+        """Play a hand action (:attr:`HAND_ACTIONS`, :attr:`SWITCH_PRESSES`) over the next emulated seconds."""
+        if action in self.SWITCH_PRESSES:
+            self._switch_held = self.SWITCH_PRESSES[action]
+            return
         if action not in self.HAND_ACTIONS:
-            raise EmulatorError(f"unknown hand action {action!r} (known: {', '.join(self.HAND_ACTIONS)})")
+            raise EmulatorError(f"unknown hand action {action!r} (known: {', '.join(self.hand_actions())})")
         rest = 2 * math.pi * round(self.state[1] / (2 * math.pi))
         self._hand_plan = [(d, rest + a, rest + b) for d, a, b in self.HAND_ACTIONS[action]]
         self._hand_elapsed = 0.0
@@ -262,6 +276,9 @@ class FirmwareEmulator:
             self.voltage = max(-self.plant.u_limit, min(self.plant.u_limit, u))
             self.state = self.plant.step(self.state, self.voltage, dt)
             self._hand_step(dt)
+            if self._switch_held:
+                side, left = self._switch_held
+                self._switch_held = (side, left - dt) if left > dt else None
             if self.hand is not None:
                 self.state[1], self.state[3] = self.hand, 0.0
             self.hardware.belt_force(self._belt_force())

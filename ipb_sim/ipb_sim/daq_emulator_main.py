@@ -110,7 +110,8 @@ class HandFifo:
     """A named pipe through which a test or ``ipb bench check --hand-fifo`` moves the emulated hand.
 
     Each line is ``hold RAD`` (hold the pendulum still at RAD), ``release``, or
-    ``do ACTION`` (a scripted hand move, :attr:`FirmwareEmulator.HAND_ACTIONS`).
+    ``do ACTION`` (a scripted hand move, :meth:`FirmwareEmulator.hand_actions`: the pendulum's
+    moves and a press on a limit switch).
     """
 
     def __init__(self, path, emulator):
@@ -137,7 +138,7 @@ class HandFifo:
                     pass
             elif words[:1] == ["release"]:
                 self.emulator.hold_pendulum(None)
-            elif words[:1] == ["do"] and len(words) == 2 and words[1] in self.emulator.HAND_ACTIONS:
+            elif words[:1] == ["do"] and len(words) == 2 and words[1] in self.emulator.hand_actions():
                 self.emulator.hand_do(words[1])
 
     def close(self):

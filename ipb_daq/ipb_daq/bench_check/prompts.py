@@ -19,6 +19,10 @@ HAND_ACTIONS = {
     "lift": ("Lift the pendulum counter-clockwise to about 90 deg and hold it still; press Enter "
              "and let go at once.", 1.4),
     "stop": ("Stop the pendulum swinging with your hand, let it hang still, then press Enter.", 0.5),
+    "press_left": ("Press the LEFT limit switch (the one at the -x end) by hand and keep it pressed while "
+                   "you press Enter; then let go.", 1.2),
+    "press_right": ("Press the RIGHT limit switch (the one at the +x end) by hand and keep it pressed while "
+                    "you press Enter; then let go.", 1.2),
 }
 CONFIRM_TEXT = ("The motor will now move the cart between the limit switches. Track clear, pendulum "
                 "hanging free, a hand on the supply switch?")

@@ -187,6 +187,10 @@ class BenchSession:
             if self.t - t0 >= window_s and len(cart) > n and abs(cart[-1] - cart[-n]) <= still_counts:
                 break
 
+    def sample_count(self):
+        """Samples kept so far (an index for a later :meth:`columns` slice)."""
+        return len(self._cols["t"])
+
     def columns(self, part=slice(None)):
         """``{t, cart, pend, flags, limit_count, u, duty}`` arrays of the samples in ``part``.
 

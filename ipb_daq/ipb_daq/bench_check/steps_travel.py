@@ -1,4 +1,4 @@
-"""Bench-check steps that travel the track: the switches, the track length, repeatability, the link.
+"""Bench-check steps that travel the track: the drive to an end, the track length, repeatability, the link.
 
 The first search for the switches goes slowly (``SEARCH_SPEED``: the cart
 coasts under dynamic braking ~1 cm after a switch latches, inside the
@@ -11,13 +11,13 @@ import math
 import numpy as np
 
 from .. import protocol as P
-from . import limit_logic
-from .result import FAIL, PASS, SKIP, StepResult
+from .result import FAIL, PASS, SKIP, StepResult, masking
 
 SEARCH_SPEED = 0.08     #: m/s, first switch search
 CRUISE_SPEED = 0.3      #: m/s, repeatability trips (80 k edges/s on the thesis encoder, under the 83 k the firmware counts)
 APPROACH = 0.15         #: m before a known switch where a trip slows to SEARCH_SPEED
 HARD_START_S = 0.04     #: s at 80 % of the supply at the start of a trip (the belt's hard pull)
+SOFT_START_S = 0.5      #: s of a ramp to cruise (a return that must not slip back what the hard start slipped)
 TRACK_TOLERANCE = 0.03  #: relative, switch-to-switch travel against the rig's track length
 REPEAT_TOLERANCE = 1e-3  #: m, spread of the count at the same switch
 TRIPS = 1
@@ -66,58 +66,14 @@ def _go_to_end(session, facts, d, speed):
     return new[hit][0], int(c["limit_count"][-1] if latched else c["cart"][hit])
 
 
-def limit_switches(session, prompter, rig, facts):
-    """Both ends: which input presses where; the simplest wiring that explains it."""
-    title = "limit switches latch, on the right sides"
-    if facts.motor_sign is None:
-        return StepResult("limit_switches", title, SKIP, cause="motor polarity unknown (previous step)")
-    if facts.motor_sign < 0:
-        return StepResult("limit_switches", title, SKIP,
-                          cause="not driven to the switches: with the motor leads reversed the firmware's "
-                          "latch guards the wrong end", fix="swap the motor leads, then run the check again")
-    refused = []
-    for d in (1, -1):
-        outcome = _go_to_end(session, facts, d, SEARCH_SPEED)
-        if outcome[0] == "refused":
-            refused.append(d)
-            break  # the cart sits on a switch the firmware will not let it leave
-        facts.ends[d] = outcome
-    outcomes = {d: facts.ends[d][0] for d in facts.ends}
-    fits = limit_logic.explain(facts.rest_pressed, outcomes, facts.motor_sign)
-    m = {"pressed_in_middle": sorted(facts.rest_pressed), "at_plus_x": outcomes.get(1, "not reached"),
-         "at_minus_x": outcomes.get(-1, "not reached")}
-    if refused:
-        m["note"] = ("the firmware refused to drive off the switch the cart stopped on (it latches a pressed "
-                     "input in the direction it believes the cart goes): push the cart off it by hand")
-    m["ends"] = {str(d): list(v) for d, v in facts.ends.items()}
-    if not fits:
-        return StepResult("limit_switches", title, FAIL, m, "no wiring explains what the switches did",
-                          "check each switch by hand with `ipb daq-monitor`", ["limit_unexplained"])
-    faults = fits[0] if len(fits) == 1 else sorted(set.intersection(*map(set, fits)))
-    if not fits[0]:
-        return StepResult("limit_switches", title, PASS, m, "right switch at +x, left at -x, both latch")
-    words = {"swap_limits": "the left and right switch inputs are swapped",
-             "dead_limit_left": "the left switch never reports (the cart stopped at the -x end stop)",
-             "dead_limit_right": "the right switch never reports (the cart stopped at the +x end stop)",
-             "stuck_limit_left": "the left switch reports pressed with the cart away from it",
-             "stuck_limit_right": "the right switch reports pressed with the cart away from it"}
-    fixes = {"swap_limits": "swap the two switch wires at the DAQ (pins of LIMIT_LEFT/LIMIT_RIGHT)",
-             "dead_limit_left": "check the left switch's wire and its normally-open contact",
-             "dead_limit_right": "check the right switch's wire and its normally-open contact",
-             "stuck_limit_left": "free the left switch's lever, check its wire for a short to ground",
-             "stuck_limit_right": "free the right switch's lever, check its wire for a short to ground"}
-    amb = "" if len(fits) == 1 else f" (also consistent: {' | '.join(', '.join(f) for f in fits)})"
-    return StepResult("limit_switches", title, FAIL, m, "; ".join(words[f] for f in faults) + amb,
-                      "; ".join(fixes[f] for f in faults), faults)
-
-
 def track_length(session, prompter, rig, facts):
     """Switch-to-switch counts against the rig's track length: the cart encoder's scale."""
     title = "cart encoder scale (switch to switch against the track length)"
     ends = facts.ends
     if set(ends) != {1, -1} or any(o == "blocked" for o, _ in ends.values()):
         return StepResult("track_length", title, SKIP, cause="the cart could not reach both ends "
-                          "(a switch blocks it): fix the switches and run again")
+                          "(reversed motor leads or a switch block it): fix them and run again",
+                          masked_by=masking(facts))
     length, margin = rig.track["length"], rig.track.get("end_stop_margin", 0.0)
     stalls = sum(o == "none" for o, _ in ends.values())
     expected = length + stalls * margin
@@ -139,8 +95,11 @@ def track_length(session, prompter, rig, facts):
     return StepResult("track_length", title, PASS, m, f"{measured:.3f} m against {expected:.3f} m{note}")
 
 
-def _trip(session, facts, d, target):
-    """Hard start, cruise, slow approach to count ``target`` at end ``d`` (a switch) or stop there."""
+def _trip(session, facts, d, target, hard=True):
+    """Hard start, cruise, slow approach to count ``target`` at end ``d`` (a switch) or stop there.
+
+    ``hard=False`` ramps up over ``SOFT_START_S`` instead (the belt is not pulled hard).
+    """
     sign = d * facts.motor_sign
     fast = _volts_for(session, facts, CRUISE_SPEED)
     slow = _volts_for(session, facts, SEARCH_SPEED)
@@ -150,9 +109,10 @@ def _trip(session, facts, d, target):
         return d * (target - session.last.count_cart) * scale
 
     def profile(t):
-        if t < HARD_START_S:
+        if hard and t < HARD_START_S:
             return sign * 0.8 * session.supply
-        return sign * (fast if remaining() > APPROACH else slow)
+        ramp = 1.0 if hard else min(1.0, t / SOFT_START_S)
+        return sign * (ramp * fast if remaining() > APPROACH else slow)
 
     start = session.last.count_cart
     part, reason = session.drive(profile, 30.0, until=lambda s: remaining() < -0.01, phase="repeatability")
@@ -170,7 +130,8 @@ def repeatability(session, prompter, rig, facts):
     title = "repeatability of the count at the same switch (belt slip, loose cart coupling)"
     good = {d: c for d, (o, c) in facts.ends.items() if o in ("left", "right")}
     if not good or facts.cart_sign is None:
-        return StepResult("repeatability", title, SKIP, cause="no switch end to return to")
+        return StepResult("repeatability", title, SKIP, cause="no switch end to return to",
+                          masked_by=masking(facts))
     if facts.cart_m_per_count is None:  # the track step could not run: the rig's scale
         facts.cart_m_per_count = session.scale.x_step
     if set(facts.ends) == {1, -1} and all(c is not None for _, c in facts.ends.values()):
@@ -180,17 +141,22 @@ def repeatability(session, prompter, rig, facts):
         middle = int(c - d * 0.5 / (facts.cart_m_per_count * facts.cart_sign))
     seen = {d: [c] for d, c in good.items()}
     for _ in range(TRIPS):
+        turned = False
         for d in (1, -1):
             if d in good:
-                reason, count = _trip(session, facts, d, good[d])
+                # back from a turn in the middle gently: a hard start back would slip the belt by as
+                # much as the hard start out did, the other way, and the count would return
+                reason, count = _trip(session, facts, d, good[d], hard=not turned)
                 if count is not None:
                     seen[d].append(count)
             elif middle is not None:
                 _trip(session, facts, d, middle)
+                turned = True
     seen = {d: v for d, v in seen.items() if len(v) >= 2}
     if not seen:
         return StepResult("repeatability", title, SKIP, cause="no switch was reached twice (the firmware refuses "
-                          "one direction: a switch input pressed that way)", fix="fix the switches and run again")
+                          "one direction: a switch input pressed that way)", fix="fix the switches and run again",
+                          masked_by=masking(facts))
     spread = {d: (max(v) - min(v)) * facts.cart_m_per_count for d, v in seen.items()}
     m = {f"spread_{'plus' if d > 0 else 'minus'}_x_mm": s * 1000 for d, s in spread.items()}
     m.update({f"counts_{'plus' if d > 0 else 'minus'}_x": v for d, v in seen.items()})
