@@ -81,7 +81,7 @@ def run_check(job):
             "phases": dict(session.bench_time_by_phase)}
 
 
-def emulate_identify(seed, rig, spec):
+def emulate_identify(rig, spec):
     """The played experiment's steps, bench seconds, phases, wall seconds (one hidden motor)."""
     wall = time.monotonic()
     with BenchSession(EmulatedBenchLink(FirmwareEmulator(rig, faults=spec)), rig) as session:
@@ -103,7 +103,7 @@ def run_identify(seed, cache=""):
         with open(path, "rb") as f:
             steps, bench_s, phases, emulate_s = pickle.load(f)
     else:
-        steps, bench_s, phases, emulate_s = emulate_identify(seed, rig, spec)
+        steps, bench_s, phases, emulate_s = emulate_identify(rig, spec)
         if path:
             with open(path, "wb") as f:
                 pickle.dump((steps, bench_s, phases, emulate_s), f)

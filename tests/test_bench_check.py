@@ -9,6 +9,7 @@ import pytest
 
 from ipb_bringup.cli import main as ipb_main
 from ipb_daq import firmware_model as fm
+from ipb_daq import protocol as P
 from ipb_daq.bench_check import limit_logic
 from ipb_daq.bench_check.check import BenchCheck
 from ipb_daq.bench_check.link import BenchLinkError
@@ -59,12 +60,32 @@ def test_check_names_the_fault_slow(fault):
 
 @pytest.mark.slow
 def test_a_fault_that_masks_another_says_so():
-    # swapped inputs: the firmware will not let the cart off the +x switch, so the dead -x one is never reached
-    bench, _ = check("swap_limits,dead_limit=left")
-    assert bench.faults() == ["swap_limits"]
-    limits = next(r for r in bench.results if r.name == "limit_switches")
-    assert limits.measured["at_minus_x"] == "not reached" and "push the cart off" in limits.measured["note"]
-    assert next(r for r in bench.results if r.name == "track_length").status == "SKIP"
+    # reversed leads: the check does not drive to the switches, so the encoder's scale cannot be measured
+    bench, _ = check("reverse_motor,cart_cpr=8192")
+    assert bench.faults() == ["reverse_motor"]
+    assert bench.hidden()["cart_cpr"] == ["reverse_motor"]
+    track = next(r for r in bench.results if r.name == "track_length")
+    assert track.status == "SKIP" and track.masked_by == ["reverse_motor"] and "hidden by reverse_motor" in track.line()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fault", ["dead_limit=left,stuck_limit=right", "stuck_limit=left,swap_limits",
+                                   "swap_limits,dead_limit=left"])
+def test_hand_presses_split_switch_wirings_the_drives_cannot(fault):
+    bench, _ = check(fault)
+    assert bench.faults() == parse_faults(fault).names()
+    assert next(r for r in bench.results if r.name == "limit_inputs").faults == parse_faults(fault).names()
+
+
+def test_hand_press_on_a_switch_turns_on_its_input_for_a_second():
+    emu = FirmwareEmulator(RIG, faults=parse_faults("swap_limits"))
+    emu.hand_do("press_left")
+    flags = []
+    for k in range(1, 1500):
+        emu.step(k * 1000)
+        flags.append(emu.last)
+    held = [bool(t.flags & P.FLAG_LIMIT_RIGHT) for t in flags]  # the swapped input
+    assert all(held[:990]) and not any(held[1010:]) and not any(t.flags & P.FLAG_LIMIT_LEFT for t in flags)
 
 
 def test_healthy_bench_facts(healthy):
@@ -87,6 +108,23 @@ def test_limit_logic_recovers_a_single_hypothesis(swapped, left, right):
     assert fits and all(len(f) <= len(truth) for f in fits)
     if len(truth) <= 1:
         assert fits == [truth]
+
+
+@pytest.mark.parametrize("swapped", [False, True])
+@pytest.mark.parametrize("left", limit_logic.STATES)
+@pytest.mark.parametrize("right", limit_logic.STATES)
+@pytest.mark.parametrize("motor_sign", [1, -1])
+def test_limit_logic_with_hand_presses_recovers_every_wiring_of_two_faults(swapped, left, right, motor_sign):
+    states = {"left": left, "right": right}
+    truth = limit_logic.faults_of(swapped, states)
+    rest, ends = limit_logic.predict(swapped, states, motor_sign)
+    hand = limit_logic.predict_hand(swapped, states)
+    drives = ends if motor_sign > 0 else {}  # reversed leads: the check does not drive to the ends
+    fits = limit_logic.explain(rest, drives, motor_sign, hand)
+    if len(truth) <= 2:
+        assert fits == [truth]
+    else:  # both switches broken and the inputs swapped: the swap is invisible, the fewer faults win
+        assert fits and all(len(f) < len(truth) for f in fits)
 
 
 def test_swing_centre_cancels_the_decay():
