@@ -96,3 +96,39 @@ def test_autocorrelation_time_of_white_and_smoothed_noise():
     smooth = np.convolve(white, np.ones(10) / 10, mode="same")
     # A 10-sample moving average has integrated autocorrelation time 10.
     assert autocorrelation_time(smooth) == pytest.approx(10.0, rel=0.25)
+
+
+def test_a_measurement_only_column_is_not_simulated_and_equals_the_simulated_one(rig, monkeypatch):
+    # The encoder offset moves only the measurement: its Jacobian column re-measures the
+    # unperturbed motion, bit for bit what a simulation at the perturbed value gives.
+    rec, s = _recording(rig, duration=3.0)
+    model = FitModel(rig)
+    model.add_nominal_params()
+    assert model.measurement_only("pendulum.encoder_offset")
+    assert not model.measurement_only("pendulum.pivot_inertia")
+    prob = ShootingProblem(model, rec, [1e4, 1e3], segment_s=1.0, stride=7)
+    names = ["pendulum.encoder_offset", "pendulum.pivot_inertia"]
+    states = s[prob.bounds[:-1]] * 1.001
+    import ipb_sim.diagnose.shooting as shooting
+    from ipb_sim.diagnose.lm import LMResult
+    real_simulate, real_rule = ShootingProblem.simulate, FitModel.measurement_only
+    calls = [0]
+
+    def counted(self, *a, **k):
+        calls[0] += 1
+        return real_simulate(self, *a, **k)
+
+    def one_jacobian(fun, jac, z0, lo, hi, max_iter, ftol, final_jac=True):
+        return LMResult(z0, fun(z0), jac(z0), 0.0, 1, 1)
+
+    monkeypatch.setattr(ShootingProblem, "simulate", counted)
+    monkeypatch.setattr(shooting, "levenberg_marquardt", one_jacobian)
+    runs = {}
+    for rule in ("measured again", "simulated"):
+        if rule == "simulated":
+            monkeypatch.setattr(FitModel, "measurement_only", lambda self, name: False)
+        calls[0] = 0
+        runs[rule] = (prob.fit(model.nominal_values(), names, states=states).jac.toarray(), calls[0])
+    monkeypatch.setattr(FitModel, "measurement_only", real_rule)
+    assert np.array_equal(runs["measured again"][0], runs["simulated"][0])
+    assert runs["simulated"][1] - runs["measured again"][1] == 1  # the offset's column

@@ -144,3 +144,36 @@ def test_a_term_class_made_in_a_session_builds_and_runs(tmp_path, monkeypatch):
     t = np.arange(100) / RATE
     traj = plant._run(np.array([0.0, 0.1, 0.0, 0.0]), t, np.zeros(100), plant.params, plant.core, 1.0 / RATE)
     assert np.all(np.isfinite(traj)) and abs(traj[-1, 1]) < 0.1  # swinging back from 0.1 rad
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_a_term_at_zero_size_is_skipped_and_changes_nothing(compiled):
+    # Coulomb frictions at 0 N (their zero_force_param): the force sum skips them, and the
+    # trajectory is the nominal plant's bit for bit; at a non-zero size they act.
+    rig = load_rig("upgraded")
+    t, u = _inputs(400, seed=3)
+    s0 = np.array([0.0, math.pi - 0.05, 0.0, 0.0])
+    bare = Plant(rig, terms=list(nominal_terms(rig)), compiled=compiled)
+    zero = Plant(rig, terms=list(nominal_terms(rig)) + [PendulumCoulombFriction(torque=0.0),
+                                                         CartCoulombFriction(force=0.0)], compiled=compiled)
+    some = Plant(rig, terms=list(nominal_terms(rig)) + [PendulumCoulombFriction(torque=3e-4),
+                                                         CartCoulombFriction(force=0.0)], compiled=compiled)
+    a = bare._run(s0, t, u, bare.params, bare.core, 1.0 / RATE)
+    b = zero._run(s0, t, u, zero.params, zero.core, 1.0 / RATE)
+    c = some._run(s0, t, u, some.params, some.core, 1.0 / RATE)
+    assert np.array_equal(a, b)
+    assert np.max(np.abs(c[:, 3] - a[:, 3])) > 1e-3
+
+
+def test_the_force_sum_gates_only_terms_that_name_a_zero_force_parameter():
+    rig, terms = _terms(False)
+    forces, i = [], 0
+    for term in terms:
+        if term.has_force:
+            forces.append((type(term), i, False))
+        i += len(term.param_names)
+    text, _ = integrator._source(forces, None)
+    gates = [line.strip() for line in text.splitlines() if line.strip().startswith("if p[")]
+    # The two Coulomb terms (their torque / force) follow the nominal terms' parameters.
+    offsets = [off for cls, off, _ in forces if cls in (PendulumCoulombFriction, CartCoulombFriction)]
+    assert gates == [f"if p[{off}] != 0.0:" for off in offsets]

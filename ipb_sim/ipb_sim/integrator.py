@@ -68,18 +68,28 @@ def acts_on_motor_side(term_cls):
 def _force_sum(name, kernels):
     """Source of ``name(x, th, xd, thd, u, p, core) -> (F, tau)``: the sum of ``kernels``.
 
-    ``kernels``: ``(global name, parameter offset, uses_core)``; summed left to right.
+    ``kernels``: ``(global name, parameter offset, uses_core, gate)``; summed left to right.
+    ``gate`` (an index into ``p``, or None): the kernel is skipped while ``p[gate] == 0``, where
+    its force is zero (:attr:`ipb_sim.terms.Term.zero_force_param`).  A diagnosis carries every
+    catalogue effect in one model, most at zero size: skipping them took 40 % off a simulation.
     """
-    lines = ["@_jit", f"def {name}(x, th, xd, thd, u, p, core):"]
-    if not kernels:
-        return "\n".join(lines + ["    return 0.0, 0.0", "", ""])
-    for j, (glob, offset, uses_core) in enumerate(kernels):
+    lines = ["@_jit", f"def {name}(x, th, xd, thd, u, p, core):", "    f = 0.0", "    tau = 0.0"]
+    for j, (glob, offset, uses_core, gate) in enumerate(kernels):
         extra = ", core" if uses_core else ""
-        lines.append(f"    f{j}, t{j} = {glob}(x, th, xd, thd, u, p, {offset}{extra})")
-        if j:
-            lines.append(f"    f0 = f0 + f{j}")
-            lines.append(f"    t0 = t0 + t{j}")
-    return "\n".join(lines + ["    return f0, t0", "", ""])
+        indent = "    "
+        if gate is not None:
+            lines.append(f"    if p[{gate}] != 0.0:")
+            indent = "        "
+        lines.append(f"{indent}f{j}, t{j} = {glob}(x, th, xd, thd, u, p, {offset}{extra})")
+        lines.append(f"{indent}f = f + f{j}")
+        lines.append(f"{indent}tau = tau + t{j}")
+    return "\n".join(lines + ["    return f, tau", "", ""])
+
+
+def _gate(cls, offset):
+    """Index in ``p`` of the term's :attr:`~ipb_sim.terms.Term.zero_force_param`, or None."""
+    key = getattr(cls, "zero_force_param", None)
+    return None if key is None else offset + list(cls.param_names).index(key)
 
 
 _RIGID_DERIV = """@_jit
@@ -120,14 +130,14 @@ _impact = _jit(_dynamics.end_stop_impact)
 def _source(forces, belt):
     """The generated module's text and its kernel globals ``{name: term class}``."""
     glob = {f"_K{j}": cls for j, (cls, _, _) in enumerate(forces)}
-    entries = [(f"_K{j}", off, uc, cls) for j, (cls, off, uc) in enumerate(forces)]
+    entries = [(f"_K{j}", off, uc, _gate(cls, off), cls) for j, (cls, off, uc) in enumerate(forces)]
     names = ", ".join(cls.name for cls, _, _ in forces) or "none"
     text = _HEADER.format(names=names)
     if belt is None:
-        text += _force_sum("_total_force", [e[:3] for e in entries]) + _RIGID_DERIV
+        text += _force_sum("_total_force", [e[:4] for e in entries]) + _RIGID_DERIV
     else:
-        text += _force_sum("_cart_force", [e[:3] for e in entries if not acts_on_motor_side(e[3])])
-        text += _force_sum("_motor_force", [e[:3] for e in entries if acts_on_motor_side(e[3])])
+        text += _force_sum("_cart_force", [e[:4] for e in entries if not acts_on_motor_side(e[4])])
+        text += _force_sum("_motor_force", [e[:4] for e in entries if acts_on_motor_side(e[4])])
         text += _COMPLIANT_DERIV.format(b=belt, b1=belt + 1)
     template = inspect.getsource(rk4_template)
     text += template[template.index(_TEMPLATE_MARKER) + len(_TEMPLATE_MARKER):].lstrip("\n")

@@ -85,6 +85,10 @@ class Term:
     units = {}
     #: True when the term changes the generalised forces (``force`` is used).
     has_force = True
+    #: Name of a parameter at whose value 0 ``force`` returns exactly ``(0, 0)`` for finite
+    #: states (a size: a friction force, a tilt angle), or None.  The compiled integrator
+    #: skips the term then (:mod:`ipb_sim.integrator`).
+    zero_force_param = None
 
     def __init__(self, **params):
         missing = [k for k in self.param_names if k not in params]

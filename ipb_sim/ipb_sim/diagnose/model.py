@@ -133,6 +133,22 @@ class FitModel:
             if key in self.free:
                 self.free[key].nominal = float(value)
 
+    def measurement_only(self, name):
+        """True when free parameter ``name`` changes only the measurement, never the motion.
+
+        The encoder offset, and the parameters of a term that reshapes the measurement alone
+        (no force, no input transform, no compliant drive: an encoder slip).  A simulation
+        at such a parameter's perturbed value repeats the unperturbed one exactly.
+        """
+        where = self.free[name].where
+        if where[0] == "offset":
+            return True
+        if where[0] != "both":
+            return False
+        cls = type(self.terms[where[1]])
+        return (not cls.has_force and not getattr(cls, "compliant_drive", False)
+                and cls.transform_input is _base_transform_input())
+
     # --- evaluation -------------------------------------------------------------
     def arrays(self, values):
         """``(params, core, offset, terms)`` for parameter ``values`` (dict).

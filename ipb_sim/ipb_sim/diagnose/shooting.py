@@ -155,15 +155,23 @@ class ShootingProblem:
         traj, _, offset, transforms = self.simulate(values, states)
         return self.model.measure(self.rec.t, traj, offset, transforms)
 
-    def _residual_vector(self, values, states):
-        traj, ends, offset, transforms = self.simulate(values, states)
+    def _residual_vector(self, values, states, motion=None):
+        """Weighted residual; ``motion`` ``(traj, ends)`` of these ``values`` and ``states``, when known."""
+        return self._residual_and_motion(values, states, motion)[0]
+
+    def _residual_and_motion(self, values, states, motion=None):
+        if motion is None:
+            traj, ends, offset, transforms = self.simulate(values, states)
+        else:
+            traj, ends = motion
+            _, _, offset, transforms = self.model.arrays(values)
         y = self.model.measure(self.rec.t, traj, offset, transforms)
         idx = self._all_idx
         parts = [(self.rec.q[idx, s] - y[idx, s]) * self.weights[s] for s in self.signals]
         dims = list(self.dims)
         # Rows (segment j, dim d) in that order: segment j's end minus segment j+1's start.
         gaps = (ends[:-1, dims] - states[1:, dims]) * self._gap_row_weight
-        return np.concatenate(parts + [gaps.ravel()])
+        return np.concatenate(parts + [gaps.ravel()]), (traj, ends)
 
     # --- packing ------------------------------------------------------------------
     def _state_scale(self):
@@ -222,18 +230,21 @@ class ShootingProblem:
 
         cache = {}
 
-        def fun(z):
+        def evaluated(z):  # (residual, motion) at z, the last point kept
             key = z.tobytes()
             if key not in cache:
                 cache.clear()
                 v, s = self.unpack(full(z), names, base_values, states)
-                cache[key] = self._residual_vector(v, s)
+                cache[key] = self._residual_and_motion(v, s)
             return cache[key]
+
+        def fun(z):
+            return evaluated(z)[0]
 
         def jac(z):
             # Sparse (block-arrow): parameter columns are dense; segment j's state columns
             # touch only its own sample rows and the gap rows j - 1 and j.  Built in O(rows).
-            r0 = fun(z)
+            r0, motion = evaluated(z)
             h = 1e-4
             rows, cols, vals = [], [], []
             every = np.arange(r0.size)
@@ -242,9 +253,11 @@ class ShootingProblem:
                 step = h if zp[i] + h <= hi[i] else -h
                 zp[i] += step
                 v, s = self.unpack(full(zp), names, base_values, states)
+                # A measurement-only parameter leaves the motion as it is: measured again, not simulated.
+                known = motion if self.model.measurement_only(names[i]) else None
                 rows.append(every)
                 cols.append(np.full(r0.size, i))
-                vals.append((self._residual_vector(v, s) - r0) / step)
+                vals.append((self._residual_vector(v, s, known) - r0) / step)
             if fit_states:
                 nseg = self.n_segments
                 rows_seg = self._row_segments()

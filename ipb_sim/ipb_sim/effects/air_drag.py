@@ -17,6 +17,7 @@ class PendulumAirDrag(Term):
     name = "pendulum_air_drag"
     param_names = ("coefficient",)
     units = {"coefficient": "N m s^2"}
+    zero_force_param = "coefficient"
 
     def __init__(self, **params):
         super().__init__(**params)

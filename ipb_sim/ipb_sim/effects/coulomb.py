@@ -40,6 +40,7 @@ class PendulumCoulombFriction(Term):
     name = "pendulum_coulomb_friction"
     param_names = ("torque",)
     units = {"torque": "N m"}
+    zero_force_param = "torque"
 
     def __init__(self, **params):
         super().__init__(**params)
@@ -56,6 +57,7 @@ class CartCoulombFriction(Term):
     name = "cart_coulomb_friction"
     param_names = ("force",)
     units = {"force": "N"}
+    zero_force_param = "force"
 
     def __init__(self, **params):
         super().__init__(**params)

@@ -34,6 +34,7 @@ class TrackTilt(Term):
     name = "track_tilt"
     param_names = ("angle",)
     units = {"angle": "rad"}
+    zero_force_param = "angle"
     uses_core = True
 
     @staticmethod
