@@ -23,6 +23,25 @@ def test_a_clean_step_is_measured_exactly():
     assert step == pytest.approx(0.004, abs=1e-12) and se == pytest.approx(0.0, abs=1e-12)
 
 
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_step_equals_two_least_squares_lines(seed):
+    # The closed-form lines against numpy's least squares on the same windows.
+    rng = np.random.default_rng(seed)
+    r = _residual(rng, {5.0: 3 * COUNT})
+    k, lo, hi = int(np.searchsorted(T, 5.0)), 2440, 2575
+    coef = []
+    for a, b in ((lo, k), (k, hi)):
+        X = np.stack([np.ones(b - a), T[a:b] - T[k]], axis=1)
+        c, *_ = np.linalg.lstsq(X, r[a:b], rcond=None)
+        coef.append((c[0], r[a:b] - X @ c, np.linalg.inv(X.T @ X)[0, 0]))
+    e = np.concatenate([coef[0][1], coef[1][1]])
+    from ipb_sim.diagnose.slips import _autocorrelation_time
+    se = np.sqrt((coef[0][2] + coef[1][2]) * (e @ e) / (e.size - 4) * _autocorrelation_time(e))
+    step, got_se = step_at(T, r, k, lo, hi)
+    assert step == pytest.approx(coef[1][0] - coef[0][0], rel=1e-9)
+    assert got_se == pytest.approx(se, rel=1e-9)
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_random_slips_are_found_with_their_sizes(seed):
     rng = np.random.default_rng(seed)

@@ -43,19 +43,24 @@ def _autocorrelation_time(r):
     return float(max(1.0, 1.0 + 2.0 * np.sum(ac[1:end])))
 
 
+def _line(tau, y):
+    """Least-squares line ``y ~ c0 + c1 tau``: ``(c0, residual, [(X^T X)^-1]_00)`` in closed form."""
+    n = tau.size
+    st, stt = tau.sum(), tau @ tau
+    det = n * stt - st * st
+    sy, sty = y.sum(), tau @ y
+    c0 = (stt * sy - st * sty) / det
+    c1 = (n * sty - st * sy) / det
+    return c0, y - (c0 + c1 * tau), stt / det
+
+
 def step_at(t, r, k, lo, hi):
     """Step of ``r`` at sample ``k`` from lines fitted on ``[lo, k)`` and ``[k, hi)``: (step, stderr)."""
-    parts, resid = [], []
-    for a, b in ((lo, k), (k, hi)):
-        tau = t[a:b] - t[k]
-        X = np.stack([np.ones_like(tau), tau], axis=1)
-        coef, *_ = np.linalg.lstsq(X, r[a:b], rcond=None)
-        parts.append((coef[0], X))
-        resid.append(r[a:b] - X @ coef)
-    e = np.concatenate(resid)
+    c_lo, e_lo, v_lo = _line(t[lo:k] - t[k], r[lo:k])
+    c_hi, e_hi, v_hi = _line(t[k:hi] - t[k], r[k:hi])
+    e = np.concatenate([e_lo, e_hi])
     s2 = float(e @ e) / max(1, e.size - 4) * _autocorrelation_time(e)
-    var = sum(np.linalg.inv(X.T @ X)[0, 0] for _, X in parts) * s2
-    return float(parts[1][0] - parts[0][0]), float(np.sqrt(var))
+    return float(c_hi - c_lo), float(np.sqrt((v_lo + v_hi) * s2))
 
 
 def _best_step(t, r, k0, lo_lim, hi_lim, w, search):
