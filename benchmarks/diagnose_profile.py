@@ -2,7 +2,7 @@
 
 Usage::
 
-    taskset -c 1 python benchmarks/diagnose_profile.py --loop open|closed --duration 40 [--cache DIR]
+    taskset -c 1 python benchmarks/diagnose_profile.py --loop open|closed --duration 40 [--cache DIR] [--cprofile 25]
 
 Makes the recording of ``diagnose_cost_scaling.py`` (``open``: thesis rig, voltage steps
 while swinging; ``closed``: the ``upgraded`` rig balanced by LQR with set-point steps and
@@ -74,6 +74,9 @@ def main(argv=None):
     parser.add_argument("--loop", choices=("open", "closed"), default="open")
     parser.add_argument("--duration", type=float, default=40.0)
     parser.add_argument("--cache", help="folder to keep the generated recording in (re-used)")
+    parser.add_argument("--cprofile", type=int, metavar="N",
+                        help="also run the diagnosis under cProfile and print its N costliest functions "
+                             "by own time (the phase CPU seconds then include cProfile's overhead)")
     args = parser.parse_args(argv)
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     from diagnose_cost_scaling import _recording
@@ -91,9 +94,16 @@ def main(argv=None):
     rig = load_rig(rig_name)
     diagnose(rec.slice(0, int(2.0 / rec.dt)), rig, effects=["belt_compliance", "track_tilt"])  # compile
     stats, lm_calls, sims = _instrument()
+    profiler = None
+    if args.cprofile:
+        import cProfile
+        profiler = cProfile.Profile()
+        profiler.enable()
     c0 = time.process_time()
     diag = diagnose(rec, rig)
     cpu = time.process_time() - c0
+    if profiler is not None:
+        profiler.disable()
     found = [f["effect"] for f in diag.result["findings"]] or "none"
     print(f"{args.loop} loop, {args.duration:.0f} s: whole diagnosis {cpu:.1f} s CPU = "
           f"{cpu / args.duration:.2f} x the recording; {sims[0]} plant simulations; findings {found}; "
@@ -109,6 +119,9 @@ def main(argv=None):
         row[3] += c
     for where, (n, njev, ns, c) in sorted(by.items()):
         print(f"  LM in {where:42s} {n:4d} calls {njev:5d} Jacobians {ns:6d} simulations {c:8.1f} s CPU")
+    if profiler is not None:
+        import pstats
+        pstats.Stats(profiler).sort_stats("tottime").print_stats(args.cprofile)
     return 0
 
 
