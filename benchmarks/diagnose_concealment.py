@@ -54,6 +54,7 @@ import numpy as np
 from scipy.signal import savgol_filter
 
 from ipb_sim.diagnose.errors import DiagnoseError
+from ipb_sim.diagnose.intervals import RIG_VALUE_TOLERANCE
 
 #: Blocks the recording is cut into for the measurement uncertainty.
 BLOCKS = 8
@@ -78,19 +79,9 @@ EFFECT_AGGREGATES = {
 }
 
 #: Multiplicative range [low, high] around the rig file's value of each nominal parameter the
-#: aggregate fit may tune (why each is uncertain: ``closed_loop_concealment.TOLERANCE``):
-#: pivot inertia +-20 % (the one-figure 0.005 kg m^2 of table 3.9 is 88 % of it), B2 x0.5-2
-#: (hand-tuned, table 3.8), the motor gains +-10 % (Kt / Ra is what the cart feels; Ra +-10 %
-#: is a 25 K warm-up of the copper), the moving mass +-15 % (dominated by the gear-scaled rotor
-#: inertia Jm of the grey-box fit, table 3.4: assumed +-15 %).  The encoder offset stays at its
-#: refit value.
-TOLERANCE = {
-    "pendulum.pivot_inertia": (0.8, 1.2),
-    "pendulum.viscous_friction": (0.5, 2.0),
-    "actuator.torque_constant": (0.9, 1.1),
-    "actuator.back_emf_constant": (0.9, 1.1),
-    "cart.moving_mass": (0.85, 1.15),
-}
+#: aggregate fit may tune: the rig values' tolerances of the diagnoser's intervals (why each is
+#: uncertain: ``ipb_sim.diagnose.intervals``).  The encoder offset stays at its refit value.
+TOLERANCE = dict(RIG_VALUE_TOLERANCE)
 #: Open-loop runs one aggregate fit may spend.
 AGGREGATE_FIT_MAX_RUNS = 200
 

@@ -61,6 +61,7 @@ class Score:
     evidence: dict = field(default_factory=dict)
     cov: np.ndarray = None   # covariance of the fitted parameters ``cov_names`` (Jacobian, not inflated)
     cov_names: tuple = ()
+    jac: object = None             # weighted Jacobian at the solution (.intervals)
 
 
 def autocorrelation_time(r, max_lag=None):
@@ -373,7 +374,8 @@ class Engine:
         blocks = np.array([b.sum() for b in np.array_split(ss, nblocks)])
         stderr = dict(fit.stderr)
         return Score(effects, values, stderr, fit.cost, fit.n_res, fit.residual, hold, float(ss.sum()),
-                     blocks, fit.states, model, cov=fit.cov, cov_names=fit.cov_names)
+                     blocks, fit.states, model, cov=fit.cov, cov_names=fit.cov_names,
+                     jac=fit.jac)
 
     def holdout(self, model, values, fit, max_iter=8, effects=(), whole=False):
         """Residual on the whole recording with parameters fixed and segment states estimated.

@@ -19,6 +19,7 @@ import numpy as np
 
 from ..dynamics import CART_ONLY
 from . import guards, verdict
+from .intervals import held_variance
 from .model import MODES
 
 SIGNALS = ("x", "theta")
@@ -59,12 +60,13 @@ def finding_json(c, final, specs, engine):
     spec = specs[name]
     term = final.model.terms[final.model.term_index(name)]
     inflate = engine.stderr_inflation(final)  # correlation of the strided residual (.candidates)
+    held = held_variance(engine, final)  # the held nominal parameters' rig tolerances (.intervals)
     params, stderr = {}, {}
     for key in term.param_names:
         full = f"{name}.{key}"
         params[key] = _clean(final.values[full], key, spec)
         if full in final.stderr:
-            stderr[key] = float(final.stderr[full] * inflate)
+            stderr[key] = float(math.sqrt((final.stderr[full] * inflate) ** 2 + held.get(full, 0.0)))
         else:
             stderr[key] = 0.0  # held at its grid value (a count)
     units = _units(final, name)
