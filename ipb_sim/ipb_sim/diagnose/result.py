@@ -61,12 +61,14 @@ def finding_json(c, final, specs, engine):
     term = final.model.terms[final.model.term_index(name)]
     inflate = engine.stderr_inflation(final)  # correlation of the strided residual (.candidates)
     held = held_variance(engine, final)  # the held nominal parameters' rig tolerances (.intervals)
-    params, stderr = {}, {}
+    params, stderr, parts = {}, {}, {"fit": {}, "held": {}}
     for key in term.param_names:
         full = f"{name}.{key}"
         params[key] = _clean(final.values[full], key, spec)
         if full in final.stderr:
-            stderr[key] = float(math.sqrt((final.stderr[full] * inflate) ** 2 + held.get(full, 0.0)))
+            parts["fit"][key] = float(final.stderr[full] * inflate)
+            parts["held"][key] = float(math.sqrt(held.get(full, 0.0)))
+            stderr[key] = float(math.hypot(parts["fit"][key], parts["held"][key]))
         else:
             stderr[key] = 0.0  # held at its grid value (a count)
     units = _units(final, name)
@@ -80,28 +82,47 @@ def finding_json(c, final, specs, engine):
                f"error by {100 * ev['heldout_improvement']:.0f} %; its signature: {spec.signature}.")
     out = {"effect": name, "parameters": params, "stderr": stderr, "evidence": _evidence_json(ev),
            "summary": summary, "units": units}
+    if spec.describe is None:  # the two parts of each stderr: the fit's, the held parameters' (.intervals)
+        out["stderr_parts"] = parts
     if name == "track_tilt" and final.model.mode == CART_ONLY:
-        out.update(constant_force(final, params["angle"], stderr.get("angle", 0.0), ev))
+        out.update(constant_force(final, params["angle"], stderr.get("angle", 0.0), ev,
+                                  _dry_friction(final, inflate, held)))
     return out
 
 
-#: How to tell the causes of a constant force on the cart apart (a cart-only recording cannot).
+#: How to tell the causes of a constant force on the cart apart (a cart-only recording cannot:
+#: while the cart moves, each adds the same force; at rest the dry friction holds it in both).
 CONSTANT_FORCE_EXPERIMENT = (
-    "put a spirit level on the track and leave the cart unpowered at a few places (a tilt makes it "
-    "creep downhill); drive it with the amplifier input at 0 V (an offset moves it, friction does "
-    "not); run it at equal constant speeds in both directions (unequal friction needs unequal "
-    "forces)")
+    "put a spirit level on the track (a tilt); with the cart clamped, measure the drive's output "
+    "at 0 V input (an offset); on the levelled track, with the drive off, pull the cart at a slow "
+    "steady speed each way with a spring scale (unequal friction needs unequal pulls)")
 
 
-def constant_force(final, angle, angle_se, ev):
+def unequal_friction(force, force_se, dry=None):
+    """The dry friction in each direction that would make constant force ``force`` [N] (on +x).
+
+    With symmetric dry friction ``F_c`` (``dry = (F_c, stderr)``, or none found), friction
+    ``F_c - force`` moving towards +x and ``F_c + force`` towards -x add, while the cart moves,
+    exactly the symmetric friction plus ``force``.  Friction cannot be negative, so when
+    ``|force|`` exceeds ``F_c`` by more than two standard errors the recording rules that
+    cause out.  Returns ``{"friction_plus", "friction_minus"}`` [N] or None (ruled out).
+    """
+    f_c, f_c_se = dry if dry is not None else (0.0, 0.0)
+    if abs(force) - f_c > 2.0 * math.hypot(force_se, f_c_se):
+        return None
+    return {"friction_plus": float(max(f_c - force, 0.0)), "friction_minus": float(max(f_c + force, 0.0))}
+
+
+def constant_force(final, angle, angle_se, ev, dry=None):
     """A cart-only track tilt in the words of what it is: a constant force on the cart.
 
     On a cart without a pendulum a tilt, an amplifier offset and friction unequal in the two
     directions all add one constant force (a pendulum's rest angle would show a tilt).  The
     motion fixes the force over the mass (and the drive gain over the mass): the force in N is
-    for the rig's mass, the offset in V needs none.
+    for the rig's mass, the offset in V needs none.  ``dry`` is the symmetric cart Coulomb
+    friction found beside it, ``(F_c, stderr)`` [N] (:func:`unequal_friction`).
     Returns ``{"constant_force": {"force" N (on +x), "stderr", "tilt", "amplifier_offset" V or
-    None}, "summary", "experiment"}``.
+    None, "unequal_friction" {"friction_plus", "friction_minus"} N or None}, "summary", "experiment"}``.
     """
     core = final.model.plant.core
     weight = (core[7] + core[1]) * core[4]  # the translating mass's weight [N] (effects/track_tilt.py)
@@ -111,14 +132,30 @@ def constant_force(final, angle, angle_se, ev):
     gain = final.values.get("actuator.gain", act.get("gain")) if act.get("type") == "force" else None
     offset = force / gain if gain else None
     offset_words = f"an amplifier offset of {offset:+.3g} V" if offset is not None else "an amplifier offset"
+    split = unequal_friction(force, se, dry)
+    if split is None:
+        causes = (f"a track tilt of {math.degrees(angle):.2g} deg or {offset_words}; not friction unequal in "
+                  f"the two directions, which would need a negative friction one way (the dry friction "
+                  f"found is {dry[0] if dry else 0.0:.3g} N); this recording cannot tell the two apart")
+    else:
+        causes = (f"a track tilt of {math.degrees(angle):.2g} deg, {offset_words}, or friction unequal in the "
+                  f"two directions ({split['friction_plus']:.3g} N moving towards +x, "
+                  f"{split['friction_minus']:.3g} N towards -x); this recording cannot tell them apart")
     summary = (f"A constant force of {force:+.3g} ± {se:.2g} N on the cart (along +x, for the rig's cart "
-               f"mass; the data fix force / mass): a track tilt of "
-               f"{math.degrees(angle):.2g} deg, {offset_words}, or friction unequal in the two directions; "
-               f"this recording cannot tell them apart. It cuts the held-out prediction error by "
+               f"mass; the data fix force / mass): {causes}. It cuts the held-out prediction error by "
                f"{100 * ev['heldout_improvement']:.0f} %. To tell them apart: {CONSTANT_FORCE_EXPERIMENT}.")
     return {"constant_force": {"force": float(force), "stderr": float(se), "tilt": float(angle),
-                               "amplifier_offset": None if offset is None else float(offset)},
+                               "amplifier_offset": None if offset is None else float(offset),
+                               "unequal_friction": split},
             "summary": summary, "experiment": CONSTANT_FORCE_EXPERIMENT}
+
+
+def _dry_friction(final, inflate, held):
+    """``(F_c, stderr)`` [N] of the cart Coulomb friction in ``final``, or None when it has none."""
+    full = "cart_coulomb_friction.force"
+    if "cart_coulomb_friction" not in final.effects or full not in final.stderr:
+        return None
+    return float(final.values[full]), float(math.hypot(final.stderr[full] * inflate, math.sqrt(held.get(full, 0.0))))
 
 
 def _evidence_json(ev):
