@@ -24,6 +24,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from independent_plant import CART_FORCE, THESIS, Generator, square_wave, voltage_steps  # noqa: E402
+from independent_relay import RelayCart, set_point_steps  # noqa: E402
 from ipb_sim.diagnose.cluster import map_results  # noqa: E402
 
 CART_FORCE_RIG = {"name": "cart_force", "gravity": 9.81, "cart": {"mass": 2.0, "viscous_friction": 4.0},
@@ -51,6 +52,10 @@ CASES = {
     "cart_only_null": ("cart_force", {}, "square", 150.0, 20.0, 12),
     # Moves one way only: a tilt and Coulomb friction are the same constant force here.
     "cart_only_one_way_coulomb": ("cart_force", {"cart_coulomb": 0.5}, "one_way", 150.0, 10.0, 13),
+    # Issue 24 part 7: a relay loop (tests/independent_relay.py), dry friction 0.7 N moving
+    # towards +x and 0.3 N towards -x: 0.5 N of symmetric friction and a constant -0.2 N.
+    "relay_cart_unequal_friction": ("cart_force", {"friction_plus": 0.7, "friction_minus": 0.3}, "relay",
+                                    150.0, 20.0, 15),
 }
 
 _NAMES = {"pivot_coulomb": ("pendulum_coulomb_friction", "torque"),
@@ -64,6 +69,14 @@ def make_recording(name):
     bench = THESIS if bench_name == "thesis" else CART_FORCE
     rng = np.random.default_rng(seed)
     n = int(round(duration * rate))
+    if exc == "relay":  # closed loop: the command follows the measured position
+        f_plus, f_minus = effects["friction_plus"], effects["friction_minus"]
+        t, q, u = RelayCart(bench, f_plus, f_minus, rate_hz=rate).record(set_point_steps(n, rate))
+        # while moving: the mean friction plus a constant force (f_minus - f_plus) / 2 on +x,
+        # which a tilt makes as -m g sin(angle)
+        angle = math.asin((f_plus - f_minus) / 2 / (bench["cart_mass"] * bench["g"]))
+        return t, q, u, {"cart_coulomb_friction": {"force": 0.5 * (f_plus + f_minus)},
+                         "track_tilt": {"angle": angle}}, bench_name
     theta0 = 0.0
     if exc in ("steps", "steps_swing"):
         u = voltage_steps(n, rate, rng)
