@@ -32,3 +32,16 @@ def test_arming_again_restarts_the_law_from_0v_and_trips_still_win(balancing):
     balancing.on_limits(right=True)
     balancing.on_state(0.006, [0.0, math.pi + 0.05], [0.0, 0.0])
     assert balancing.tick(0.006) == 0.0 and balancing.reason == "limit_right"
+
+
+def test_disarmed_has_its_own_envelope_code_and_is_no_trip(balancing):
+    from ipb_control import health
+    from ipb_control.nodes.controller_node import REASON_CODES
+    from ipb_msgs.contract import ENVELOPE_REASONS
+
+    # Published on /ipb/control/envelope_reason as its index; 255 would mean "unknown reason".
+    assert REASON_CODES[DISARMED] == ENVELOPE_REASONS.index("disarmed") == len(ENVELOPE_REASONS) - 1
+    watch = health.LoopHealth(period=0.002)
+    watch.cycle(0.0, DISARMED, None)
+    level, message, _ = watch.report("lqr")
+    assert level == health.OK and message == "lqr: disarmed"

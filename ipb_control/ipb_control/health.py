@@ -10,7 +10,7 @@ timed against a threshold in a test: on a busy machine they happen.
 from ipb_msgs.contract import ENVELOPE_REASONS
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
-_TRIPS = set(ENVELOPE_REASONS) - {"ok", "saturated", "stale_state"}
+_TRIPS = set(ENVELOPE_REASONS) - {"ok", "saturated", "stale_state", "disarmed"}  # disarming is no trip
 
 
 class LoopHealth:

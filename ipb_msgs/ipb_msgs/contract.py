@@ -57,9 +57,11 @@ CONTROL_RESET = "/ipb/control/reset"
 DIAGNOSTICS = "/diagnostics"
 
 #: Codes of :data:`CONTROL_ENVELOPE_REASON` (the index), the reasons of
-#: :mod:`ipb_control.envelope` plus ``controller_error`` (the law raised).
+#: :mod:`ipb_control.envelope` plus ``controller_error`` (the law raised) and ``disarmed`` (the
+#: operator's ``armed:=false``, :data:`ipb_control.loop.DISARMED`); new reasons go at the end so
+#: that recorded codes keep their meaning.
 ENVELOPE_REASONS = ("ok", "saturated", "stale_state", "deviation_cutoff", "limit_left",
-                    "limit_right", "soft_limit", "nonfinite_output", "controller_error")
+                    "limit_right", "soft_limit", "nonfinite_output", "controller_error", "disarmed")
 
 CART = "cart"
 PENDULUM = "pendulum"

@@ -50,6 +50,7 @@ REASON_WORDS = {
     env.LIMIT_LEFT: "left limit switch hit: stopped",
     env.LIMIT_RIGHT: "right limit switch hit: stopped",
     env.SOFT_LIMIT: "cart past the soft track limit: stopped",
+    "disarmed": "disarmed by the operator: 0 V until armed again",
 }
 
 
