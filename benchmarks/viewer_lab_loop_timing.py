@@ -10,6 +10,13 @@ the token check and the controller's SetParameters: the parameter callback runs 
 loop's lock, and the viewer then re-reads the parameter table).  A and A' run without a viewer.
 
     python benchmarks/viewer_lab_loop_timing.py [--duration 10] [--rate 500] [--every 0.5] [--no-browser]
+        [--realtime-priority 10]
+
+``--realtime-priority P`` runs the controller (and the benchmark's publisher and receiver, and
+the floor) under ``SCHED_FIFO`` at P with ``trigger:=state``, the setting docs/control.md
+recommends for a bench PC ("Real-time priority of the loop"); 0 (default) is normal scheduling.
+The last line is the ratio of B's missed cycles to the mean of A and A' (the no-panel floor of
+the same run) and to the machine floor.
 
 ``--every 0`` (the page open, no actions) and ``--no-browser`` (the actions without a page)
 split phase B's cost between the two.
@@ -29,7 +36,7 @@ sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "tests"))
 import control_latency  # noqa: E402
 from chromium_cdp import Browser, free_port  # noqa: E402
-from viewer_loop_timing import floor_and_phase_a, row  # noqa: E402
+from viewer_loop_timing import floor_and_phase_a, measure, row  # noqa: E402
 
 TOKEN = "benchmark-token-0123456789"
 
@@ -54,11 +61,13 @@ def main():
     ap.add_argument("--rate", type=float, default=500.0)
     ap.add_argument("--every", type=float, default=0.5, help="seconds between panel actions in B (0: none)")
     ap.add_argument("--no-browser", action="store_true", help="B without chromium (the actions alone)")
+    ap.add_argument("--realtime-priority", type=int, default=0,
+                    help="SCHED_FIFO priority of the controller and the floor (0: normal scheduling)")
     ap.add_argument("--domain-id", type=int, default=150 + os.getpid() % 50)
     args = ap.parse_args()
     from ipb_msgs.dds import loopback_env
 
-    floor_and_phase_a(args)
+    floor, a = floor_and_phase_a(args)
     env = dict(loopback_env(domain_id=args.domain_id), IPB_LAB_TOKEN=TOKEN)
     http_port = free_port()
     viewer = subprocess.Popen([sys.executable, "-m", "ipb_bringup.cli", "run", "ipb_bringup", "viewer", "--ros-args",
@@ -85,7 +94,7 @@ def main():
         if args.every > 0:
             driver.start()
         cpu0, t0 = [sum(p.cpu_times()[:2]) for p in procs], time.monotonic()
-        b = control_latency.measure(args.rate, args.duration, args.domain_id)
+        b = measure(args)
         elapsed = time.monotonic() - t0
         cpu = [100 * (sum(p.cpu_times()[:2]) - c) / elapsed for p, c in zip(procs, cpu0)]
         stop.set()
@@ -102,7 +111,12 @@ def main():
             browser.close()
         viewer.terminate()
         viewer.wait(timeout=20)
-    print(row("A' no viewer", control_latency.measure(args.rate, args.duration, args.domain_id)), flush=True)
+    a2 = measure(args)
+    print(row("A' no viewer", a2), flush=True)
+    base = (a["A"]["missed_cycles"] + a2["missed_cycles"]) / 2
+    print(f"missed cycles: B {b['missed_cycles']} against A/A' {a['missed_cycles']}/{a2['missed_cycles']} "
+          f"(ratio B / mean(A, A') = {b['missed_cycles'] / base if base else float('inf'):.2f}); p99 B {b['p99_ms']:.3f} ms "
+          f"against {a['p99_ms']:.3f}/{a2['p99_ms']:.3f} ms; machine floor {floor} missed", flush=True)
 
 
 if __name__ == "__main__":

@@ -51,13 +51,32 @@ def row(name, r):
             f"{r['unanswered']:10d} {r['controller_cpu_percent']:7.1f}")
 
 
+def measure(args):
+    """One phase: the controller at ``args.rate`` (``args.realtime_priority``, 0 if absent)."""
+    priority = getattr(args, "realtime_priority", 0)
+    trigger = "state" if priority else "timer"  # the real-time path answers each state (docs/control.md)
+    return control_latency.measure(args.rate, args.duration, args.domain_id, trigger, priority)
+
+
 def floor_and_phase_a(args):
-    """Print the load, the machine floor, the table's header and phase A (no viewer)."""
-    print(f"load average {os.getloadavg()[0]:.2f}; controller at {args.rate:g} Hz, {args.duration:g} s per phase")
-    missed, longest, _ = control_latency.machine_floor(args.rate, args.duration)
+    """Print the load, the machine floor, the table's header and phase A (no viewer).
+
+    The floor runs at the controller's priority (``args.realtime_priority``), as in
+    ``benchmarks/control_latency.py``: a real-time loop is compared with a real-time floor.
+    """
+    priority = getattr(args, "realtime_priority", 0)
+    print(f"load average {os.getloadavg()[0]:.2f}; controller at {args.rate:g} Hz, {args.duration:g} s per phase, "
+          f"realtime_priority {priority}")
+    control_latency.set_priority(priority)
+    try:
+        missed, longest, _ = control_latency.machine_floor(args.rate, args.duration)
+    finally:
+        control_latency.set_priority(0)
     print(f"machine floor: a do-nothing sleep loop missed {missed} periods, longest gap {longest:.1f} ms")
     print(f"{'phase':<28} {'p50 ms':>7} {'p99 ms':>7} {'max ms':>8} {'missed':>7} {'unanswered':>10} {'CPU %':>7}")
-    print(row("A  no viewer", control_latency.measure(args.rate, args.duration, args.domain_id)), flush=True)
+    a = measure(args)
+    print(row("A  no viewer", a), flush=True)
+    return missed, a
 
 
 def main():
@@ -81,7 +100,7 @@ def main():
     import psutil
     proc = psutil.Process(viewer.pid)
     cpu0, t0 = sum(proc.cpu_times()[:2]), time.monotonic()
-    b = control_latency.measure(args.rate, args.duration, args.domain_id)
+    b = measure(args)
     cpu = 100 * (sum(proc.cpu_times()[:2]) - cpu0) / (time.monotonic() - t0)
     print(row("B  viewer + client", b), flush=True)
     print(f"   the viewer process used {cpu:.1f} % of a core during B")
@@ -89,7 +108,7 @@ def main():
     viewer.wait(timeout=20)
     out, _ = client.communicate(timeout=60)
     print(f"   the client received {out.strip()}")
-    print(row("A' no viewer", control_latency.measure(args.rate, args.duration, args.domain_id)), flush=True)
+    print(row("A' no viewer", measure(args)), flush=True)
 
 
 if __name__ == "__main__":

@@ -113,3 +113,27 @@ def test_off_logs_nothing(monkeypatch):
     monkeypatch.setattr(os, "sched_setscheduler", _refuse(AssertionError("must not be called")))
     log = _Logger()
     assert apply_to_loop_thread(0, "ipb-test-loop", log) is False and log.lines == []
+
+
+def test_make_nice_lowers_every_thread_of_the_process_and_refuses_bad_values():
+    import subprocess
+    import sys
+
+    code = ("import os, threading, time\n"
+            "from ipb_msgs.realtime import make_nice, process_threads\n"
+            "stop = threading.Event(); t = threading.Thread(target=stop.wait); t.start()\n"
+            "n = make_nice(7)\n"
+            "later = threading.Thread(target=lambda: print(os.getpriority(os.PRIO_PROCESS, 0))); later.start(); later.join()\n"
+            "print(n, sorted({os.getpriority(os.PRIO_PROCESS, tid) for tid in process_threads()}))\n"
+            "stop.set()\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split("\n")
+    assert out[0] == "7"  # a thread started after inherits it
+    assert out[1] == "2 [7]"  # the main thread and the one that existed
+
+
+@pytest.mark.parametrize("bad", [-1, 20, 1.5, True, "5"])
+def test_make_nice_refuses_values_outside_0_to_19(bad):
+    from ipb_msgs.realtime import RealtimeError, make_nice
+
+    with pytest.raises(RealtimeError):
+        make_nice(bad)

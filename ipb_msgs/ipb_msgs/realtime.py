@@ -168,3 +168,34 @@ def name_native_thread(name):
 #: The ``realtime_priority`` node parameter's description (controller, bridge, plant).
 PARAMETER_DESCRIPTION = ("SCHED_FIFO priority 1-99 of the node's wait-set loop thread and its DDS threads "
                          "(0: normal scheduling; needs root/CAP_SYS_NICE or ulimit -r, else one warning)")
+
+
+def make_nice(nice):
+    """Every thread of this process at CFS niceness ``nice`` (0..19: higher yields the CPU sooner).
+
+    For a node that only watches (the viewer): on a machine shared with a
+    control loop, its threads then give way to the loop's normal-priority
+    threads (a real-time loop does not need it).  Linux keeps a niceness per
+    thread, so each existing thread is set and the threads started later
+    inherit it from their creator.  Raising niceness needs no privilege.
+
+    Returns
+    -------
+    int
+        How many threads were set.
+
+    Raises
+    ------
+    RealtimeError
+        ``nice`` is not an integer in 0..19.
+    """
+    if isinstance(nice, bool) or not isinstance(nice, int) or not 0 <= nice <= 19:
+        raise RealtimeError(f"nice must be an integer 0..19, got {nice!r}")
+    done = 0
+    for tid in process_threads() or [0]:
+        try:
+            os.setpriority(os.PRIO_PROCESS, tid, max(nice, os.getpriority(os.PRIO_PROCESS, tid)))
+            done += 1
+        except OSError:  # the thread ended meanwhile
+            pass
+    return done

@@ -13,6 +13,13 @@ subscribes.
 With ``lab`` (default true) the page is also the students' lab panel (``viewer/lab_*.py``,
 docs/viewer.md): acting needs the token this node prints at start (``IPB_LAB_TOKEN`` sets it),
 recordings and reports go to ``lab_dir``.
+
+The 500 Hz streams (joint states, voltage, the controller's internals) are taken raw by a
+:class:`~ipb_msgs.fast_loop.FastLoop` (one thread, one wait set, every queued message per
+wake-up, :mod:`ipb_msgs.cdr` decoding) instead of the executor, and a payload is built and
+JSON-encoded only for a channel a client subscribes to; the page takes one frame per
+``page_rate``.  ``nice`` (10) lowers every thread of the viewer, so on a machine shared with
+the control loop the viewer gives way to it.
 """
 import importlib
 import os
@@ -22,7 +29,10 @@ from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import Bool, Float64, String
 
 from ipb_msgs import contract, qos
+from ipb_msgs.cdr import JointStateDecoder, decode_float64
+from ipb_msgs.fast_loop import FastLoop
 from ipb_msgs.node_main import run
+from ipb_msgs.realtime import make_nice
 from ipb_msgs.rig import load_rig
 
 from ..viewer import feed
@@ -56,9 +66,11 @@ def _internals():
     return out
 
 
-STREAMS = [(t, JointState) for t in feed.JOINT_TOPICS] + [(contract.MOTOR_VOLTAGE, Float64),
-                                                          (contract.VISION_LATENCY, Float64),
-                                                          (contract.VISION_OVERLAY, Image)] + _internals()
+#: Streams taken raw by the fast loop: JointStates and Float64s (decoded with ipb_msgs.cdr).
+RAW_JOINTS = tuple(feed.JOINT_TOPICS)
+RAW_FLOATS = (contract.MOTOR_VOLTAGE, contract.VISION_LATENCY) + ((feed.CONTROL_LAW_DEMAND,)
+                                                                  if feed.CONTROL_LAW_DEMAND else ())
+STREAMS = [(contract.VISION_OVERLAY, Image)] + [(t, m) for t, m in _internals() if t != feed.CONTROL_LAW_DEMAND]
 FACTS = [(contract.LIMIT_LEFT, Bool), (contract.LIMIT_RIGHT, Bool),
          (feed.CONTROL_STATUS, contract_type(feed.CONTROL_STATUS, String)),
          (feed.CALIBRATION_RESULT, String), (feed.CALIBRATION_STATUS, String)]
@@ -76,9 +88,12 @@ class ViewerNode(Node):
         raw_camera = self.declare_parameter("raw_camera", False).value
         lab = self.declare_parameter("lab", True).value
         lab_dir = self.declare_parameter("lab_dir", "ipb_lab").value
+        page_rate = self.declare_parameter("page_rate", 60.0).value
+        make_nice(self.declare_parameter("nice", 10).value)  # first: the threads started below inherit it
         rig_model = load_rig(rig)
         geom = BenchGeometry.from_rig(rig_model)
-        self.feed = feed.Feed(geom, scene_rate, image_rate)
+        self.feed = feed.Feed(geom, scene_rate, image_rate, page_rate)
+        self.loop = FastLoop(self, "viewer-streams")
         self.server = ViewerServer(host, port, http_port, geometry=geom)
         self.lab = self.jobs = None
         if lab:
@@ -91,20 +106,43 @@ class ViewerNode(Node):
         streams = STREAMS + ([(contract.CAMERA_IMAGE, Image)] if raw_camera else [])
         for topics, profile in ((streams, qos.SENSOR), (FACTS, qos.LATCHED)):
             for topic, mtype in topics:
-                self.create_subscription(mtype, topic, lambda m, t=topic: self.on_message(t, m), profile)
-        self.create_timer(0.25, self.server.tick)
+                self.create_subscription(mtype, topic, self.loop.locked(lambda m, t=topic: self.on_message(t, m)),
+                                         profile)
+        for topic in RAW_JOINTS:
+            decode = JointStateDecoder().decode
+            self.loop.subscribe(JointState, topic, lambda data, t=topic, d=decode: self.on_joint(t, *d(data)),
+                                qos.SENSOR)
+        for topic in RAW_FLOATS:
+            self.loop.subscribe(Float64, topic, lambda data, t=topic: self.on_float(t, decode_float64(data)),
+                                qos.SENSOR)
+        self.loop.timer(1.0 / page_rate, lambda: self.server.publish(self.feed.page_flush()))
+        self.create_timer(0.25, self.loop.locked(self.server.tick))
+        self.loop.start()
         self.get_logger().info(f"viewer: Foxglove ws://{host}:{self.server.port}, page {self.server.page_url}")
 
+    def on_joint(self, topic, t, position, velocity):
+        if self.lab is not None and topic == contract.JOINT_STATES:
+            self.lab.on_state(t, position[0], position[1])
+        items = self.feed.joint(topic, t, position, velocity, self.server.wants)
+        if items:
+            self.server.publish(items, log_time_ns=self.get_clock().now().nanoseconds)
+
+    def on_float(self, topic, value):
+        if topic == contract.MOTOR_VOLTAGE:
+            if self.lab is not None:
+                self.lab.on_voltage(value)
+            now = self.get_clock().now().nanoseconds
+            return self.server.publish(self.feed.voltage(value, now * 1e-9, self.server.wants), log_time_ns=now)
+        if self.server.wants(topic):
+            self.on_message(topic, Float64(data=value))
+
     def on_message(self, topic, msg):
-        if self.lab is not None and topic == contract.JOINT_STATES and len(msg.position) >= 2:
-            self.lab.on_state(feed.stamp_seconds(msg), msg.position[0], msg.position[1])
-        elif self.lab is not None and topic == contract.MOTOR_VOLTAGE:
-            self.lab.on_voltage(msg.data)
         now = self.get_clock().now().nanoseconds
         self.server.publish(self.feed.handle(topic, msg, now * 1e-9), log_time_ns=now)
 
     def close(self):
         """Stop both servers and the lab's children (called by ipb_msgs.node_main before the node goes)."""
+        self.loop.stop()
         self.server.close()
         if self.jobs is not None:
             self.jobs.close()

@@ -6,6 +6,13 @@ returns ``(channel, payload)`` pairs: JSON-ready dicts for the plot channels,
 ``("scene", (entities, transform))`` at most ``scene_rate`` times a second of
 stamp time, ``("image", (bgr ndarray, stamp))`` at most ``image_rate``.
 Nothing here blocks or allocates per message beyond the payload dicts.
+
+The live viewer decodes its 500 Hz streams from raw CDR itself and calls
+:meth:`Feed.joint` / :meth:`Feed.voltage` with ``wants`` (has a client
+subscribed to this channel?), so a channel nobody watches costs no payload and
+no JSON encoding.  The page does not take the 500 Hz channels: it takes
+``/ipb/viewer/page``, one message per frame (``page_rate``, 60 Hz of stamp time,
+plus :meth:`Feed.page_flush` for the last sample of a burst).
 """
 import json
 import math
@@ -32,6 +39,8 @@ CALIBRATION_STATUS = "/ipb/calibration/status"
 #: Channels the viewer adds (computed here).
 VISION_ERROR = "/ipb/viewer/vision_error"
 SCENE = "/ipb/viewer/scene"
+#: What the page draws, once per frame: the latest measured x, theta and voltage (``page_rate``).
+PAGE = "/ipb/viewer/page"
 TF = "/tf"
 IMAGE = "/ipb/viewer/camera/compressed"
 
@@ -123,9 +132,12 @@ class Feed:
         Highest camera image rate [Hz].
     """
 
-    def __init__(self, geom, scene_rate=60.0, image_rate=10.0):
+    def __init__(self, geom, scene_rate=60.0, image_rate=10.0, page_rate=60.0):
         self.geom = geom
         self._scene = Decimator(scene_rate)
+        self._page = Decimator(page_rate)
+        self._page_pending = False  # a measured sample came that no page frame carried yet
+        self._voltage = None
         self._image = Decimator(image_rate)
         self._limits = {contract.LIMIT_LEFT: False, contract.LIMIT_RIGHT: False}
         self._encoder = None  # last measured (t, x, theta), for the vision error
@@ -145,8 +157,7 @@ class Feed:
         if topic in JOINT_TOPICS:
             return self._joint_state(topic, msg)
         if topic == contract.MOTOR_VOLTAGE:
-            t = log_time if log_time is not None else 0.0
-            return [(topic, {"timestamp": _ts(t), "voltage": float(msg.data)})]
+            return self.voltage(float(msg.data), log_time if log_time is not None else 0.0)
         if topic in self._limits:
             self._limits[topic] = bool(msg.data)
             return [(topic, {"pressed": bool(msg.data)})]
@@ -173,25 +184,53 @@ class Feed:
     def _joint_state(self, topic, msg):
         index = {n: i for i, n in enumerate(msg.name)}
         i, j = index[contract.CART], index[contract.PENDULUM]
-        t = stamp_seconds(msg)
-        x, theta = float(msg.position[i]), float(msg.position[j])
         vel = list(msg.velocity)
-        payload = {"timestamp": _ts(t), "x": x, "theta": theta, "theta_deg": math.degrees(theta),
-                   "x_dot": float(vel[i]) if len(vel) == len(msg.name) else None,
-                   "theta_dot": float(vel[j]) if len(vel) == len(msg.name) else None,
-                   "source": JOINT_TOPICS[topic]}
-        out = [(topic, payload)]
+        velocity = (float(vel[i]), float(vel[j])) if len(vel) == len(msg.name) else None
+        return self.joint(topic, stamp_seconds(msg), (float(msg.position[i]), float(msg.position[j])), velocity)
+
+    def voltage(self, volts, log_time, wants=None):
+        """Payloads of one motor command ``volts`` [V] received at ``log_time`` [s]."""
+        self._voltage = volts
+        if wants is not None and not wants(contract.MOTOR_VOLTAGE):
+            return []
+        return [(contract.MOTOR_VOLTAGE, {"timestamp": _ts(log_time), "voltage": volts})]
+
+    def joint(self, topic, t, position, velocity=None, wants=None):
+        """Payloads of one joint sample stamped ``t`` [s]: ``position`` (x [m], theta [rad]) and
+        ``velocity`` (x_dot [m/s], theta_dot [rad/s]; None or NaNs: the message had none).
+
+        ``wants(channel)``: False skips that channel's payload (nobody subscribed); None: all.
+        """
+        want = (lambda _channel: True) if wants is None else wants
+        x, theta = float(position[0]), float(position[1])
+        out = []
+        if want(topic):
+            rates = [None, None] if velocity is None else [None if v != v else float(v) for v in velocity]
+            out.append((topic, {"timestamp": _ts(t), "x": x, "theta": theta, "theta_deg": math.degrees(theta),
+                                "x_dot": rates[0], "theta_dot": rates[1], "source": JOINT_TOPICS[topic]}))
         if topic == contract.JOINT_STATES:
             self._encoder = (t, x, theta)
-            if self._scene.due(t):
+            self._page_pending = True
+            if self._page.due(t):
+                out += self.page_flush()
+            if self._scene.due(t) and (want(SCENE) or want(TF)):
                 out.append((SCENE, (t, scene(self.geom, x, theta, self._limits[contract.LIMIT_LEFT],
                                               self._limits[contract.LIMIT_RIGHT]))))
-        elif topic == contract.VISION_JOINT_STATES and self._encoder is not None:
+        elif topic == contract.VISION_JOINT_STATES and self._encoder is not None and want(VISION_ERROR):
             te, xe, the = self._encoder
             out.append((VISION_ERROR, {"timestamp": _ts(t), "x_error": x - xe,
                                        "theta_error_deg": math.degrees(math.remainder(theta - the, 2 * math.pi)),
                                        "encoder_age_s": t - te}))
         return out
+
+    def page_flush(self):
+        """The page's frame of the latest measured sample and voltage, if no frame carried it yet."""
+        if not self._page_pending:
+            return []
+        self._page_pending = False
+        t, x, theta = self._encoder
+        return [(PAGE, {"timestamp": _ts(t), "x": x, "theta": theta, "theta_deg": math.degrees(theta),
+                        "voltage": self._voltage})]
 
     def _image_msg(self, topic, msg):
         if topic == contract.VISION_OVERLAY:

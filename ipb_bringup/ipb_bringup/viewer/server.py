@@ -51,6 +51,8 @@ if feed.CONTROL_ENVELOPE_REASON:
         "timestamp": _TIME, "code": {"type": "integer"}, "reason": {"type": "string"}}}
 if feed.CONTROL_STATE_ESTIMATE:
     SCHEMAS[feed.CONTROL_STATE_ESTIMATE] = JOINT_SCHEMA
+SCHEMAS[feed.PAGE] = {"title": "ipb.PageFrame", "type": "object", "properties": {
+    "timestamp": _TIME, "x": _NUM, "theta": _NUM, "theta_deg": _NUM, "voltage": {"type": ["number", "null"]}}}
 SCHEMAS[feed.DIAGNOSTICS] = {"title": "ipb.Diagnostics", "type": "object", "properties": {"status": {"type": "array"}}}
 
 
@@ -233,6 +235,13 @@ class ViewerServer:
                 self._image(*payload, log_time_ns)
             else:
                 self.json_channels[channel].log(payload, log_time=log_time_ns)
+
+    def wants(self, channel):
+        """True if a client subscribes to ``channel`` (otherwise its payload need not be built)."""
+        if channel == feed.SCENE:
+            return self.scene_channel.has_sinks() or self.tf_channel.has_sinks()
+        found = self.json_channels.get(channel)
+        return found is not None and found.has_sinks()
 
     def tick(self):
         """Send the latched facts again if a client subscribed since the last call (call it now and then)."""
