@@ -113,7 +113,7 @@ def main():
         viewer.wait(timeout=20)
     a2 = measure(args)
     print(row("A' no viewer", a2), flush=True)
-    base = (a["A"]["missed_cycles"] + a2["missed_cycles"]) / 2
+    base = (a["missed_cycles"] + a2["missed_cycles"]) / 2
     print(f"missed cycles: B {b['missed_cycles']} against A/A' {a['missed_cycles']}/{a2['missed_cycles']} "
           f"(ratio B / mean(A, A') = {b['missed_cycles'] / base if base else float('inf'):.2f}); p99 B {b['p99_ms']:.3f} ms "
           f"against {a['p99_ms']:.3f}/{a2['p99_ms']:.3f} ms; machine floor {floor} missed", flush=True)
