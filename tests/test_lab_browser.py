@@ -64,6 +64,36 @@ def statuses(ros_node):
     return seen
 
 
+def _pulse_moves_the_cart(browser, graph, ros_node):
+    from sensor_msgs.msg import JointState
+
+    from ipb_msgs import qos
+
+    xs = []
+    sub = ros_node.create_subscription(JointState, "/ipb/joint_states", lambda m: xs.append(m.position[0]),
+                                       qos.SENSOR)
+    try:
+        assert spin_until(ros_node, lambda: len(xs) >= 200, 60), len(xs)
+        before = max(xs) - min(xs)  # how much the balanced cart moves by itself
+        xs.clear()
+        browser.evaluate("document.getElementById('step_kind').value = 'pulse';"
+                         "document.getElementById('pulse_volts').value = '6';"
+                         "document.getElementById('pulse_seconds').value = '0.2'")
+        _click(browser, "step")
+        assert _answered(browser, "step")["ok"]
+        assert spin_until(ros_node, lambda: xs and max(xs) - min(xs) > before + 0.005, 90), (before, xs[-5:])
+    finally:
+        ros_node.destroy_subscription(sub)
+    assert "voltage pulse: +6.000 V for 0.200 s" in graph.log("plant")
+    assert browser.wait_for("ipb.lab.state.kpis !== null && ipb.lab.state.kpis.disturbance"
+                            " && ipb.lab.state.kpis.disturbance.startsWith('voltage pulse')", 90), \
+        browser.evaluate("JSON.stringify(ipb.lab.state)")
+    kpis = browser.evaluate("ipb.lab.state.kpis")
+    assert kpis["disturbance"] == "voltage pulse of +6 V for 0.2 s" and not kpis["fallen"], kpis
+    assert kpis["peak_cart_excursion_m"] > 0.005 and kpis["peak_deviation_deg"] > 0.2, kpis
+    assert "KPIs of the voltage pulse" in browser.evaluate("document.getElementById('step_state').textContent")
+
+
 def test_a_student_tunes_swaps_disarms_and_taps(ros2, ros_env, ros_node, statuses, tmp_path):  # noqa: F811
     graph = LabGraph(ros_env, tmp_path)
     browser = None
@@ -109,6 +139,9 @@ def test_a_student_tunes_swaps_disarms_and_taps(ros2, ros_env, ros_node, statuse
         assert kpis["peak_cart_excursion_m"] > 0 and kpis["rms_v"] > 0
         assert "tap: +0.400 rad/s" in graph.log("plant")
         browser.screenshot(SCREENSHOT)
+        # the other disturbance: a voltage pulse (6 V for 0.2 s) as a step experiment; on the ROS side
+        # the plant applied it and the cart, still at rest after the tap, moved on /ipb/joint_states
+        _pulse_moves_the_cart(browser, graph, ros_node)
         # Escape disarms (ros2 param get shows it), the arm button arms again
         browser.call("Input.dispatchKeyEvent", type="keyDown", key="Escape", code="Escape",
                      windowsVirtualKeyCode=27)
@@ -140,9 +173,17 @@ def test_a_student_records_diagnoses_and_opens_the_report(ros_env, tmp_path):
         browser.evaluate("document.getElementById('rec_name').value = 'swing1'")
         _click(browser, "rec_start")
         assert _answered(browser, "record_start")["ok"]
+        # while it runs: the size and the messages per topic grow on the page, not only at stop
+        live = "ipb.lab.state.recording && ipb.lab.state.recording.running && (ipb.lab.state.recording.messages || {})"
+        assert browser.wait_for(f"{live}['/ipb/joint_states'] > 0", 60), browser.evaluate("JSON.stringify(ipb.lab.state)")
+        first = browser.evaluate(f"[{live}['/ipb/joint_states'], ipb.lab.state.recording.size_bytes]")
+        assert browser.wait_for(f"{live}['/ipb/joint_states'] > {first[0]} && ipb.lab.state.recording.size_bytes > "
+                                f"{first[1]} && document.getElementById('rec_counts').textContent.includes("
+                                f"'/ipb/joint_states: ' + {live}['/ipb/joint_states'])", 60)
         assert browser.wait_for("ipb.lab.state.recording && ipb.lab.state.recording.duration_s > 15"
                                 " && ipb.lab.state.recording.size_bytes > 0", 60)
         assert "MB" in browser.evaluate("document.getElementById('rec_state').textContent")
+        assert " messages, " in browser.evaluate("document.getElementById('rec_state').textContent")
         _click(browser, "rec_stop")
         assert _answered(browser, "record_stop")["ok"]
         counts = browser.evaluate("ipb.lab.state.recording.messages")

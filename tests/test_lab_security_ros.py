@@ -131,10 +131,17 @@ def test_watching_is_open_and_nothing_listens_off_loopback(graph):
     assert listening and all(ip.startswith("127.") for ip in listening), listening
 
 
-def test_the_websocket_is_watch_only_whatever_the_origin(graph):
-    """The Foxglove server advertises no capability to act (publish, parameters, services)."""
+def test_a_websocket_from_another_origin_is_refused_and_the_page_origin_only_watches(graph):
+    """Another site's page gets 403 at the upgrade; the page's own origin gets a server with no
+    capability to act (publish, parameters, services)."""
+    from websockets.exceptions import InvalidStatus
+
+    with pytest.raises(InvalidStatus) as refused:
+        connect(f"ws://127.0.0.1:{graph.port}", subprotocols=["foxglove.sdk.v1"],
+                additional_headers={"Origin": "http://evil.example"}, open_timeout=10)
+    assert refused.value.response.status_code == 403
     with connect(f"ws://127.0.0.1:{graph.port}", subprotocols=["foxglove.sdk.v1"],
-                 additional_headers={"Origin": "http://evil.example"}, open_timeout=10) as ws:
+                 additional_headers={"Origin": f"http://127.0.0.1:{graph.http_port}"}, open_timeout=10) as ws:
         info = json.loads(ws.recv(timeout=10))
     assert info["op"] == "serverInfo"
     assert not {"clientPublish", "parameters", "parametersSubscribe", "services"} & set(info.get("capabilities", []))

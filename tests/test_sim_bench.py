@@ -41,3 +41,36 @@ def test_sample_fields_follow_the_contract():
 def test_bad_rate():
     with pytest.raises(ValueError, match="rate"):
         SimulatedBench("thesis", rate=0.0)
+
+
+def test_a_voltage_pulse_adds_to_the_command_for_its_duration_then_stops():
+    bench = SimulatedBench("thesis", rate=500.0)
+    bench.command(2.0, 0.0)
+    bench.pulse(3.0, 0.01)  # 5 samples of 2 ms
+    volts = []
+    for k in range(10):
+        bench.command(2.0, bench.t)
+        volts.append(bench.advance().voltage)
+    assert volts == [5.0] * 5 + [2.0] * 5
+
+
+def test_a_pulse_is_saturated_with_the_command_and_acts_on_a_stale_one():
+    bench = SimulatedBench("thesis", rate=500.0)
+    bench.command(10.0, 0.0)
+    bench.pulse(10.0, 0.004)
+    assert bench.advance().voltage == 12.0  # the thesis rig's 12 V supply
+    idle = SimulatedBench("thesis", rate=500.0)  # no command ever: 0 V, the pulse alone
+    idle.pulse(-4.0, 0.002)
+    assert [idle.advance().voltage for _ in range(2)] == [-4.0, 0.0]
+    assert idle.timeouts == 0
+
+
+@pytest.mark.parametrize("volts, seconds", [(math.nan, 0.1), (math.inf, 0.1), (25.0, 0.1), (3.0, 0.0),
+                                            (3.0, -1.0), (3.0, 2.5), (3.0, math.nan)])
+def test_bad_pulses_are_refused(volts, seconds):
+    from ipb_sim.bench import PulseError
+
+    bench = SimulatedBench("thesis")
+    with pytest.raises(PulseError):
+        bench.pulse(volts, seconds)
+    assert bench.advance().voltage == 0.0

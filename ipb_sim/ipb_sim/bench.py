@@ -10,10 +10,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ipb_msgs.errors import IpbError
 from ipb_msgs.velocity import FilteredDifference
 
 from .plant import Plant
 from .sensors import Encoders, LimitSwitches
+
+
+#: Largest voltage pulse accepted [V] and its longest duration [s] (the lab panel's disturbance).
+MAX_PULSE_V = 24.0
+MAX_PULSE_S = 2.0
+
+
+class PulseError(IpbError, ValueError):
+    """A voltage pulse that is not finite or outside ±MAX_PULSE_V, (0, MAX_PULSE_S] s."""
 
 
 @dataclass
@@ -67,6 +77,21 @@ class SimulatedBench:
         self._u_time = -np.inf
         #: Samples that got 0 V because the last command was older than ``command_timeout``.
         self.timeouts = 0
+        self._pulse, self._pulse_end = 0.0, -np.inf
+
+    def pulse(self, volts, duration):
+        """Add ``volts`` [V] to the motor's voltage for the next ``duration`` [s] of sim time.
+
+        A disturbance at the driver's input (the lab panel's "voltage pulse"): it adds to
+        whatever the controller commands (or to the 0 V of a stale command) and the sum is
+        saturated at the rig's supply like any command.  A new pulse replaces a running one.
+        """
+        volts, duration = float(volts), float(duration)
+        if not abs(volts) <= MAX_PULSE_V:  # also NaN
+            raise PulseError(f"pulse of {volts!r} V refused (at most ±{MAX_PULSE_V:g} V)")
+        if not 0.0 < duration <= MAX_PULSE_S:
+            raise PulseError(f"pulse of {duration!r} s refused (more than 0, at most {MAX_PULSE_S:g} s)")
+        self._pulse, self._pulse_end = volts, self.t + duration - 1e-9
 
     def command(self, volts, t):
         """A voltage command received at sim time ``t`` [s]."""
@@ -79,15 +104,15 @@ class SimulatedBench:
 
     def applied_voltage(self):
         """What the motor gets now: the held command, or 0 V once it is stale."""
-        if self.t - self._u_time > self.command_timeout + 1e-9:
-            return 0.0
-        return float(self.plant.saturate(self._u))
+        held = 0.0 if self.t - self._u_time > self.command_timeout + 1e-9 else self._u
+        if self.t < self._pulse_end:
+            held += self._pulse
+        return float(self.plant.saturate(held)) if held else 0.0
 
     def advance(self):
         """Step one sample period and return the new :class:`Sample`."""
         u = self.applied_voltage()
-        if u == 0.0 and np.isfinite(self._u_time) and self._u != 0.0 \
-                and self.t - self._u_time > self.command_timeout + 1e-9:
+        if np.isfinite(self._u_time) and self._u != 0.0 and self.t - self._u_time > self.command_timeout + 1e-9:
             self.timeouts += 1
         self.state = self.plant.step(self.state, u, self.dt)
         self.t += self.dt

@@ -5,7 +5,8 @@ discovering new topics once per ``discovery_period``.  Parameters: ``output``
 (default ``ipb_<date>_<time>.mcap``), ``prefixes`` (default: the node's namespace and
 /diagnostics, ``["/ipb/", "/diagnostics"]``), ``exclude`` (topics not to record),
 ``stats_file`` (per-topic counts as JSON at exit, for ``ipb bringup``'s delivery
-summary).  Topics whose publishers are all reliable are recorded reliably
+summary; with ``stats_period`` > 0 also rewritten every that many seconds while it records,
+for the lab panel's live counts).  Topics whose publishers are all reliable are recorded reliably
 (nothing dropped between them and the bag); best-effort sensor streams get a
 10 000-message queue, and what they still lose is counted by comparing with
 their publishers' counts.  Each topic's offered QoS goes into the bag.
@@ -34,6 +35,7 @@ PARAMETERS = {
     "exclude": "topics not to record",
     "discovery_period": "how often new topics are looked for [s]",
     "stats_file": "write per-topic message counts here as JSON at exit ('' = none)",
+    "stats_period": "also rewrite stats_file every this many seconds while recording [s] (0 = only at exit)",
 }
 
 
@@ -50,6 +52,7 @@ class RecorderNode(Node):
         self.exclude = set(param("exclude", [""])) - {""}
         period = param("discovery_period", 0.2)
         self.stats_file = param("stats_file", "")
+        stats_period = param("stats_period", 0.0)
         folder = os.path.dirname(os.path.abspath(self.output))
         os.makedirs(folder, exist_ok=True)  # ros2 launch's default out/ need not exist yet
         self.bag = BagWriter(self.output)
@@ -60,6 +63,8 @@ class RecorderNode(Node):
         # discovery stays on the executor
         self.fast = FastLoop(self, "ipb-recorder-loop").start()
         self.create_timer(period, self.discover)
+        if self.stats_file and stats_period > 0:
+            self.create_timer(stats_period, self.write_stats)
         self.discover()
         self.get_logger().info(f"recording {self.prefixes} to {self.output}")
 
@@ -104,8 +109,16 @@ class RecorderNode(Node):
         self.bag.close()
         print(f"recorder: wrote {self.bag.count} messages to {self.output}", flush=True)
         if self.stats_file:
-            with open(self.stats_file, "w") as f:
-                json.dump({"topics": dict(self.counts), "reliable": sorted(self.reliable)}, f)
+            self.write_stats()
+
+    def write_stats(self):
+        """The per-topic counts so far to ``stats_file`` (replaced whole: a reader never sees half)."""
+        with self.fast.lock:
+            counts = dict(self.counts)
+        partial = f"{self.stats_file}.partial"
+        with open(partial, "w") as f:
+            json.dump({"topics": counts, "reliable": sorted(self.reliable)}, f)
+        os.replace(partial, self.stats_file)
 
 
 def main():

@@ -41,7 +41,7 @@ from ..viewer.lab_http import LabRoutes
 from ..viewer.lab_jobs import LabJobs
 from ..viewer.lab_ros import LabBackend
 from ..viewer.scene import BenchGeometry
-from ..viewer.server import ViewerServer
+from ..viewer.server import FOXGLOVE_APP_ORIGINS, ViewerServer
 
 
 
@@ -94,14 +94,14 @@ class ViewerNode(Node):
         geom = BenchGeometry.from_rig(rig_model)
         self.feed = feed.Feed(geom, scene_rate, image_rate, page_rate)
         self.loop = FastLoop(self, "viewer-streams")
-        self.server = ViewerServer(host, port, http_port, geometry=geom)
+        ws_origins = self.declare_parameter("ws_origins", list(FOXGLOVE_APP_ORIGINS)).value
+        self.server = ViewerServer(host, port, http_port, geometry=geom, ws_origins=[o for o in ws_origins if o])
         self.lab = self.jobs = None
         if lab:
             self.jobs = LabJobs(lab_dir, rig)
             self.lab = LabBackend(self, self.jobs, (rig_model.actuator or {}).get("resistance", 1.0))
             token = os.environ.get("IPB_LAB_TOKEN") or new_token()
-            origins = {f"http://{h}:{self.server.http_port}" for h in {host, "127.0.0.1", "localhost"}}
-            self.server.lab = LabRoutes(LabAccess(token, origins), self.lab, self.jobs)
+            self.server.lab = LabRoutes(LabAccess(token, self.server.page_origins), self.lab, self.jobs)
             print(f"viewer: the lab panel acts with this token: {self.server.page_url}?token={token}", flush=True)
         streams = STREAMS + ([(contract.CAMERA_IMAGE, Image)] if raw_camera else [])
         for topics, profile in ((streams, qos.SENSOR), (FACTS, qos.LATCHED)):

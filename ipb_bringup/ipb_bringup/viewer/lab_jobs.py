@@ -3,7 +3,8 @@
 A recording is the project's recorder node (``ipb_bringup.nodes.recorder_node``) run as a child
 process with this process's environment (the same ROS domain and loopback DDS profile), writing
 ``DIR/NAME.mcap``; stopping it sends SIGINT (the recorder finishes the bag's index) and reads the
-per-topic counts it writes at exit.  A diagnosis is ``ipb diagnose DIR/NAME.mcap --report
+per-topic counts it writes at exit; while it runs the recorder rewrites them every
+:data:`LIVE_STATS_S`, so the panel shows the bag's size and messages per topic as it grows.  A diagnosis is ``ipb diagnose DIR/NAME.mcap --report
 DIR/reports/NAME --json ...`` as a child process: its progress lines are shown as they come, and
 the finished report (``index.html``) carries the verdict.  One recording and one diagnosis at a
 time; children are stopped with the viewer.
@@ -18,6 +19,18 @@ import time
 from pathlib import Path
 
 from ipb_msgs.errors import IpbError
+
+
+#: How often the recorder rewrites its per-topic counts while it runs [s] (the panel polls at 2 Hz).
+LIVE_STATS_S = 0.5
+
+
+def read_counts(stats):
+    """Per-topic message counts from a recorder's stats file (``{}`` if none yet or unreadable)."""
+    try:
+        return dict(json.loads(stats.read_text())["topics"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
 
 
 class LabJobError(IpbError, ValueError):
@@ -43,6 +56,7 @@ class Recording:
         self.t_start, self.t_stop, self.counts = time.monotonic(), None, None
         cmd = [sys.executable, "-m", "ipb_bringup.nodes.recorder_node", "--ros-args",
                "-r", "__node:=lab_recorder", "-p", f"output:={self.path}", "-p", f"stats_file:={self.stats}",
+               "-p", f"stats_period:={LIVE_STATS_S}",
                "-p", "exclude:=[/ipb/camera/image_raw]"]
         self.log = open(Path(folder) / f".{name}.recorder.log", "w")
         self.proc = subprocess.Popen(cmd, stdout=self.log, stderr=subprocess.STDOUT, start_new_session=True)
@@ -55,16 +69,14 @@ class Recording:
         _stop(self.proc)
         self.log.close()
         self.t_stop = time.monotonic()
-        try:
-            self.counts = json.loads(self.stats.read_text())["topics"]
-        except (OSError, ValueError, KeyError):
-            self.counts = {}
+        self.counts = read_counts(self.stats)
 
     def state(self):
         size = self.path.stat().st_size if self.path.exists() else 0
         end = self.t_stop if self.t_stop is not None else time.monotonic()
         return {"name": self.name, "running": self.running, "path": str(self.path), "size_bytes": size,
-                "duration_s": end - self.t_start, "messages": self.counts,
+                "duration_s": end - self.t_start,
+                "messages": self.counts if self.counts is not None else read_counts(self.stats),
                 "failed": self.running and self.proc.poll() is not None}
 
 

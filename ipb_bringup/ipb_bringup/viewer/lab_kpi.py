@@ -74,8 +74,10 @@ def step_kpis(t, theta, x, t_u, u, resistance_ohm):
 class StepWindow:
     """Collects one step's samples from ``t0`` [s, sample stamps] for ``window_s`` seconds."""
 
-    def __init__(self, t0, window_s, tap_rad_s):
+    def __init__(self, t0, window_s, tap_rad_s, disturbance=None):
         self.t0, self.window_s, self.tap = float(t0), float(window_s), float(tap_rad_s)
+        #: What started the step, in words (a tap, or a voltage pulse: its size and length).
+        self.disturbance = disturbance or f"tap of {self.tap:+g} rad/s"
         self.states, self.volts = [], []
 
     def add_state(self, t, x, theta):

@@ -21,13 +21,16 @@ MAX_BODY = 16 * 1024
 MAX_LIST, MAX_STRING = 64, 256
 #: Largest tap on the rod the panel sends [rad/s] (the plant node's own cap is ipb_sim's MAX_TAP).
 MAX_TAP = 20.0
+#: Largest voltage pulse [V] and its duration range [s] (ipb_sim.bench's MAX_PULSE_V, MAX_PULSE_S).
+MAX_PULSE_V = 24.0
+PULSE_SECONDS = (0.002, 2.0)
 #: Cart set point range [m] (the laws' x_ref range).
 SETPOINT_RANGE = (-1.0, 1.0)
 #: A step experiment's observation window [s].
 STEP_WINDOW = (1.0, 30.0)
 RECORDING_NAME = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 PARAM_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]{0,127}$")
-ACTIONS = ("claim", "law", "param", "arm", "setpoint", "tap", "step", "record_start", "record_stop",
+ACTIONS = ("claim", "law", "param", "arm", "setpoint", "tap", "pulse", "step", "record_start", "record_stop",
            "diagnose")
 
 
@@ -103,8 +106,15 @@ def _args(action, body, laws):
         return {"armed": body["armed"]}
     if action == "setpoint":
         return {"x": finite(body.get("x"), "set point [m]", *SETPOINT_RANGE)}
-    if action in ("tap", "step"):
-        out = {"rad_s": finite(body.get("rad_s"), "tap [rad/s]", -MAX_TAP, MAX_TAP)}
+    if action in ("tap", "pulse", "step"):
+        kind = action if action != "step" else body.get("disturbance", "tap")
+        if kind == "tap":
+            out = {"rad_s": finite(body.get("rad_s"), "tap [rad/s]", -MAX_TAP, MAX_TAP)}
+        elif kind == "pulse":
+            out = {"volts": finite(body.get("volts"), "pulse [V]", -MAX_PULSE_V, MAX_PULSE_V),
+                   "seconds": finite(body.get("seconds"), "pulse duration [s]", *PULSE_SECONDS)}
+        else:
+            raise LabRequestError(f"disturbance must be 'tap' or 'pulse', got {str(kind)[:64]!r}")
         if action == "step":
             out["window_s"] = finite(body.get("window_s", 5.0), "window [s]", *STEP_WINDOW)
         return out

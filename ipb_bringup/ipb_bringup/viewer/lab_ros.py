@@ -8,7 +8,8 @@
   comes from ``ListParameters``/``DescribeParameters``/``GetParameters``, cached; a changed value
   is taken from the node's ``/parameter_events`` message itself, and only a change of the set of
   parameters (a law swap) reads the table again (the page's polling costs the controller nothing);
-* a tap on the rod is an std_msgs/Float64 on the plant's ``/ipb/sim/tap``.
+* a tap on the rod is an std_msgs/Float64 on the plant's ``/ipb/sim/tap``, a voltage pulse an
+  std_msgs/Float64MultiArray ``[volts, seconds]`` on its ``/ipb/sim/voltage_pulse``.
 
 Requests arrive on the HTTP server's threads and wait for the service answer there.  The
 clients live on a node of their own (``viewer_lab``) with its own executor thread: on the viewer
@@ -22,7 +23,7 @@ from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterEvent, ParameterType, ParameterValue
 from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Float64MultiArray
 
 from ipb_control.plugin import ControllerError, law_namespace, registered_names
 
@@ -32,6 +33,7 @@ from .lab_requests import LabRequestError
 
 CONTROLLER = "/ipb/ipb_controller"
 TAP_TOPIC = "/ipb/sim/tap"
+PULSE_TOPIC = "/ipb/sim/voltage_pulse"
 #: Longest wait for the controller's answer [s].
 SERVICE_TIMEOUT = 5.0
 _TYPE_NAMES = {ParameterType.PARAMETER_BOOL: "bool", ParameterType.PARAMETER_INTEGER: "integer",
@@ -103,6 +105,7 @@ class LabBackend:
         self.node = node = rclpy.create_node("viewer_lab", context=viewer.context)
         self.client = AsyncParameterClient(node, CONTROLLER)
         self.tap_pub = node.create_publisher(Float64, TAP_TOPIC, 10)
+        self.pulse_pub = node.create_publisher(Float64MultiArray, PULSE_TOPIC, 10)
         node.create_subscription(ParameterEvent, "/parameter_events", self._on_event, 50)
         node.create_timer(1.0, self.refresh)
         self.table, self.dirty, self.refreshing = {}, True, None
@@ -188,7 +191,8 @@ class LabBackend:
         return {"laws": self.laws, "reachable": bool(table), "law": table.get("controller", {}).get("value"),
                 "armed": table.get("armed", {}).get("value"), "gains": gains,
                 "setpoint": table.get(prefix + "x_ref") if prefix else None,
-                "step": None if self.step is None else {"tap_rad_s": self.step.tap, "window_s": self.step.window_s,
+                "step": None if self.step is None else {"tap_rad_s": self.step.tap, "disturbance": self.step.disturbance,
+                                                        "window_s": self.step.window_s,
                                                         "samples": len(self.step.states)},
                 "kpis": self.kpis}
 
@@ -201,7 +205,7 @@ class LabBackend:
         step.add_state(t, x, theta)
         if step.done(t):
             self.kpis = dict(step.kpis(self.resistance) or {"error": "too few samples in the window"},
-                             tap_rad_s=step.tap)
+                             tap_rad_s=step.tap, disturbance=step.disturbance)
             self.step = None
 
     def on_voltage(self, volts):
@@ -237,14 +241,20 @@ class LabBackend:
             if not prefix or prefix + "x_ref" not in self.table:
                 raise LabRequestError("the active law has no cart set point (x_ref)")
             return self._answer(*self.set_parameter(prefix + "x_ref", args["x"]), f"set point {args['x']:g} m")
-        if a in ("tap", "step"):
+        if a in ("tap", "pulse", "step"):
+            pulse = "volts" in args
+            what = (f"voltage pulse of {args['volts']:+g} V for {args['seconds']:g} s" if pulse
+                    else f"tap of {args['rad_s']:+g} rad/s")
             if a == "step":
                 if self.t_state is None:
                     raise LabJobError("no joint states yet: is the graph running?")
                 self.kpis = None
-                self.step = StepWindow(self.t_state, args["window_s"], args["rad_s"])
-            self.tap_pub.publish(Float64(data=args["rad_s"]))
-            return True, f"tap of {args['rad_s']:+g} rad/s" + (f", KPIs after {args['window_s']:g} s" if a == "step" else "")
+                self.step = StepWindow(self.t_state, args["window_s"], 0.0 if pulse else args["rad_s"], what)
+            if pulse:
+                self.pulse_pub.publish(Float64MultiArray(data=[args["volts"], args["seconds"]]))
+            else:
+                self.tap_pub.publish(Float64(data=args["rad_s"]))
+            return True, what + (f", KPIs after {args['window_s']:g} s" if a == "step" else "")
         if a == "record_start":
             return True, self.jobs.start_recording(args["recording"])
         if a == "record_stop":

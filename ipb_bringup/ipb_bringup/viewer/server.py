@@ -21,6 +21,10 @@ from ipb_msgs import contract
 
 from . import feed
 from .lab_requests import MAX_BODY as MAX_LAB_BODY
+from .ws_gate import OriginGate
+
+#: Browser origins besides the page's own that may open the WebSocket: Foxglove's web app.
+FOXGLOVE_APP_ORIGINS = ("https://app.foxglove.dev",)
 
 _TIME = {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}}
 _NUM = {"type": "number"}
@@ -183,15 +187,28 @@ class ViewerServer:
         Playback controller with ``state()`` and ``command(cmd, value)`` (``ipb view``).
     lab : ipb_bringup.viewer.lab_http.LabRoutes, optional
         The lab panel's routes (``/lab/...``); None: the page only watches.
+    ws_origins : iterable of str
+        Browser origins besides the page's own allowed to open the WebSocket (Foxglove's web
+        app by default); a WebSocket from any other Origin gets 403 (:mod:`.ws_gate`).
     """
 
     def __init__(self, host="127.0.0.1", port=8765, http_port=8766, control=None, geometry=None, name="ipb bench",
-                 lab=None):
+                 lab=None, ws_origins=FOXGLOVE_APP_ORIGINS):
         self.context = foxglove.Context()
         self.listener = _Listener()
-        self.ws = foxglove.start_server(name=name, host=host, port=port, context=self.context,
+        self.http = _HTTPServer((host, http_port), _PageHandler)
+        self.http.owner = self
+        self.host, self.http_port = host, self.http.server_address[1]
+        # The SDK server on an internal loopback port, behind the gate that checks each Origin.
+        self.ws = foxglove.start_server(name=name, host="127.0.0.1", port=0, context=self.context,
                                         server_listener=self.listener)
-        self.host, self.port = host, self.ws.port
+        try:
+            self.gate = OriginGate(host, port, ("127.0.0.1", self.ws.port), {*self.page_origins, *ws_origins})
+        except OSError as exc:
+            self.ws.stop()
+            self.http.server_close()
+            raise RuntimeError(f"cannot listen on {host}:{port}: {exc}") from None
+        self.port = self.gate.port
         self.json_channels = {topic: foxglove.Channel(topic, schema=schema, context=self.context)
                               for topic, schema in SCHEMAS.items()}
         self.scene_channel = fxc.SceneUpdateChannel(feed.SCENE, context=self.context)
@@ -202,11 +219,13 @@ class ViewerServer:
         self._latched = {}  # channel -> last payload of the topics that are facts, not streams
         self.geometry = geometry
         self.html = page_html()
-        self.http = _HTTPServer((host, http_port), _PageHandler)
-        self.http.owner = self
-        self.http_port = self.http.server_address[1]
         self._http_thread = threading.Thread(target=self.http.serve_forever, name="viewer-http", daemon=True)
         self._http_thread.start()
+
+    @property
+    def page_origins(self):
+        """The origins the page is served from (what its requests and WebSocket carry)."""
+        return {f"http://{h}:{self.http_port}" for h in {self.host, "127.0.0.1", "localhost"}}
 
     @property
     def page_url(self):
@@ -264,4 +283,5 @@ class ViewerServer:
     def close(self):
         self.http.shutdown()
         self.http.server_close()
+        self.gate.close()
         self.ws.stop()

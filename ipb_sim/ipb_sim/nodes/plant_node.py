@@ -23,6 +23,10 @@ samples that got 0 V because the command was older than ``command_timeout``;
 A tap on the rod (the lab panel's disturbance): an std_msgs/Float64 on ``sim/tap`` adds that
 many rad/s to the pendulum's angular velocity at the next sample (an angular impulse of
 ``J_pivot`` times it); a non-finite value or one beyond :data:`MAX_TAP` rad/s is ignored and logged.
+A voltage pulse (the other disturbance): an std_msgs/Float64MultiArray ``[volts, seconds]`` on
+``sim/voltage_pulse`` adds ``volts`` to the motor's voltage for ``seconds`` of sim time
+(:meth:`ipb_sim.bench.SimulatedBench.pulse`: saturated with the command; non-finite, beyond
+±24 V or outside (0, 2] s: ignored and logged).
 """
 import json
 from array import array
@@ -31,7 +35,7 @@ import time
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float64
+from std_msgs.msg import Bool, Float64, Float64MultiArray
 
 from ipb_msgs import contract, qos, realtime
 from ipb_msgs.cdr import JointStateEncoder, decode_float64
@@ -43,7 +47,7 @@ from ipb_msgs.stamps import write_stamps
 from ipb_msgs.node_main import run
 from ipb_msgs.ros_params import declarer
 from ipb_msgs.units import seconds_to_stamp
-from ipb_sim.bench import SimulatedBench
+from ipb_sim.bench import PulseError, SimulatedBench
 from ipb_sim.pacing import Pacer
 from ipb_sim.health import plant_report
 
@@ -51,6 +55,8 @@ from ipb_sim.health import plant_report
 TAP_TOPIC = "sim/tap"
 #: Largest tap accepted [rad/s]: about a 45 deg swing from hanging on the thesis rod.
 MAX_TAP = 20.0
+#: Topic of a voltage pulse (relative), std_msgs/Float64MultiArray ``[volts V, duration s]``.
+PULSE_TOPIC = "sim/voltage_pulse"
 
 
 #: Every parameter of the node and what it is (``ros2 param describe``; read-only: read at start).
@@ -125,6 +131,7 @@ class PlantNode(Node):
         self.commanders = CommanderGuard()  # two controllers must not fight: brake and say who
         self.create_timer(0.2, self.check_commanders)
         self.create_subscription(Float64, relative(TAP_TOPIC), self.fast.locked(self.on_tap), 10)
+        self.create_subscription(Float64MultiArray, relative(PULSE_TOPIC), self.fast.locked(self.on_pulse), 10)
         self.fast.start()
         self.get_logger().info(f"plant: rig {self.bench.plant.rig.name}, {rate:g} Hz, "
                                f"initial state {list(initial)}")
@@ -142,6 +149,16 @@ class PlantNode(Node):
             return
         self.bench.state[3] += tap
         self.get_logger().info(f"tap: {tap:+.3f} rad/s on the rod at t = {self.bench.t:.3f} s")
+
+    def on_pulse(self, msg):
+        try:
+            if len(msg.data) != 2:
+                raise PulseError(f"a pulse is [volts, seconds], got {len(msg.data)} numbers")
+            self.bench.pulse(msg.data[0], msg.data[1])
+        except PulseError as exc:
+            self.get_logger().warning(f"voltage pulse ignored: {exc}")
+            return
+        self.get_logger().info(f"voltage pulse: {msg.data[0]:+.3f} V for {msg.data[1]:.3f} s at t = {self.bench.t:.3f} s")
 
     def on_voltage(self, data):
         self.got_command = self.answered = True
