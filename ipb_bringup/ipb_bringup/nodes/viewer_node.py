@@ -70,7 +70,8 @@ def _internals():
 RAW_JOINTS = tuple(feed.JOINT_TOPICS)
 RAW_FLOATS = (contract.MOTOR_VOLTAGE, contract.VISION_LATENCY) + ((feed.CONTROL_LAW_DEMAND,)
                                                                   if feed.CONTROL_LAW_DEMAND else ())
-STREAMS = [(contract.VISION_OVERLAY, Image)] + [(t, m) for t, m in _internals() if t != feed.CONTROL_LAW_DEMAND]
+STREAMS = [(t, JointState) for t in RAW_JOINTS] + [(t, Float64) for t in RAW_FLOATS] + \
+    [(contract.VISION_OVERLAY, Image)] + [(t, m) for t, m in _internals() if t != feed.CONTROL_LAW_DEMAND]
 FACTS = [(contract.LIMIT_LEFT, Bool), (contract.LIMIT_RIGHT, Bool),
          (feed.CONTROL_STATUS, contract_type(feed.CONTROL_STATUS, String)),
          (feed.CALIBRATION_RESULT, String), (feed.CALIBRATION_STATUS, String)]
@@ -104,7 +105,8 @@ class ViewerNode(Node):
             self.server.lab = LabRoutes(LabAccess(token, self.server.page_origins), self.lab, self.jobs)
             print(f"viewer: the lab panel acts with this token: {self.server.page_url}?token={token}", flush=True)
         streams = STREAMS + ([(contract.CAMERA_IMAGE, Image)] if raw_camera else [])
-        for topics, profile in ((streams, qos.SENSOR), (FACTS, qos.LATCHED)):
+        slow = [(t, m) for t, m in streams if t not in RAW_JOINTS + RAW_FLOATS]  # the executor's
+        for topics, profile in ((slow, qos.SENSOR), (FACTS, qos.LATCHED)):
             for topic, mtype in topics:
                 self.create_subscription(mtype, topic, self.loop.locked(lambda m, t=topic: self.on_message(t, m)),
                                          profile)
