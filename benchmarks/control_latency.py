@@ -190,6 +190,9 @@ def measure(rate, duration, domain_id, trigger="timer", priority=0):
     spec = NodeSpec("ipb_control", "controller", {"rig": "upgraded", "rate": float(rate),
                                                   "controller": "control_latency:Echo",
                                                   "trigger": trigger,
+                                                  # the echo must see the published x itself: the
+                                                  # Kalman filter (the default since issue 22) smooths it
+                                                  "estimator": "filtered_difference",
                                                   "realtime_priority": int(priority)})
     arrivals = []  # (perf_counter, seq)
     sent = {}      # seq -> publish perf_counter (latest use of that seq)

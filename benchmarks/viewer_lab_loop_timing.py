@@ -8,6 +8,7 @@ draws every animation frame and polls ``/lab/state`` twice a second), and a stud
 actions: every ``--every`` s an ``arm`` request (``armed:=true``, through the page's HTTP route,
 the token check and the controller's SetParameters: the parameter callback runs under the
 loop's lock, and the viewer then re-reads the parameter table).  A and A' run without a viewer.
+The page and the actions run in a child process (the "student"), not in the measuring one.
 
     python benchmarks/viewer_lab_loop_timing.py [--duration 10] [--rate 500] [--every 0.5] [--no-browser]
         [--realtime-priority 10]
@@ -22,6 +23,7 @@ the same run) and to the machine floor.
 split phase B's cost between the two.
 """
 import argparse
+import collections
 import json
 import os
 import subprocess
@@ -55,6 +57,32 @@ def drive(url, every, stop, answers):
             answers.append((getattr(exc, "code", 0), time.monotonic() - t0))
 
 
+def panel_user(url, every, browser_wanted):
+    """The student, in a process of its own: chromium showing the panel and an action every ``every`` s.
+
+    Prints ``ready`` once the page is connected, then acts until SIGINT and prints its answers
+    as JSON.  Not in the measuring process: there its threads would hold that process's GIL
+    while the measurement's real-time publisher waits for it (the measure's own late samples).
+    """
+    import signal
+
+    stop, answers, browser = threading.Event(), [], None
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    try:
+        if browser_wanted:
+            browser = Browser(url + f"?token={TOKEN}", free_port())
+            browser.wait_for("ipb.connected && ipb.lab.reachable", 60)
+        print("ready", flush=True)
+        if every > 0:
+            drive(url, every, stop, answers)
+        else:
+            stop.wait()
+    finally:
+        if browser is not None:
+            browser.close()
+    print(json.dumps(answers), flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=10.0, help="seconds per phase (default 10)")
@@ -64,7 +92,11 @@ def main():
     ap.add_argument("--realtime-priority", type=int, default=0,
                     help="SCHED_FIFO priority of the controller and the floor (0: normal scheduling)")
     ap.add_argument("--domain-id", type=int, default=150 + os.getpid() % 50)
+    ap.add_argument("--viewer-nice", type=int, default=0, help="the viewer node's nice parameter (default 0, as the node)")
+    ap.add_argument("--panel-user", metavar="URL", help=argparse.SUPPRESS)  # the child process's role
     args = ap.parse_args()
+    if args.panel_user:
+        return panel_user(args.panel_user, args.every, not args.no_browser)
     from ipb_msgs.dds import loopback_env
 
     floor, a = floor_and_phase_a(args)
@@ -72,10 +104,10 @@ def main():
     http_port = free_port()
     viewer = subprocess.Popen([sys.executable, "-m", "ipb_bringup.cli", "run", "ipb_bringup", "viewer", "--ros-args",
                                "-p", f"port:={free_port()}", "-p", f"http_port:={http_port}",
-                               "-p", f"lab_dir:={Path(os.environ.get('TMPDIR', '/tmp')) / 'ipb_lab_bench'}"],
+                               "-p", f"nice:={args.viewer_nice}", "-p", f"lab_dir:={Path(os.environ.get('TMPDIR', '/tmp')) / 'ipb_lab_bench'}"],
                               env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     url = f"http://127.0.0.1:{http_port}/"
-    browser, stop, answers = None, threading.Event(), []
+    user, browser_procs = None, []
     try:
         for _ in range(300):
             try:
@@ -85,34 +117,39 @@ def main():
                 time.sleep(0.2)
         import psutil
 
-        procs = [psutil.Process(viewer.pid)]
-        if not args.no_browser:
-            browser = Browser(url + f"?token={TOKEN}", free_port())
-            browser.wait_for("ipb.connected && ipb.lab.reachable", 60)
-            procs += [psutil.Process(browser.proc.pid), *psutil.Process(browser.proc.pid).children(recursive=True)]
-        driver = threading.Thread(target=drive, args=(url, args.every, stop, answers), daemon=True)
-        if args.every > 0:
-            driver.start()
-        cpu0, t0 = [sum(p.cpu_times()[:2]) for p in procs], time.monotonic()
+        user = subprocess.Popen([sys.executable, __file__, "--panel-user", url, "--every", str(args.every),
+                                 *(["--no-browser"] if args.no_browser else [])], stdout=subprocess.PIPE, text=True)
+        if user.stdout.readline().strip() != "ready":
+            raise SystemExit("viewer_lab_loop_timing: error: the panel user did not get the page up")
+        viewer_proc = psutil.Process(viewer.pid)
+        browser_procs = psutil.Process(user.pid).children(recursive=True)
+        cpu0 = [sum(p.cpu_times()[:2]) for p in [viewer_proc, *browser_procs]]
+        t0 = time.monotonic()
         b = measure(args)
         elapsed = time.monotonic() - t0
-        cpu = [100 * (sum(p.cpu_times()[:2]) - c) / elapsed for p, c in zip(procs, cpu0)]
-        stop.set()
-        if args.every > 0:
-            driver.join(timeout=15)
+        cpu = [100 * (sum(p.cpu_times()[:2]) - c) / elapsed for p, c in zip([viewer_proc, *browser_procs], cpu0)]
+        user.send_signal(2)
+        answers = json.loads(user.communicate(timeout=30)[0].strip().splitlines()[-1])
         what = "actions, no page" if args.no_browser else ("page open, in use" if args.every > 0 else "page open, idle")
         print(row(f"B  {what}", b), flush=True)
         ok = sorted(s for code, s in answers if code == 200)
         print(f"   viewer {cpu[0]:.1f} %, chromium {sum(cpu[1:]):.1f} % of a core during B; {len(ok)} of "
-              f"{len(answers)} panel actions answered 200, median {1e3 * ok[len(ok) // 2] if ok else float('nan'):.0f} ms")
+              f"{len(answers)} panel actions answered 200, median {1e3 * ok[len(ok) // 2] if ok else float('nan'):.0f} ms; "
+              f"answers by code {dict(sorted(collections.Counter(code for code, _ in answers).items()))}")
     finally:
-        stop.set()
-        if browser is not None:
-            browser.close()
+        if user is not None and user.poll() is None:
+            user.kill()
+            user.wait(timeout=10)
+        for p in browser_procs:  # chromium, if the user process could not close it
+            if p.is_running():
+                p.kill()
         viewer.terminate()
         viewer.wait(timeout=20)
     a2 = measure(args)
     print(row("A' no viewer", a2), flush=True)
+    for name, r in (("A", a), ("B", b), ("A'", a2)):
+        print(f"   {name}: {r['late_publishes']} samples published late by this process, of the {r['on_time']} on "
+              f"time the node answered {r['node_late']} late and {r['node_never']} never", flush=True)
     base = (a["missed_cycles"] + a2["missed_cycles"]) / 2
     print(f"missed cycles: B {b['missed_cycles']} against A/A' {a['missed_cycles']}/{a2['missed_cycles']} "
           f"(ratio B / mean(A, A') = {b['missed_cycles'] / base if base else float('inf'):.2f}); p99 B {b['p99_ms']:.3f} ms "

@@ -95,18 +95,20 @@ def test_a_loop_thread_refused_logs_one_warning_and_runs_normally(monkeypatch):
     assert log.lines[0][1].startswith("ipb-test-loop: ") and "EPERM" in log.lines[0][1]
 
 
-def test_a_loop_thread_granted_takes_the_dds_threads_along_but_not_the_main_thread(monkeypatch):
+def test_a_loop_thread_granted_takes_the_dds_threads_along_and_the_main_thread_just_above_normal(monkeypatch):
     calls = []
-    monkeypatch.setattr(os, "sched_setscheduler", lambda tid, policy, param: calls.append(tid))
-    monkeypatch.setattr(realtime, "is_realtime", lambda tid=0: True)
+    monkeypatch.setattr(os, "sched_setscheduler", lambda tid, policy, param: calls.append((tid, param.sched_priority)))
+    main = threading.main_thread().native_id
+    monkeypatch.setattr(realtime, "is_realtime", lambda tid=0: tid != main)
     monkeypatch.setattr(realtime, "process_threads", lambda exclude=(): [t for t in (11, 12, 13)
                                                                         if t not in exclude])
     log, out = _Logger(), []
     worker = threading.Thread(target=lambda: out.append(apply_to_loop_thread(10, "ipb-test-loop", log)))
     worker.start()
     worker.join()
-    assert out == [True] and calls == [0, 11, 12, 13]
-    assert log.lines == [("info", "ipb-test-loop: SCHED_FIFO priority 10 (the loop thread and 3 DDS threads)")]
+    assert out == [True] and calls == [(0, 10), (11, 10), (12, 10), (13, 10), (main, realtime.EXECUTOR_PRIORITY)]
+    assert log.lines == [("info", "ipb-test-loop: SCHED_FIFO priority 10 (the loop thread and 3 DDS threads; "
+                                  "the executor thread 1)")]
 
 
 def test_off_logs_nothing(monkeypatch):
@@ -137,3 +139,14 @@ def test_make_nice_refuses_values_outside_0_to_19(bad):
 
     with pytest.raises(RealtimeError):
         make_nice(bad)
+
+
+def test_a_main_thread_already_real_time_is_left_at_its_priority(monkeypatch):
+    calls = []
+    monkeypatch.setattr(os, "sched_setscheduler", lambda tid, policy, param: calls.append(tid))
+    monkeypatch.setattr(realtime, "is_realtime", lambda tid=0: True)
+    monkeypatch.setattr(realtime, "process_threads", lambda exclude=(): [])
+    worker = threading.Thread(target=lambda: apply_to_loop_thread(10, "ipb-test-loop", _Logger()))
+    worker.start()
+    worker.join()
+    assert calls == [0]  # the loop thread only: a benchmark's real-time publisher keeps its priority

@@ -28,6 +28,8 @@ from .errors import IpbError
 
 #: Highest ``SCHED_FIFO`` priority Linux accepts.
 MAX_PRIORITY = 99
+#: ``SCHED_FIFO`` priority of a real-time node's executor (main) thread: above normal threads only.
+EXECUTOR_PRIORITY = 1
 
 
 class RealtimeError(IpbError, ValueError):
@@ -118,7 +120,11 @@ def apply_to_loop_thread(priority, name, logger, dds_threads=True):
     memory and UDP receive threads, its event thread): they deliver the
     loop's messages and send its replies, so they get the same priority.
     The main thread, which runs the executor (parameters, services, 1 Hz
-    diagnostics), stays normal.
+    diagnostics), gets :data:`EXECUTOR_PRIORITY` (1): below the loop, so it
+    never delays it by running, but above every normal thread, so a browser
+    or a compiler cannot preempt it while it holds the GIL or the loop's lock
+    (a parameter set from the lab panel under load stalled the real-time loop
+    for up to 274 ms before, docs/results.md "Lab panel (issue 25)").
 
     Parameters
     ----------
@@ -147,8 +153,12 @@ def apply_to_loop_thread(priority, name, logger, dds_threads=True):
         main = threading.main_thread().native_id
         others, why = make_threads_realtime(priority, process_threads(
             exclude=(threading.get_native_id(), main)))
+        if (why is None and main != threading.get_native_id() and priority > EXECUTOR_PRIORITY
+                and not is_realtime(main)):  # never lowers a main thread made real-time on purpose
+            why = make_realtime(EXECUTOR_PRIORITY, main)
     if why is None:
-        logger.info(f"{name}: SCHED_FIFO priority {priority} (the loop thread and {others} DDS threads)")
+        logger.info(f"{name}: SCHED_FIFO priority {priority} (the loop thread and {others} DDS threads; "
+                    f"the executor thread {EXECUTOR_PRIORITY})")
         return True
     logger.warning(f"{name}: {why}")
     return is_realtime()

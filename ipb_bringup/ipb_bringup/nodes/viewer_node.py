@@ -90,7 +90,7 @@ class ViewerNode(Node):
         lab = self.declare_parameter("lab", True).value
         lab_dir = self.declare_parameter("lab_dir", "ipb_lab").value
         page_rate = self.declare_parameter("page_rate", 60.0).value
-        make_nice(self.declare_parameter("nice", 10).value)  # first: the threads started below inherit it
+        make_nice(self.declare_parameter("nice", 0).value)  # first: the threads started below inherit it
         rig_model = load_rig(rig)
         geom = BenchGeometry.from_rig(rig_model)
         self.feed = feed.Feed(geom, scene_rate, image_rate, page_rate)
