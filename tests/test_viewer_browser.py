@@ -53,7 +53,8 @@ def test_page_survives_the_server_going_away_and_coming_back(page):
     port, http_port = srv.port, srv.http_port
     srv.close()
     assert browser.wait_for("!ipb.connected", 10.0)
-    again = server.ViewerServer(port=port, http_port=0, geometry=GEOM)  # a viewer restarted on the same port
+    # a viewer restarted on the same ports (the page's origin, which the WebSocket gate checks, stays the same)
+    again = server.ViewerServer(port=port, http_port=http_port, geometry=GEOM)
     try:
         assert browser.wait_for("ipb.connected", 20.0)  # the page reconnects on its own
     finally:
