@@ -95,21 +95,58 @@ def test_a_loop_thread_refused_logs_one_warning_and_runs_normally(monkeypatch):
     assert log.lines[0][1].startswith("ipb-test-loop: ") and "EPERM" in log.lines[0][1]
 
 
-def test_a_loop_thread_granted_takes_the_dds_threads_along_but_not_the_main_thread(monkeypatch):
+def test_a_loop_thread_granted_takes_the_dds_threads_along_and_the_main_thread_just_above_normal(monkeypatch):
     calls = []
-    monkeypatch.setattr(os, "sched_setscheduler", lambda tid, policy, param: calls.append(tid))
-    monkeypatch.setattr(realtime, "is_realtime", lambda tid=0: True)
+    monkeypatch.setattr(os, "sched_setscheduler", lambda tid, policy, param: calls.append((tid, param.sched_priority)))
+    main = threading.main_thread().native_id
+    monkeypatch.setattr(realtime, "is_realtime", lambda tid=0: tid != main)
     monkeypatch.setattr(realtime, "process_threads", lambda exclude=(): [t for t in (11, 12, 13)
                                                                         if t not in exclude])
     log, out = _Logger(), []
     worker = threading.Thread(target=lambda: out.append(apply_to_loop_thread(10, "ipb-test-loop", log)))
     worker.start()
     worker.join()
-    assert out == [True] and calls == [0, 11, 12, 13]
-    assert log.lines == [("info", "ipb-test-loop: SCHED_FIFO priority 10 (the loop thread and 3 DDS threads)")]
+    assert out == [True] and calls == [(0, 10), (11, 10), (12, 10), (13, 10), (main, realtime.EXECUTOR_PRIORITY)]
+    assert log.lines == [("info", "ipb-test-loop: SCHED_FIFO priority 10 (the loop thread and 3 DDS threads; "
+                                  "the executor thread 1)")]
 
 
 def test_off_logs_nothing(monkeypatch):
     monkeypatch.setattr(os, "sched_setscheduler", _refuse(AssertionError("must not be called")))
     log = _Logger()
     assert apply_to_loop_thread(0, "ipb-test-loop", log) is False and log.lines == []
+
+
+def test_make_nice_lowers_every_thread_of_the_process_and_refuses_bad_values():
+    import subprocess
+    import sys
+
+    code = ("import os, threading, time\n"
+            "from ipb_msgs.realtime import make_nice, process_threads\n"
+            "stop = threading.Event(); t = threading.Thread(target=stop.wait); t.start()\n"
+            "n = make_nice(7)\n"
+            "later = threading.Thread(target=lambda: print(os.getpriority(os.PRIO_PROCESS, 0))); later.start(); later.join()\n"
+            "print(n, sorted({os.getpriority(os.PRIO_PROCESS, tid) for tid in process_threads()}))\n"
+            "stop.set()\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split("\n")
+    assert out[0] == "7"  # a thread started after inherits it
+    assert out[1] == "2 [7]"  # the main thread and the one that existed
+
+
+@pytest.mark.parametrize("bad", [-1, 20, 1.5, True, "5"])
+def test_make_nice_refuses_values_outside_0_to_19(bad):
+    from ipb_msgs.realtime import RealtimeError, make_nice
+
+    with pytest.raises(RealtimeError):
+        make_nice(bad)
+
+
+def test_a_main_thread_already_real_time_is_left_at_its_priority(monkeypatch):
+    calls = []
+    monkeypatch.setattr(os, "sched_setscheduler", lambda tid, policy, param: calls.append(tid))
+    monkeypatch.setattr(realtime, "is_realtime", lambda tid=0: True)
+    monkeypatch.setattr(realtime, "process_threads", lambda exclude=(): [])
+    worker = threading.Thread(target=lambda: apply_to_loop_thread(10, "ipb-test-loop", _Logger()))
+    worker.start()
+    worker.join()
+    assert calls == [0]  # the loop thread only: a benchmark's real-time publisher keeps its priority
