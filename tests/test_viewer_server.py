@@ -171,3 +171,38 @@ def test_diagnostics_are_served_as_plain_json():
                                  "message": "re-acquired: coupler 12.0 mm off the track line",
                                  "values": {"reacquisitions": "1"}}
     json.dumps(data)
+
+
+def test_nothing_is_built_for_channels_nobody_subscribes_to():
+    fd = feed.Feed(GEOM)
+    asked = []
+
+    def nobody(channel):
+        asked.append(channel)
+        return False
+    assert fd.joint(contract.JOINT_STATES, 1.0, (0.1, math.pi), (0.0, 0.0), nobody) == []
+    assert fd.voltage(2.5, 1.0, nobody) == []
+    assert {contract.JOINT_STATES, feed.PAGE, feed.SCENE, contract.MOTOR_VOLTAGE} <= set(asked)
+    # the page's frame still carries that sample and voltage when a page comes (the flush)
+    assert fd.page_flush() == [(feed.PAGE, {"timestamp": {"sec": 1, "nsec": 0}, "x": 0.1, "theta": math.pi,
+                                            "theta_deg": 180.0, "voltage": 2.5})]
+
+
+def test_the_page_gets_one_frame_per_page_period_and_the_last_sample_of_a_burst():
+    fd = feed.Feed(GEOM, page_rate=50.0)
+    pages = []
+    for k in range(100):  # 0.2 s at 500 Hz
+        items = fd.joint(contract.JOINT_STATES, k / 500.0, (0.001 * k, math.pi), None, lambda c: c == feed.PAGE)
+        pages += [p for c, p in items if c == feed.PAGE]
+    gaps = np.diff([p["x"] for p in pages]) / 0.001  # samples between frames (500 Hz / 50 Hz = 10)
+    assert len(pages) == 10 and pages[0]["x"] == 0.0 and set(np.round(gaps)) <= {10, 11}
+    last = fd.page_flush()  # the timer's flush: the newest sample, once
+    assert last[0][1]["x"] == pytest.approx(0.099) and fd.page_flush() == []
+
+
+def test_a_joint_sample_without_rates_has_null_rates_for_json():
+    fd = feed.Feed(GEOM)
+    (_, payload), = [i for i in fd.joint(contract.JOINT_STATES, 0.5, (0.0, 3.0), (math.nan, math.nan),
+                                         lambda c: c == contract.JOINT_STATES)]
+    assert payload["x_dot"] is None and payload["theta_dot"] is None
+    json.dumps(payload, allow_nan=False)

@@ -117,10 +117,14 @@ class ViewerNode(Node):
         for topic in RAW_FLOATS:
             self.loop.subscribe(Float64, topic, lambda data, t=topic: self.on_float(t, decode_float64(data)),
                                 qos.SENSOR)
-        self.loop.timer(1.0 / page_rate, lambda: self.server.publish(self.feed.page_flush()))
+        self.loop.timer(1.0 / page_rate, self.flush_page)
         self.create_timer(0.25, self.loop.locked(self.server.tick))
         self.loop.start()
         self.get_logger().info(f"viewer: Foxglove ws://{host}:{self.server.port}, page {self.server.page_url}")
+
+    def flush_page(self):
+        if self.server.wants(feed.PAGE):  # the last sample of a burst, for an open page
+            self.server.publish(self.feed.page_flush())
 
     def on_joint(self, topic, t, position, velocity):
         if self.lab is not None and topic == contract.JOINT_STATES:

@@ -211,7 +211,7 @@ class Feed:
         if topic == contract.JOINT_STATES:
             self._encoder = (t, x, theta)
             self._page_pending = True
-            if self._page.due(t):
+            if want(PAGE) and self._page.due(t):
                 out += self.page_flush()
             if self._scene.due(t) and (want(SCENE) or want(TF)):
                 out.append((SCENE, (t, scene(self.geom, x, theta, self._limits[contract.LIMIT_LEFT],
