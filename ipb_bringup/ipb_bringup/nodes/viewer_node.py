@@ -18,8 +18,8 @@ The 500 Hz streams (joint states, voltage, the controller's internals) are taken
 :class:`~ipb_msgs.fast_loop.FastLoop` (one thread, one wait set, every queued message per
 wake-up, :mod:`ipb_msgs.cdr` decoding) instead of the executor, and a payload is built and
 JSON-encoded only for a channel a client subscribes to; the page takes one frame per
-``page_rate``.  ``nice`` (10) lowers every thread of the viewer, so on a machine shared with
-the control loop the viewer gives way to it.
+``page_rate``.  ``nice`` (default 0) lowers every thread of the viewer when set; it stays 0
+because a niced reader of a shared-memory topic delays that topic's real-time writer.
 """
 import importlib
 import os
