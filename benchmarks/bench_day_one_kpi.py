@@ -18,7 +18,8 @@ also the RMS of the command over the last 3 s (chatter) [V].
 motors (:data:`MOTORS`): the two corners of the +-30 % draw that move the
 drive's force per volt and damping furthest from the rig file's, and the
 thesis's own measured 70:1 motor (thesis table 3.4) behind a rig file that
-says ``upgraded``.
+says ``upgraded``; and the reverse, the ``upgraded`` motor on a bench whose rig file still gives
+the thesis's motor (``upgraded_behind_thesis_file``).
 """
 import argparse
 import json
@@ -43,7 +44,12 @@ MOTORS = {
     "weak": {"torque_constant": 0.7, "resistance": 1.3, "back_emf_constant": 1.3, "inertia": 1.3, "damping": 1.3},
     "strong": {"torque_constant": 1.3, "resistance": 0.7, "back_emf_constant": 0.7, "inertia": 0.7, "damping": 0.7},
     "thesis": "thesis",
+    "upgraded_behind_thesis_file": {k: 1.0 for k in ("torque_constant", "resistance", "back_emf_constant",
+                                                     "inertia", "damping")},
 }
+#: name -> the motor the rig file claims (else the rig file's own): a lab that fitted the stronger
+#: motor but kept the rig file of the thesis's 70:1 motor.
+FILE_MOTOR = {"upgraded_behind_thesis_file": "thesis"}
 
 
 def hidden_motor(name, base):
@@ -55,9 +61,9 @@ def hidden_motor(name, base):
     return {k: base.actuator[k] * f for k, f in spec.items()}
 
 
-def run(design, true, delay, rate=500.0, seconds=6.0, theta0=2.0):
+def run(design, true, delay, rate=500.0, seconds=6.0, theta0=2.0, estimator="filtered_difference"):
     bench = SimulatedBench(true, rate=rate, initial_state=initial_state(theta0), compiled=True)
-    loop = ControlLoop(design, "lqr", {}, rate)
+    loop = ControlLoop(design, "lqr", {}, rate, estimator=estimator)  # a Kalman filter is designed on `design` too
     sample = bench._sample(0.0)
     pending = [0.0] * delay
     t, th, x, u = [], [], [], []
@@ -76,17 +82,17 @@ def run(design, true, delay, rate=500.0, seconds=6.0, theta0=2.0):
     return k
 
 
-def row_of(seed, ident, base, true, delay):
+def row_of(seed, ident, base, true, delay, estimator="filtered_difference"):
     row = {"seed": seed}
     for name, rig in (("identified", ident), ("rig file", base)):
-        k = run(rig, true, delay)
+        k = run(rig, true, delay, estimator=estimator)
         row[name] = {"fell": bool(k["fallen"]), "settling_s": k["settling_time_s"],
                      "cart_m": k["peak_cart_excursion_m"], "chatter_rms_v": k["chatter_rms_v"]}
     print(row, flush=True)
     return row
 
 
-def named_motors(names, delay, deadband=0.5, write=""):
+def named_motors(names, delay, deadband=0.5, write="", estimator="filtered_difference"):
     """Rows for hidden motors :data:`MOTORS` ``names``: identified on the emulator, then both designs.
 
     ``write``: a directory for ``NAME_identified.yaml`` and ``NAME_fault.yaml`` (the emulator's
@@ -94,10 +100,13 @@ def named_motors(names, delay, deadband=0.5, write=""):
     """
     from bench_day_one import emulate_identify  # noqa: E402 (the sibling benchmark script)
     from ipb_sim.identify.pipeline import identify
-    base = load_rig("upgraded")
+    upgraded = load_rig("upgraded")
     rows = []
     for name in names:
-        spec = FaultSpec(motor=hidden_motor(name, base), deadband=deadband)
+        base = upgraded  # the rig file the lab has
+        if name in FILE_MOTOR:
+            base = upgraded.with_overrides({f"actuator.{k}": v for k, v in hidden_motor(FILE_MOTOR[name], upgraded).items()})
+        spec = FaultSpec(motor=hidden_motor(name, upgraded), deadband=deadband)
         true = spec.true_rig(base).with_overrides({"effects": [{"name": "voltage_deadzone", "threshold": deadband}]})
         steps, bench_s, _, _ = emulate_identify(base, spec)
         doc, ident, _, _ = identify(steps, base, log=lambda _l: None)
@@ -105,7 +114,7 @@ def named_motors(names, delay, deadband=0.5, write=""):
         print(name, {k: f"{100 * (doc['combinations'][k]['value'] / truth[k] - 1):+.2f} %"
                      for k in ("b", "c", "M_r", "t_mech", "u0")}, f"rig file's b {100 * (combinations(base)['b'] / truth['b'] - 1):+.0f} %,"
               f" c {100 * (combinations(base)['c'] / truth['c'] - 1):+.0f} %, M_r {100 * (combinations(base)['M_r'] / truth['M_r'] - 1):+.0f} %")
-        rows.append(row_of(name, ident, base, true, delay))
+        rows.append(row_of(name, ident, base, true, delay, estimator))
         if write:
             import yaml
             os.makedirs(write, exist_ok=True)
@@ -120,10 +129,12 @@ def main():
     ap.add_argument("results", nargs="?", default="")
     ap.add_argument("--delay", type=int, default=5)
     ap.add_argument("--motors", default="", help=f"comma-separated names of {', '.join(MOTORS)}")
+    ap.add_argument("--estimator", default="filtered_difference", choices=["filtered_difference", "kalman"],
+                    help="the LQR's estimator (kalman: the controller node's default, designed on the same rig)")
     ap.add_argument("--write", default="", metavar="DIR", help="with --motors: write the identified rigs and fault files")
     args = ap.parse_args()
     if args.motors:
-        summarise(named_motors(args.motors.split(","), args.delay, write=args.write))
+        summarise(named_motors(args.motors.split(","), args.delay, write=args.write, estimator=args.estimator))
         return
     draws = json.load(open(args.results))["identify"]
     base = load_rig("upgraded")
@@ -135,7 +146,7 @@ def main():
         q = {k: d[k]["value"] for k in ("b", "c", "M_r", "u0", "g")}
         consts, _ = split(q, base)
         ident = identified_rig(base, consts, q["u0"])
-        rows.append(row_of(d["seed"], ident, base, true, args.delay))
+        rows.append(row_of(d["seed"], ident, base, true, args.delay, args.estimator))
     summarise(rows)
 
 

@@ -294,9 +294,11 @@ def kpis_from_bag(path, topic=None, start=None, resistance=None):
     topic : str, optional
         JointState topic (default ``/ipb/joint_states``, the measurement).
     start : float, optional
-        Evaluation start [s after the first JointState]; default 0, the
-        first sample (``ipb bringup`` holds the plant at its initial state
-        until the graph listens, so that is the start of the experiment).
+        Evaluation start [s after the first JointState]; default: the first
+        motor command (``ipb bringup`` holds the plant at its initial state
+        until the graph listens; on ``hil`` the bench streams that held state
+        for the seconds the controller takes to start), or the first sample
+        of a recording without commands.
     resistance : float, optional
         Armature resistance [ohm] for the copper loss; default: the rig in
         the controller's law record (``/ipb/control/status``), if recorded.
@@ -321,7 +323,10 @@ def kpis_from_bag(path, topic=None, start=None, resistance=None):
     if u.size:
         keep = finite_rows(log_u, u, what=f"{path} {contract.MOTOR_VOLTAGE}", minimum=0)
         log_u, u = log_u[keep], u[keep]
-    t_start = log_js[0] + (0.0 if start is None else float(start))
+    if start is not None:
+        t_start = log_js[0] + float(start)
+    else:  # the first command: on a bench the held initial state streams while the controller starts
+        t_start = max(log_js[0], log_u[0]) if u.size else log_js[0]
     keep = log_js >= t_start
     if keep.sum() < 2:
         raise KPIError(f"{path}: fewer than two JointStates after the start")

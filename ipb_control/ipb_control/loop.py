@@ -22,10 +22,16 @@ the dither is added to its output.  :attr:`version` counts the changes of
 what a replay needs (law, parameters, calibration, excitation start);
 :func:`ipb_control.law_record.loop_record` turns them into the JSON the node
 records.
+
+A rig with a drive dead band (``voltage_deadzone``, as ``ipb identify motor``
+writes it) gets it compensated between the law and the envelope
+(:mod:`ipb_control.deadband`); the estimator and a bumpless start are then
+given the voltage the drive delivers, the model's input, not the command.
 """
 import math
 
 from . import envelope as env
+from .deadband import DeadbandCompensation
 from .estimators import make_estimator
 from .excitation import Excitation
 from .plugin import ControllerError, make_controller
@@ -83,6 +89,8 @@ class ControlLoop:
         self._ticks_since_state = math.inf
         self.left = self.right = False
         self.u_last = 0.0
+        #: The drive's dead band, compensated between the law and the envelope.
+        self.deadband = DeadbandCompensation.from_rig(rig)
         #: The law's own output last cycle, before the envelope [V] (NaN if it did not run).
         self.u_law = math.nan
         self.reason = env.STALE
@@ -103,7 +111,7 @@ class ControlLoop:
     # --- inputs --------------------------------------------------------------
     def on_state(self, stamp, position, velocity):
         """A JointState sampled at ``stamp`` [s] arrived."""
-        s = self.estimator.update(stamp, position, velocity, self.u_last)
+        s = self.estimator.update(stamp, position, velocity, self.deadband.delivered(self.u_last))
         s[0] += self.x_offset
         self.state = s
         self._ticks_since_state = 0
@@ -164,7 +172,7 @@ class ControlLoop:
 
     def _start(self, t):
         driven = self.reason in (env.OK, env.SATURATED)
-        self.controller.start(t, self.state.copy(), self.u_last if driven else None)
+        self.controller.start(t, self.state.copy(), self.deadband.delivered(self.u_last) if driven else None)
         self._started = True
 
     def timer_tick(self):
@@ -201,6 +209,7 @@ class ControlLoop:
                 seen[0] -= self.x_ref
                 u = self.controller.update(t, seen) + self.dither
                 self.u_law = u
+                u = self.deadband.command(u)
                 self.last_error = ""  # recovered: the status must not keep an old error
             except Exception as exc:  # a user's plug-in must not take the node down
                 self.last_error = f"{type(exc).__name__}: {exc}"
