@@ -118,7 +118,9 @@ def recording(tmp_path):
 
 
 @pytest.mark.parametrize("start, settling, duration", [
-    (None, 1.0 + TAU * math.log(20), 6.0), (1.0, TAU * math.log(20), 5.0)])
+    (0.0, 1.0 + TAU * math.log(20), 6.0), (1.0, TAU * math.log(20), 5.0),
+    (None, TAU * math.log(20), 5.0),  # the default skips the held initial state (a bench streams it)
+])
 def test_kpis_from_bag(recording, start, settling, duration):
     k = kpi.kpis_from_bag(str(recording), start=start)
     assert k["initial_deviation_deg"] == pytest.approx(5.0, abs=0.05)

@@ -18,7 +18,7 @@ def add_arguments(parser):
     parser.add_argument("--topic", help="JointState topic (default /ipb/joint_states; "
                                         "/ipb/sim/true_joint_states for the simulator's truth)")
     parser.add_argument("--start", type=number(0),
-                        help="start [s after the first sample] (default: the first motor command, or the first sample)")
+                        help="start [s after the first sample] (default: the last sample of the held initial state)")
     parser.add_argument("--rig", help="rig (preset or YAML) whose armature resistance gives the copper loss "
                                       "(default: the rig in the recording's law record)")
     parser.add_argument("--json", metavar="OUT", help="also write the KPIs as JSON")

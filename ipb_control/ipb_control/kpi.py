@@ -294,11 +294,11 @@ def kpis_from_bag(path, topic=None, start=None, resistance=None):
     topic : str, optional
         JointState topic (default ``/ipb/joint_states``, the measurement).
     start : float, optional
-        Evaluation start [s after the first JointState]; default: the first
-        motor command (``ipb bringup`` holds the plant at its initial state
-        until the graph listens; on ``hil`` the bench streams that held state
-        for the seconds the controller takes to start), or the first sample
-        of a recording without commands.
+        Evaluation start [s after the first JointState]; default: the last
+        sample of the held initial state (``ipb bringup`` holds the plant at
+        its initial state until the graph listens; on ``hil`` the bench
+        streams that held state for the seconds the controller takes to
+        start), which is the first sample when the state moves at once.
     resistance : float, optional
         Armature resistance [ohm] for the copper loss; default: the rig in
         the controller's law record (``/ipb/control/status``), if recorded.
@@ -325,8 +325,9 @@ def kpis_from_bag(path, topic=None, start=None, resistance=None):
         log_u, u = log_u[keep], u[keep]
     if start is not None:
         t_start = log_js[0] + float(start)
-    else:  # the first command: on a bench the held initial state streams while the controller starts
-        t_start = max(log_js[0], log_u[0]) if u.size else log_js[0]
+    else:  # the last sample of the held initial state (a bench streams it while the controller starts)
+        moved = np.nonzero(np.any(pos != pos[0], axis=1))[0]
+        t_start = log_js[moved[0] - 1] if moved.size else log_js[0]
     keep = log_js >= t_start
     if keep.sum() < 2:
         raise KPIError(f"{path}: fewer than two JointStates after the start")
