@@ -4,7 +4,7 @@ import pytest
 
 from ipb_msgs.rig import load_rig
 from ipb_sim.diagnose import suite
-from ipb_sim.diagnose.candidates import SCREEN_ITER, Engine
+from ipb_sim.diagnose.candidates import SCREEN_ITER, SCREEN_KEEP, Engine
 from ipb_sim.diagnose.data import uniform_recording
 from ipb_sim.diagnose.pipeline import _specs_for
 from ipb_sim.diagnose.refit import quantisation_rms, stride_for
@@ -47,7 +47,7 @@ def test_held_out_part_alone_scores_as_the_whole_recording_did(delayed):
     assert nominal.holdout_cost == pytest.approx(former, rel=0.02)
 
 
-def test_multi_start_fit_goes_on_from_one_start_only_and_finds_the_delay(delayed, monkeypatch):
+def test_multi_start_fit_goes_on_from_the_cheapest_starts_only_and_finds_the_delay(delayed, monkeypatch):
     engine, nominal = delayed
     calls = []
     real = ShootingProblem.fit
@@ -61,5 +61,5 @@ def test_multi_start_fit_goes_on_from_one_start_only_and_finds_the_delay(delayed
     cand = engine.fit(("input_delay",), nominal, grid_effect="input_delay")
     starts = calls.count(SCREEN_ITER)
     assert starts == 3  # the delay's three start groups (short, middle, long)
-    assert len(calls) == starts + 1  # only the cheapest goes on
+    assert len(calls) == starts + SCREEN_KEEP  # only the SCREEN_KEEP cheapest go on
     assert cand.values["input_delay.delay"] == pytest.approx(0.006, rel=0.05)

@@ -18,13 +18,15 @@ unchanged.
 """
 import math
 
+from ipb_msgs.errors import IpbError
+
 #: The ramp's width as a fraction of the dead band: a residual dead band of u0/6, and a slope
 #: of 6 near 0 V (the command's noise at rest, ~0.15 V RMS with the Kalman filter, stays well
 #: inside the voltage limit).
 WIDTH_FRACTION = 0.2
 
 
-class DeadbandError(ValueError):
+class DeadbandError(IpbError, ValueError):
     """A dead band or ramp width that is not a finite non-negative number of volts."""
 
 

@@ -37,8 +37,11 @@ from .shooting import ShootingProblem, estimate_states
 
 #: The held-out part is simulated from this long [s] before the split (at least one segment).
 HOLDOUT_MARGIN_S = 1.0
-#: LM steps every start of a multi-start fit gets before only the cheapest goes on (:meth:`Engine.fit`).
+#: LM steps every start of a multi-start fit gets before the cheapest go on (:meth:`Engine.fit`).
 SCREEN_ITER = 3
+#: Starts fitted on after the screen: the cheapest alone lost the belt of the open-loop suite's
+#: belt + pendulum-friction pair, whose basin was the second cheapest after SCREEN_ITER steps.
+SCREEN_KEEP = 2
 #: Relative fall of the fit-part cost a neighbouring discrete value must bring to be taken.
 PROFILE_RTOL = 1e-6
 
@@ -250,8 +253,8 @@ class Engine:
         ``grid_effect`` (one of ``effects``) gets its starting point from its grid, or from
         its fitted values in Score ``warm`` (a fit of it alone, whose grid already chose).
         With several start groups every start is fitted for :data:`SCREEN_ITER` steps
-        and only the cheapest is fitted on (an effect with discrete parameters: every
-        start to the end, each then profiled).
+        and the :data:`SCREEN_KEEP` cheapest are fitted on (an effect with discrete
+        parameters: every start to the end, each then profiled).
         """
         model = self.model_for(effects)
         values = self.translate(start.values, start.model, model)
@@ -298,9 +301,9 @@ class Engine:
             for j, point in enumerate(starts):
                 trial, pnames = scaled(point)
                 screened[j] = prob.fit(trial, pnames, states=states, max_nfev=SCREEN_ITER, screen=True)
-            keep = min(screened, key=lambda j: screened[j].cost)
-            starts = [starts[keep]]
-            screened = {0: screened[keep]}
+            keep = sorted(screened, key=lambda j: screened[j].cost)[:SCREEN_KEEP]
+            starts = [starts[j] for j in keep]
+            screened = {i: screened[j] for i, j in enumerate(keep)}
         for j, point in enumerate(starts):
             trial, pnames = scaled(point)
             if j in screened:
