@@ -1,13 +1,10 @@
 """Tests of ipb_sim.diagnose.model: which parameters a nominal refit frees."""
 import numpy as np
 
+from cart_force_rig import CART_FORCE_RIG as CART_FORCE
 from ipb_sim.diagnose.model import FitModel
 from ipb_sim.plant import Plant
 from ipb_msgs.rig import load_rig, rig_from_dict
-
-CART_FORCE = {"name": "cart_force", "gravity": 9.81, "cart": {"mass": 2.0, "viscous_friction": 4.0},
-              "actuator": {"type": "force", "gain": 5.0, "input_limit": 10.0},
-              "encoders": {"counts_per_rev": 10000, "cart_pulley_radius": 0.006}, "track": {"length": 3.0}}
 
 
 def test_a_cart_alone_cannot_tell_its_mass_from_its_drive_gain():

@@ -120,12 +120,8 @@ def test_full_catalogue_finds_cart_side_effects(rig, effect, params, excitation)
 
 
 def _cart_only_force_rig():
-    from ipb_msgs.rig import rig_from_dict
-    return rig_from_dict({"name": "cart_force", "gravity": 9.81,
-                          "cart": {"mass": 2.0, "viscous_friction": 4.0},
-                          "actuator": {"type": "force", "gain": 5.0, "input_limit": 10.0},
-                          "encoders": {"counts_per_rev": 10000, "cart_pulley_radius": 0.006},
-                          "track": {"length": 2.0}})
+    from cart_force_rig import cart_force_rig
+    return cart_force_rig(track={"length": 2.0})
 
 
 def test_cart_only_force_input_rig():

@@ -9,6 +9,7 @@ friction in each direction that the unequal-friction cause means.
 """
 import pytest
 
+from cart_force_rig import cart_force_rig
 from independent_plant import CART_FORCE
 from independent_relay import RelayCart, set_point_steps
 from ipb_sim.diagnose.data import uniform_recording
@@ -20,11 +21,7 @@ F_PLUS, F_MINUS = 0.7, 0.3  # N
 
 @pytest.fixture(scope="module")
 def result():
-    from ipb_msgs.rig import rig_from_dict
-    rig = rig_from_dict({"name": "cart_force", "gravity": 9.81, "cart": {"mass": 2.0, "viscous_friction": 4.0},
-                         "actuator": {"type": "force", "gain": 5.0, "input_limit": 10.0},
-                         "encoders": {"counts_per_rev": 10000, "cart_pulley_radius": 0.006},
-                         "track": {"length": 3.0}})
+    rig = cart_force_rig()
     t, q, u = RelayCart(CART_FORCE, F_PLUS, F_MINUS, rate_hz=RATE).record(set_point_steps(int(20 * RATE), RATE))
     return diagnose(uniform_recording(t, q, t, u, name="relay"), rig, discover=False).result
 

@@ -4,6 +4,7 @@ import math
 import numpy as np
 import pytest
 
+from cart_force_rig import cart_force_rig
 from independent_plant import CART_FORCE, Generator, square_wave
 from ipb_sim.diagnose.data import uniform_recording
 from ipb_sim.diagnose.pipeline import diagnose
@@ -14,11 +15,7 @@ TILT = 0.01  # rad
 
 @pytest.fixture(scope="module")
 def finding():
-    from ipb_msgs.rig import rig_from_dict
-    rig = rig_from_dict({"name": "cart_force", "gravity": 9.81, "cart": {"mass": 2.0, "viscous_friction": 4.0},
-                         "actuator": {"type": "force", "gain": 5.0, "input_limit": 10.0},
-                         "encoders": {"counts_per_rev": 10000, "cart_pulley_radius": 0.006},
-                         "track": {"length": 3.0}})
+    rig = cart_force_rig()
     rate = 150.0
     gen = Generator(CART_FORCE, {"tilt": TILT}, rate_hz=rate, seed=10)
     t, q, u = gen.record(square_wave(int(8 * rate), rate, 0.5, 2.0))
