@@ -5,36 +5,23 @@
 The true plant is the ``upgraded`` rig with a drive dead band (``voltage_deadzone``); the LQR is
 designed once on the rig without the effect (no compensation) and once on the rig with it
 (compensated, as a rig written by ``ipb identify motor``), for each estimator.  Closed loop
-without ROS (``ControlLoop`` against ``SimulatedBench``, 500 Hz, ``--delay`` samples of command
+without ROS (:func:`ipb_control.closed_loop.run_closed_loop`, 500 Hz, ``--delay`` samples of command
 latency as the serial graph has), 2 deg from upright; over the last half of the run: the measured
 deviation's RMS and peak [deg], the command's RMS [V] and total variation per second [V/s].
 """
 import argparse
-import math
 
 import numpy as np
 
-from ipb_control.closed_loop import initial_state
-from ipb_control.loop import ControlLoop
+from ipb_control.closed_loop import run_closed_loop
 from ipb_msgs.rig import load_rig
-from ipb_sim.bench import SimulatedBench
 
 
 def run(design, true, estimator, delay, seconds, rate=500.0):
-    bench = SimulatedBench(true, rate=rate, initial_state=initial_state(2.0), compiled=True)
-    loop = ControlLoop(design, "lqr", {}, rate, estimator=estimator)
-    sample = bench._sample(0.0)
-    pending, dev, volts = [0.0] * delay, [], []
-    for _ in range(int(seconds * rate)):
-        loop.on_state(sample.t, sample.position, sample.velocity)
-        loop.on_limits(sample.limit_left, sample.limit_right)
-        pending.append(loop.tick(sample.t))
-        volts.append(pending.pop(0))
-        bench.command(volts[-1], sample.t)
-        sample = bench.advance()
-        dev.append(math.degrees(sample.position[1] - math.pi))
-    half = len(dev) // 2
-    d, u = np.array(dev[half:]), np.array(volts[half:])
+    r = run_closed_loop(design, "lqr", theta0_deg=2.0, duration=seconds, rate=rate, command_delay=delay,
+                        estimator=estimator, plant_rig=true)
+    half = len(r.t) // 2
+    d, u = np.degrees(r.measured[half:, 1] - np.pi), r.u[half:]
     return {"dev_rms_deg": float(np.sqrt(np.mean(d ** 2))), "dev_peak_deg": float(np.abs(d).max()),
             "v_rms": float(np.sqrt(np.mean(u ** 2))), "tv_v_per_s": float(np.abs(np.diff(u)).sum() / (seconds / 2))}
 
