@@ -145,7 +145,8 @@ def test_bringup_hil_stabilises_the_upgraded_rig_through_the_serial_link(tmp_pat
     c = compare_stamps(bridge["stamps"], t)  # what the summary must have counted
     assert f"bridge -> recorder (JointStates): {c['lost']} of {c['sent'] - c['before_recording']} lost" \
         in proc.stdout, proc.stdout
-    assert c["lost"] <= 0.05 * c["sent"]  # the recorder keeps up (a 10 000-sample queue)
+    # the recorder keeps up (a 10 000-sample queue), and at the stop takes what the bridge sent last
+    assert c["lost"] <= 0.05 * (c["sent"] - c["before_recording"])
     assert bridge["commands_received"] > 0 and "x real time" in proc.stdout
     dev = np.degrees(np.abs(np.remainder(pos[:, 1], 2 * np.pi) - np.pi))
     assert dev[0] == pytest.approx(5.0, abs=0.05)

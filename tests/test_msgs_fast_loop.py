@@ -61,6 +61,35 @@ def test_a_subscription_added_while_running_is_served(ros_node):
         loop.stop()
 
 
+@pytest.mark.parametrize("budget, expected", [(5.0, 300), (0.0, 0)])
+@pytest.mark.parametrize("private_api", ["1", "0"])  # the wait set, the executor path
+def test_drain_stops_the_loop_and_takes_what_is_still_queued(ros_node, monkeypatch, private_api,
+                                                              budget, expected):
+    from std_msgs.msg import Float64
+    from ipb_msgs import qos
+    from ipb_msgs.fast_loop import FastLoop
+
+    monkeypatch.setenv("IPB_PRIVATE_API", private_api)
+    got = []
+    loop = FastLoop(ros_node)  # not started, nothing spun: everything published stays queued
+    assert loop.path == ("waitset" if private_api == "1" else "executor")
+    loop.subscribe(Float64, "/ipb_test/drain", lambda data: got.append(decode_float64(data)),
+                   qos.RECORD_RELIABLE)
+    pub = ros_node.create_publisher(Float64, "/ipb_test/drain", qos.RECORD_RELIABLE)
+    assert _wait(lambda: pub.get_subscription_count() > 0)
+    for k in range(300):
+        pub.publish(Float64(data=float(k)))
+    assert pub.wait_for_all_acked(rclpy_duration(10.0))
+    assert loop.drain(budget) == expected
+    assert got == [float(k) for k in range(expected)]  # in order, the oldest first
+
+
+def rclpy_duration(seconds):
+    from rclpy.duration import Duration
+
+    return Duration(seconds=seconds)
+
+
 def test_executor_never_runs_the_loops_entities(ros_node):
     import rclpy
     from std_msgs.msg import Float64

@@ -139,6 +139,7 @@ class FastLoop:
         self.locked = LockedCallbacks(self.lock)
         self._group = _NeverInExecutor()
         self._subs = []    # (subscription, callback(bytes), drain)
+        self._executor_subs = []  # (subscription, callback(bytes)) on the executor path
         self._timers = []  # (timer, callback())
         self._direct_pending = []  # (subscription, take-all) registered by start()
         self._direct = []  # (rcl_callbacks.Registration, callback, drain) of direct subscriptions
@@ -173,8 +174,11 @@ class FastLoop:
         """
         quiet = SubscriptionEventCallbacks(use_default_callbacks=False)
         if self.path == "executor":
-            return self.node.create_subscription(msg_type, topic, self._counted(callback), qos, raw=True,
-                                                 event_callbacks=quiet)
+            sub = self.node.create_subscription(msg_type, topic, self._counted(callback), qos, raw=True,
+                                                event_callbacks=quiet)
+            with self.lock:
+                self._executor_subs.append((sub, callback))
+            return sub
         sub = self.node.create_subscription(msg_type, topic, _never_called, qos, raw=True,
                                             callback_group=self._group, event_callbacks=quiet)
         if direct:
@@ -271,6 +275,36 @@ class FastLoop:
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout)
         self._thread = None
+
+    def drain(self, budget=1.0):
+        """Stop the loop, then hand every message still queued to its callback; returns how many.
+
+        For a node that must keep what arrived before it stops (the recorder:
+        its sources stop first, but a recorder starved of CPU may be seconds
+        behind them).  Call it while the context is still up (``on_stop``).
+        Each subscription is taken until empty or until ``budget`` [s] has
+        passed (a source that still publishes cannot keep it here for ever).
+        """
+        self.stop()
+        end = time.monotonic() + budget
+        with self.lock:
+            entries = ([(s, cb) for s, cb, _drain in self._subs]
+                       + [(reg.subscription, cb) for reg, cb, _drain in self._direct]
+                       + list(self._executor_subs))
+        taken = 0
+        for sub, callback in entries:
+            while time.monotonic() < end:
+                try:
+                    with sub.handle:
+                        got = sub.handle.take_message(sub.msg_type, True)
+                except Exception:  # noqa: BLE001 - the context or the subscription is already gone
+                    break
+                if got is None:
+                    break
+                with self.lock:
+                    callback(got[0])
+                taken += 1
+        return taken
 
     def _run(self):
         self.realtime = apply_to_loop_thread(self.realtime_priority, self.name, self.node.get_logger())

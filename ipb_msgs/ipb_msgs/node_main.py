@@ -15,9 +15,16 @@ context down; ``rclpy.spin`` returns, ``close()`` finishes the node's files
 and the node is destroyed once.  When the launcher of the graph died
 (:mod:`ipb_msgs.lifeline`), the process ends right after ``close()`` and
 within :data:`ipb_msgs.lifeline.DEATH_BUDGET_S` in any case.
+
+A node whose class sets ``LINGER_S`` (the data sources: the plant, the DAQ
+bridge) keeps its DDS entities that long after ``close()``: a best-effort
+reader drops what is still in its receive queue from a writer that has gone,
+so a recorder starved of CPU lost what the source sent in its last 0.1-1 s
+(docs/results.md, "Recorder at the stop").
 """
 import gc
 import sys
+import time
 
 from .dds import apply_loopback_env
 from .lifeline import Stopper
@@ -78,8 +85,15 @@ def _finish(node, stopper):
         print(f"{node.get_name()}: could not finish: {exc}", file=sys.stderr, flush=True)
         code = 1
     stopper.finished(code)  # the launcher is gone: nothing to tell the graph, exit now
+    time.sleep(getattr(node, "LINGER_S", 0.0))
     node.destroy_node()
     return code
+
+
+#: How long a data source keeps its writers after its last sample [s]: with it, 0 of 12 HIL runs
+#: beside stress-ng lost a sample at the stop (11 of 12 without, docs/results.md); inside the
+#: graph's budget for its sources (1.35 s of 4.5 s, :meth:`ipb_bringup.graph.Graph.stop`).
+SOURCE_LINGER_S = 0.8
 
 
 def run(node_class):

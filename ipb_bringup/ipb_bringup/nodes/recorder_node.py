@@ -9,7 +9,8 @@ summary; with ``stats_period`` > 0 also rewritten every that many seconds while 
 for the lab panel's live counts).  Topics whose publishers are all reliable are recorded reliably
 (nothing dropped between them and the bag); best-effort sensor streams get a
 10 000-message queue, and what they still lose is counted by comparing with
-their publishers' counts.  Each topic's offered QoS goes into the bag.
+their publishers' counts.  On a stop request the queues are emptied into the bag
+before the node shuts down.  Each topic's offered QoS goes into the bag.
 """
 import collections
 import json
@@ -102,6 +103,12 @@ class RecorderNode(Node):
         if reliable and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos):
             return qos.LATCHED
         return qos.RECORD_RELIABLE if reliable else qos.RECORD
+
+    def on_stop(self):
+        """Before the context goes down: what is still queued goes into the bag."""
+        taken = self.fast.drain()
+        if taken:
+            self.get_logger().info(f"took {taken} queued messages before stopping")
 
     def close(self):
         """Finish the bag (summary and index); called on shutdown."""

@@ -31,7 +31,7 @@ from ipb_msgs.contract import relative
 from ipb_msgs.diagnostics import DiagnosticsPublisher
 from ipb_msgs.fast_loop import FastLoop
 from ipb_msgs.stamps import write_stamps
-from ipb_msgs.node_main import run
+from ipb_msgs.node_main import SOURCE_LINGER_S, run
 from ipb_msgs.ros_params import declarer
 from ipb_msgs.rig import load_rig
 
@@ -55,6 +55,9 @@ PARAMETERS = {
 
 class BridgeNode(Node):
     """Wiring of :class:`TelemetryDecoder`, :class:`CommandPolicy` and :class:`SerialLink`."""
+
+    #: keep the writers after the last sample, for a recorder that is behind (ipb_msgs.node_main)
+    LINGER_S = SOURCE_LINGER_S
 
     def __init__(self):
         super().__init__("daq_bridge", namespace=contract.NAMESPACE)

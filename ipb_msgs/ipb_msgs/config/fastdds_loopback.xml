@@ -16,6 +16,10 @@
       <!-- 16 MiB: a 1280x720 RGB camera frame (2.7 MB) fits one segment; the 512 KiB
            default pushes frames onto fragmented UDP and most are lost. -->
       <segment_size>16777216</segment_size>
+      <!-- 8192 descriptors per receiving port: the 512 default overflowed when a recorder at
+           normal priority was starved for a few hundred ms beside 1 kHz sources (a HIL run under
+           stress-ng lost 1648 JointStates in 196 gaps, docs/results.md "Recorder at the stop"). -->
+      <port_queue_capacity>8192</port_queue_capacity>
     </transport_descriptor>
   </transport_descriptors>
   <participant profile_name="ipb_loopback" is_default_profile="true">

@@ -44,7 +44,7 @@ from ipb_msgs.contract import relative
 from ipb_msgs.diagnostics import DiagnosticsPublisher
 from ipb_msgs.fast_loop import FastLoop
 from ipb_msgs.stamps import write_stamps
-from ipb_msgs.node_main import run
+from ipb_msgs.node_main import SOURCE_LINGER_S, run
 from ipb_msgs.ros_params import declarer
 from ipb_msgs.units import seconds_to_stamp
 from ipb_sim.bench import PulseError, SimulatedBench
@@ -81,6 +81,9 @@ PARAMETERS = {
 
 class PlantNode(Node):
     """Wiring of :class:`ipb_sim.bench.SimulatedBench` to the contract topics."""
+
+    #: keep the writers after the last sample, for a recorder that is behind (ipb_msgs.node_main)
+    LINGER_S = SOURCE_LINGER_S
 
     def __init__(self):
         super().__init__("plant", namespace=contract.NAMESPACE)
