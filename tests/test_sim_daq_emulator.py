@@ -106,3 +106,14 @@ def test_hold_until_command_freezes_the_plant_until_the_first_voltage():
     assert emu.state[1] == 3.0
     run(emu, 0.3, now + 50_000, P.set_voltage(0.0, 12.0))
     assert emu.state[1] != 3.0                          # released: the pendulum falls
+
+
+def test_first_voltage_commands_are_kept_with_their_arrival_time():
+    from ipb_sim.daq_emulator import FIRST_COMMANDS
+
+    emu = FirmwareEmulator("thesis", [0.0, 3.0, 0.0, 0.0])
+    emu.receive(P.pack_command(P.brake()), 1_000)      # not a voltage: not kept
+    for k in range(FIRST_COMMANDS + 5):
+        emu.receive(P.pack_command(P.set_voltage(k % 7 - 3.0, 12.0)), 2_000 + 2_000 * k)
+    assert len(emu.first_commands) == FIRST_COMMANDS
+    assert emu.first_commands[:2] == [(2_000, -3000), (4_000, -2000)]  # (firmware us, mV)

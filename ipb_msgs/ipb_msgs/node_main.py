@@ -50,12 +50,17 @@ def spin_node(node_class, args=None):
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     code = 0
     try:
+        # Everything imported and built at start (numpy, scipy, numba, the rig) lives for the
+        # whole run: out of the collector's reach, so a full collection is not a 100 ms stall in
+        # the middle of a 1 kHz loop.  The one full collection runs before the node exists: it
+        # holds the GIL for 65-80 ms, and a node's loop thread starts inside its constructor (a
+        # controller whose first command had released the bench was deaf for that long and left
+        # the motor at -12 V, docs/results.md "The first balance").  What the constructor built
+        # is frozen uncollected (freezing costs microseconds).
+        gc.collect()
+        gc.freeze()
         if stopper.reason is None:
             holder["node"] = node_class()
-        # Everything imported and built so far (numpy, scipy, numba, the rig) lives for the
-        # whole run: move it out of the collector's reach, so a full collection is not a
-        # 100 ms stall in the middle of a 1 kHz loop.
-        gc.collect()
         gc.freeze()
         if stopper.reason is None and "node" in holder:
             rclpy.spin(holder["node"])

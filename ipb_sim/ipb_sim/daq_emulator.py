@@ -26,6 +26,10 @@ from ipb_daq import firmware_model as fm
 from ipb_daq import protocol as P
 from ipb_msgs.errors import IpbError
 
+#: How many of the first SET_VOLTAGE commands the emulator keeps with their arrival time (the
+#: start of a balancing run, for its stats file: when each command reached the firmware).
+FIRST_COMMANDS = 500
+
 
 class EmulatorError(IpbError, ValueError):
     """Bad emulator parameters."""
@@ -164,6 +168,7 @@ class FirmwareEmulator:
         self._last_us = now_us & 0xFFFFFFFF
         self.voltage = 0.0        # terminal voltage applied during the last step [V]
         self.holding = bool(hold_until_command)
+        self.first_commands = []  # (firmware time [us], voltage [mV]) of the first SET_VOLTAGEs
         self.safety.limits(self._pressed(), self.cart.count)
 
     def _counts(self):
@@ -240,6 +245,8 @@ class FirmwareEmulator:
             self.last_command = cmd.type
             if cmd.type == P.CMD_SET_VOLTAGE:
                 self.holding = False
+                if len(self.first_commands) < FIRST_COMMANDS:
+                    self.first_commands.append((now_us & 0xFFFFFFFF, cmd.voltage_mv))
             elif cmd.type == P.CMD_BRAKE:
                 self.brake_commands += 1
 

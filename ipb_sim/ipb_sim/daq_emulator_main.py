@@ -365,7 +365,7 @@ def main(argv=None):
                      dropped_bytes=endpoint.dropped_bytes, rx_bad=emu.rx_bad,
                      brake_commands=emu.brake_commands, last_command=COMMAND_NAMES.get(emu.last_command),
                      braked_at_exit=emu.safety.output().brake > 0 and emu.safety.output().duty == 0,
-                     lateness_p99_s=late.percentile(99))
+                     lateness_p99_s=late.percentile(99), first_commands=emu.first_commands)
         try:
             with open(args.stats_file, "w") as f:
                 json.dump(facts, f)
