@@ -25,7 +25,7 @@ def test_the_stretch_covers_the_largest_residual(where_s):
     assert bounds[first] <= k and k + 500 <= bounds[stop]
 
 
-@pytest.mark.parametrize("seconds", [10.0, 14.0, LONGER_THAN * 10.0])
+@pytest.mark.parametrize("seconds", [8.0, 10.0, LONGER_THAN * 10.0])
 def test_a_short_fit_part_is_screened_whole(seconds):
     bounds, n = _bounds(seconds, 0.22)
     assert window(bounds, DT, np.ones((n, 2)), np.ones(2), (0, 1), length_s=10.0) is None

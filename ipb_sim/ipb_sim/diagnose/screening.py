@@ -25,7 +25,7 @@ from .shooting import ShootingProblem
 #: Shortest stretch of the fit part [s] the start groups of a multi-start fit are screened on.
 SCREEN_S = 10.0
 #: A fit part at most this many times :data:`SCREEN_S` long is screened whole (little to gain).
-LONGER_THAN = 1.5
+LONGER_THAN = 1.2
 
 
 def window(bounds, dt, residual, weights, signals, length_s=SCREEN_S):
