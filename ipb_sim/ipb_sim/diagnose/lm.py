@@ -28,12 +28,12 @@ The returned Jacobian is evaluated at the returned ``x`` (the standard errors
 are computed from it): when the last iteration accepted a step, the
 Jacobian is evaluated once more at the new point.
 """
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import sparse
-from scipy.sparse.linalg import spsolve
+
+from .spd import solve_spd
 
 #: An accepted step whose cost fall is at least this share of the linear model's prediction
 #: keeps the Jacobian for the next step.
@@ -74,12 +74,7 @@ class _Normal:
         if self.is_sparse:
             idx = np.nonzero(free)[0]
             Hf = self.H[idx][:, idx] + sparse.diags(lam * self.d[free], format="csc")
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # a singular matrix gives NaN: handled below
-                sol = spsolve(Hf.tocsc(), -g[free])
-            if not np.all(np.isfinite(sol)):
-                raise np.linalg.LinAlgError("singular")
-            step[free] = sol
+            step[free] = solve_spd(Hf, -g[free])  # J^T J + damping: positive definite
         else:
             Hf = self.H[np.ix_(free, free)] + lam * np.diag(self.d[free])
             step[free] = np.linalg.solve(Hf, -g[free])
