@@ -2,7 +2,7 @@
 
 Usage::
 
-    taskset -c 1 python benchmarks/diagnose_profile.py --loop open|closed --duration 40 [--cache DIR] [--cprofile 25] [--lm-trace]
+    taskset -c 1 python benchmarks/diagnose_profile.py --loop open|closed --duration 40 [--cache DIR] [--cprofile 25]
 
 Makes the recording of ``diagnose_cost_scaling.py`` (``open``: thesis rig, voltage steps
 while swinging; ``closed``: the ``upgraded`` rig balanced by LQR with set-point steps and
@@ -27,12 +27,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 
-def _instrument(trace=False):
-    """Wrap the phases; returns ``(phase_stats, lm_calls, sims)`` filled while the diagnosis runs.
-
-    ``trace``: print every Levenberg-Marquardt call (phase, unknowns, Jacobians, residual
-    evaluations, CPU seconds and the relative cost fall of each accepted step).
-    """
+def _instrument():
+    """Wrap the phases; returns ``(phase_stats, lm_calls, sims)`` filled while the diagnosis runs."""
     import ipb_sim.diagnose.candidates as cands
     import ipb_sim.diagnose.search as search
     import ipb_sim.diagnose.shooting as sh
@@ -65,23 +61,9 @@ def _instrument(trace=False):
         return real_sim(self, *a, **k)
 
     def lm(fun, jac, x0, *a, **k):
-        c0, s0, costs = time.process_time(), sims[0], []
-
-        def traced(z):
-            r = fun(z)
-            costs.append(0.5 * float(r @ r))
-            return r
-        res = real_lm(traced if trace else fun, jac, x0, *a, **k)
+        c0, s0 = time.process_time(), sims[0]
+        res = real_lm(fun, jac, x0, *a, **k)
         lm_calls.append(("/".join(stack), res.njev, sims[0] - s0, time.process_time() - c0))
-        if trace:
-            falls, best = [], costs[0]
-            for c in costs[1:]:
-                if c < best:
-                    falls.append((best - c) / best)
-                    best = c
-            print(f"  LM {'/'.join(stack) or 'pushes scan'}: {x0.size} unknowns, {res.njev} Jacobians, "
-                  f"{res.nfev} evaluations, {time.process_time() - c0:.2f} s; relative falls "
-                  + " ".join(f"{f:.1e}" for f in falls), flush=True)
         return res
     sh.ShootingProblem.simulate, sh.levenberg_marquardt = sim, lm
     return stats, lm_calls, sims
@@ -95,8 +77,6 @@ def main(argv=None):
     parser.add_argument("--cprofile", type=int, metavar="N",
                         help="also run the diagnosis under cProfile and print its N costliest functions "
                              "by own time (the phase CPU seconds then include cProfile's overhead)")
-    parser.add_argument("--lm-trace", action="store_true",
-                        help="print every Levenberg-Marquardt call with the relative cost fall of each step")
     args = parser.parse_args(argv)
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     from diagnose_cost_scaling import _recording
@@ -113,7 +93,7 @@ def main(argv=None):
                 pickle.dump((rec, rig_name), f)
     rig = load_rig(rig_name)
     diagnose(rec.slice(0, int(2.0 / rec.dt)), rig, effects=["belt_compliance", "track_tilt"])  # compile
-    stats, lm_calls, sims = _instrument(args.lm_trace)
+    stats, lm_calls, sims = _instrument()
     profiler = None
     if args.cprofile:
         import cProfile

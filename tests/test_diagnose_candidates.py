@@ -63,27 +63,3 @@ def test_multi_start_fit_goes_on_from_the_cheapest_starts_only_and_finds_the_del
     assert starts == 3  # the delay's three start groups (short, middle, long)
     assert len(calls) == starts + SCREEN_KEEP  # only the SCREEN_KEEP cheapest go on
     assert cand.values["input_delay.delay"] == pytest.approx(0.006, rel=0.05)
-
-
-@pytest.fixture(scope="module")
-def delayed_long():
-    engine = _engine([{"name": "input_delay", "delay": 0.006}], duration=24.0)
-    return engine, engine.nominal()
-
-
-def test_a_long_fit_part_screens_its_starts_on_a_stretch_and_still_finds_the_delay(delayed_long, monkeypatch):
-    from ipb_sim.diagnose.screening import SCREEN_S
-    engine, nominal = delayed_long
-    screened = []
-    real = ShootingProblem.fit
-
-    def counted(self, values, names, *a, **k):
-        if names and k.get("max_nfev") == SCREEN_ITER:
-            screened.append(self.rec.t.size)
-        return real(self, values, names, *a, **k)
-
-    monkeypatch.setattr(ShootingProblem, "fit", counted)
-    cand = engine.fit(("input_delay",), nominal, grid_effect="input_delay")
-    assert len(screened) == 3  # the three start groups, each on the stretch
-    assert all(SCREEN_S <= (n - 1) * engine.rec.dt < engine.cut * engine.rec.dt for n in screened)
-    assert cand.values["input_delay.delay"] == pytest.approx(0.006, rel=0.05)

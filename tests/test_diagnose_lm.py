@@ -55,27 +55,3 @@ def test_sparse_jacobian_gives_the_dense_solution():
     sp = levenberg_marquardt(fun, lambda x: sparse.csr_matrix(jac(x)), np.array([0.5, 0.2]), lo, hi, max_iter=30)
     np.testing.assert_allclose(sp.x, dense.x, rtol=1e-9)
     assert sparse.issparse(sp.jac)
-
-
-@pytest.mark.parametrize("seed", [0, 1])
-def test_an_ill_conditioned_linear_problem_reuses_its_jacobian(seed):
-    # A weak direction (singular values 1 and 1e-4) is crept along by steps whose damping
-    # shrinks each time, each predicted exactly by the linear model: those steps reuse the
-    # Jacobian, and the fit still ends at the least-squares solution.
-    rng = np.random.default_rng(seed)
-    u, _ = np.linalg.qr(rng.normal(size=(200, 3)))
-    v, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-    A = u @ np.diag([1.0, 0.1, 1e-4]) @ v.T
-    b = rng.normal(size=200)
-    calls = []
-
-    def jac(x):
-        calls.append(1)
-        return A
-
-    res = levenberg_marquardt(lambda x: A @ x - b, jac, np.zeros(3), np.full(3, -np.inf), np.full(3, np.inf),
-                              max_iter=40, ftol=1e-14)
-    best = np.linalg.lstsq(A, b, rcond=None)[0]
-    assert res.cost == pytest.approx(0.5 * float(np.sum((A @ best - b) ** 2)), rel=1e-9)
-    assert res.nfev - 1 > 2 * res.njev  # accepted and tried steps outnumber the Jacobians
-    assert len(calls) == res.njev

@@ -29,7 +29,6 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from . import screening
 from .catalogue import Context
 from .model import FitModel
 from .refit import segment_length, stride_for
@@ -254,9 +253,8 @@ class Engine:
         ``grid_effect`` (one of ``effects``) gets its starting point from its grid, or from
         its fitted values in Score ``warm`` (a fit of it alone, whose grid already chose).
         With several start groups every start is fitted for :data:`SCREEN_ITER` steps
-        (on a stretch of the fit part, :mod:`.screening`) and the :data:`SCREEN_KEEP` cheapest
-        are fitted on (an effect with discrete parameters: every start to the end, each then
-        profiled).
+        and the :data:`SCREEN_KEEP` cheapest are fitted on (an effect with discrete
+        parameters: every start to the end, each then profiled).
         """
         model = self.model_for(effects)
         values = self.translate(start.values, start.model, model)
@@ -296,14 +294,13 @@ class Engine:
             trial.update({f"{grid_effect}.{k}": v for k, v in point.items()})
             return trial, names + self.fitted_names(grid_effect, model, trial)
 
-        screened, sub = {}, prob
+        screened = {}
         if len(starts) > 1 and not spec.fixed and max_iter > SCREEN_ITER:
             # Successive halving: the start groups are basins of the cost (a delay of a few
-            # samples or of many); a few steps on part of the data tell which one they are in.
-            sub, sub_states = screening.subproblem(prob, states, start.train_residual, self.segment_s())
+            # samples or of many); a few steps tell which one the data are in.
             for j, point in enumerate(starts):
                 trial, pnames = scaled(point)
-                screened[j] = sub.fit(trial, pnames, states=sub_states, max_nfev=SCREEN_ITER, screen=True)
+                screened[j] = prob.fit(trial, pnames, states=states, max_nfev=SCREEN_ITER, screen=True)
             keep = sorted(screened, key=lambda j: screened[j].cost)[:SCREEN_KEEP]
             starts = [starts[j] for j in keep]
             screened = {i: screened[j] for i, j in enumerate(keep)}
@@ -311,7 +308,7 @@ class Engine:
             trial, pnames = scaled(point)
             if j in screened:
                 first = screened[j]
-                fit = prob.fit({**trial, **first.values}, pnames, states=first.states if sub is prob else states,
+                fit = prob.fit({**trial, **first.values}, pnames, states=first.states,
                                max_nfev=max_iter - SCREEN_ITER)
             else:
                 fit = prob.fit(trial, pnames, states=states, max_nfev=max_iter)
