@@ -232,3 +232,38 @@ def test_a_node_that_finished_while_hurried_exits_with_its_own_code(tmp_path):
     finally:
         child.kill()
         child.wait(10)
+
+
+LINGERING = """
+import sys
+from ipb_msgs import lifeline
+lifeline.DEATH_BUDGET_S = 60.0  # the kernel timer stays out of it: the exit code is linger()'s
+s = lifeline.Stopper(lambda reason: print("stop:", reason, flush=True)).install()
+print("ready", flush=True)
+s.finished(4)  # not hurried: returns
+print("lingering", flush=True)
+s.linger(60.0, 4)
+sys.exit(0)
+"""
+
+
+def test_a_second_request_ends_a_linger_with_the_nodes_own_code(tmp_path):
+    """A source keeping its writers after close() ends at once when the stop is hurried."""
+    out = tmp_path / "child.txt"
+    child = subprocess.Popen([sys.executable, "-c", LINGERING], stdout=open(out, "w"))
+    try:
+        assert _poll(lambda: "lingering" in out.read_text())
+        child.send_signal(signal.SIGINT)
+        assert _poll(lambda: "stop: SIGINT" in out.read_text())
+        child.send_signal(signal.SIGTERM)
+        assert child.wait(60) == 4
+    finally:
+        child.kill()
+        child.wait(10)
+
+
+def test_an_unhurried_linger_returns_after_its_time():
+    s = lifeline.Stopper(lambda reason: None)
+    t0 = time.monotonic()
+    s.linger(0.05, 4)
+    assert time.monotonic() - t0 >= 0.05

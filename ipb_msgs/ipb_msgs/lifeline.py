@@ -148,6 +148,7 @@ class Stopper:
         self.reason = None
         self.launcher_died = False
         self.hurried = False
+        self._hurry = threading.Event()  # set with hurried: ends a linger
         self.parent = None
         self._wake_r = self._wake_w = self._lifeline = None
         self._thread = None
@@ -192,6 +193,7 @@ class Stopper:
             if not self.launcher_died and (died or reason != self.reason):
                 self.launcher_died = self.launcher_died or died
                 self.hurried = True
+                self._hurry.set()
                 self._force_exit_later()
             return
         self.reason, self.launcher_died = reason, died
@@ -219,6 +221,13 @@ class Stopper:
         but with the node's own exit code rather than death by SIGALRM.
         """
         if self.launcher_died or self.hurried:
+            _exit_now(code)
+
+    def linger(self, seconds, code=0):
+        """Wait ``seconds`` after :meth:`finished` (a data source keeping its writers for a
+        recorder that is behind); a second request or the launcher's death meanwhile exits at
+        once with ``code``, not later by the forced exit's SIGALRM."""
+        if seconds > 0 and self._hurry.wait(seconds):
             _exit_now(code)
 
 

@@ -24,7 +24,6 @@ so a recorder starved of CPU lost what the source sent in its last 0.1-1 s
 """
 import gc
 import sys
-import time
 
 from .dds import apply_loopback_env
 from .lifeline import Stopper
@@ -90,7 +89,7 @@ def _finish(node, stopper):
         print(f"{node.get_name()}: could not finish: {exc}", file=sys.stderr, flush=True)
         code = 1
     stopper.finished(code)  # the launcher is gone: nothing to tell the graph, exit now
-    time.sleep(getattr(node, "LINGER_S", 0.0))
+    stopper.linger(getattr(node, "LINGER_S", 0.0), code)
     node.destroy_node()
     return code
 
