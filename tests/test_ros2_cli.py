@@ -150,10 +150,11 @@ def test_a_user_session_with_the_ros2_command(ros2, ros_node, tmp_path):
     bag_path = tmp_path / "run.mcap"
     try:
         run.start("ipb_sim", "plant", "-p", "rig:=upgraded", "-p", "initial_state:=[0.0, 3.19, 0.0, 0.0]")
-        # profile.amplitude given at start: used once the law is swapped to profile (slow: the
-        # cart must not reach the track's end, a trip, while the test is still talking to it)
+        # profile.* given at start: used once the law is swapped to profile.  A square wave, not
+        # a step: the cart must not reach the track's end (a trip, 0 V) however long a loaded
+        # machine takes over the ros2 calls (a 0.2 V step got there once)
         run.start("ipb_control", "controller", "-p", "rig:=upgraded", "-p", "controller:=lqr",
-                  "-p", "profile.amplitude:=0.2")
+                  "-p", "profile.kind:=square", "-p", "profile.amplitude:=0.2")
         run.start("ipb_bringup", "recorder", "-p", f"output:={bag_path}", "-p", "exclude:=[/ipb/camera/image_raw]")
         run.start("ipb_sim", "camera", "-p", "fps:=10.0")
         run.start("ipb_vision", "tracker")
