@@ -26,9 +26,9 @@ import math
 
 import numpy as np
 from scipy import sparse
-from scipy.sparse.linalg import splu
 
 from .refit import MAX_RELATIVE_STDERR
+from .spd import factor_spd
 
 #: Multiplicative range [low, high] around the rig file's value of each nominal parameter, from
 #: how the thesis obtained it: pivot inertia +-20 % (the one-figure 0.005 kg m^2 of table 3.9 is
@@ -68,7 +68,7 @@ def held_sensitivity(jac, ng, dr_dh):
         Hss = H[ng:, ng:]
         Hsp = H[ng:, :ng].toarray()
         reg = 1e-12 * max(float(Hss.diagonal().max()), 1e-300)
-        lu = splu((Hss + reg * sparse.identity(Hss.shape[0], format="csc")).tocsc())
+        lu = factor_spd(Hss + reg * sparse.identity(Hss.shape[0], format="csc"))
         proj = lu.solve(Hsp)
         schur = H[:ng, :ng].toarray() - Hsp.T @ proj
         Jp = Jp - J[:, ng:] @ proj  # parameter columns with the segment states projected out

@@ -15,12 +15,12 @@ The returned Jacobian is evaluated at the returned ``x`` (the standard errors
 are computed from it): when the last iteration accepted a step, the
 Jacobian is evaluated once more at the new point.
 """
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import sparse
-from scipy.sparse.linalg import spsolve
+
+from .spd import solve_spd
 
 
 @dataclass
@@ -79,12 +79,7 @@ def levenberg_marquardt(fun, jac, x0, lower, upper, max_iter=20, ftol=1e-6, lam0
                 if is_sparse:
                     idx = np.nonzero(free)[0]
                     Hf = H[idx][:, idx] + sparse.diags(lam * d[free], format="csc")
-                    with warnings.catch_warnings():
-                        warnings.simplefilter("ignore")  # a singular matrix gives NaN: handled below
-                        sol = spsolve(Hf.tocsc(), -g[free])
-                    if not np.all(np.isfinite(sol)):
-                        raise np.linalg.LinAlgError("singular")
-                    step[free] = sol
+                    step[free] = solve_spd(Hf, -g[free])  # J^T J + damping: positive definite
                 else:
                     Hf = H[np.ix_(free, free)] + lam * np.diag(d[free])
                     step[free] = np.linalg.solve(Hf, -g[free])

@@ -19,10 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import sparse
 from scipy.signal import savgol_filter
-from scipy.sparse.linalg import splu
 
 from .errors import DiagnoseError
 from .lm import levenberg_marquardt
+from .spd import factor_spd
 
 
 @dataclass
@@ -332,7 +332,7 @@ class ShootingProblem:
                 Hss = H[ng:, ng:]
                 Hsp = H[ng:, :ng].toarray()
                 reg = 1e-12 * max(float(Hss.diagonal().max()), 1e-300)
-                lu = splu((Hss + reg * sparse.identity(Hss.shape[0], format="csc")).tocsc())
+                lu = factor_spd(Hss + reg * sparse.identity(Hss.shape[0], format="csc"))
                 schur = Hpp - Hsp.T @ lu.solve(Hsp)
             else:
                 schur = Hpp
