@@ -219,19 +219,24 @@ sys.exit(0)
 """
 
 
-def test_a_node_that_finished_while_hurried_exits_with_its_own_code(tmp_path):
-    """Its files are closed: it ends at once with its code, not later by the forced exit's SIGALRM."""
+def _hurried_exit_code(script, ready, tmp_path):
+    """Run ``script`` until it prints ``ready``, send SIGINT then SIGTERM; its exit code."""
     out = tmp_path / "child.txt"
-    child = subprocess.Popen([sys.executable, "-c", HURRIED], stdout=open(out, "w"))
+    child = subprocess.Popen([sys.executable, "-c", script], stdout=open(out, "w"))
     try:
-        assert _poll(lambda: "ready" in out.read_text())
+        assert _poll(lambda: ready in out.read_text())
         child.send_signal(signal.SIGINT)
         assert _poll(lambda: "stop: SIGINT" in out.read_text())
         child.send_signal(signal.SIGTERM)
-        assert child.wait(60) == 3
+        return child.wait(60)
     finally:
         child.kill()
         child.wait(10)
+
+
+def test_a_node_that_finished_while_hurried_exits_with_its_own_code(tmp_path):
+    """Its files are closed: it ends at once with its code, not later by the forced exit's SIGALRM."""
+    assert _hurried_exit_code(HURRIED, "ready", tmp_path) == 3
 
 
 LINGERING = """
@@ -249,17 +254,7 @@ sys.exit(0)
 
 def test_a_second_request_ends_a_linger_with_the_nodes_own_code(tmp_path):
     """A source keeping its writers after close() ends at once when the stop is hurried."""
-    out = tmp_path / "child.txt"
-    child = subprocess.Popen([sys.executable, "-c", LINGERING], stdout=open(out, "w"))
-    try:
-        assert _poll(lambda: "lingering" in out.read_text())
-        child.send_signal(signal.SIGINT)
-        assert _poll(lambda: "stop: SIGINT" in out.read_text())
-        child.send_signal(signal.SIGTERM)
-        assert child.wait(60) == 4
-    finally:
-        child.kill()
-        child.wait(10)
+    assert _hurried_exit_code(LINGERING, "lingering", tmp_path) == 4
 
 
 def test_an_unhurried_linger_returns_after_its_time():
