@@ -32,6 +32,7 @@ def _instrument():
     import ipb_sim.diagnose.candidates as cands
     import ipb_sim.diagnose.search as search
     import ipb_sim.diagnose.shooting as sh
+    import ipb_sim.diagnose.stretch as stretch
     stats = collections.defaultdict(lambda: [0, 0.0])
     stack, lm_calls, sims = [], [], [0]
 
@@ -54,6 +55,7 @@ def _instrument():
     wrap(cands.Engine, "fit", "candidate fit")
     wrap(cands.Engine, "holdout", "held-out scoring")
     wrap(search, "try_pairs", "pairs")
+    wrap(stretch, "prescreen", "stretch")
     real_sim, real_lm = sh.ShootingProblem.simulate, sh.levenberg_marquardt
 
     def sim(self, *a, **k):
@@ -77,6 +79,7 @@ def main(argv=None):
     parser.add_argument("--cprofile", type=int, metavar="N",
                         help="also run the diagnosis under cProfile and print its N costliest functions "
                              "by own time (the phase CPU seconds then include cProfile's overhead)")
+    parser.add_argument("--progress", action="store_true", help="print the diagnosis's progress lines")
     args = parser.parse_args(argv)
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     from diagnose_cost_scaling import _recording
@@ -100,7 +103,7 @@ def main(argv=None):
         profiler = cProfile.Profile()
         profiler.enable()
     c0 = time.process_time()
-    diag = diagnose(rec, rig)
+    diag = diagnose(rec, rig, progress=print if args.progress else None)
     cpu = time.process_time() - c0
     if profiler is not None:
         profiler.disable()

@@ -4,7 +4,8 @@ Steps of :func:`diagnose`:
 
 1. nominal refit (:mod:`.refit`; undetermined parameters held at rig values);
 2. mismatch windows and regions (:mod:`.localise`);
-3. the catalogue search (:mod:`.search`), returning :class:`~.search.Candidate` s;
+3. the catalogue search (:mod:`.search`), returning :class:`~.search.Candidate` s; on a long
+   recording only the effects that showed support on a stretch of it (:mod:`.stretch`);
 4. ``extra_steps``: hooks ``step(inputs, found, say) -> found`` run after the
    catalogue search on the same inputs;
 5. the refit guard (:func:`.guards.refit_failure`) on the best model found: when the
@@ -24,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..terms import registered_names
-from . import catalogue, discover as discovery, guards, localise
+from . import catalogue, discover as discovery, guards, localise, stretch
 from .candidates import Engine
 from .closed_loop import closed_loop_section
 from .data import MIN_SAMPLES
@@ -153,6 +154,10 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
     found = SearchResult()
     stage = "during the catalogue search"
     try:
+        pre = stretch.prescreen(engine, nominal, specs, say, max_findings)
+        if pre is not None:
+            found.stretch, found.skipped = pre, dict(pre.skipped)
+            specs = {k: v for k, v in specs.items() if k not in pre.skipped}
         search(engine, nominal, specs, say, max_findings, out=found)
         stage = "after the catalogue search"
         for step in extra_steps:

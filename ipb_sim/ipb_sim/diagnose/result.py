@@ -9,7 +9,9 @@
                          "failure_without_findings": text or null,
                          "pushes": [{"time" s, "rate_jump" rad/s}] (kicks.py)},
              "improved": {...}, "holdout": {...}, "candidates": [...],
-             "failed_trials": [{"trial", "reason"}], "interrupted": stage (only when incomplete), ...},
+             "failed_trials": [{"trial", "reason"}], "interrupted": stage (only when incomplete),
+             "stretch": {"start", "end" s, "kept": {effect: why}, "skipped": {effect: why},
+                         "findings": [effect]} or null (:mod:`.stretch`: a long recording's first search), ...},
      "complete": false when Ctrl-C stopped it after the nominal refit (:mod:`.pipeline`)}
 """
 
@@ -251,6 +253,7 @@ def build_result(diag_in, found, improved):
             "head_to_head": found.head_to_head,
             "backward": found.backward,
             "failed_trials": list(found.failed),  # [{"trial", "reason"}]: fits that failed, skipped (.trials)
+            "stretch": found.stretch.to_json() if found.stretch is not None else None,
             "recording": {"name": rec.name, "duration": rec.duration, "rate_hz": 1 / rec.dt,
                           "rig": d.rig.name, "mode": MODES[nominal.model.mode]},
         },

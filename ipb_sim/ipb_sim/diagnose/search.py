@@ -72,6 +72,7 @@ class SearchResult:
     backward: list = field(default_factory=list)   # backward-step trials (dicts, see .stepwise)
     final: object = None                           # Score with every finding (None: the last's)
     failed: list = field(default_factory=list)     # trials whose fit failed ({"trial", "reason"}, .trials)
+    stretch: object = None                         # .stretch.Prescreen of a long recording (None: searched whole)
 
     def best(self, nominal):
         """Score of the model with every finding (``nominal`` when none)."""
@@ -104,15 +105,9 @@ def search(engine, nominal, specs, say, max_findings=3, out=None):
 
     ``out``: the :class:`SearchResult` to fill in (its caller keeps what was found when interrupted).
     """
-    model = nominal.model
     out = SearchResult() if out is None else out
-    applicable = []
-    for name, spec in specs.items():
-        why = catalogue.not_applicable(spec, model, engine.train) or _not_excited(name, engine.train)
-        if why:
-            out.skipped[name] = why
-        else:
-            applicable.append(name)
+    applicable, skipped = applicability(engine, nominal.model, specs)
+    out.skipped.update(skipped)
     for k, name in enumerate(applicable, 1):
         t0 = time.monotonic()
         c = attempt(f"{name} alone", lambda: candidate(
@@ -211,6 +206,18 @@ def _polished(engine, c, ref, failed=None):
         return c
     return attempt(f"{c.name} refitted", lambda: candidate(engine, c.name, again, ref),
                    [] if failed is None else failed) or c
+
+
+def applicability(engine, model, specs):
+    """``(names, skipped)``: the effects of ``specs`` that ``engine``'s fit part can reveal, and why not the others."""
+    names, skipped = [], {}
+    for name, spec in specs.items():
+        why = catalogue.not_applicable(spec, model, engine.train) or _not_excited(name, engine.train)
+        if why:
+            skipped[name] = why
+        else:
+            names.append(name)
+    return names, skipped
 
 
 def _not_excited(name, rec):

@@ -1,0 +1,87 @@
+"""Tests of ipb_sim.diagnose.stretch: a long recording's candidates tried on a stretch first."""
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from ipb_sim.diagnose import stretch, suite
+from ipb_sim.diagnose.data import uniform_recording
+from ipb_sim.diagnose.pipeline import diagnose
+from ipb_msgs.rig import load_rig
+
+
+@pytest.mark.parametrize("burst", [(0, 40), (300, 350), (930, 1000)])
+def test_window_holds_the_burst_of_residual(burst):
+    residual = np.zeros((1000, 2))
+    residual[burst[0]:burst[1], 1] = 1.0
+    i0, i1 = stretch.window(residual, np.ones(2), (0, 1), dt=0.01, length_s=1.0)
+    assert i1 - i0 == 100
+    assert i0 <= burst[0] and burst[1] <= i1
+
+
+def test_window_weighs_only_the_measured_signals():
+    residual = np.zeros((1000, 2))
+    residual[100:150, 0] = 5.0   # x: not measured
+    residual[700:720, 1] = 0.1
+    i0, i1 = stretch.window(residual, np.ones(2), (1,), dt=0.01, length_s=1.0)
+    assert i0 <= 700 and 720 <= i1
+
+
+def test_window_of_a_short_residual_is_all_of_it():
+    assert stretch.window(np.ones((50, 2)), np.ones(2), (0, 1), dt=0.01, length_s=1.0) == (0, 50)
+
+
+def test_a_fit_part_not_longer_than_the_limit_is_searched_whole():
+    engine = SimpleNamespace(train=SimpleNamespace(duration=stretch.LONG_FIT_S))
+    assert stretch.prescreen(engine, None, {}, print) is None
+
+
+@pytest.fixture(scope="module")
+def long_diagnosis():
+    """40 s of voltage steps with hidden cart Coulomb friction (the suite's largest).
+
+    Made 'long' by a fit part of more than 20 s, with a 12 s stretch.
+    """
+    case = suite.Case("t", [{"name": "cart_coulomb_friction", "force": 0.035}], "steps", 3, duration=40.0)
+    stamps, q, t_u, u, _ = suite.simulate_case(case)
+    rec = uniform_recording(stamps, q, t_u, u, name="t")
+    lines = []
+    mp = pytest.MonkeyPatch()
+    mp.setattr(stretch, "LONG_FIT_S", 20.0)
+    mp.setattr(stretch, "STRETCH_S", 12.0)
+    try:
+        diag = diagnose(rec, load_rig("thesis"), progress=lines.append,
+                        effects=["cart_coulomb_friction", "track_tilt", "pendulum_coulomb_friction"])
+    finally:
+        mp.undo()
+    return diag.to_json(), lines
+
+
+def test_the_hidden_effect_goes_on_to_all_data_and_is_found(long_diagnosis):
+    res, _ = long_diagnosis
+    pre = res["fit"]["stretch"]
+    assert pre is not None and pre["end"] - pre["start"] == pytest.approx(12.0, abs=0.05)
+    assert "cart_coulomb_friction" in pre["kept"]
+    assert [f["effect"] for f in res["findings"]] == ["cart_coulomb_friction"]
+    assert res["findings"][0]["parameters"]["force"] == pytest.approx(0.035, rel=0.1)
+
+
+def test_what_the_stretch_decided_is_reported_as_skipped_with_its_evidence(long_diagnosis):
+    res, lines = long_diagnosis
+    pre = res["fit"]["stretch"]
+    skipped = {c["effect"]: c["skipped"] for c in res["fit"]["candidates"] if "skipped" in c}
+    assert set(pre["skipped"]) == {name for name, why in skipped.items() if why.startswith("decided on the stretch")}
+    assert set(pre["kept"]) | set(pre["skipped"]) == {"cart_coulomb_friction", "track_tilt",
+                                                      "pendulum_coulomb_friction"}
+    fitted = {c["effect"] for c in res["fit"]["candidates"] if "skipped" not in c}
+    assert fitted == set(pre["kept"])
+    assert any(line.startswith("long recording: ") and "go on to all data" in line for line in lines)
+    assert any(line.startswith("  stretch: [1/3] ") for line in lines)
+
+
+def test_a_short_recording_has_no_stretch():
+    case = suite.Case("t", [], "steps", 3, duration=8.0)
+    stamps, q, t_u, u, _ = suite.simulate_case(case)
+    res = diagnose(uniform_recording(stamps, q, t_u, u, name="t"), load_rig("thesis"),
+                   effects=["track_tilt"]).to_json()
+    assert res["fit"]["stretch"] is None
