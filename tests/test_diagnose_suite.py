@@ -53,6 +53,13 @@ def test_written_case_reads_back(tmp_path):
     assert np.max(np.abs(rec.u)) > 0
 
 
+def test_write_suite_sets_every_cases_length(tmp_path):
+    from ipb_sim.diagnose.data import load_bag_recording
+    man = suite.write_suite(tmp_path, only=["null_1_"], duration=3.0)
+    assert [c["name"] for c in man["cases"]] == ["null_1_swing"]
+    assert load_bag_recording(tmp_path / man["cases"][0]["bag"]).duration == pytest.approx(3.0, abs=0.01)
+
+
 def test_random_slips_become_explicit_whole_count_events_at_reversals():
     from ipb_sim.effects import cart_reversal_times
     spec = {"name": "pendulum_encoder_slip", "random_share": 0.5, "max_counts": 3}

@@ -48,5 +48,6 @@ def main(args):
     from .suite import write_suite
 
     load_rig(args.rig)
-    return write(args, lambda out_dir: write_suite(out_dir, args.rig, args.seed, args.only, progress=progress),
+    return write(args, lambda out_dir: write_suite(out_dir, args.rig, args.seed, args.only, progress=progress,
+                                                   duration=getattr(args, "duration", None)),
                  inputs=[args.rig])

@@ -17,6 +17,7 @@ least one of the issue's two criteria (``benchmarks/diagnose_concealment.py``: r
 within 2x the encoder noise, or the effect's aggregates reproduced by the refit
 nominal model); the scoring script measures and prints both per case.
 """
+import dataclasses
 import json
 import math
 from dataclasses import asdict, dataclass, field
@@ -242,12 +243,17 @@ def suite_cases(seed=0):
     return cases
 
 
-def write_suite(folder, base="thesis", seed=0, only=None, progress=None):
-    """Write every case's bag and ``manifest.json`` into ``folder``; returns the manifest."""
+def write_suite(folder, base="thesis", seed=0, only=None, progress=None, duration=None):
+    """Write every case's bag and ``manifest.json`` into ``folder``; returns the manifest.
+
+    ``duration`` [s] replaces every case's length (default: each case's own, 24 s).
+    """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     entries = []
     cases = [c for c in suite_cases(seed) if only is None or any(o in c.name for o in only)]
+    if duration is not None:
+        cases = [dataclasses.replace(c, duration=float(duration)) for c in cases]
     for k, case in enumerate(cases, 1):
         entries.append(write_case(case, folder, base))
         if progress:
