@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/diagnose_interval_coverage.py SUITE_DIR [--only TEXT ...] [--out rows.json]
+    python benchmarks/diagnose_interval_coverage.py SUITE_DIR [--only TEXT ...] [--out rows.json] [--whole]
     python benchmarks/diagnose_interval_coverage.py --independent [--only NAME ...] [--out rows.json]
 
 ``SUITE_DIR`` is written by ``ipb bench-suite`` (open or closed loop; its nulls are
@@ -49,11 +49,11 @@ def _independent_cases(only):
         yield name, (lambda t=t, q=q, u=u, n=name: uniform_recording(t, q, t, u, name=n)), _rig(bench), truth
 
 
-def score_case(name, load, rig, truth):
+def score_case(name, load, rig, truth, whole=False):
     """Rows ``{case, parameter, truth, found, stderr_fit, stderr_held, inside_fit, inside}``."""
     from ipb_sim.diagnose.pipeline import diagnose
     c0 = time.process_time()
-    res = diagnose(load(), rig).result
+    res = diagnose(load(), rig, whole=whole).result
     rows = []
     found = {f["effect"]: f for f in res["findings"]}
     for effect, params in truth.items():
@@ -77,13 +77,15 @@ def main(argv=None):
     parser.add_argument("--independent", action="store_true", help="the independent generator's cases")
     parser.add_argument("--only", nargs="+", help="only cases whose name contains one of these")
     parser.add_argument("--out", help="write the rows JSON here")
+    parser.add_argument("--whole", action="store_true",
+                        help="every candidate on all data (ipb diagnose --whole: no stretch on long recordings)")
     args = parser.parse_args(argv)
     if not args.independent and not args.suite_dir:
         parser.error("give SUITE_DIR or --independent")
     cases = _independent_cases(args.only) if args.independent else _suite_cases(args.suite_dir, args.only)
     rows, cases_out = [], []
     for name, load, rig, truth in cases:
-        got, case = score_case(name, load, rig, truth)
+        got, case = score_case(name, load, rig, truth, args.whole)
         rows += got
         cases_out.append(case)
         for r in got:

@@ -85,3 +85,20 @@ def test_a_short_recording_has_no_stretch():
     res = diagnose(uniform_recording(stamps, q, t_u, u, name="t"), load_rig("thesis"),
                    effects=["track_tilt"]).to_json()
     assert res["fit"]["stretch"] is None
+
+
+def test_whole_fits_every_candidate_on_all_data(monkeypatch):
+    monkeypatch.setattr(stretch, "LONG_FIT_S", 5.0)
+    monkeypatch.setattr(stretch, "STRETCH_S", 4.0)
+    case = suite.Case("t", [], "steps", 3, duration=12.0)
+    stamps, q, t_u, u, _ = suite.simulate_case(case)
+    rec = uniform_recording(stamps, q, t_u, u, name="t")
+    res = diagnose(rec, load_rig("thesis"), effects=["track_tilt"], whole=True).to_json()
+    assert res["fit"]["stretch"] is None
+    assert [c["effect"] for c in res["fit"]["candidates"] if "skipped" not in c] == ["track_tilt"]
+
+
+def test_the_cli_flag_reaches_the_settings():
+    from ipb_sim.diagnose import batch
+    args = SimpleNamespace(fit_fraction=0.7, effects=None, discover=None, whole=True)
+    assert batch.settings_of(args).whole is True

@@ -40,11 +40,13 @@ class Settings:
     fit_fraction: float = 0.7
     effects: tuple = None
     discover: bool = None
+    whole: bool = False
 
 
 def settings_of(args):
     """The :class:`Settings` of parsed ``ipb diagnose`` arguments."""
-    return Settings(args.fit_fraction, tuple(args.effects) if args.effects else None, args.discover)
+    return Settings(args.fit_fraction, tuple(args.effects) if args.effects else None, args.discover,
+                    bool(getattr(args, "whole", False)))
 
 
 def without_timings(value):
@@ -109,7 +111,7 @@ def diagnose_file(path, rig, settings, say=None, replay=None):
     rec = load_bag_recording(path, needs_input=needs_input)
     return diagnose(rec, rig, progress=say, fit_fraction=settings.fit_fraction,
                     effects=list(settings.effects) if settings.effects else None, discover=settings.discover,
-                    replay=replay)
+                    replay=replay, whole=settings.whole)
 
 
 def pack(path):

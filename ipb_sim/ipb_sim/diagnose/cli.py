@@ -1,7 +1,7 @@
 """Locate a sim-vs-real mismatch in a recording, name the missing physics, fit it.
 
 ``ipb diagnose REC.mcap [--rig RIG.yaml] [--json OUT.json] [--report DIR] [--rig-out IMPROVED.yaml]
-[--discover | --no-discover]``
+[--discover | --no-discover] [--whole]``
 refits the rig's nominal parameters on the first 70 % of the recording, tries
 every catalogue effect (multiple-shooting prediction error), scores each on
 the held-out 30 %, searches the residual for a term outside the catalogue
@@ -41,6 +41,10 @@ def add_arguments(parser):
                        help="always search the residual for a term outside the catalogue (default: only "
                             "when the catalogue leaves a significant residual)")
     group.add_argument("--no-discover", dest="discover", action="store_false", help="never search for terms")
+    parser.add_argument("--whole", action="store_true",
+                        help="fit every candidate on all of a long recording (default: when the fit part is "
+                             "longer than 60 s, candidates are tried on its 40 s stretch with the largest "
+                             "nominal residual first, and only those with support there are fitted on all data)")
     parser.add_argument("--quiet", action="store_true", help="no progress lines")
     from .cli_batch import add_batch_arguments
     add_batch_arguments(parser)

@@ -100,7 +100,7 @@ def _specs_for(rig, only=None):
 
 
 def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=None, extra_steps=(),
-             discover=None, replay=None):
+             discover=None, replay=None, whole=False):
     """Diagnose recording ``rec`` against ``rig``; returns a :class:`Diagnosis`.
 
     Parameters
@@ -124,6 +124,9 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
     replay : callable, optional
         ``ipb_control.replay.closed_loop_replay``: with it, a closed-loop recording's report also
         replays its law against each model (:mod:`.closed_loop`); without, that section is skipped.
+    whole : bool
+        Fit every candidate on all data even when the fit part is long (default: a long
+        recording's candidates are tried on a stretch first, :mod:`.stretch`).
     """
     say = progress or (lambda msg: None)
     if rec.t.size < MIN_SAMPLES:
@@ -154,7 +157,7 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
     found = SearchResult()
     stage = "during the catalogue search"
     try:
-        pre = stretch.prescreen(engine, nominal, specs, say, max_findings)
+        pre = None if whole else stretch.prescreen(engine, nominal, specs, say, max_findings)
         if pre is not None:
             found.stretch, found.skipped = pre, dict(pre.skipped)
             specs = {k: v for k, v in specs.items() if k not in pre.skipped}
