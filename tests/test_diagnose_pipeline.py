@@ -188,9 +188,26 @@ def test_pairs_are_tried_among_the_likeliest_and_need_both_members():
 
 def test_no_pair_passing_gives_no_findings():
     from ipb_sim.diagnose.search import Candidate, try_pairs
-    scored = [Candidate(n, (n,), _BAD) for n in ("a", "b")]
+    scored = [Candidate(n, (n,), {**_BAD, "fit_improvement": 0.01}) for n in ("a", "b")]
     findings, trials = try_pairs(_ScriptedEngine({}), "nominal", scored, lambda msg: None)
     assert findings == [] and len(trials) == 1 and not trials[0]["finding"]
+
+
+@pytest.mark.parametrize("gains,paired", [
+    ((0.0, 0.0, 0.0), []),                      # a null: no fit went anywhere
+    ((0.01, 0.0, 0.0), []),                     # one effect with support has no partner
+    ((0.01, 0.002, 0.0009), [("a", "b")]),      # c is below the bar
+])
+def test_only_effects_with_support_alone_are_paired(gains, paired):
+    from ipb_sim.diagnose.search import Candidate, try_pairs
+    from ipb_sim.diagnose.verdict import MIN_FIT_FOR_SECOND_ROUND
+    assert MIN_FIT_FOR_SECOND_ROUND == 0.001
+    scored = [Candidate(n, (n,), {**_BAD, "fit_improvement": g}) for n, g in zip("abc", gains)]
+    engine, lines = _ScriptedEngine({}), []
+    findings, trials = try_pairs(engine, "nominal", scored, lines.append)
+    assert engine.fits == paired and findings == []
+    assert [tuple(t["effects"]) for t in trials] == paired
+    assert any(line.startswith("  no pairs: ") for line in lines) == (not paired)
 
 
 def test_a_pair_starts_from_its_second_members_own_fit_unless_that_fit_found_nothing():
