@@ -3,6 +3,7 @@
 Usage::
 
     python benchmarks/diagnose_independent.py [--only NAME ...] [--jobs 2 | --scheduler tcp://HOST:8786] [--out rows.json]
+    python benchmarks/diagnose_independent.py --long [--whole] ...   # 160 s recordings, with or without the stretch
 
 The recordings come from ``tests/independent_plant.py`` (its own equations,
 integrator, friction smoothing, delay, encoder model and random slips; no
@@ -14,6 +15,7 @@ correct top findings, false findings on the nulls, parameters within +-25 % and
 the interval coverage.
 """
 import argparse
+import functools
 import json
 import math
 import sys
@@ -58,6 +60,18 @@ CASES = {
                                     150.0, 20.0, 15),
 }
 
+#: 160 s recordings (``--long``): fit parts of 112 s, so the search tries the candidates on a
+#: 40 s stretch first (``ipb_sim.diagnose.stretch``; ``--whole`` fits them all on all data).
+#: The effects are smaller than the 40 s cases' (a long recording should find less with more data).
+LONG_CASES = {
+    "long_null_steps": ("thesis", {}, "steps", 500.0, 160.0, 21),
+    "long_null_steps_swing": ("thesis", {}, "steps_swing", 500.0, 160.0, 22),
+    "long_cart_coulomb_5N": ("thesis", {"cart_coulomb": 5.0}, "steps", 500.0, 160.0, 23),
+    "long_delay_6ms": ("thesis", {"delay": 0.006}, "steps", 500.0, 160.0, 24),
+    "long_pivot_coulomb": ("thesis", {"pivot_coulomb": 1.2e-4}, "swing", 500.0, 160.0, 25),
+    "long_delay_3ms+cart_coulomb": ("thesis", {"delay": 0.003, "cart_coulomb": 5.0}, "steps", 500.0, 160.0, 26),
+}
+
 _NAMES = {"pivot_coulomb": ("pendulum_coulomb_friction", "torque"),
           "cart_coulomb": ("cart_coulomb_friction", "force"), "air_drag": ("pendulum_air_drag", "coefficient"),
           "delay": ("input_delay", "delay"), "tilt": ("track_tilt", "angle")}
@@ -65,7 +79,7 @@ _NAMES = {"pivot_coulomb": ("pendulum_coulomb_friction", "torque"),
 
 def make_recording(name):
     """``(t, q, u, truth, rig)`` of case ``name``; ``truth`` is ``{effect: {param: value}}``."""
-    bench_name, effects, exc, rate, duration, seed = CASES[name]
+    bench_name, effects, exc, rate, duration, seed = {**CASES, **LONG_CASES}[name]
     bench = THESIS if bench_name == "thesis" else CART_FORCE
     rng = np.random.default_rng(seed)
     n = int(round(duration * rate))
@@ -106,14 +120,15 @@ def _rig(bench_name):
     return load_rig("thesis") if bench_name == "thesis" else rig_from_dict(CART_FORCE_RIG)
 
 
-def run_case(name):
+def run_case(name, whole=False):
     from ipb_sim.diagnose.data import uniform_recording
     from ipb_sim.diagnose.pipeline import diagnose
     t, q, u, truth, bench_name = make_recording(name)
     rec = uniform_recording(t, q, t, u, name=name)
-    t0 = time.monotonic()
-    res = diagnose(rec, _rig(bench_name)).to_json()
-    return {"name": name, "truth": truth, "seconds": time.monotonic() - t0,
+    t0, c0 = time.monotonic(), time.process_time()
+    res = diagnose(rec, _rig(bench_name), whole=whole).to_json()
+    return {"name": name, "truth": truth, "seconds": time.monotonic() - t0, "cpu_seconds": time.process_time() - c0,
+            "stretch": res["fit"]["stretch"],
             "cut_time": res["fit"]["holdout"]["start"],
             "findings": [{"effect": f["effect"], "parameters": f["parameters"], "stderr": f["stderr"],
                           "heldout": f["evidence"]["heldout_improvement"]} for f in res["findings"]],
@@ -184,9 +199,13 @@ def main(argv=None):
                         help="cases on a Dask LocalCluster of this many workers (1: in this process)")
     parser.add_argument("--scheduler", help="cases on the Dask scheduler at this address (tcp://HOST:8786)")
     parser.add_argument("--out")
+    parser.add_argument("--long", action="store_true", help="the 160 s cases (LONG_CASES) instead")
+    parser.add_argument("--whole", action="store_true",
+                        help="every candidate on all data (ipb diagnose --whole: no stretch on long recordings)")
     args = parser.parse_args(argv)
     # In the order of --only (the first named run first), each case once.
-    names = list(dict.fromkeys(n for o in (args.only or [""]) for n in CASES if o in n))
+    cases = LONG_CASES if args.long else CASES
+    names = list(dict.fromkeys(n for o in (args.only or [""]) for n in cases if o in n))
     t0 = time.monotonic()
     rows = []
 
@@ -197,12 +216,16 @@ def main(argv=None):
         if args.out:
             Path(args.out).write_text(json.dumps(rows, indent=2, default=float))
 
-    for row in map_results(run_case, names, args.jobs, args.scheduler):
+    for row in map_results(functools.partial(run_case, whole=args.whole), names, args.jobs, args.scheduler):
         keep(row)
     s = score(rows)
     for row in rows:
         found = ", ".join(f"{f['effect']} {_fmt(f)}" for f in row["findings"]) or "(none)"
-        print(f"{row['name']:28s} {'Y' if row['correct'] else 'n'}  {row['seconds']:5.0f} s  {found}")
+        print(f"{row['name']:28s} {'Y' if row['correct'] else 'n'}  {row['seconds']:5.0f} s "
+              f"({row['cpu_seconds']:.0f} s CPU)  {found}")
+        if row["stretch"]:
+            print(f"    stretch {row['stretch']['start']:.0f} .. {row['stretch']['end']:.0f} s: on to all data "
+                  f"{sorted(row['stretch']['kept']) or 'none'}")
         for c in row.get("checks", []):
             print(f"    {c['param']}: true {c['true']:.4g}, found {c['found']:.4g} ± {1.96 * c['stderr']:.2g} "
                   f"(95 %), error {100 * c['error']:+.1f} %, inside: {c['inside_95']}")
