@@ -31,6 +31,17 @@ def test_window_of_a_short_residual_is_all_of_it():
     assert stretch.window(np.ones((50, 2)), np.ones(2), (0, 1), dt=0.01, length_s=1.0) == (0, 50)
 
 
+@pytest.mark.parametrize("gain,bic,supported", [
+    (0.01, -20.0, True),            # half the held-out bar
+    (0.009, 10.0, True),            # the information criterion's whole bar
+    (0.009, 9.9, False),
+    (-0.02, 146.0, True),           # the decaying swing's pivot friction
+    (float("nan"), float("nan"), False),
+])
+def test_support_is_either_half_of_the_finding_bar(gain, bic, supported):
+    assert stretch._supported({"heldout_improvement": gain, "delta_bic": bic}) is supported
+
+
 def test_a_fit_part_not_longer_than_the_limit_is_searched_whole():
     engine = SimpleNamespace(train=SimpleNamespace(duration=stretch.LONG_FIT_S))
     assert stretch.prescreen(engine, None, {}, print) is None

@@ -12,10 +12,13 @@ data.  Only the effects that show some support there go on to the search on all
 data:
 
 * every effect of the stretch's findings;
-* every single candidate or pair whose held-out error on the stretch fell by at
-  least :data:`PROMISING_HELDOUT` (half the finding bar,
+* every single candidate or pair that meets either half of the finding bar there:
+  its held-out error fell by at least :data:`PROMISING_HELDOUT` (half of
   :data:`.verdict.MIN_HELDOUT`: the held-out gain is a ratio, expected the same on
-  the stretch as on all data, but noisier);
+  the stretch as on all data, but noisier), or the fit part's information
+  criterion prefers it (``delta_bic >=`` :data:`.verdict.MIN_BIC`: a slow effect,
+  pivot dry friction on a decaying free swing, showed ΔBIC 146 on a stretch whose
+  held-out part, late in the swing, it predicted 2 % worse);
 * every effect the stretch could not judge (not applicable there, or its fit
   failed).
 
@@ -70,6 +73,12 @@ class Prescreen:
     def to_json(self):
         return {"start": self.start, "end": self.end, "kept": dict(self.kept), "skipped": dict(self.skipped),
                 "findings": [c.name for c in self.result.findings]}
+
+
+def _supported(ev):
+    """Whether evidence ``ev`` (a candidate's, or a pair trial's) meets either half of the bar (module docstring)."""
+    gain, bic = ev["heldout_improvement"], ev["delta_bic"]
+    return bool((np.isfinite(gain) and gain >= PROMISING_HELDOUT) or (np.isfinite(bic) and bic >= verdict.MIN_BIC))
 
 
 def window(residual, weights, signals, dt, length_s):
@@ -148,21 +157,21 @@ def prescreen(engine, nominal, specs, say, max_findings=3):
     for c in found.findings:
         kept[c.name] = "a finding on the stretch"
     for p in found.pairs:
-        if p["heldout_improvement"] >= PROMISING_HELDOUT:
+        if _supported(p):
             for name in p["effects"]:
-                kept.setdefault(name, f"in a pair that cut the stretch's held-out error by "
-                                      f"{100 * p['heldout_improvement']:.1f} %")
+                kept.setdefault(name, f"in a pair on the stretch: held-out error "
+                                      f"{-100 * p['heldout_improvement']:+.1f} %, dBIC {p['delta_bic']:.0f}")
     for name, why in found.skipped.items():
         kept.setdefault(name, f"not judged on the stretch ({why})")
     for c in found.scored:
         if c.name in kept:
             continue
-        gain = c.evidence["heldout_improvement"]
-        if np.isfinite(gain) and gain >= PROMISING_HELDOUT:
+        if _supported(c.evidence):
             kept[c.name] = f"{heldout_evidence(c.evidence)} on the stretch"
         else:
             skipped[c.name] = (f"decided on the stretch {t0:.1f} .. {t1:.1f} s: {heldout_evidence(c.evidence)} "
-                               f"there (a held-out gain of {100 * PROMISING_HELDOUT:.0f} % sends it on to all data)")
+                               f"there (a held-out gain of {100 * PROMISING_HELDOUT:.0f} % or a dBIC of "
+                               f"{verdict.MIN_BIC:.0f} sends it on to all data)")
     for name in names:
         if name not in kept and name not in skipped:
             kept[name] = "not tried on the stretch"
