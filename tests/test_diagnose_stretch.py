@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from ipb_sim.diagnose import stretch, suite
+from ipb_sim.diagnose.candidates import Engine
 from ipb_sim.diagnose.data import uniform_recording
 from ipb_sim.diagnose.pipeline import diagnose
 from ipb_msgs.rig import load_rig
@@ -56,20 +57,26 @@ def long_diagnosis():
     case = suite.Case("t", [{"name": "cart_coulomb_friction", "force": 0.035}], "steps", 3, duration=40.0)
     stamps, q, t_u, u, _ = suite.simulate_case(case)
     rec = uniform_recording(stamps, q, t_u, u, name="t")
-    lines = []
+    lines, fits = [], []
+    real_fit = Engine.fit
+
+    def fit(self, effects, start, grid_effect=None, max_iter=12, warm=None):
+        fits.append((self.rec.t.size, tuple(effects), grid_effect, warm is not None))
+        return real_fit(self, effects, start, grid_effect=grid_effect, max_iter=max_iter, warm=warm)
     mp = pytest.MonkeyPatch()
     mp.setattr(stretch, "LONG_FIT_S", 20.0)
     mp.setattr(stretch, "STRETCH_S", 12.0)
+    mp.setattr(Engine, "fit", fit)
     try:
         diag = diagnose(rec, load_rig("thesis"), progress=lines.append,
                         effects=["cart_coulomb_friction", "track_tilt", "pendulum_coulomb_friction"])
     finally:
         mp.undo()
-    return diag.to_json(), lines
+    return diag.to_json(), lines, {"n": rec.t.size, "fits": fits}
 
 
 def test_the_hidden_effect_goes_on_to_all_data_and_is_found(long_diagnosis):
-    res, _ = long_diagnosis
+    res, _, _ = long_diagnosis
     pre = res["fit"]["stretch"]
     assert pre is not None and pre["end"] - pre["start"] == pytest.approx(12.0, abs=0.05)
     assert "cart_coulomb_friction" in pre["kept"]
@@ -78,7 +85,7 @@ def test_the_hidden_effect_goes_on_to_all_data_and_is_found(long_diagnosis):
 
 
 def test_what_the_stretch_decided_is_reported_as_skipped_with_its_evidence(long_diagnosis):
-    res, lines = long_diagnosis
+    res, lines, _ = long_diagnosis
     pre = res["fit"]["stretch"]
     skipped = {c["effect"]: c["skipped"] for c in res["fit"]["candidates"] if "skipped" in c}
     assert set(pre["skipped"]) == {name for name, why in skipped.items() if why.startswith("decided on the stretch")}
@@ -88,6 +95,16 @@ def test_what_the_stretch_decided_is_reported_as_skipped_with_its_evidence(long_
     assert fitted == set(pre["kept"])
     assert any(line.startswith("long recording: ") and "go on to all data" in line for line in lines)
     assert any(line.startswith("  stretch: [1/3] ") for line in lines)
+
+
+def test_the_fit_on_all_data_starts_from_the_stretchs_fit(long_diagnosis):
+    res, _, calls = long_diagnosis
+    alone = {(effects[0], warmed) for n, effects, grid, warmed in calls["fits"]
+             if n == calls["n"] and len(effects) == 1 and grid == effects[0]}
+    assert ("cart_coulomb_friction", True) in alone
+    on_stretch = {effects[0] for n, effects, grid, warmed in calls["fits"]
+                  if n < calls["n"] and len(effects) == 1 and grid == effects[0] and not warmed}
+    assert on_stretch == {"cart_coulomb_friction", "track_tilt", "pendulum_coulomb_friction"}
 
 
 def test_a_short_recording_has_no_stretch():
