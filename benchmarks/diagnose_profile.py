@@ -3,6 +3,7 @@
 Usage::
 
     taskset -c 1 python benchmarks/diagnose_profile.py --loop open|closed --duration 40 [--cache DIR] [--cprofile 25]
+        [--progress] [--whole]
 
 Makes the recording of ``diagnose_cost_scaling.py`` (``open``: thesis rig, voltage steps
 while swinging; ``closed``: the ``upgraded`` rig balanced by LQR with set-point steps and
@@ -80,6 +81,8 @@ def main(argv=None):
                         help="also run the diagnosis under cProfile and print its N costliest functions "
                              "by own time (the phase CPU seconds then include cProfile's overhead)")
     parser.add_argument("--progress", action="store_true", help="print the diagnosis's progress lines")
+    parser.add_argument("--whole", action="store_true",
+                        help="every candidate on all data (ipb diagnose --whole: no stretch on long recordings)")
     args = parser.parse_args(argv)
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     from diagnose_cost_scaling import _recording
@@ -103,7 +106,7 @@ def main(argv=None):
         profiler = cProfile.Profile()
         profiler.enable()
     c0 = time.process_time()
-    diag = diagnose(rec, rig, progress=print if args.progress else None)
+    diag = diagnose(rec, rig, progress=print if args.progress else None, whole=args.whole)
     cpu = time.process_time() - c0
     if profiler is not None:
         profiler.disable()
