@@ -61,7 +61,7 @@ def long_diagnosis():
     real_fit = Engine.fit
 
     def fit(self, effects, start, grid_effect=None, max_iter=12, warm=None):
-        fits.append((self.rec.t.size, tuple(effects), grid_effect, warm is not None))
+        fits.append((self.rec.t.size, tuple(effects), grid_effect, warm is not None, max_iter))
         return real_fit(self, effects, start, grid_effect=grid_effect, max_iter=max_iter, warm=warm)
     mp = pytest.MonkeyPatch()
     mp.setattr(stretch, "LONG_FIT_S", 20.0)
@@ -99,12 +99,21 @@ def test_what_the_stretch_decided_is_reported_as_skipped_with_its_evidence(long_
 
 def test_the_fit_on_all_data_starts_from_the_stretchs_fit(long_diagnosis):
     res, _, calls = long_diagnosis
-    alone = {(effects[0], warmed) for n, effects, grid, warmed in calls["fits"]
+    alone = {(effects[0], warmed) for n, effects, grid, warmed, _ in calls["fits"]
              if n == calls["n"] and len(effects) == 1 and grid == effects[0]}
     assert ("cart_coulomb_friction", True) in alone
-    on_stretch = {effects[0] for n, effects, grid, warmed in calls["fits"]
+    on_stretch = {effects[0] for n, effects, grid, warmed, _ in calls["fits"]
                   if n < calls["n"] and len(effects) == 1 and grid == effects[0] and not warmed}
     assert on_stretch == {"cart_coulomb_friction", "track_tilt", "pendulum_coulomb_friction"}
+
+
+def test_the_stretch_only_screens_and_all_data_decide(long_diagnosis):
+    from ipb_sim.diagnose.search import FINAL_MAX_ITER
+    _, _, calls = long_diagnosis
+    refits = [(n < calls["n"], effects) for n, effects, grid, _, max_iter in calls["fits"]
+              if grid is None and max_iter >= min(30, FINAL_MAX_ITER)]
+    assert refits and all(not on_stretch for on_stretch, _ in refits)  # polished and converged: all data only
+    assert ((False, ("cart_coulomb_friction",))) in refits
 
 
 def test_a_short_recording_has_no_stretch():

@@ -100,13 +100,15 @@ def candidate(engine, name, score, ref):
     return Candidate(name, score, ev)
 
 
-def search(engine, nominal, specs, say, max_findings=3, out=None, warm=None):
+def search(engine, nominal, specs, say, max_findings=3, out=None, warm=None, screen=False):
     """Run the whole search (module docstring) and return a :class:`SearchResult`.
 
     ``out``: the :class:`SearchResult` to fill in (its caller keeps what was found when interrupted).
     ``warm``: ``{effect: Candidate}`` fitted already on other data of the same recording (a long
     recording's stretch, :mod:`.stretch`); each effect's fit alone starts from it instead of its
     grid (by the rule of :func:`_warm_start`).
+    ``screen``: only tell which effects have support (a long recording's stretch): the findings are
+    neither polished nor revisited (no re-contest, backward step or final refit).
     """
     out = SearchResult() if out is None else out
     applicable, skipped = applicability(engine, nominal.model, specs)
@@ -134,7 +136,7 @@ def search(engine, nominal, specs, say, max_findings=3, out=None, warm=None):
             # No effect alone is a finding: two effects may only show together (e.g. one
             # hides the other's signature), so pairs are tried before giving up.
             out.findings, out.pairs = try_pairs(engine, nominal, out.scored, say, out.failed)
-            if out.findings:
+            if out.findings and not screen:
                 out.final = _converged(engine, out.findings[-1].score, failed=out.failed)
         return out
     # The tie rule (.ties): correlated runners-up are fitted on top of the best and back.
@@ -144,7 +146,7 @@ def search(engine, nominal, specs, say, max_findings=3, out=None, warm=None):
     best, dropped, tied, out.head_to_head = attempt(
         "the tie rule", lambda: ties_rule.resolve(engine, nominal, ranked, correlation, say), out.failed,
         say) or (ranked[0], [], [], [])
-    best = _polished(engine, best, nominal, out.failed)
+    best = best if screen else _polished(engine, best, nominal, out.failed)
     out.findings.append(best)
     out.ties = [[best.name, r.name] for r in tied]
     # Step 2 tries the other effects with any support on the fit part on top of the first finding
@@ -166,9 +168,11 @@ def search(engine, nominal, specs, say, max_findings=3, out=None, warm=None):
         good = verdict.rank(trials)
         if not good:
             break
-        out.findings.append(_polished(engine, good[0], base, out.failed))
+        out.findings.append(good[0] if screen else _polished(engine, good[0], base, out.failed))
         base = out.findings[-1].score
         rest = [r for r in rest if r.name != good[0].name and any(g.name == r.name for g in good[1:])]
+    if screen:
+        return out
     # Step 3 (.stepwise): decisions made before the later findings were modelled are revisited.
     beaten = [c for c in out.scored if c.name in dropped]
     out.findings, base, more_ties, records = attempt(

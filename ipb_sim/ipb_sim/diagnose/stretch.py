@@ -22,7 +22,9 @@ data:
 * every effect the stretch could not judge (not applicable there, or its fit
   failed).
 
-The others are reported as skipped, with their evidence on the stretch.  The
+The stretch's search only screens (``search(screen=True)``: its findings are
+neither polished nor revisited); the decisions are made on all data.  The
+others are reported as skipped, with their evidence on the stretch.  The
 stretch is the one with the largest weighted nominal-refit residual, where
 missing physics shows most; an effect that shows only outside it is judged by
 what the stretch shows (the price of a search whose cost does not grow with the
@@ -152,10 +154,13 @@ def prescreen(engine, nominal, specs, say, max_findings=3):
     def on_stretch(msg):
         say(f"  stretch: {msg}")
     sub, sub_nominal = stretch_engine(engine, nominal, i0, i1, on_stretch)
-    found = search(sub, sub_nominal, {k: specs[k] for k in names}, on_stretch, max_findings)
+    found = search(sub, sub_nominal, {k: specs[k] for k in names}, on_stretch, max_findings, screen=True)
     kept, skipped = {}, {}
     for c in found.findings:
         kept[c.name] = "a finding on the stretch"
+    for pair in found.ties:
+        for name in pair:
+            kept.setdefault(name, f"indistinguishable on the stretch from {' and '.join(n for n in pair if n != name)}")
     for p in found.pairs:
         if _supported(p):
             for name in p["effects"]:
