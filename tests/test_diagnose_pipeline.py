@@ -194,11 +194,12 @@ def test_no_pair_passing_gives_no_findings():
 
 
 @pytest.mark.parametrize("gains,paired", [
-    ((0.0, 0.0, 0.0), []),                      # a null: no fit went anywhere
-    ((0.01, 0.0, 0.0), []),                     # one effect with support has no partner
-    ((0.01, 0.002, 0.0009), [("a", "b")]),      # c is below the bar
+    ((0.0, 0.0, 0.0), []),                                      # a null: no fit went anywhere
+    ((0.0009, 0.0005, 0.0), []),                                # nor here: all below the bar
+    ((0.01, 0.0, 0.0), [("a", "b"), ("a", "c")]),               # a partner fitted to 0 alone (MultiArm)
+    ((0.01, 0.002, 0.0009), [("a", "b"), ("a", "c"), ("b", "c")]),
 ])
-def test_only_effects_with_support_alone_are_paired(gains, paired):
+def test_a_pair_needs_one_member_with_support_alone(gains, paired):
     from ipb_sim.diagnose.search import Candidate, try_pairs
     from ipb_sim.diagnose.verdict import MIN_FIT_FOR_SECOND_ROUND
     assert MIN_FIT_FOR_SECOND_ROUND == 0.001

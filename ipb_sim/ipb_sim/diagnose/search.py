@@ -245,10 +245,13 @@ def try_pairs(engine, nominal, scored, say, failed=None):
     """Fit pairs of effects when none alone is a finding.
 
     Pairs are formed from the ``PAIR_POOL`` candidates whose single fits
-    lowered the fit-part error most, among those that lowered it by at least
-    :data:`.verdict.MIN_FIT_FOR_SECOND_ROUND` (the support the greedy second round
-    asks for too; a fit that went nowhere alone, on a null recording nearly every
-    one, made pairs that cost a third of the diagnosis and were never a finding).  A pair is accepted when, against the
+    lowered the fit-part error most; a pair is tried when at least one of its
+    members lowered it by :data:`.verdict.MIN_FIT_FOR_SECOND_ROUND` alone (the
+    support the greedy second round asks for).  Its partner need not: the real
+    MultiArm swing's pair is quadratic drag with pivot dry friction, which alone
+    fits to 0.  Two fits that went nowhere alone (on a null recording nearly
+    every one) made pairs that cost a third of the diagnosis and were never a
+    finding.  A pair is accepted when, against the
     nominal refit, it meets every finding criterion (:func:`verdict.is_finding`)
     *and* each of its effects meets them on top of the other one alone (so
     neither rides on its partner).  The pair with the larger held-out gain
@@ -265,10 +268,9 @@ def try_pairs(engine, nominal, scored, say, failed=None):
         against the nominal refit, and each member's held-out gain on top of
         the other.
     """
-    supported = [c for c in scored if c.evidence["fit_improvement"] >= verdict.MIN_FIT_FOR_SECOND_ROUND]
-    pool = sorted(supported, key=lambda c: -c.evidence["fit_improvement"])[:PAIR_POOL]
-    if len(pool) < 2:
-        say(f"  no pairs: {len(pool)} effect(s) alone lowered the fit-part error by "
+    pool = sorted(scored, key=lambda c: -c.evidence["fit_improvement"])[:PAIR_POOL]
+    if len(pool) >= 2 and not pool[0].evidence["fit_improvement"] >= verdict.MIN_FIT_FOR_SECOND_ROUND:
+        say(f"  no pairs: no effect alone lowered the fit-part error by "
             f"{100 * verdict.MIN_FIT_FOR_SECOND_ROUND:.1f} % or more")
     alone = {c.name: c.score for c in pool}
     trials, best = [], None
@@ -282,6 +284,9 @@ def try_pairs(engine, nominal, scored, say, failed=None):
 
     for i, a in enumerate(pool):
         for b in pool[i + 1:]:
+            if not max(a.evidence["fit_improvement"], b.evidence["fit_improvement"]) \
+                    >= verdict.MIN_FIT_FOR_SECOND_ROUND:
+                continue
             fitted = attempt(f"pair {a.name} + {b.name}", lambda: fit_pair(a, b), failed, say)
             if fitted is None:
                 continue
