@@ -97,11 +97,14 @@ def test_what_the_stretch_decided_is_reported_as_skipped_with_its_evidence(long_
     assert any(line.startswith("  stretch: [1/3] ") for line in lines)
 
 
-def test_the_fit_on_all_data_starts_from_the_stretchs_fit(long_diagnosis):
+def test_the_fits_on_all_data_are_those_without_the_stretch(long_diagnosis):
+    # Each kept effect is fitted on all data from its own grid, as by --whole: the stretch only
+    # removes candidates (a start from the stretch's fit led the independent generator's 160 s
+    # null into a stiff belt's basin, a false finding with a 17 % held-out gain).
     res, _, calls = long_diagnosis
     alone = {(effects[0], warmed) for n, effects, grid, warmed, _ in calls["fits"]
              if n == calls["n"] and len(effects) == 1 and grid == effects[0]}
-    assert ("cart_coulomb_friction", True) in alone
+    assert alone == {(name, False) for name in res["fit"]["stretch"]["kept"]}
     on_stretch = {effects[0] for n, effects, grid, warmed, _ in calls["fits"]
                   if n < calls["n"] and len(effects) == 1 and grid == effects[0] and not warmed}
     assert on_stretch == {"cart_coulomb_friction", "track_tilt", "pendulum_coulomb_friction"}

@@ -158,12 +158,10 @@ def diagnose(rec, rig, progress=None, fit_fraction=0.7, max_findings=3, effects=
     stage = "during the catalogue search"
     try:
         pre = None if whole else stretch.prescreen(engine, nominal, specs, say, max_findings)
-        warm = None
         if pre is not None:
             found.stretch, found.skipped = pre, dict(pre.skipped)
             specs = {k: v for k, v in specs.items() if k not in pre.skipped}
-            warm = {c.name: c for c in pre.result.scored}
-        search(engine, nominal, specs, say, max_findings, out=found, warm=warm)
+        search(engine, nominal, specs, say, max_findings, out=found)
         stage = "after the catalogue search"
         for step in extra_steps:
             found = step(inputs, found, say)

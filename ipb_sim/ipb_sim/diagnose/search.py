@@ -100,13 +100,10 @@ def candidate(engine, name, score, ref):
     return Candidate(name, score, ev)
 
 
-def search(engine, nominal, specs, say, max_findings=3, out=None, warm=None, screen=False):
+def search(engine, nominal, specs, say, max_findings=3, out=None, screen=False):
     """Run the whole search (module docstring) and return a :class:`SearchResult`.
 
     ``out``: the :class:`SearchResult` to fill in (its caller keeps what was found when interrupted).
-    ``warm``: ``{effect: Candidate}`` fitted already on other data of the same recording (a long
-    recording's stretch, :mod:`.stretch`); each effect's fit alone starts from it instead of its
-    grid (by the rule of :func:`_warm_start`).
     ``screen``: only tell which effects have support (a long recording's stretch): the findings are
     neither polished nor revisited (no re-contest, backward step or final refit).
     """
@@ -116,9 +113,7 @@ def search(engine, nominal, specs, say, max_findings=3, out=None, warm=None, scr
     for k, name in enumerate(applicable, 1):
         t0 = time.monotonic()
         c = attempt(f"{name} alone", lambda: candidate(
-            engine, name, finite(engine.fit((name,), nominal, grid_effect=name,
-                                            warm=_warm_start(engine, (warm or {}).get(name)))), nominal),
-            out.failed)
+            engine, name, finite(engine.fit((name,), nominal, grid_effect=name)), nominal), out.failed)
         if c is None:
             out.skipped[name] = f"its fit failed: {out.failed[-1]['reason']}"
             continue
@@ -308,15 +303,13 @@ def try_pairs(engine, nominal, scored, say, failed=None):
 
 
 def _warm_start(engine, c):
-    """``c``'s own fit as the start of a fit with ``c`` in it, or ``None`` (its grid; also for ``c`` None).
+    """``c``'s own fit as the start of a fit with ``c`` in it, or ``None`` (its grid).
 
     Its grid chose among its starts already, so one start from its fitted size replaces
     them.  Not when that fit left it at its lower bound (it has nothing to start from:
     the MultiArm swing's pivot friction fits to 0 alone and is half of its pair), nor
     for events or counts, which the grid finds in the partner's residual.
     """
-    if c is None:
-        return None
     spec = engine.specs.get(c.name)
     if (spec is not None and (spec.fixed or spec.sparse)) or c.evidence.get("at_lower_bound"):
         return None
