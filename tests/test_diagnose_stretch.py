@@ -142,3 +142,26 @@ def test_the_cli_flag_reaches_the_settings():
     from ipb_sim.diagnose import batch
     args = SimpleNamespace(fit_fraction=0.7, effects=None, discover=None, whole=True)
     assert batch.settings_of(args).whole is True
+
+
+def _ev(gain, bic):
+    return {"heldout_improvement": gain, "delta_bic": bic, "heldout_t": 0.0}
+
+
+def test_what_goes_on_to_all_data():
+    from ipb_sim.diagnose.search import Candidate, SearchResult
+    found = SearchResult(
+        findings=[Candidate("friction", None, _ev(0.3, 50.0))],
+        scored=[Candidate(n, None, _ev(g, b)) for n, g, b in (
+            ("friction", 0.3, 50.0), ("delay", -0.015, -4.0), ("tilt", 0.001, -5.0), ("slip", 0.0, 12.0),
+            ("belt", 0.004, 3.0), ("drag", 0.0, -9.0), ("deadzone", -0.1, -20.0))],
+        on_top=[{"effect": "delay", "on": ["friction"], "heldout_improvement": 0.03, "delta_bic": 15.0},
+                {"effect": "tilt", "on": ["friction"], "heldout_improvement": 0.002, "delta_bic": 1.0}],
+        pairs=[{"effects": ["belt", "drag"], "heldout_improvement": 0.011, "delta_bic": -11.0}],
+        skipped={"air": "its fit failed: singular"})
+    names = ["friction", "delay", "tilt", "slip", "belt", "drag", "deadzone", "air", "new"]
+    kept, skipped = stretch.sent_on(found, names, 10.0, 50.0)
+    assert set(kept) == {"friction", "delay", "slip", "belt", "drag", "air", "new"}
+    assert set(skipped) == {"tilt", "deadzone"}
+    assert kept["delay"].startswith("on top of friction on the stretch: held-out error -3.0 %")
+    assert skipped["tilt"].startswith("decided on the stretch 10.0 .. 50.0 s: held-out error -0.1 %")

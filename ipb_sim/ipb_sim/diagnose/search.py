@@ -73,6 +73,7 @@ class SearchResult:
     final: object = None                           # Score with every finding (None: the last's)
     failed: list = field(default_factory=list)     # trials whose fit failed ({"trial", "reason"}, .trials)
     stretch: object = None                         # .stretch.Prescreen of a long recording (None: searched whole)
+    on_top: list = field(default_factory=list)     # greedy rounds' trials ({"effect", "on", heldout_improvement, delta_bic})
 
     def best(self, nominal):
         """Score of the model with every finding (``nominal`` when none)."""
@@ -159,6 +160,9 @@ def search(engine, nominal, specs, say, max_findings=3, out=None, screen=False):
             if c is None:
                 continue
             trials.append(c)
+            out.on_top.append({"effect": r.name, "on": list(base.effects),
+                               "heldout_improvement": float(c.evidence["heldout_improvement"]),
+                               "delta_bic": float(c.evidence["delta_bic"])})
             say(f"  + {r.name} on top of {', '.join(base.effects)}: {heldout_change(c.evidence['heldout_improvement'])}")
         good = verdict.rank(trials)
         if not good:

@@ -12,7 +12,8 @@ data.  Only the effects that show some support there go on to the search on all
 data:
 
 * every effect of the stretch's findings;
-* every single candidate or pair that meets either half of the finding bar there:
+* every single candidate, pair, or effect tried on top of the stretch's findings
+  (the greedy rounds) that meets either half of the finding bar there:
   its held-out error fell by at least :data:`PROMISING_HELDOUT` (half of
   :data:`.verdict.MIN_HELDOUT`: the held-out gain is a ratio, expected the same on
   the stretch as on all data, but noisier), or the fit part's information
@@ -132,6 +133,55 @@ def stretch_engine(engine, nominal, i0, i1, say=None):
     return sub, sub.fit((), start)
 
 
+def sent_on(found, names, t0, t1):
+    """``(kept, skipped)``: which of the effects ``names`` the stretch's search ``found`` sends on, and why.
+
+    Parameters
+    ----------
+    found : SearchResult
+        The stretch's search (``search(screen=True)``).
+    names : sequence of str
+        The effects it was given.
+    t0, t1 : float
+        The stretch [s from the recording's start], for the words.
+
+    Returns
+    -------
+    kept, skipped : dict
+        Effect -> why (module docstring); every name is in one of them.
+    """
+    kept, skipped = {}, {}
+    for c in found.findings:
+        kept[c.name] = "a finding on the stretch"
+    for t in found.on_top:  # a 3 ms delay beside cart dry friction shows only on top of the friction
+        if _supported(t):
+            kept.setdefault(t["effect"], f"on top of {', '.join(t['on'])} on the stretch: held-out error "
+                                         f"{-100 * t['heldout_improvement']:+.1f} %, dBIC {t['delta_bic']:.0f}")
+    for pair in found.ties:
+        for name in pair:
+            kept.setdefault(name, f"indistinguishable on the stretch from {' and '.join(n for n in pair if n != name)}")
+    for p in found.pairs:
+        if _supported(p):
+            for name in p["effects"]:
+                kept.setdefault(name, f"in a pair on the stretch: held-out error "
+                                      f"{-100 * p['heldout_improvement']:+.1f} %, dBIC {p['delta_bic']:.0f}")
+    for name, why in found.skipped.items():
+        kept.setdefault(name, f"not judged on the stretch ({why})")
+    for c in found.scored:
+        if c.name in kept:
+            continue
+        if _supported(c.evidence):
+            kept[c.name] = f"{heldout_evidence(c.evidence)} on the stretch"
+        else:
+            skipped[c.name] = (f"decided on the stretch {t0:.1f} .. {t1:.1f} s: {heldout_evidence(c.evidence)} "
+                               f"there (a held-out gain of {100 * PROMISING_HELDOUT:.0f} % or a dBIC of "
+                               f"{verdict.MIN_BIC:.0f} sends it on to all data)")
+    for name in names:
+        if name not in kept and name not in skipped:
+            kept[name] = "not tried on the stretch"
+    return kept, skipped
+
+
 def prescreen(engine, nominal, specs, say, max_findings=3):
     """The stretch's search and what it sends on (module docstring), or ``None`` for a short fit part.
 
@@ -155,31 +205,7 @@ def prescreen(engine, nominal, specs, say, max_findings=3):
         say(f"  stretch: {msg}")
     sub, sub_nominal = stretch_engine(engine, nominal, i0, i1, on_stretch)
     found = search(sub, sub_nominal, {k: specs[k] for k in names}, on_stretch, max_findings, screen=True)
-    kept, skipped = {}, {}
-    for c in found.findings:
-        kept[c.name] = "a finding on the stretch"
-    for pair in found.ties:
-        for name in pair:
-            kept.setdefault(name, f"indistinguishable on the stretch from {' and '.join(n for n in pair if n != name)}")
-    for p in found.pairs:
-        if _supported(p):
-            for name in p["effects"]:
-                kept.setdefault(name, f"in a pair on the stretch: held-out error "
-                                      f"{-100 * p['heldout_improvement']:+.1f} %, dBIC {p['delta_bic']:.0f}")
-    for name, why in found.skipped.items():
-        kept.setdefault(name, f"not judged on the stretch ({why})")
-    for c in found.scored:
-        if c.name in kept:
-            continue
-        if _supported(c.evidence):
-            kept[c.name] = f"{heldout_evidence(c.evidence)} on the stretch"
-        else:
-            skipped[c.name] = (f"decided on the stretch {t0:.1f} .. {t1:.1f} s: {heldout_evidence(c.evidence)} "
-                               f"there (a held-out gain of {100 * PROMISING_HELDOUT:.0f} % or a dBIC of "
-                               f"{verdict.MIN_BIC:.0f} sends it on to all data)")
-    for name in names:
-        if name not in kept and name not in skipped:
-            kept[name] = "not tried on the stretch"
+    kept, skipped = sent_on(found, names, t0, t1)
     on = [name for name in names if name in kept]
     say(f"long recording: {len(on)} of {len(names)} candidates go on to all data"
         + (f" ({', '.join(on)})" if on else ""))
