@@ -57,7 +57,7 @@ class Prescreen:
     Attributes
     ----------
     start, end : float
-        The stretch [s, the recording's clock].
+        The stretch [s from the recording's start, as the text output's times].
     kept : dict
         Effect -> why it goes on to the search on all data.
     skipped : dict
