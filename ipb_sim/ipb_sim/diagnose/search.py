@@ -267,8 +267,11 @@ def try_pairs(engine, nominal, scored, say, failed=None):
         against the nominal refit, and each member's held-out gain on top of
         the other.
     """
+    def supported(c):  # NaN is no support
+        return c.evidence["fit_improvement"] >= verdict.MIN_FIT_FOR_SECOND_ROUND
+
     pool = sorted(scored, key=lambda c: -c.evidence["fit_improvement"])[:PAIR_POOL]
-    if len(pool) >= 2 and not pool[0].evidence["fit_improvement"] >= verdict.MIN_FIT_FOR_SECOND_ROUND:
+    if len(pool) >= 2 and not any(supported(c) for c in pool):
         say(f"  no pairs: no effect alone lowered the fit-part error by "
             f"{100 * verdict.MIN_FIT_FOR_SECOND_ROUND:.1f} % or more")
     alone = {c.name: c.score for c in pool}
@@ -283,8 +286,7 @@ def try_pairs(engine, nominal, scored, say, failed=None):
 
     for i, a in enumerate(pool):
         for b in pool[i + 1:]:
-            if not max(a.evidence["fit_improvement"], b.evidence["fit_improvement"]) \
-                    >= verdict.MIN_FIT_FOR_SECOND_ROUND:
+            if not (supported(a) or supported(b)):
                 continue
             fitted = attempt(f"pair {a.name} + {b.name}", lambda: fit_pair(a, b), failed, say)
             if fitted is None:
